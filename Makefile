@@ -1,0 +1,38 @@
+# Two commands do all set-up: `make run` and `make test`. Each creates .venv on first use,
+# installs the pinned dependencies and the package, then does its job. A stamp per
+# requirements set means a second call installs nothing unless an input changed.
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PIP := $(PY) -m pip
+PIP_INSTALL := $(PIP) install --disable-pip-version-check -q -c constraints.txt
+# The package is installed (not editable), as a user gets it: any source change reinstalls it.
+PKG_INPUTS := setup.py setup.cfg package.xml constraints.txt $(shell find suspension_sim \
+  suspension_control suspension_msgs_py config resource -type f -not -name '*.pyc' 2>/dev/null)
+RUN_STAMP := $(VENV)/.stamp-run
+TEST_STAMP := $(VENV)/.stamp-test
+OUT ?= results
+
+.PHONY: run test bench lint clean
+
+run: $(RUN_STAMP)
+	$(VENV)/bin/suspension simulate --scenario bump --controller passive
+
+test: $(TEST_STAMP)
+	$(VENV)/bin/pytest
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+$(RUN_STAMP): requirements.txt $(PKG_INPUTS) | $(PY)
+	$(PIP_INSTALL) -r requirements.txt
+	$(PIP_INSTALL) --no-deps --no-build-isolation --force-reinstall .
+	touch $@
+
+$(TEST_STAMP): requirements-test.txt $(RUN_STAMP)
+	$(PIP_INSTALL) -r requirements-test.txt
+	touch $@
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>active_suspension</name>
+  <version>0.1.0</version>
+  <description>
+    Reference implementation of time-delay control with an adaptive RBF neural network
+    (TDANNC) for a nonlinear quarter-car active suspension, as a ROS 2 node graph: road,
+    1 kHz plant, swappable controller, MCAP recorder and scoring.
+  </description>
+  <maintainer email="maintainers@active-suspension.dev">Active Suspension Maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,32 @@
+"""Install the active_suspension ROS 2 package (ament_python)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'active_suspension'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(include=['suspension_sim*', 'suspension_control*',
+                                    'suspension_msgs_py*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/config/scenarios', glob('config/scenarios/*.yaml')),
+    ],
+    install_requires=['setuptools', 'numpy', 'PyYAML'],
+    zip_safe=True,
+    maintainer='Active Suspension Maintainers',
+    maintainer_email='maintainers@active-suspension.dev',
+    description='TDANNC active suspension: quarter-car plant, roads, controllers, ROS 2 nodes.',
+    license='Apache-2.0',
+    python_requires='>=3.10',
+    entry_points={
+        'console_scripts': [
+            'suspension = suspension_sim.cli:main',
+        ],
+    },
+)

@@ -1,0 +1,31 @@
+"""What a controller may measure at one sample."""
+
+from __future__ import annotations
+
+from dataclasses import astuple, dataclass
+import math
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One sample of the sensor set, SI units (m, m/s, m/s^2, N).
+
+    Displacements are deviations from static equilibrium. Accelerations are those acting at
+    the sample instant under ``applied_force``, the force the actuator applied over the
+    previous step (after saturation) as its force sensor reports it. Each controller's
+    docstring says which of these it reads.
+    """
+
+    body_position: float = 0.0
+    body_velocity: float = 0.0
+    body_acceleration: float = 0.0
+    wheel_position: float = 0.0
+    wheel_velocity: float = 0.0
+    wheel_acceleration: float = 0.0
+    deflection: float = 0.0
+    deflection_rate: float = 0.0
+    applied_force: float = 0.0
+
+    def is_finite(self) -> bool:
+        """True when every field is a finite number."""
+        return all(math.isfinite(v) for v in astuple(self))

@@ -1,0 +1,57 @@
+"""Controllers by name, and their gains from ``config/controllers.yaml``."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Mapping
+
+from suspension_control.base import Controller, GainError, PlantContext
+from suspension_control.passive import PassiveController
+
+CONTROLLERS: dict[str, type[Controller]] = {
+    PassiveController.NAME: PassiveController,
+}
+
+
+def controller_names() -> list[str]:
+    """The registered names, in the order the paper lists its comparators."""
+    return list(CONTROLLERS)
+
+
+def controller_class(name: str) -> type[Controller]:
+    """The class registered as ``name``; an unknown name lists the valid ones."""
+    try:
+        return CONTROLLERS[name]
+    except KeyError:
+        raise GainError(f'unknown controller {name!r} (valid: '
+                        f'{", ".join(controller_names())})') from None
+
+
+def create_controller(name: str, gains: Mapping[str, Any],
+                      context: PlantContext | None = None,
+                      previous_force: float = 0.0) -> Controller:
+    """Build, configure and activate a controller."""
+    controller = controller_class(name)()
+    controller.configure(gains, context)
+    controller.activate(previous_force)
+    return controller
+
+
+def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
+    """The gains of controller ``name`` from ``controllers.yaml`` (validated on configure)."""
+    from suspension_sim.config import ConfigError, config_dir, load_yaml
+
+    controller_class(name)
+    path = Path(path) if path is not None else config_dir() / 'controllers.yaml'
+    fields = load_yaml(path)
+    if not fields.has(name):
+        if not controller_class(name).GAINS:
+            return {}
+        raise ConfigError(f'{path}: {name}: missing section for controller {name!r}')
+    section = fields.raw(name)
+    if section is None:
+        return {}
+    if not isinstance(section, Mapping):
+        raise ConfigError(f'{path}: {name}: expected a mapping of gains (got {section!r})')
+    return dict(section)

@@ -1,0 +1,1 @@
+"""Quarter-car plant, road profiles, scenarios, closed-loop runner and scores: no ROS."""

@@ -1,0 +1,175 @@
+"""Validated configuration files.
+
+Every parameter of the project lives in a YAML file under ``config/``. This module loads such
+a file and reads its fields through :class:`Fields`, which refuses a missing field, a wrong
+type, a non-finite or out-of-range value with a :class:`ConfigError` whose one-line message
+names the file, the field and the value.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import yaml
+
+CONFIG_ENV = 'SUSPENSION_CONFIG_DIR'
+_MISSING = object()
+_YAML11_EXPONENT = re.compile(r'[-+]?(\d+\.?\d*|\.\d+)[eE]\d+')
+
+
+class ConfigError(ValueError):
+    """A configuration value was refused; the message is one line for the user."""
+
+
+def config_dir(explicit: str | os.PathLike | None = None) -> Path:
+    """Return the directory holding ``plant.yaml``, ``controllers.yaml`` and ``scenarios/``.
+
+    Looked up in order: the explicit argument, ``$SUSPENSION_CONFIG_DIR``, the source tree
+    beside the installed Python packages (a development install), and the package's share
+    directory ``<prefix>/share/active_suspension/config`` (a regular install).
+    """
+    candidates = []
+    if explicit is not None:
+        candidates.append(Path(explicit))
+    elif os.environ.get(CONFIG_ENV):
+        candidates.append(Path(os.environ[CONFIG_ENV]))
+    else:
+        import sys
+        candidates.append(Path(__file__).resolve().parent.parent / 'config')
+        candidates.append(Path(sys.prefix) / 'share' / 'active_suspension' / 'config')
+    for candidate in candidates:
+        if (candidate / 'plant.yaml').is_file():
+            return candidate
+    tried = ', '.join(str(c) for c in candidates)
+    raise ConfigError(f'no configuration directory with plant.yaml found (tried {tried})')
+
+
+def load_yaml(path: str | os.PathLike) -> 'Fields':
+    """Read a YAML mapping from ``path`` and return it wrapped as :class:`Fields`."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding='utf-8')
+    except OSError as exc:
+        raise ConfigError(f'{path}: cannot read: {exc.strerror or exc}') from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}' if mark is not None else ''
+        raise ConfigError(f'{path}: not valid YAML{where}') from None
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f'{path}: expected a mapping at top level, got {type(data).__name__}')
+    return Fields(data, str(path))
+
+
+class Fields:
+    """Typed, validated access to one mapping of a configuration file.
+
+    Parameters
+    ----------
+    data : Mapping
+        The mapping read from the file.
+    source : str
+        The file name, used in error messages.
+    prefix : str
+        Dotted path of this mapping inside the file ('' at top level).
+    """
+
+    def __init__(self, data: Mapping[str, Any], source: str, prefix: str = '') -> None:
+        self._data = dict(data)
+        self.source = source
+        self.prefix = prefix
+        self._used: set[str] = set()
+
+    def path(self, name: str) -> str:
+        return f'{self.prefix}.{name}' if self.prefix else name
+
+    def fail(self, name: str, problem: str, value: Any = _MISSING) -> ConfigError:
+        """Build the one-line error for field ``name``."""
+        shown = '' if value is _MISSING else f' (got {value!r})'
+        return ConfigError(f'{self.source}: {self.path(name)}: {problem}{shown}')
+
+    def has(self, name: str) -> bool:
+        return name in self._data
+
+    def keys(self) -> Iterable[str]:
+        return self._data.keys()
+
+    def raw(self, name: str, default: Any = _MISSING) -> Any:
+        self._used.add(name)
+        if name not in self._data:
+            if default is _MISSING:
+                raise self.fail(name, 'missing field')
+            return default
+        return self._data[name]
+
+    def number(self, name: str, default: Any = _MISSING, *, positive: bool = False,
+               nonnegative: bool = False, minimum: float | None = None,
+               maximum: float | None = None) -> float:
+        """A finite real number, optionally bounded."""
+        value = self.raw(name, default)
+        if isinstance(value, str) and _YAML11_EXPONENT.fullmatch(value.strip()):
+            # PyYAML follows YAML 1.1, which reads 1.0e6 (no exponent sign) as a string.
+            value = float(value)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(name, 'expected a number', value)
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.fail(name, 'must be finite', value)
+        if positive and value <= 0.0:
+            raise self.fail(name, 'must be positive', value)
+        if nonnegative and value < 0.0:
+            raise self.fail(name, 'must not be negative', value)
+        if minimum is not None and value < minimum:
+            raise self.fail(name, f'must be at least {minimum:g}', value)
+        if maximum is not None and value > maximum:
+            raise self.fail(name, f'must be at most {maximum:g}', value)
+        return value
+
+    def integer(self, name: str, default: Any = _MISSING, *, minimum: int | None = None,
+                maximum: int | None = None) -> int:
+        """An integer, optionally bounded."""
+        value = self.raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(name, 'expected an integer', value)
+        if minimum is not None and value < minimum:
+            raise self.fail(name, f'must be at least {minimum}', value)
+        if maximum is not None and value > maximum:
+            raise self.fail(name, f'must be at most {maximum}', value)
+        return value
+
+    def boolean(self, name: str, default: Any = _MISSING) -> bool:
+        value = self.raw(name, default)
+        if not isinstance(value, bool):
+            raise self.fail(name, 'expected true or false', value)
+        return value
+
+    def string(self, name: str, default: Any = _MISSING, *,
+               choices: Iterable[str] | None = None) -> str:
+        value = self.raw(name, default)
+        if not isinstance(value, str):
+            raise self.fail(name, 'expected a string', value)
+        if choices is not None:
+            choices = list(choices)
+            if value not in choices:
+                raise self.fail(name, f'must be one of {", ".join(choices)}', value)
+        return value
+
+    def section(self, name: str, default: Any = _MISSING) -> 'Fields':
+        """A nested mapping, wrapped for the same checks."""
+        value = self.raw(name, default)
+        if not isinstance(value, Mapping):
+            raise self.fail(name, 'expected a mapping', value)
+        return Fields(value, self.source, self.path(name))
+
+    def reject_unknown(self) -> None:
+        """Refuse fields nobody read: a misspelt name must not be ignored silently."""
+        unknown = sorted(set(self._data) - self._used)
+        if unknown:
+            raise self.fail(unknown[0], 'unknown field', self._data[unknown[0]])

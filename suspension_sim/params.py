@@ -1,0 +1,180 @@
+"""Plant parameters and the sprung-mass schedule, loaded and validated from ``plant.yaml``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import os
+from pathlib import Path
+
+from suspension_sim.config import ConfigError, Fields, config_dir, load_yaml
+
+MASS_KINDS = ('constant', 'step', 'ramp')
+
+
+@dataclass(frozen=True)
+class MassSchedule:
+    """Sprung mass m_c(t) in kg: constant, a step at ``t_start``, or a linear ramp.
+
+    For ``constant`` only ``mass_start`` is used. A ``step`` jumps from ``mass_start`` to
+    ``mass_end`` at ``t_start``; a ``ramp`` moves linearly between them over
+    ``[t_start, t_end]`` (s).
+    """
+
+    kind: str = 'constant'
+    mass_start: float = 94.38
+    mass_end: float = 94.38
+    t_start: float = 0.0
+    t_end: float = 0.0
+
+    def __call__(self, t: float) -> float:
+        """Sprung mass (kg) at sim time ``t`` (s)."""
+        if self.kind == 'constant':
+            return self.mass_start
+        if self.kind == 'step':
+            return self.mass_end if t >= self.t_start else self.mass_start
+        if t <= self.t_start:
+            return self.mass_start
+        if t >= self.t_end:
+            return self.mass_end
+        frac = (t - self.t_start) / (self.t_end - self.t_start)
+        return self.mass_start + frac * (self.mass_end - self.mass_start)
+
+    @property
+    def extremes(self) -> tuple[float, float]:
+        """Smallest and largest mass the schedule takes (kg)."""
+        if self.kind == 'constant':
+            return (self.mass_start, self.mass_start)
+        return (min(self.mass_start, self.mass_end), max(self.mass_start, self.mass_end))
+
+    def describe(self) -> str:
+        if self.kind == 'constant':
+            return f'{self.mass_start:g} kg'
+        if self.kind == 'step':
+            return f'{self.mass_start:g} -> {self.mass_end:g} kg at {self.t_start:g} s'
+        return (f'{self.mass_start:g} -> {self.mass_end:g} kg over '
+                f'{self.t_start:g}..{self.t_end:g} s')
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Physical and numerical parameters of the quarter car (SI units).
+
+    Field names follow the paper: ``sprung_mass`` is m_c, ``unsprung_mass`` m_w,
+    ``spring_linear`` k_s, ``spring_cubic`` k_ns, ``damping_extension`` C_s1,
+    ``damping_compression`` C_s2, ``tire_stiffness`` k_t, ``tire_damping`` C_t,
+    ``friction_suspension_force``/``_scaling`` F_f1/k_f1 and ``friction_body_force``/
+    ``_scaling`` F_f2/k_f2. A disabled friction term has zero force.
+    """
+
+    sprung_mass: float = 94.38
+    sprung_mass_min: float = 94.38
+    sprung_mass_max: float = 154.3
+    unsprung_mass: float = 23.92
+    spring_linear: float = 8400.0
+    spring_cubic: float = 1.0e6
+    damping_extension: float = 800.0
+    damping_compression: float = 600.0
+    tire_stiffness: float = 152186.0
+    tire_damping: float = 50.0
+    friction_suspension_force: float = 115.0
+    friction_suspension_scaling: float = 125.0
+    friction_body_force: float = 20.0
+    friction_body_scaling: float = 125.0
+    actuator_force_limit: float = 2000.0
+    travel_limit: float = 0.05
+    gravity: float = 9.81
+    step: float = 0.001
+    substeps: int = 4
+    mass_schedules: dict = field(default_factory=dict, compare=False, hash=False)
+
+    @property
+    def static_wheel_load(self) -> float:
+        """(m_c + m_w) g at nominal mass (N), the safety bound of eq. 9."""
+        return (self.sprung_mass + self.unsprung_mass) * self.gravity
+
+    def mass_schedule(self, name: str | None = None) -> MassSchedule:
+        """The named schedule from the file, or the constant nominal mass for ``None``."""
+        if name is None:
+            return MassSchedule('constant', self.sprung_mass, self.sprung_mass)
+        if name not in self.mass_schedules:
+            known = ', '.join(sorted(self.mass_schedules)) or 'none defined'
+            raise ConfigError(f'unknown mass schedule {name!r} (known: {known})')
+        return self.mass_schedules[name]
+
+    def without_friction(self) -> 'PlantParams':
+        return replace(self, friction_suspension_force=0.0, friction_body_force=0.0)
+
+
+def parse_mass_schedule(fields: Fields, mass_min: float, mass_max: float) -> MassSchedule:
+    """Read a mass schedule mapping and check it stays within ``[mass_min, mass_max]``."""
+    kind = fields.string('kind', choices=MASS_KINDS)
+
+    def bounded(name: str) -> float:
+        value = fields.number(name, positive=True)
+        if not mass_min <= value <= mass_max:
+            raise fields.fail(name, f'outside the sprung-mass bounds '
+                                    f'[{mass_min:g}, {mass_max:g}] kg', value)
+        return value
+
+    if kind == 'constant':
+        mass = bounded('mass')
+        fields.reject_unknown()
+        return MassSchedule('constant', mass, mass)
+    start, end = bounded('mass_start'), bounded('mass_end')
+    t_start = fields.number('t_start', nonnegative=True)
+    t_end = t_start
+    if kind == 'ramp':
+        t_end = fields.number('t_end', nonnegative=True)
+        if t_end <= t_start:
+            raise fields.fail('t_end', f'must be after t_start ({t_start:g} s)', t_end)
+    fields.reject_unknown()
+    return MassSchedule(kind, start, end, t_start, t_end)
+
+
+def parse_plant(fields: Fields) -> PlantParams:
+    """Build :class:`PlantParams` from the fields of a plant file."""
+    mass_min = fields.number('sprung_mass_min', positive=True)
+    mass_max = fields.number('sprung_mass_max', positive=True)
+    if mass_max < mass_min:
+        raise fields.fail('sprung_mass_max', f'must not be below sprung_mass_min '
+                                             f'({mass_min:g} kg)', mass_max)
+    nominal = fields.number('sprung_mass', positive=True)
+    if not mass_min <= nominal <= mass_max:
+        raise fields.fail('sprung_mass', f'outside [sprung_mass_min, sprung_mass_max] = '
+                                         f'[{mass_min:g}, {mass_max:g}] kg', nominal)
+    values = dict(
+        sprung_mass=nominal, sprung_mass_min=mass_min, sprung_mass_max=mass_max,
+        unsprung_mass=fields.number('unsprung_mass', positive=True),
+        spring_linear=fields.number('spring_linear', positive=True),
+        spring_cubic=fields.number('spring_cubic', nonnegative=True),
+        damping_extension=fields.number('damping_extension', nonnegative=True),
+        damping_compression=fields.number('damping_compression', nonnegative=True),
+        tire_stiffness=fields.number('tire_stiffness', positive=True),
+        tire_damping=fields.number('tire_damping', nonnegative=True),
+        actuator_force_limit=fields.number('actuator_force_limit', positive=True),
+        travel_limit=fields.number('travel_limit', positive=True),
+        gravity=fields.number('gravity', positive=True),
+        step=fields.number('step', positive=True, maximum=0.1),
+        substeps=fields.integer('substeps', minimum=1, maximum=1000),
+    )
+    for term in ('suspension', 'body'):
+        friction = fields.section(f'friction_{term}')
+        enabled = friction.boolean('enabled')
+        force = friction.number('force', nonnegative=True)
+        scaling = friction.number('scaling', positive=True)
+        friction.reject_unknown()
+        values[f'friction_{term}_force'] = force if enabled else 0.0
+        values[f'friction_{term}_scaling'] = scaling
+    schedules = {}
+    if fields.has('mass_schedules'):
+        section = fields.section('mass_schedules')
+        for name in section.keys():
+            schedules[name] = parse_mass_schedule(section.section(name), mass_min, mass_max)
+    fields.reject_unknown()
+    return PlantParams(mass_schedules=schedules, **values)
+
+
+def load_plant(path: str | os.PathLike | None = None) -> PlantParams:
+    """Load ``plant.yaml`` (default: the one in :func:`config_dir`)."""
+    path = Path(path) if path is not None else config_dir() / 'plant.yaml'
+    return parse_plant(load_yaml(path))

@@ -1,0 +1,230 @@
+"""Road profiles: height ``x_g`` (m) and vertical velocity ``x_g'`` (m/s) at any sim time.
+
+Every road is a callable ``road(t) -> (height, velocity)`` with ``t`` in seconds, plus
+:meth:`Road.evaluate` for arrays. The tire damper needs the velocity, so both are given.
+
+- :class:`BumpRoad`: paper eq. 42, ``x_g = h (1 - cos(2 pi v t / L))`` on ``[0, L/v]``.
+- :class:`SineRoad`: paper eq. 43, ``x_g = A sin(2 pi f t)``.
+- :class:`IsoRandomRoad`: paper eq. 44 with its units corrected (SPEC section 2), an ISO 8608
+  class A-H road as filtered white noise, seeded and exactly discretised.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from suspension_sim.config import ConfigError, Fields
+
+ISO_CLASSES = 'ABCDEFGH'
+ISO_REFERENCE_FREQUENCY = 0.1  # n0, cycles/m (ISO 8608)
+NOISE_CONVENTIONS = ('one_sided', 'two_sided')
+
+
+def iso_class_gq(road_class: str) -> float:
+    """Geometric-mean displacement PSD ``Gq(n0)`` of an ISO 8608 class, in m^3.
+
+    A = 16e-6 m^3, and each class is four times the previous one up to H = 262144e-6 m^3.
+    """
+    if not isinstance(road_class, str) or road_class.upper() not in ISO_CLASSES:
+        raise ValueError(f'unknown ISO 8608 road class {road_class!r} (A-H)')
+    return 16e-6 * 4.0 ** ISO_CLASSES.index(road_class.upper())
+
+
+class Road:
+    """Base class: a road as a function of sim time."""
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        raise NotImplementedError
+
+    def evaluate(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """Heights (m) and velocities (m/s) at an array of times (s)."""
+        pairs = [self(float(t)) for t in np.asarray(times, dtype=float).ravel()]
+        out = np.array(pairs, dtype=float).reshape(-1, 2)
+        return out[:, 0], out[:, 1]
+
+
+class ZeroRoad(Road):
+    """A flat road: the plant stays at rest."""
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        return 0.0, 0.0
+
+
+class BumpRoad(Road):
+    """A single cosine bump (paper eq. 42).
+
+    Parameters
+    ----------
+    half_height : float
+        h (m); the bump is ``2 h`` high.
+    length : float
+        L, the bump length (m).
+    speed : float
+        v, the vehicle speed (m/s); the bump lasts ``L / v`` s.
+    start : float
+        Sim time at which the tire reaches the bump (s).
+    """
+
+    def __init__(self, half_height: float, length: float, speed: float,
+                 start: float = 0.0) -> None:
+        self.half_height = half_height
+        self.length = length
+        self.speed = speed
+        self.start = start
+        self.duration = length / speed
+        self._omega = 2.0 * math.pi * speed / length
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        tau = t - self.start
+        if tau < 0.0 or tau > self.duration:
+            return 0.0, 0.0
+        phase = self._omega * tau
+        return (self.half_height * (1.0 - math.cos(phase)),
+                self.half_height * self._omega * math.sin(phase))
+
+
+class SineRoad(Road):
+    """A sinusoidal road ``x_g = A sin(2 pi f t)`` (paper eq. 43: A = 0.006 m, f = 1 Hz)."""
+
+    def __init__(self, amplitude: float, frequency: float) -> None:
+        self.amplitude = amplitude
+        self.frequency = frequency
+        self._omega = 2.0 * math.pi * frequency
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        phase = self._omega * t
+        return (self.amplitude * math.sin(phase),
+                self.amplitude * self._omega * math.cos(phase))
+
+
+class IsoRandomRoad(Road):
+    """ISO 8608 random road as first-order filtered white noise (paper eq. 44, corrected).
+
+    ``x_g' = -2 pi n00 v x_g + 2 pi n0 sqrt(Gq(n0) v) w(t)``. The process is discretised
+    exactly on a grid of spacing ``sample_interval`` (an AR(1) recursion, exact for any
+    spacing), starting from ``x_g(0) = 0``, and interpolated linearly between grid points;
+    the velocity is the slope of the grid segment (left-continuous at grid points), so a
+    plant step inside one segment sees a consistent height and velocity.
+
+    The noise intensity follows ``noise_convention``:
+
+    - ``one_sided`` (default): ``w`` has a one-sided PSD of 1, so the one-sided displacement
+      PSD is ``Gq(n0) (n0 / n)^2`` above ``n00``: ISO 8608's definition.
+    - ``two_sided``: ``w`` has a two-sided PSD of 1 (Euler-Maruyama increment
+      ``b sqrt(dt) N(0, 1)``); the spectrum is then twice ISO 8608's, i.e. 3 dB above.
+
+    Parameters
+    ----------
+    gq : float
+        Gq(n0), displacement PSD at n0 (m^3).
+    speed : float
+        v (m/s).
+    seed : int
+        Seed of the noise; the same seed gives the same road.
+    n0, n00 : float
+        Reference and cut-off spatial frequencies (cycles/m).
+    sample_interval : float
+        Grid spacing in time (s).
+    noise_convention : str
+        ``one_sided`` or ``two_sided``.
+    """
+
+    BLOCK = 4096  # normals drawn per block: the road does not depend on how it is queried
+
+    def __init__(self, gq: float, speed: float, seed: int = 1,
+                 n0: float = ISO_REFERENCE_FREQUENCY, n00: float = 0.011,
+                 sample_interval: float = 0.001, noise_convention: str = 'one_sided') -> None:
+        if noise_convention not in NOISE_CONVENTIONS:
+            raise ValueError(f'noise_convention must be one of {NOISE_CONVENTIONS}')
+        self.gq, self.speed, self.seed = gq, speed, seed
+        self.n0, self.n00 = n0, n00
+        self.sample_interval = sample_interval
+        self.noise_convention = noise_convention
+        self.pole = 2.0 * math.pi * n00 * speed                # a, 1/s
+        self.gain = 2.0 * math.pi * n0 * math.sqrt(gq * speed)  # b, m/s^0.5
+        intensity = self.gain ** 2 * (0.5 if noise_convention == 'one_sided' else 1.0)
+        self._phi = math.exp(-self.pole * sample_interval)
+        self._sigma = math.sqrt(intensity * (1.0 - self._phi ** 2) / (2.0 * self.pole))
+        self._rng = np.random.default_rng(seed)
+        self._grid = np.zeros(1)
+
+    def target_psd(self, n) -> np.ndarray:
+        """One-sided spatial displacement PSD (m^3) the road is built to have at ``n`` (1/m).
+
+        ``Gq(n0) n0^2 / (n^2 + n00^2)``, which is ISO 8608's ``Gq(n0) (n0/n)^2`` for n >> n00.
+        """
+        n = np.asarray(n, dtype=float)
+        scale = 1.0 if self.noise_convention == 'one_sided' else 2.0
+        return scale * self.gq * self.n0 ** 2 / (n ** 2 + self.n00 ** 2)
+
+    def _extend(self, index: int) -> None:
+        while self._grid.size <= index:
+            noise = self._sigma * self._rng.standard_normal(self.BLOCK)
+            values = np.empty(self.BLOCK)
+            x = float(self._grid[-1])
+            phi = self._phi
+            for i, e in enumerate(noise.tolist()):
+                x = phi * x + e
+                values[i] = x
+            self._grid = np.concatenate([self._grid, values])
+
+    def grid(self, duration: float) -> np.ndarray:
+        """Road heights at the grid points covering ``[0, duration]`` (m)."""
+        last = int(math.ceil(duration / self.sample_interval - 1e-9))
+        self._extend(last + 1)
+        return self._grid[:last + 1].copy()
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        if t <= 0.0:
+            t = 0.0
+        position = t / self.sample_interval
+        segment = max(int(math.ceil(position - 1e-9)) - 1, 0)
+        self._extend(segment + 1)
+        x0 = float(self._grid[segment])
+        x1 = float(self._grid[segment + 1])
+        slope = (x1 - x0) / self.sample_interval
+        return x0 + slope * (t - segment * self.sample_interval), slope
+
+
+ROAD_KINDS = ('zero', 'bump', 'sine', 'iso8608')
+
+
+def parse_road(fields: Fields) -> Road:
+    """Build a road from a scenario's ``road`` mapping (refusing bad values)."""
+    kind = fields.string('kind', choices=ROAD_KINDS)
+    scale = fields.number('scale', 1.0, nonnegative=True)
+    if kind == 'zero':
+        road: Road = ZeroRoad()
+    elif kind == 'bump':
+        road = BumpRoad(scale * fields.number('half_height', nonnegative=True),
+                        fields.number('length', positive=True),
+                        fields.number('speed', positive=True),
+                        fields.number('start', 0.0, nonnegative=True))
+    elif kind == 'sine':
+        road = SineRoad(scale * fields.number('amplitude', nonnegative=True),
+                        fields.number('frequency', positive=True))
+    else:
+        road_class = fields.raw('class', None)
+        if road_class is not None and fields.has('gq'):
+            raise fields.fail('gq', 'give either class or gq, not both', fields.raw('gq'))
+        if road_class is not None:
+            if not isinstance(road_class, str) or road_class.upper() not in ISO_CLASSES:
+                raise fields.fail('class', 'unknown ISO 8608 road class (A-H)', road_class)
+            gq = iso_class_gq(road_class)
+        else:
+            gq = fields.number('gq', positive=True)
+        seed = fields.integer('seed', 1, minimum=0)
+        road = IsoRandomRoad(
+            gq * scale ** 2, fields.number('speed', positive=True), seed,
+            fields.number('n0', ISO_REFERENCE_FREQUENCY, positive=True),
+            fields.number('n00', 0.011, positive=True),
+            fields.number('sample_interval', 0.001, positive=True, maximum=0.1),
+            fields.string('noise_convention', 'one_sided', choices=NOISE_CONVENTIONS))
+    fields.reject_unknown()
+    return road
+
+
+__all__ = ['BumpRoad', 'ConfigError', 'IsoRandomRoad', 'Road', 'SineRoad', 'ZeroRoad',
+           'iso_class_gq', 'parse_road']

@@ -1,0 +1,84 @@
+"""Scenarios: a road, a duration, a scoring window and a sprung-mass schedule.
+
+One YAML file per paper scenario lives in ``config/scenarios/`` (``bump``, ``bump_plus25``,
+``sine``, ``random_d``); :func:`load_scenario` takes a name or a path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+from pathlib import Path
+
+from suspension_sim.config import ConfigError, config_dir, load_yaml
+from suspension_sim.roads import Road, parse_road
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A paper scenario.
+
+    ``duration`` (s) is how long the plant runs; scores are taken over
+    ``[score_start, score_end]`` (s). ``mass`` names a schedule of ``plant.yaml``
+    (None: the nominal mass). ``road_spec`` keeps the road's mapping so a node in another
+    process can build the identical road.
+    """
+
+    name: str
+    description: str
+    road: Road
+    road_spec: dict
+    duration: float
+    score_start: float
+    score_end: float
+    mass: str | None = None
+    source: str = ''
+
+
+def scenario_names(directory: str | os.PathLike | None = None) -> list[str]:
+    """Names of the scenario files available in the configuration directory."""
+    folder = config_dir(directory) / 'scenarios'
+    return sorted(p.stem for p in folder.glob('*.yaml'))
+
+
+def scenario_path(name_or_path: str, directory: str | os.PathLike | None = None) -> Path:
+    """Resolve a scenario name (``bump``) or a file path to the file."""
+    candidate = Path(name_or_path)
+    if candidate.suffix in ('.yaml', '.yml') or os.sep in name_or_path:
+        if not candidate.is_file():
+            raise ConfigError(f'{candidate}: scenario file not found')
+        return candidate
+    path = config_dir(directory) / 'scenarios' / f'{name_or_path}.yaml'
+    if not path.is_file():
+        known = ', '.join(scenario_names(directory))
+        raise ConfigError(f'unknown scenario {name_or_path!r} (known: {known})')
+    return path
+
+
+def load_scenario(name_or_path: str, directory: str | os.PathLike | None = None) -> Scenario:
+    """Load and validate a scenario by name or path."""
+    path = scenario_path(name_or_path, directory)
+    fields = load_yaml(path)
+    name = fields.string('name', path.stem)
+    description = fields.string('description', '')
+    road_fields = fields.section('road')
+    road_spec = dict(road_fields._data)
+    road = parse_road(road_fields)
+    duration = fields.number('duration', positive=True)
+    window = fields.raw('score_window', None)
+    if window is None:
+        start, end = 0.0, duration
+    else:
+        if (not isinstance(window, list) or len(window) != 2
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                           for v in window)):
+            raise fields.fail('score_window', 'expected [start, end] in seconds', window)
+        start, end = float(window[0]), float(window[1])
+        if not 0.0 <= start < end <= duration:
+            raise fields.fail('score_window', f'must satisfy 0 <= start < end <= duration '
+                                              f'({duration:g} s)', window)
+    mass = fields.raw('mass', None)
+    if mass is not None and not isinstance(mass, str):
+        raise fields.fail('mass', 'expected the name of a mass schedule in plant.yaml', mass)
+    fields.reject_unknown()
+    return Scenario(name, description, road, road_spec, duration, start, end, mass, str(path))

@@ -1,0 +1,169 @@
+"""In-process closed loop: the reference the ROS node graph must reproduce.
+
+At each sample ``t_k = k * step`` the plant is measured, the controller computes a force from
+that measurement, the actuator saturates it, and the plant integrates over
+``[t_k, t_k + step)`` with that force held: the one-sample delay the ROS graph has. The
+accelerations measured at ``t_k`` are those under the force held over the previous step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from suspension_control.base import Controller, PlantContext
+from suspension_control.measurement import Measurement
+from suspension_control.registry import create_controller, load_gains
+from suspension_sim.params import MassSchedule, PlantParams, load_plant
+from suspension_sim.plant import REST, PlantSample, QuarterCar, actuate
+from suspension_sim.scenario import Scenario, load_scenario
+
+SIGNALS = ('body_position', 'body_velocity', 'body_acceleration', 'wheel_position',
+           'wheel_velocity', 'wheel_acceleration', 'deflection', 'tire_load', 'road_height',
+           'road_velocity', 'sprung_mass')
+
+
+def measurement_from_sample(sample: PlantSample) -> Measurement:
+    """The controller's view of a plant sample."""
+    return Measurement(
+        body_position=sample.body_position, body_velocity=sample.body_velocity,
+        body_acceleration=sample.body_acceleration, wheel_position=sample.wheel_position,
+        wheel_velocity=sample.wheel_velocity, wheel_acceleration=sample.wheel_acceleration,
+        deflection=sample.deflection,
+        deflection_rate=sample.body_velocity - sample.wheel_velocity,
+        applied_force=sample.applied_force)
+
+
+def plant_context(params: PlantParams) -> PlantContext:
+    """What controllers are told of the plant (mass bounds, force limit, step)."""
+    return PlantContext(params.sprung_mass, params.sprung_mass_min, params.sprung_mass_max,
+                        params.actuator_force_limit, params.step)
+
+
+@dataclass(frozen=True)
+class Switch:
+    """Replace the running controller at the first sample with ``t >= time`` (s)."""
+
+    time: float
+    controller: str
+    gains: Mapping[str, Any] | None = None
+
+
+@dataclass
+class SimResult:
+    """A closed-loop run sampled at every step (arrays of length ``steps + 1``).
+
+    The plant signals of :data:`SIGNALS` are in SI units at ``t``; ``command`` is the force
+    the controller asked for at ``t`` and ``applied_force`` what the actuator applied over
+    ``[t, t + step)`` after saturation (N).
+    """
+
+    scenario: Scenario
+    controller: str
+    t: np.ndarray
+    signals: dict[str, np.ndarray]
+    command: np.ndarray
+    applied_force: np.ndarray
+    saturated_steps: int = 0
+    rejected_steps: int = 0
+    controller_faults: int = 0
+    diagnostics: list[dict[str, float]] = field(default_factory=list)
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        signals = self.__dict__.get('signals', {})
+        if name in signals:
+            return signals[name]
+        raise AttributeError(name)
+
+    def window(self) -> np.ndarray:
+        """Boolean mask of the samples inside the scenario's scoring window."""
+        eps = 1e-9
+        return ((self.t >= self.scenario.score_start - eps)
+                & (self.t <= self.scenario.score_end + eps))
+
+
+def run(scenario: Scenario | str, controller: str = 'passive',
+        gains: Mapping[str, Any] | None = None, plant: PlantParams | None = None,
+        mass: MassSchedule | str | None = None, switches: Sequence[Switch] = (),
+        record_diagnostics: bool = False,
+        progress: Callable[[float], None] | None = None) -> SimResult:
+    """Run ``scenario`` in closed loop with ``controller`` and return the sampled trajectory.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        A scenario or its name.
+    controller : str
+        A registered controller name.
+    gains : mapping, optional
+        Gains for the controller; default those of ``controllers.yaml``.
+    plant : PlantParams, optional
+        Plant parameters; default ``plant.yaml``.
+    mass : MassSchedule or str, optional
+        Sprung-mass schedule or its name in ``plant.yaml``; default the scenario's, else the
+        nominal mass.
+    switches : sequence of Switch
+        Controller changes during the run (bumpless, as on the ROS graph).
+    record_diagnostics : bool
+        Keep the controller's diagnostics at every sample.
+    progress : callable, optional
+        Called with the fraction done, about every 10 % of the run.
+    """
+    if isinstance(scenario, str):
+        scenario = load_scenario(scenario)
+    plant = plant or load_plant()
+    if mass is None:
+        mass = scenario.mass
+    if mass is None or isinstance(mass, str):
+        mass = plant.mass_schedule(mass)
+    car = QuarterCar(plant, mass)
+    context = plant_context(plant)
+    law: Controller = create_controller(
+        controller, load_gains(controller) if gains is None else gains, context)
+    pending = sorted(switches, key=lambda s: s.time)
+
+    step = plant.step
+    steps = int(round(scenario.duration / step))
+    t = np.arange(steps + 1) * step
+    columns = {name: np.empty(steps + 1) for name in SIGNALS}
+    command = np.empty(steps + 1)
+    applied = np.empty(steps + 1)
+    saturated = rejected = 0
+    diagnostics: list[dict[str, float]] = []
+    road = scenario.road
+
+    state = REST
+    held_force = 0.0
+    heights, velocities = car.road_samples(road, 0.0)
+    report_every = max(steps // 10, 1)
+    for k in range(steps + 1):
+        t_k = k * step
+        sample = car.sample(t_k, state, held_force, heights[0], velocities[0])
+        for name in SIGNALS:
+            columns[name][k] = getattr(sample, name)
+        while pending and t_k >= pending[0].time - 1e-12:
+            change = pending.pop(0)
+            law.deactivate()
+            law = create_controller(
+                change.controller,
+                load_gains(change.controller) if change.gains is None else change.gains,
+                context, previous_force=held_force)
+        force = law.update(t_k, step, measurement_from_sample(sample))
+        if record_diagnostics:
+            diagnostics.append(law.diagnostics())
+        actuator = actuate(force, plant.actuator_force_limit)
+        command[k] = actuator.commanded
+        applied[k] = actuator.applied
+        saturated += actuator.saturated
+        rejected += actuator.rejected
+        if k == steps:
+            break
+        state = car.step(state, t_k, actuator.applied, heights, velocities)
+        held_force = actuator.applied
+        heights, velocities = car.road_samples(road, (k + 1) * step)
+        if progress is not None and k % report_every == 0:
+            progress(k / steps)
+    return SimResult(scenario, controller, t, columns, command, applied, saturated, rejected,
+                     law.faults, diagnostics)
