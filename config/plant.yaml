@@ -22,7 +22,7 @@ actuator_force_limit: 2000.0  # |F| saturation, N (assumed)
 travel_limit: 0.05            # allowed suspension travel, m (assumed)
 gravity: 9.81                 # m/s^2
 step: 0.001                   # fixed integration step, s (1 kHz)
-substeps: 4                   # RK4 sub-steps per step (see README: accuracy)
+substeps: 1                   # RK4 sub-steps per step (1: error < 4e-7 m on the bump, see README)
 
 # Sprung-mass schedules selectable with --mass (values validated against the bounds above).
 mass_schedules:

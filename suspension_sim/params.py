@@ -84,7 +84,7 @@ class PlantParams:
     travel_limit: float = 0.05
     gravity: float = 9.81
     step: float = 0.001
-    substeps: int = 4
+    substeps: int = 1
     mass_schedules: dict = field(default_factory=dict, compare=False, hash=False)
 
     @property

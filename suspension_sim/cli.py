@@ -1,0 +1,116 @@
+"""``suspension``: the project's command line, one console script with subcommands.
+
+``suspension simulate --scenario bump --controller tdannc [--mass heavy] [--json]`` runs a
+scenario in-process (no ROS) and prints its scores. A user error (unknown name, bad value)
+prints one line and exits with status 2; it never shows a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any, Sequence
+
+import yaml
+
+from suspension_control.base import GainError
+from suspension_sim.config import ConfigError
+
+EXIT_USAGE = 2
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """``name=value`` with a YAML value (``xi=600``, ``gamma=[10,0,0,10]``)."""
+    name, sep, value = text.partition('=')
+    if not sep or not name:
+        raise ConfigError(f'--set {text!r}: expected NAME=VALUE')
+    try:
+        return name.strip(), yaml.safe_load(value)
+    except yaml.YAMLError:
+        raise ConfigError(f'--set {text!r}: value is not valid YAML') from None
+
+
+def format_table(title: str, scores: dict[str, float]) -> str:
+    from suspension_sim.scores import SCORES
+
+    lines = [title, '-' * len(title)]
+    for name, value in scores.items():
+        unit, description = SCORES.get(name, ('', ''))
+        lines.append(f'{name:<10} {value:>12.5g} {unit:<6} {description}')
+    return '\n'.join(lines)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from suspension_control.registry import load_gains
+    from suspension_sim.params import load_plant
+    from suspension_sim.scenario import load_scenario
+    from suspension_sim.scores import score_result
+    from suspension_sim.simulate import run
+
+    scenario = load_scenario(args.scenario)
+    plant = load_plant()
+    mass_name = args.mass or scenario.mass
+    mass = plant.mass_schedule(mass_name)
+    gains = load_gains(args.controller)
+    gains.update(parse_assignment(item) for item in args.set)
+    result = run(scenario, args.controller, gains, plant=plant, mass=mass)
+    scores = score_result(result)
+    report = {
+        'scenario': scenario.name,
+        'controller': args.controller,
+        'mass': mass.describe(),
+        'score_window': [scenario.score_start, scenario.score_end],
+        'steps': int(result.t.size - 1),
+        'saturated_steps': result.saturated_steps,
+        'scores': scores,
+    }
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        title = (f'{scenario.name} / {args.controller} (mass {mass.describe()}, scored over '
+                 f'{scenario.score_start:g}..{scenario.score_end:g} s)')
+        print(format_table(title, scores))
+        if result.saturated_steps:
+            print(f'actuator saturated on {result.saturated_steps} of '
+                  f'{result.t.size - 1} steps')
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from suspension_control.registry import controller_names
+
+    parser = argparse.ArgumentParser(
+        prog='suspension', description='Active suspension: TDANNC reference implementation.')
+    commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+
+    simulate = commands.add_parser(
+        'simulate', help='run a scenario in-process (no ROS) and print its scores')
+    simulate.add_argument('--scenario', default='bump',
+                          help='scenario name in config/scenarios or a YAML path '
+                               '(default: bump)')
+    simulate.add_argument('--controller', default='passive',
+                          help=f'one of {", ".join(controller_names())} (default: passive)')
+    simulate.add_argument('--mass', default=None,
+                          help='sprung-mass schedule from plant.yaml: nominal, heavy, ramp')
+    simulate.add_argument('--set', action='append', default=[], metavar='GAIN=VALUE',
+                          help='override one controller gain (repeatable)')
+    simulate.add_argument('--json', action='store_true', help='print the scores as JSON')
+    simulate.set_defaults(handler=cmd_simulate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.handler(args)
+    except (ConfigError, GainError) as exc:
+        print(f'suspension {args.command}: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())
