@@ -25,7 +25,7 @@ def plant_only(car, road, steps, step):
     out = np.empty((steps + 1, 4))
     out[0] = state
     for k in range(steps):
-        heights, velocities = car.road_samples(road, k * step)
+        heights, velocities = car.road_samples(road, k)
         state = car.step(state, k * step, 0.0, heights, velocities)
         out[k + 1] = state
     return out

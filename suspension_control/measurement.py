@@ -26,6 +26,17 @@ class Measurement:
     deflection_rate: float = 0.0
     applied_force: float = 0.0
 
+    @classmethod
+    def from_sample(cls, sample) -> 'Measurement':
+        """The controller's view of a plant sample (any object with the plant's fields)."""
+        return cls(
+            body_position=sample.body_position, body_velocity=sample.body_velocity,
+            body_acceleration=sample.body_acceleration, wheel_position=sample.wheel_position,
+            wheel_velocity=sample.wheel_velocity, wheel_acceleration=sample.wheel_acceleration,
+            deflection=sample.deflection,
+            deflection_rate=sample.body_velocity - sample.wheel_velocity,
+            applied_force=sample.applied_force)
+
     def is_finite(self) -> bool:
         """True when every field is a finite number."""
         return all(math.isfinite(v) for v in astuple(self))

@@ -69,14 +69,27 @@ def tire_load(state: Sequence[float], road_height: float, road_velocity: float,
     return p.tire_stiffness * (state[2] - road_height) + p.tire_damping * (state[3] - road_velocity)
 
 
-def stage_times(t: float, step: float, substeps: int) -> list[float]:
-    """The ``2 * substeps + 1`` instants at which one RK4 step needs the road (s).
+def grid_interval(step: float, substeps: int) -> float:
+    """Spacing (s) of the road grid: half an RK4 sub-step."""
+    return step / (2 * substeps)
+
+
+def step_grid(k: int, substeps: int) -> range:
+    """Road-grid indices step ``k`` needs: its ``2 * substeps + 1`` RK4 stage instants.
 
     Sub-step ``j`` of length ``h = step / substeps`` evaluates the road at its start, middle
-    and end; consecutive sub-steps share an end point.
+    and end; consecutive sub-steps, and consecutive steps, share an end point. Grid index
+    ``i`` is the instant ``i * grid_interval(step, substeps)``: every runner evaluates the
+    road at exactly the same floating-point times.
     """
-    h = step / substeps
-    return [t + 0.5 * h * i for i in range(2 * substeps + 1)]
+    first = 2 * substeps * k
+    return range(first, first + 2 * substeps + 1)
+
+
+def stage_times(k: int, step: float, substeps: int) -> list[float]:
+    """The instants (s) at which step ``k`` needs the road, on the road grid."""
+    interval = grid_interval(step, substeps)
+    return [i * interval for i in step_grid(k, substeps)]
 
 
 def rk4_step(state: Sequence[float], t: float, step: float, substeps: int, force: float,
@@ -84,8 +97,8 @@ def rk4_step(state: Sequence[float], t: float, step: float, substeps: int, force
              mass: MassSchedule, p: PlantParams) -> State:
     """Advance the state by one fixed step with ``substeps`` classical RK4 sub-steps.
 
-    ``road_heights`` and ``road_velocities`` are the road at :func:`stage_times`; the force is
-    held constant over the step (zero-order hold).
+    ``road_heights`` and ``road_velocities`` are the road at the step's :func:`stage_times`;
+    the force is held constant over the step (zero-order hold).
     """
     h = step / substeps
     x_c, v_c, x_w, v_w = state
@@ -189,8 +202,8 @@ class QuarterCar:
         self.step_size = params.step
         self.substeps = params.substeps
 
-    def stage_times(self, t: float) -> list[float]:
-        return stage_times(t, self.step_size, self.substeps)
+    def stage_times(self, k: int) -> list[float]:
+        return stage_times(k, self.step_size, self.substeps)
 
     def sample(self, t: float, state: Sequence[float], applied_force: float,
                road_height: float, road_velocity: float) -> PlantSample:
@@ -210,7 +223,10 @@ class QuarterCar:
                         road_velocities, self.mass, self.params)
 
     def road_samples(self, road: Callable[[float], tuple[float, float]],
-                     t: float) -> tuple[list[float], list[float]]:
-        """Evaluate a road function at this step's stage times."""
-        samples = [road(s) for s in self.stage_times(t)]
-        return [s[0] for s in samples], [s[1] for s in samples]
+                     k: int) -> tuple[list[float], list[float]]:
+        """Evaluate a road function at step ``k``'s stage times."""
+        from suspension_sim.roads import road_on_grid
+
+        grid = step_grid(k, self.substeps)
+        return road_on_grid(road, grid[0], len(grid), grid_interval(self.step_size,
+                                                                    self.substeps))

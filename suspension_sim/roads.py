@@ -188,6 +188,17 @@ class IsoRandomRoad(Road):
         return x0 + slope * (t - segment * self.sample_interval), slope
 
 
+def road_on_grid(road: Road, first_index: int, count: int,
+                 interval: float) -> tuple[list[float], list[float]]:
+    """Road at grid instants ``i * interval`` for ``i = first_index .. first_index+count-1``.
+
+    The plant's runners and the road node all evaluate the road through this function, at
+    the same floating-point instants (see :func:`suspension_sim.plant.step_grid`).
+    """
+    samples = [road(i * interval) for i in range(first_index, first_index + count)]
+    return [s[0] for s in samples], [s[1] for s in samples]
+
+
 ROAD_KINDS = ('zero', 'bump', 'sine', 'iso8608')
 
 

@@ -17,23 +17,14 @@ from suspension_control.base import Controller, PlantContext
 from suspension_control.measurement import Measurement
 from suspension_control.registry import create_controller, load_gains
 from suspension_sim.params import MassSchedule, PlantParams, load_plant
-from suspension_sim.plant import REST, PlantSample, QuarterCar, actuate
+from suspension_sim.plant import actuate, grid_interval, step_grid
+from suspension_sim.roads import road_on_grid
 from suspension_sim.scenario import Scenario, load_scenario
+from suspension_sim.stepper import PlantStepper
 
 SIGNALS = ('body_position', 'body_velocity', 'body_acceleration', 'wheel_position',
            'wheel_velocity', 'wheel_acceleration', 'deflection', 'tire_load', 'road_height',
            'road_velocity', 'sprung_mass')
-
-
-def measurement_from_sample(sample: PlantSample) -> Measurement:
-    """The controller's view of a plant sample."""
-    return Measurement(
-        body_position=sample.body_position, body_velocity=sample.body_velocity,
-        body_acceleration=sample.body_acceleration, wheel_position=sample.wheel_position,
-        wheel_velocity=sample.wheel_velocity, wheel_acceleration=sample.wheel_acceleration,
-        deflection=sample.deflection,
-        deflection_rate=sample.body_velocity - sample.wheel_velocity,
-        applied_force=sample.applied_force)
 
 
 def plant_context(params: PlantParams) -> PlantContext:
@@ -118,52 +109,53 @@ def run(scenario: Scenario | str, controller: str = 'passive',
         mass = scenario.mass
     if mass is None or isinstance(mass, str):
         mass = plant.mass_schedule(mass)
-    car = QuarterCar(plant, mass)
+    stepper = PlantStepper(plant, mass, scenario.duration)
     context = plant_context(plant)
     law: Controller = create_controller(
         controller, load_gains(controller) if gains is None else gains, context)
     pending = sorted(switches, key=lambda s: s.time)
 
     step = plant.step
-    steps = int(round(scenario.duration / step))
+    steps = stepper.steps
     t = np.arange(steps + 1) * step
     columns = {name: np.empty(steps + 1) for name in SIGNALS}
     command = np.empty(steps + 1)
     applied = np.empty(steps + 1)
-    saturated = rejected = 0
+    saturated = rejected = faults = 0
     diagnostics: list[dict[str, float]] = []
-    road = scenario.road
+    interval = grid_interval(step, plant.substeps)
 
-    state = REST
-    held_force = 0.0
-    heights, velocities = car.road_samples(road, 0.0)
+    def feed_road(k: int) -> None:
+        grid = step_grid(k, plant.substeps)
+        stepper.add_road(grid[0], *road_on_grid(scenario.road, grid[0], len(grid), interval))
+
+    feed_road(0)
     report_every = max(steps // 10, 1)
     for k in range(steps + 1):
-        t_k = k * step
-        sample = car.sample(t_k, state, held_force, heights[0], velocities[0])
+        sample = stepper.sample()
         for name in SIGNALS:
             columns[name][k] = getattr(sample, name)
-        while pending and t_k >= pending[0].time - 1e-12:
+        while pending and sample.t >= pending[0].time - 1e-12:
             change = pending.pop(0)
             law.deactivate()
+            faults += law.faults
             law = create_controller(
                 change.controller,
                 load_gains(change.controller) if change.gains is None else change.gains,
-                context, previous_force=held_force)
-        force = law.update(t_k, step, measurement_from_sample(sample))
+                context, previous_force=stepper.held_force)
+        force = law.update(sample.t, step, Measurement.from_sample(sample))
         if record_diagnostics:
             diagnostics.append(law.diagnostics())
-        actuator = actuate(force, plant.actuator_force_limit)
+        if k == steps:
+            actuator = actuate(force, plant.actuator_force_limit)
+        else:
+            actuator = stepper.advance(force)
+            feed_road(k + 1)
         command[k] = actuator.commanded
         applied[k] = actuator.applied
         saturated += actuator.saturated
         rejected += actuator.rejected
-        if k == steps:
-            break
-        state = car.step(state, t_k, actuator.applied, heights, velocities)
-        held_force = actuator.applied
-        heights, velocities = car.road_samples(road, (k + 1) * step)
         if progress is not None and k % report_every == 0:
             progress(k / steps)
     return SimResult(scenario, controller, t, columns, command, applied, saturated, rejected,
-                     law.faults, diagnostics)
+                     faults + law.faults, diagnostics)

@@ -41,7 +41,7 @@ def integrate_plant(p, road, duration, mass=None):
     state = REST
     states[0] = state
     for k in range(steps):
-        heights, velocities = car.road_samples(road, k * p.step)
+        heights, velocities = car.road_samples(road, k)
         state = car.step(state, k * p.step, 0.0, heights, velocities)
         states[k + 1] = state
     return np.arange(steps + 1) * p.step, states
@@ -148,4 +148,5 @@ def test_step_result_reports_every_quantity(plant):
 
 
 def test_substeps_cover_the_step():
-    assert stage_times(1.0, 0.001, 2) == pytest.approx([1.0, 1.00025, 1.0005, 1.00075, 1.001])
+    assert stage_times(1000, 0.001, 2) == pytest.approx([1.0, 1.00025, 1.0005, 1.00075, 1.001])
+    assert stage_times(3, 0.001, 1)[-1] == stage_times(4, 0.001, 1)[0]

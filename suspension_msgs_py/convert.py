@@ -1,0 +1,155 @@
+"""Conversions between the core's records and standard ROS messages.
+
+Every message carries a header stamped with sim time (integer nanoseconds, so a stamp maps
+back to its step index exactly). Layouts:
+
+- ``/suspension/state`` (sensor_msgs/JointState) is a stamped, labelled vector: ``name``
+  lists the channels of :data:`STATE_CHANNELS` and ``position`` holds their values in SI
+  units (``velocity`` and ``effort`` are empty).
+- ``/road`` (sensor_msgs/JointState) carries a chunk of road samples on the plant's stage
+  grid: ``position`` = heights (m), ``velocity`` = vertical velocities (m/s) at
+  ``header.stamp + i * grid_interval``; ``name`` = ``['road']`` and ``effort`` =
+  ``[grid_interval_ns, first_grid_index]`` so a chunk describes itself.
+- ``/suspension/force`` and ``/suspension/applied_force`` (geometry_msgs/WrenchStamped):
+  the vertical force in ``wrench.force.z`` (N); the stamp is the sample the command answers
+  (force) or the start of the step it acted over (applied force).
+- ``/suspension/body_imu`` (sensor_msgs/Imu): body vertical acceleration in
+  ``linear_acceleration.z`` (m/s^2, gravity removed); orientation not provided.
+- ``/suspension/events`` (diagnostic_msgs/DiagnosticArray): one status per event, ``name``
+  = the reporting node, ``message`` = the event kind, ``values`` = details.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from suspension_control.measurement import Measurement
+from suspension_sim.plant import PlantSample
+
+NS_PER_S = 1_000_000_000
+FRAME = 'suspension'
+
+STATE_CHANNELS = ('body_position', 'body_velocity', 'body_acceleration', 'wheel_position',
+                  'wheel_velocity', 'wheel_acceleration', 'deflection', 'tire_load',
+                  'road_height', 'road_velocity', 'applied_force', 'sprung_mass')
+
+LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
+          'error': DiagnosticStatus.ERROR}
+
+
+# -- sim time ----------------------------------------------------------------------------
+def seconds_to_ns(seconds: float) -> int:
+    return int(round(seconds * NS_PER_S))
+
+
+def stamp(ns: int) -> Time:
+    """A ``builtin_interfaces/Time`` for ``ns`` nanoseconds of sim time."""
+    return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+
+
+def stamp_ns(time_msg: Time) -> int:
+    return time_msg.sec * NS_PER_S + time_msg.nanosec
+
+
+def clock_msg(ns: int) -> Clock:
+    return Clock(clock=stamp(ns))
+
+
+# -- plant state -------------------------------------------------------------------------
+def state_msg(sample: PlantSample, ns: int) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = FRAME
+    msg.name = list(STATE_CHANNELS)
+    msg.position = [float(getattr(sample, name)) for name in STATE_CHANNELS]
+    return msg
+
+
+def sample_from_state(msg: JointState) -> PlantSample:
+    """The :class:`PlantSample` a state message carries; refuses a foreign layout."""
+    if tuple(msg.name) != STATE_CHANNELS or len(msg.position) != len(STATE_CHANNELS):
+        raise ValueError(f'state message has channels {list(msg.name)!r}, expected '
+                         f'{list(STATE_CHANNELS)!r}')
+    return PlantSample(stamp_ns(msg.header.stamp) / NS_PER_S, *map(float, msg.position))
+
+
+def measurement_from_state(msg: JointState) -> Measurement:
+    return Measurement.from_sample(sample_from_state(msg))
+
+
+def imu_msg(sample: PlantSample, ns: int) -> Imu:
+    msg = Imu()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = 'body'
+    msg.orientation_covariance[0] = -1.0     # REP 145: no orientation estimate
+    msg.linear_acceleration.z = float(sample.body_acceleration)
+    return msg
+
+
+# -- forces ------------------------------------------------------------------------------
+def force_msg(force: float, ns: int) -> WrenchStamped:
+    msg = WrenchStamped()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id = FRAME
+    msg.wrench.force.z = float(force)
+    return msg
+
+
+def force_from_msg(msg: WrenchStamped) -> tuple[int, float]:
+    """``(stamp_ns, force)`` of a force message."""
+    return stamp_ns(msg.header.stamp), float(msg.wrench.force.z)
+
+
+# -- road --------------------------------------------------------------------------------
+def road_msg(first_index: int, grid_interval_ns: int, heights: Sequence[float],
+             velocities: Sequence[float]) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp(first_index * grid_interval_ns)
+    msg.header.frame_id = 'road'
+    msg.name = ['road']
+    msg.position = [float(h) for h in heights]
+    msg.velocity = [float(v) for v in velocities]
+    msg.effort = [float(grid_interval_ns), float(first_index)]
+    return msg
+
+
+def road_from_msg(msg: JointState, grid_interval_ns: int) -> tuple[int, list, list]:
+    """``(first_grid_index, heights, velocities)``; refuses a chunk off the plant's grid."""
+    if list(msg.name) != ['road'] or len(msg.effort) != 2:
+        raise ValueError('road message without the road chunk layout')
+    if int(msg.effort[0]) != grid_interval_ns:
+        raise ValueError(f'road grid interval {int(msg.effort[0])} ns differs from the '
+                         f"plant's {grid_interval_ns} ns (check step and substeps)")
+    if len(msg.position) != len(msg.velocity):
+        raise ValueError('road message with unequal height and velocity counts')
+    first = int(msg.effort[1])
+    if stamp_ns(msg.header.stamp) != first * grid_interval_ns:
+        raise ValueError('road message stamp is not on its grid index')
+    return first, list(msg.position), list(msg.velocity)
+
+
+# -- events ------------------------------------------------------------------------------
+def event_msg(ns: int, node: str, kind: str, level: str = 'warn',
+              details: Mapping[str, object] | None = None) -> DiagnosticArray:
+    msg = DiagnosticArray()
+    msg.header.stamp = stamp(ns)
+    status = DiagnosticStatus(level=LEVELS[level], name=node, message=kind,
+                              hardware_id='active_suspension')
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in (details or {}).items()]
+    msg.status = [status]
+    return msg
+
+
+def event_from_msg(msg: DiagnosticArray) -> list[dict]:
+    """Events as dicts ``{'t', 'node', 'kind', 'level', **details}``."""
+    t = stamp_ns(msg.header.stamp) / NS_PER_S
+    names = {v: k for k, v in LEVELS.items()}
+    return [{'t': t, 'node': s.name, 'kind': s.message,
+             'level': names.get(s.level, str(s.level)),
+             **{kv.key: kv.value for kv in s.values}} for s in msg.status]

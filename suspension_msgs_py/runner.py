@@ -1,0 +1,68 @@
+"""Spinning a node: the ``main()`` every executable shares.
+
+The EventsExecutor is several times faster than the single-threaded one for a lockstep
+loop, but it hangs when spun without a timeout; it is always spun with
+``spin_once(timeout_sec=...)`` in a loop here. SIGINT and SIGTERM end the loop and the
+process exits with status 0; a bad parameter at start exits with status 2 and one line.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+
+EXIT_OK = 0
+EXIT_USAGE = 2
+SPIN_TIMEOUT = 0.1  # s
+
+
+class StartupError(ValueError):
+    """A node refused its parameters at start; the message is one line."""
+
+
+def spin_until(executor, done: Callable[[], bool], deadline: float | None = None) -> bool:
+    """Spin ``executor`` until ``done()`` (True) or the wall-clock ``deadline`` (False)."""
+    while not done():
+        if deadline is not None and time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+    return True
+
+
+def make_executor(context=None):
+    return EventsExecutor(context=context)
+
+
+def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
+             linger: float = 0.5) -> int:
+    """Create the node, spin it until it says it is done or a signal arrives, clean up.
+
+    ``linger`` seconds of extra spinning after the node is done let reliable messages
+    reach their subscribers before the process exits.
+    """
+    rclpy.init(args=args)
+    node = None
+    status = EXIT_OK
+    try:
+        try:
+            node = factory()
+        except StartupError as exc:
+            print(f'{factory.__name__}: error: {exc}', file=sys.stderr)
+            return EXIT_USAGE
+        executor = make_executor()
+        executor.add_node(node)
+        spin_until(executor, lambda: getattr(node, 'done', False))
+        spin_until(executor, lambda: False, time.monotonic() + linger)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

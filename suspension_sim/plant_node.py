@@ -1,0 +1,300 @@
+"""Plant node: the quarter car at a fixed 1 kHz step, publishing sim time and its state.
+
+Lockstep (default): step k is integrated once the command answering sample k and the road
+samples of step k have arrived, as fast as the loop allows; the trajectory equals
+``suspension simulate``'s. Real-time: a wall-clock timer at the step period, the latest
+command held, late and missed steps counted. In both, a watchdog applies the passive force
+when no valid command arrives in time, reports it on the events topic, and carries on.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from rosgraph_msgs.msg import Clock
+
+from suspension_msgs_py import convert, topics
+from suspension_msgs_py.runner import StartupError, run_node
+from suspension_sim.config import ConfigError, config_dir
+from suspension_sim.params import load_plant
+from suspension_sim.plant import PASSIVE_FORCE
+from suspension_sim.scenario import load_scenario
+from suspension_sim.stepper import PlantStepper
+
+MODES = ('lockstep', 'realtime')
+WATCHDOG_PERIOD = 0.005     # s wall: how often the lockstep watchdog looks
+FAILSAFE_BATCH = 50         # passive steps per watchdog tick while no controller answers
+RESEND_PERIOD = 0.25        # s wall: re-offer sample 0 until the first command arrives
+RECOVERY_WINDOW = 200       # steps: a command this recent shows the controller is back
+
+
+def _param(description: str, read_only: bool = True) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=read_only)
+
+
+class PlantNode(Node):
+    """Quarter-car plant; publishes /clock, state, body IMU, applied force and events."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('plant', **kwargs)
+        self.done = False
+        declare = self.declare_parameter
+        declare('scenario', 'bump', _param('scenario name or YAML path'))
+        declare('mass', '', _param("mass schedule of plant.yaml ('' = scenario's or nominal)"))
+        declare('mode', 'lockstep', _param('lockstep (deterministic) or realtime'))
+        declare('duration', 0.0, _param("sim time to run, s (0 = the scenario's duration)"))
+        declare('config_dir', '', _param("configuration directory ('' = default lookup)"))
+        declare('command_timeout', 0.5,
+                _param('s of wall time without a valid command before the plant goes '
+                       'passive (> 0)', read_only=False))
+        declare('startup_timeout', 30.0,
+                _param('s of wall time to wait for controller and road before starting '
+                       'passive (> 0)'))
+        declare('wait_for_subscribers', 1,
+                _param('state subscribers (controller, recorder, ...) needed before step 0'))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        get = self.get_parameter
+        self.mode = get('mode').value
+        if self.mode not in MODES:
+            raise StartupError(f"mode: must be one of {', '.join(MODES)} (got {self.mode!r})")
+        for name in ('command_timeout', 'startup_timeout'):
+            if not get(name).value > 0.0:
+                raise StartupError(f'{name}: must be positive (got {get(name).value!r})')
+        self.command_timeout = float(get('command_timeout').value)
+        self.startup_timeout = float(get('startup_timeout').value)
+        self.wait_for_subscribers = int(get('wait_for_subscribers').value)
+        try:
+            directory = config_dir(get('config_dir').value or None)
+            self.params = load_plant(directory / 'plant.yaml')
+            self.scenario = load_scenario(get('scenario').value, directory)
+            mass = self.params.mass_schedule(get('mass').value or self.scenario.mass)
+            duration = float(get('duration').value) or self.scenario.duration
+            if not 0.0 < duration <= 1e6:
+                raise ConfigError(f'duration: must be positive (got {duration!r})')
+            self.stepper = PlantStepper(self.params, mass, duration)
+        except (ConfigError, ValueError) as exc:
+            raise StartupError(str(exc)) from None
+
+        self.state_pub = self.create_publisher(JointState, topics.STATE, topics.DATA_QOS)
+        self.imu_pub = self.create_publisher(Imu, topics.BODY_IMU, topics.DATA_QOS)
+        self.applied_pub = self.create_publisher(WrenchStamped, topics.APPLIED_FORCE,
+                                                 topics.DATA_QOS)
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+        self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
+                                                topics.EVENTS_QOS)
+        self.create_subscription(JointState, topics.ROAD, self._on_road, topics.ROAD_QOS)
+        self.force_sub = self.create_subscription(WrenchStamped, topics.FORCE, self._on_force,
+                                                  topics.DATA_QOS)
+
+        self.started = False
+        self.failsafe = False
+        self.pending_command: float | None = None
+        self.latest_command = PASSIVE_FORCE       # real-time mode: held between commands
+        self.counts = {'steps': 0, 'saturated': 0, 'rejected': 0, 'timeouts': 0,
+                       'stale_commands': 0, 'passive_steps': 0, 'late': 0, 'missed': 0}
+        self.created_at = time.monotonic()
+        self.sent_at = self.created_at
+        self.last_command_at = self.created_at
+        self.first_command_seen = False
+        self.tick_lateness: list[float] = []
+        self.last_tick: float | None = None
+        period = WATCHDOG_PERIOD if self.mode == 'lockstep' else self.params.step
+        self.timer = self.create_timer(period, self._on_timer)
+        self.get_logger().info(
+            f'{self.mode} plant: scenario {self.scenario.name}, {self.stepper.steps} steps of '
+            f'{self.params.step * 1e3:g} ms, mass {mass.describe()}')
+
+    # -- parameters ------------------------------------------------------------------------
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        for parameter in parameters:
+            if parameter.name == 'command_timeout':
+                value = parameter.value
+                if not isinstance(value, (int, float)) or not math.isfinite(value) \
+                        or value <= 0.0:
+                    return SetParametersResult(
+                        successful=False,
+                        reason=f'command_timeout: must be a positive number (got {value!r})')
+                self.command_timeout = float(value)
+        return SetParametersResult(successful=True)
+
+    # -- events ----------------------------------------------------------------------------
+    def event(self, kind: str, level: str = 'warn', **details) -> None:
+        self.events_pub.publish(convert.event_msg(self.stepper.time_ns(), 'plant', kind, level,
+                                                  details))
+        log = self.get_logger().warning if level != 'ok' else self.get_logger().info
+        log(f'{kind} at t={self.stepper.t:.3f} s {details if details else ""}')
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _on_road(self, msg: JointState) -> None:
+        try:
+            first, heights, velocities = convert.road_from_msg(msg, self.stepper.grid_ns)
+        except ValueError as exc:
+            self.event('bad_road_message', 'error', reason=str(exc))
+            return
+        self.stepper.add_road(first, heights, velocities)
+        if self.started and self.mode == 'lockstep':
+            self._step_while_ready()
+
+    def _on_force(self, msg: WrenchStamped) -> None:
+        ns, force = convert.force_from_msg(msg)
+        k = self.stepper.index_of(ns)
+        now = time.monotonic()
+        if self.mode == 'realtime':
+            if k is not None and k <= self.stepper.k:
+                self.latest_command = force
+                self.last_command_at = now
+                self._recover_if_failsafe()
+            return
+        if not self.started or self.stepper.finished:
+            return
+        if self.failsafe and k is not None and k >= self.stepper.k - RECOVERY_WINDOW:
+            self._recover_if_failsafe()
+        if k == self.stepper.k and self.pending_command is None and not self.failsafe:
+            self.first_command_seen = True
+            self.last_command_at = now
+            self.pending_command = force
+            self._step_while_ready()
+        else:
+            self.counts['stale_commands'] += 1
+
+    def _recover_if_failsafe(self) -> None:
+        if self.failsafe:
+            self.failsafe = False
+            self.event('controller_recovered', 'ok')
+
+    # -- stepping --------------------------------------------------------------------------
+    def _publish_sample(self) -> None:
+        ns = self.stepper.time_ns()
+        sample = self.stepper.sample()
+        # State first: the controller starts computing while the rest is published.
+        self.state_pub.publish(convert.state_msg(sample, ns))
+        self.imu_pub.publish(convert.imu_msg(sample, ns))
+        self.clock_pub.publish(convert.clock_msg(ns))
+        self.sent_at = time.monotonic()
+
+    def _advance(self, command: float) -> None:
+        ns = self.stepper.time_ns()
+        actuator = self.stepper.advance(command)
+        self.applied_pub.publish(convert.force_msg(actuator.applied, ns))
+        self.counts['steps'] += 1
+        if actuator.saturated:
+            if not self.counts['saturated']:
+                self.event('actuator_saturated', 'warn', commanded=actuator.commanded)
+            self.counts['saturated'] += 1
+        if actuator.rejected:
+            if not self.counts['rejected'] or self.counts['rejected'] % 1000 == 0:
+                self.event('command_rejected', 'error', commanded=actuator.commanded,
+                           count=self.counts['rejected'] + 1)
+            self.counts['rejected'] += 1
+        self._publish_sample()
+        if self.stepper.finished:
+            self._finish()
+
+    def _step_while_ready(self) -> None:
+        while (self.pending_command is not None and not self.stepper.finished
+               and self.stepper.road_ready()):
+            command, self.pending_command = self.pending_command, None
+            self._advance(command)
+
+    def _start(self) -> None:
+        self.started = True
+        self.event('started', 'ok', mode=self.mode, steps=self.stepper.steps,
+                   scenario=self.scenario.name)
+        self._publish_sample()
+        self.last_command_at = time.monotonic()
+        self.period_start = time.monotonic()
+
+    def _ready_to_start(self) -> bool:
+        return (self.stepper.road_ready()
+                and self.state_pub.get_subscription_count() >= self.wait_for_subscribers
+                and self.force_sub.get_publisher_count() >= 1)
+
+    def _finish(self) -> None:
+        details = dict(self.counts)
+        if self.tick_lateness:
+            lateness = np.abs(np.array(self.tick_lateness)) * 1e3
+            details.update(jitter_p50_ms=f'{np.percentile(lateness, 50):.4f}',
+                           jitter_p99_ms=f'{np.percentile(lateness, 99):.4f}',
+                           jitter_max_ms=f'{lateness.max():.4f}')
+        self.summary = details
+        self.event('finished', 'ok', **details)
+        self.timer.cancel()
+        self.done = True
+
+    def _on_timer(self) -> None:
+        now = time.monotonic()
+        if self.done:
+            return
+        if not self.started:
+            if self._ready_to_start():
+                self._start()
+            elif now - self.created_at > self.startup_timeout and self.stepper.road_ready():
+                self.event('startup_timeout', 'error',
+                           subscribers=self.state_pub.get_subscription_count(),
+                           controllers=self.force_sub.get_publisher_count())
+                self._start()
+                self._enter_failsafe('no controller at start')
+            return
+        if self.mode == 'realtime':
+            self._realtime_tick(now)
+            return
+        if self.failsafe:
+            for _ in range(FAILSAFE_BATCH):
+                if self.stepper.finished or not self.stepper.road_ready():
+                    break
+                self.counts['passive_steps'] += 1
+                self._advance(PASSIVE_FORCE)
+            return
+        if self.pending_command is None and now - self.sent_at > self.command_timeout:
+            if not self.first_command_seen and now - self.created_at < self.startup_timeout:
+                # Discovery may lag behind the match count: offer sample 0 again.
+                if now - self.sent_at > RESEND_PERIOD:
+                    self._publish_sample()
+                return
+            self._enter_failsafe(f'no command for {self.command_timeout:g} s')
+        elif not self.first_command_seen and now - self.sent_at > RESEND_PERIOD:
+            self._publish_sample()
+
+    def _enter_failsafe(self, reason: str) -> None:
+        self.failsafe = True
+        self.counts['timeouts'] += 1
+        self.event('controller_timeout', 'error', reason=reason, action='passive force')
+
+    def _realtime_tick(self, now: float) -> None:
+        # Sim time follows the wall clock: do the step due now, and any the timer missed.
+        if self.last_tick is not None:
+            self.tick_lateness.append(now - self.last_tick - self.params.step)
+        self.last_tick = now
+        due = int((now - self.period_start) / self.params.step)
+        behind = due - self.counts['steps']
+        if behind <= 0:
+            return
+        if behind > 1:
+            self.counts['missed'] += behind - 1
+            self.counts['late'] += 1
+        if now - self.last_command_at > self.command_timeout and not self.failsafe:
+            self._enter_failsafe(f'no command for {self.command_timeout:g} s')
+        for _ in range(behind):
+            if self.stepper.finished or not self.stepper.road_ready():
+                break
+            command = PASSIVE_FORCE if self.failsafe else self.latest_command
+            if self.failsafe:
+                self.counts['passive_steps'] += 1
+            self._advance(command)
+
+
+def main(args=None) -> int:
+    return run_node(PlantNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,102 @@
+"""Road node: publishes the scenario's road, ahead of the plant, in chunks on its grid.
+
+The plant needs the road at every RK4 stage instant of a step (its road grid). This node
+keeps ``lead_chunks`` chunks of ``chunk_steps`` steps published ahead of the plant's
+/clock, in lockstep and in real time alike (a timer tops up; /clock says where the plant
+is). Chunks are evaluated with the same function as ``suspension simulate``.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from suspension_msgs_py import convert, topics
+from suspension_msgs_py.runner import StartupError, run_node
+from suspension_sim.config import ConfigError, config_dir
+from suspension_sim.params import load_plant
+from suspension_sim.plant import grid_interval, step_grid
+from suspension_sim.roads import road_on_grid
+from suspension_sim.scenario import load_scenario
+
+TOP_UP_PERIOD = 0.02  # s wall
+
+
+class RoadNode(Node):
+    """Publishes /road chunks ahead of the plant; ends when the plant reports 'finished'."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('road', **kwargs)
+        self.done = False
+        ro = dict(read_only=True)
+        self.declare_parameter('scenario', 'bump', ParameterDescriptor(
+            description='scenario name or YAML path', **ro))
+        self.declare_parameter('config_dir', '', ParameterDescriptor(
+            description="configuration directory ('' = default lookup)", **ro))
+        self.declare_parameter('duration', 0.0, ParameterDescriptor(
+            description="sim time to cover, s (0 = the scenario's duration)", **ro))
+        self.declare_parameter('chunk_steps', 250, ParameterDescriptor(
+            description='plant steps per road message (>= 1)', **ro))
+        self.declare_parameter('lead_chunks', 4, ParameterDescriptor(
+            description='chunks kept published ahead of the plant (1..16)', **ro))
+        get = self.get_parameter
+        self.chunk_steps = int(get('chunk_steps').value)
+        self.lead_chunks = int(get('lead_chunks').value)
+        if self.chunk_steps < 1:
+            raise StartupError(f'chunk_steps: must be at least 1 (got {self.chunk_steps})')
+        if not 1 <= self.lead_chunks <= topics.ROAD_QOS.depth:
+            raise StartupError(f'lead_chunks: must be in 1..{topics.ROAD_QOS.depth} '
+                               f'(got {self.lead_chunks})')
+        try:
+            directory = config_dir(get('config_dir').value or None)
+            plant = load_plant(directory / 'plant.yaml')
+            self.scenario = load_scenario(get('scenario').value, directory)
+        except ConfigError as exc:
+            raise StartupError(str(exc)) from None
+        duration = float(get('duration').value) or self.scenario.duration
+        self.substeps = plant.substeps
+        self.step_ns = convert.seconds_to_ns(plant.step)
+        self.grid_ns = self.step_ns // (2 * plant.substeps)
+        self.interval = grid_interval(plant.step, plant.substeps)
+        self.total_steps = int(round(duration / plant.step))
+        self.next_step = 0          # first step not yet published
+        self.plant_step = 0
+        self.publisher = self.create_publisher(JointState, topics.ROAD, topics.ROAD_QOS)
+        self.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
+        self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
+                                 topics.EVENTS_QOS)
+        self.create_timer(TOP_UP_PERIOD, self._top_up)
+        self._top_up()
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.plant_step = convert.stamp_ns(msg.clock) // self.step_ns
+        if self.next_step - self.plant_step < (self.lead_chunks - 1) * self.chunk_steps:
+            self._top_up()
+
+    def _on_event(self, msg: DiagnosticArray) -> None:
+        if any(e['node'] == 'plant' and e['kind'] == 'finished'
+               for e in convert.event_from_msg(msg)):
+            self.done = True
+
+    def _top_up(self) -> None:
+        horizon = min(self.plant_step + self.lead_chunks * self.chunk_steps, self.total_steps)
+        while self.next_step < horizon:
+            steps = min(self.chunk_steps, self.total_steps - self.next_step)
+            first = step_grid(self.next_step, self.substeps)[0]
+            count = 2 * self.substeps * steps + 1
+            heights, velocities = road_on_grid(self.scenario.road, first, count, self.interval)
+            self.publisher.publish(convert.road_msg(first, self.grid_ns, heights, velocities))
+            self.next_step += steps
+
+
+def main(args=None) -> int:
+    return run_node(RoadNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
