@@ -9,7 +9,7 @@ PIP := $(PY) -m pip
 PIP_INSTALL := $(PIP) install --disable-pip-version-check -q -c constraints.txt
 # The package is installed (not editable), as a user gets it: any source change reinstalls it.
 PKG_INPUTS := setup.py setup.cfg package.xml constraints.txt $(shell find suspension_sim \
-  suspension_control suspension_msgs_py config resource -type f -not -name '*.pyc' 2>/dev/null)
+  suspension_control suspension_msgs_py config resource scripts launch -type f -not -name '*.pyc' 2>/dev/null)
 RUN_STAMP := $(VENV)/.stamp-run
 TEST_STAMP := $(VENV)/.stamp-test
 OUT ?= results

@@ -16,6 +16,10 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/scenarios', glob('config/scenarios/*.yaml')),
+        (f'share/{PACKAGE}/launch', glob('launch/*.py')),
+        # The node executables, where `ros2 run` looks, for pip and colcon installs alike
+        # (pip ignores setup.cfg's install_scripts, so console scripts would miss lib/).
+        (f'lib/{PACKAGE}', sorted(glob('scripts/*'))),
     ],
     install_requires=['setuptools', 'numpy', 'PyYAML'],
     zip_safe=True,
