@@ -19,26 +19,31 @@ tdc:
   mass_estimate: 94.38      # M_bar, kg; must lie in (0, 2 m_c) over the whole mass range
 
 nnc:
-  lp: 10.1409
-  ld: 8.1413
-  mass_estimate: 94.38
+  lp: 10.1409               # paper ("TDC and NNC parameters have the same values")
+  ld: 8.1413                # paper
+  mass_estimate: 94.38      # M_bar, kg (nominal m_c, SPEC section 3)
   xi: 1200.0                # adaptation rate (paper)
   gamma_preset: project     # 'project': use gamma below; 'paper': [[0, 1000], [1000, 0]]
   gamma: [1.0, 0.0, 0.0, 1.0]    # row-major 2x2; NNC default diag(1, 1) (SPEC section 3)
   adaptation_sign: lyapunov # 'lyapunov': +xi E^T P B h; 'paper': eq. 29 as printed (-xi)
-  centres: [-2.0, -1.0, 0.0, 1.0, 2.0]   # c_j, one per node, in every input dimension
-  width: 1.0                # b
+  centres: [-2.0, -1.0, 0.0, 1.0, 2.0]   # c_j, one per node, in every input dimension (paper)
+  width: 1.0                # b (paper)
+  weight_limit: 2.0         # |W| bound by projection (beyond the paper; not reached on the
+                            # bump); bounds the weight drift on the random road. 0 = none
 
 tdannc:
-  lp: 10.1409
-  ld: 8.1413
-  mass_estimate: 94.38
-  xi: 1200.0
-  gamma_preset: project
+  lp: 10.1409               # Lambda_p, 1/s^2 (paper)
+  ld: 8.1413                # Lambda_d, 1/s (paper)
+  mass_estimate: 94.38      # M_bar, kg; must lie in (0, 2 m_c) over the whole mass range
+  xi: 1200.0                # adaptation rate (paper)
+  gamma_preset: project     # 'paper' selects the printed [[0, 1000], [1000, 0]] (P B = 0)
   gamma: [100.0, 0.0, 0.0, 100.0]  # diag(100, 100): the largest stable size (SPEC section 3)
-  adaptation_sign: lyapunov
-  centres: [-2.0, -1.0, 0.0, 1.0, 2.0]
-  width: 1.0
+  adaptation_sign: lyapunov # 'paper' selects eq. 29 as printed (-xi): the weights drift
+  centres: [-2.0, -1.0, 0.0, 1.0, 2.0]   # c_j (paper)
+  width: 1.0                # b (paper)
+  weight_limit: 2.0         # |W| bound by projection (beyond the paper; bump |W| stays below
+                            # 1.3): without it the weights drift on the random road until
+                            # the loop chatters (rms above passive). 0 = the law as printed
 
 skyhook:
   c_sky: 2000.0             # N s/m, F = -c_sky x_c' (beyond the paper; assumed)

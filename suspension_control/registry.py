@@ -7,10 +7,17 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from suspension_control.base import Controller, GainError, PlantContext
+from suspension_control.nnc import NNCController
 from suspension_control.passive import PassiveController
+from suspension_control.pid import PIDController
+from suspension_control.skyhook import SkyhookController
+from suspension_control.tdannc import TDANNCController
+from suspension_control.tdc import TDCController
 
 CONTROLLERS: dict[str, type[Controller]] = {
-    PassiveController.NAME: PassiveController,
+    cls.NAME: cls
+    for cls in (PassiveController, PIDController, TDCController, NNCController,
+                TDANNCController, SkyhookController)
 }
 
 

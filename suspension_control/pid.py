@@ -1,0 +1,120 @@
+"""PID control of the body heave, read at acceleration level like the TDC law.
+
+The paper gives ``k_p = 5.4068``, ``k_i = 3.2513``, ``k_d = 0.0056`` (PSO) but not the error
+they act on nor its units. The project reads them as an acceleration-level input
+``u = k_p e + k_i int(e) + k_d e'`` with ``F = M_bar u`` (SPEC section 3), on one of two
+errors (``y = x_c`` tracking ``y* = 0``):
+
+``velocity`` (default)
+    ``e = -x_c'``: P on ``-x_c'``, I on its integral (``-x_c`` up to the value at
+    activation), D on ``-x_c''``. Acts like a mild skyhook damper.
+``displacement``
+    ``e = -x_c``: P on ``-x_c``, I on its integral, D on ``-x_c'``. With these gains this is
+    too weak to matter on the bump.
+
+The integral is the rectangle rule with the explicit sample period ``dt``; the derivative
+is the measured rate, not a finite difference. As in ``simple-pid``, the integral term is
+clamped to ``+/- output_limit`` (anti-windup) and the output too.
+"""
+
+from __future__ import annotations
+
+import math
+
+from suspension_control.base import Controller, GainSpec
+from suspension_control.measurement import Measurement
+from suspension_control.tdc import MASS_ESTIMATE
+
+ERROR_SIGNALS = ('velocity', 'displacement')
+
+
+def _clamp(value: float, limit: float) -> float:
+    return max(-limit, min(limit, value))
+
+
+class PIDController(Controller):
+    """PID on the body heave error, ``F = M_bar (k_p e + k_i int(e) dt + k_d e')``.
+
+    Reads, with ``error_signal: velocity``: ``body_velocity`` (P and I, m/s) and
+    ``body_acceleration`` (D, m/s^2); with ``error_signal: displacement``: ``body_position``
+    (P and I, m) and ``body_velocity`` (D, m/s).
+
+    Gains
+    -----
+    kp, ki, kd : float
+        Proportional (1/s for the velocity reading, 1/s^2 for displacement), integral
+        (1/s^2, 1/s^3) and derivative (dimensionless, 1/s) gains; paper 5.4068, 3.2513,
+        0.0056.
+    error_signal : str
+        ``velocity`` (default) or ``displacement``, see the module docstring.
+    mass_estimate : float
+        M_bar (kg), scaling the acceleration-level output to a force.
+    output_limit : float
+        Limit of the output and of the integral term (N).
+
+    Notes
+    -----
+    Bumpless: on the first update after activation the integral term is set so that the
+    output equals the force acting at activation (then it integrates normally).
+    """
+
+    NAME = 'pid'
+    GAINS = (
+        GainSpec('kp', 'float', 'proportional gain (acceleration level), 1/s on the velocity '
+                 'error, 1/s^2 on the displacement error', minimum=0.0, maximum=1.0e6),
+        GainSpec('ki', 'float', 'integral gain, 1/s^2 on the velocity error, 1/s^3 on the '
+                 'displacement error', minimum=0.0, maximum=1.0e6),
+        GainSpec('kd', 'float', 'derivative gain, dimensionless on the velocity error, 1/s on '
+                 'the displacement error', minimum=0.0, maximum=1.0e6),
+        GainSpec('error_signal', 'str', 'the error the PID acts on: velocity (e = -dx_c/dt) or '
+                 'displacement (e = -x_c)', choices=ERROR_SIGNALS),
+        MASS_ESTIMATE,
+        GainSpec('output_limit', 'float', 'limit of the force output and of the integral '
+                 'term (anti-windup), N', minimum=0.0, exclusive_minimum=True),
+    )
+    FADE_ON_ACTIVATE = False
+
+    def _configure(self) -> None:
+        g = self.gains
+        self._mass = g['mass_estimate']
+        self._kp = self._mass * g['kp']  # in N per unit error
+        self._ki = self._mass * g['ki']
+        self._kd = self._mass * g['kd']
+        self._limit = g['output_limit']
+        self._velocity = g['error_signal'] == 'velocity'
+        self._reset(0.0)
+
+    def _reset(self, previous_force: float) -> None:
+        self._seed_force = _clamp(previous_force, self._limit)
+        self._first = True
+        self._integral = 0.0  # the integral term, N
+        self._p = self._d = 0.0
+        self._output = self._seed_force
+
+    def _errors(self, m: Measurement) -> tuple[float, float]:
+        """``(e, e')`` of the selected error signal."""
+        if self._velocity:
+            return -m.body_velocity, -m.body_acceleration
+        return -m.body_position, -m.body_velocity
+
+    def _compute(self, t: float, dt: float, m: Measurement) -> float:
+        error, rate = self._errors(m)
+        p = self._kp * error
+        d = self._kd * rate
+        if not (math.isfinite(p) and math.isfinite(d)):
+            return math.nan  # the base class reports the fault; the state is kept
+        if self._first:
+            integral = self._seed_force - p - d
+        else:
+            integral = self._integral + self._ki * error * dt
+        if not math.isfinite(integral):
+            return math.nan
+        integral = _clamp(integral, self._limit)
+        output = _clamp(p + integral + d, self._limit)
+        self._first = False
+        self._p, self._integral, self._d, self._output = p, integral, d, output
+        return output
+
+    def _diagnostics(self) -> dict[str, float]:
+        return {'p_term': self._p, 'i_term': self._integral, 'd_term': self._d,
+                'force': self._output}
