@@ -1,0 +1,275 @@
+"""Controller node: a thin ROS shell over the pure control laws of ``suspension_control``.
+
+Every ``/suspension/state`` sample is answered with one ``/suspension/force`` command
+stamped like the sample. The ``controller`` parameter picks the law; every gain of every
+registered law is a parameter ``<controller>.<gain>`` (defaults from ``controllers.yaml``).
+A change is checked by the law's own ``validate`` (its GainSpec table plus cross-gain
+checks against the plant's mass range) and, when accepted, applied bumplessly.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any, Mapping
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from suspension_control.base import GainError, GainSpec, SAFE_FORCE
+from suspension_control.registry import (controller_class, controller_names,
+                                         create_controller, load_gains)
+from suspension_msgs_py import convert, topics
+from suspension_msgs_py.runner import run_node, StartupError
+from suspension_sim.config import config_dir, ConfigError
+from suspension_sim.params import load_plant
+from suspension_sim.simulate import plant_context
+
+#: The ROS parameter type each GainSpec kind is declared as.
+ROS_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER,
+             'bool': Parameter.Type.BOOL, 'str': Parameter.Type.STRING,
+             'float_list': Parameter.Type.DOUBLE_ARRAY}
+FAULT_REPORT_PERIOD = convert.NS_PER_S  # ns of sim time between two fault events
+
+
+def gain_descriptor(controller: str, spec: GainSpec) -> ParameterDescriptor:
+    """The descriptor of parameter ``<controller>.<gain>``, built from the gain's spec."""
+    bounds = []
+    if spec.minimum is not None:
+        bounds.append(f'{">" if spec.exclusive_minimum else ">="} {spec.minimum:g}')
+    if spec.maximum is not None:
+        bounds.append(f'<= {spec.maximum:g}')
+    if spec.kind == 'float_list':
+        bounds = [f'each element {b}' for b in bounds]
+        if spec.length is not None:
+            bounds.append(f'exactly {spec.length} elements')
+    if spec.choices:
+        bounds.append(f'one of: {", ".join(spec.choices)}')
+    bounds.append(f'checked together with the other {controller}.* gains')
+    # GainSpec does the typing (dynamic_typing): rclpy's own type check refuses without
+    # naming the parameter. ``type`` still tells clients what is expected.
+    descriptor = ParameterDescriptor(
+        description=spec.description, type=ROS_TYPES[spec.kind].value, dynamic_typing=True,
+        additional_constraints='; '.join(bounds), read_only=False)
+    if spec.minimum is not None and spec.maximum is not None:
+        # A ROS range needs both ends; a single bound is stated in the constraints only.
+        if spec.kind == 'float':
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(spec.minimum), to_value=float(spec.maximum), step=0.0)]
+        elif spec.kind == 'int':
+            descriptor.integer_range = [IntegerRange(
+                from_value=math.ceil(spec.minimum), to_value=math.floor(spec.maximum), step=1)]
+    return descriptor
+
+
+def as_declared(spec: GainSpec | None, param: Parameter) -> Parameter:
+    """``param`` with integers turned into the floats a float gain takes, else unchanged.
+
+    ``ros2 param set`` and ``-p name:=150`` send a bare number as an integer.
+    """
+    if spec is None:
+        return param
+    if spec.kind == 'float' and param.type_ == Parameter.Type.INTEGER:
+        return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+    if spec.kind == 'float_list' and param.type_ in (Parameter.Type.INTEGER_ARRAY,
+                                                     Parameter.Type.BYTE_ARRAY) \
+            and all(isinstance(v, int) for v in param.value):
+        # An empty list arrives as a byte array.
+        return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in param.value])
+    return param
+
+
+class ControllerNode(Node):
+    """Answers each plant state with a force command; switches laws on a parameter change.
+
+    ``controller`` is the active law's name, ``law`` the running instance and ``gains`` the
+    validated gains of every registered law.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('controller', **kwargs)
+        self.destroyed = False
+        names = controller_names()
+        self.specs: dict[str, GainSpec] = {}      # parameter name -> its gain's spec
+        try:
+            self.declare_parameter('config_dir', '', ParameterDescriptor(
+                description="configuration directory ('' = default lookup)", read_only=True))
+            self.declare_parameter('controller', 'passive', ParameterDescriptor(
+                description=f'the active control law, switched bumplessly; one of: '
+                            f'{", ".join(names)}',
+                additional_constraints=f'one of: {", ".join(names)}'))
+            directory = config_dir(self.get_parameter('config_dir').value or None)
+            self.plant_context = plant_context(load_plant(directory / 'plant.yaml'))
+            self.gains = {name: self._declare_gains(name, directory / 'controllers.yaml')
+                          for name in names}
+            self.controller = self.get_parameter('controller').value
+            try:
+                controller_class(self.controller)
+            except GainError as exc:
+                raise GainError(f'controller: {exc}') from None
+            self.law = create_controller(self.controller, self.gains[self.controller],
+                                         self.plant_context)
+        except (ConfigError, GainError, ParameterException) as exc:
+            self.destroy_node()
+            raise StartupError(str(exc)) from None
+
+        self.stamp_ns = 0                 # sim time of the latest state: events are put there
+        self.applied_force = SAFE_FORCE   # what the plant applied last: a new law starts there
+        self.answered: tuple[int, float] | None = None    # (stamp, force) of the last answer
+        self.fault_ns: int | None = None
+        self.foreign_warned = False
+        self.force_pub = self.create_publisher(WrenchStamped, topics.FORCE, topics.DATA_QOS)
+        self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
+                                                topics.EVENTS_QOS)
+        self.create_subscription(JointState, topics.STATE, self._on_state, topics.DATA_QOS)
+        # Registered after the declarations: rclpy would call them once per declared gain,
+        # before the other gains they are checked with exist.
+        self.add_pre_set_parameters_callback(self._coerce)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.get_logger().info(f'controller {self.controller!r} active')
+
+    def _declare_gains(self, name: str, path) -> dict[str, Any]:
+        """Declare ``<name>.<gain>`` for each gain; return the start values, validated."""
+        cls = controller_class(name)
+        try:
+            # The file's defaults are refused when bad, even if an override would fix them.
+            defaults = cls.validate(load_gains(name, path), self.plant_context)
+        except GainError as exc:
+            raise ConfigError(f'{path}: {name}.{exc}') from None
+        values = {}
+        for spec in cls.GAINS:
+            key = f'{name}.{spec.name}'
+            self.specs[key] = spec
+            declared = self.declare_parameter(key, defaults[spec.name],
+                                              gain_descriptor(name, spec))
+            typed = as_declared(spec, declared)
+            if typed is not declared:
+                # No callbacks yet: this only stores the float and checks its range.
+                result = self.set_parameters([typed])[0]
+                if not result.successful:
+                    raise GainError(result.reason)
+            values[spec.name] = typed.value
+        try:
+            return cls.validate(values, self.plant_context)
+        except GainError as exc:
+            raise GainError(f'{name}.{exc}') from None
+
+    # -- parameters ----------------------------------------------------------------------
+    def _coerce(self, parameters: list[Parameter]) -> list[Parameter]:
+        return [as_declared(self.specs.get(p.name), p) for p in parameters]
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        # rclpy stamps a dynamically typed descriptor with the type of every value offered,
+        # refused or not: keep the declared type.
+        for key, spec in self.specs.items():
+            self.describe_parameter(key).type = ROS_TYPES[spec.kind].value
+        try:
+            self._candidate(parameters)
+        except GainError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _candidate(self, parameters: list[Parameter]) -> tuple[str, dict[str, dict]]:
+        """The controller and the validated gains of each law ``parameters`` touch.
+
+        Raises :class:`GainError` naming the parameter when the change is refused.
+        """
+        controller = self.controller
+        touched: dict[str, dict[str, Any]] = {}
+        for param in parameters:
+            if param.name == 'controller':
+                controller_class(param.value)   # an unknown name lists the valid ones
+                controller = param.value
+            elif param.name in self.specs:
+                law, gain = param.name.split('.', 1)
+                touched.setdefault(law, dict(self.gains[law]))[gain] = param.value
+        validated = {}
+        for law, gains in touched.items():
+            try:
+                validated[law] = controller_class(law).validate(gains, self.plant_context)
+            except GainError as exc:
+                raise GainError(f'{law}.{exc}') from None
+        return controller, validated
+
+    def _on_parameters_set(self, parameters: list[Parameter]) -> None:
+        controller, validated = self._candidate(parameters)   # accepted by the on-set check
+        changed = {}
+        for law, gains in validated.items():
+            changed[law] = {f'{law}.{k}': v for k, v in gains.items()
+                            if v != self.gains[law][k]}
+            self.gains[law] = gains
+        if controller != self.controller:
+            self._activate(controller, 'controller_switch',
+                           {'from': self.controller, 'to': controller})
+        elif changed.get(controller):
+            # Gains of an inactive law are only stored; the active one restarts with them.
+            self._activate(controller, 'gains_changed',
+                           {'controller': controller, **changed[controller]})
+
+    def _activate(self, controller: str, kind: str, details: Mapping[str, Any]) -> None:
+        """Replace the running law bumplessly: the new one starts from the force applied."""
+        law = create_controller(controller, self.gains[controller], self.plant_context,
+                                previous_force=self.applied_force)
+        self.law.deactivate()
+        self.law, self.controller = law, controller
+        self._event(kind, 'ok', details)
+
+    def destroy_node(self) -> None:
+        self.destroyed = True
+        super().destroy_node()
+
+    # -- the control loop ----------------------------------------------------------------
+    def _on_state(self, msg: JointState) -> None:
+        if self.destroyed:
+            # The EventsExecutor still delivers a message taken before remove_node().
+            return
+        try:
+            measurement = convert.measurement_from_state(msg)
+        except ValueError as exc:
+            if not self.foreign_warned:
+                self.get_logger().warning(f'ignoring state messages: {exc}')
+                self.foreign_warned = True
+            return
+        ns = convert.stamp_ns(msg.header.stamp)
+        if self.answered is not None and self.answered[0] == ns:
+            # The plant re-offers a sample until it is answered: step the law only once.
+            self.force_pub.publish(convert.force_msg(self.answered[1], ns))
+            return
+        self.stamp_ns, self.applied_force = ns, measurement.applied_force
+        faults = self.law.faults
+        force = self.law.update(ns / convert.NS_PER_S, self.plant_context.step, measurement)
+        self.answered = (ns, force)
+        self.force_pub.publish(convert.force_msg(force, ns))
+        if self.law.faults > faults:
+            # The first fault, then at most one per simulated second (or after a restart).
+            if self.fault_ns is None or not 0 <= ns - self.fault_ns < FAULT_REPORT_PERIOD:
+                self.fault_ns = ns
+                self._event('controller_fault', 'error',
+                            {'controller': self.controller, 'reason': self.law.last_fault,
+                             'faults': self.law.faults, 'action': 'passive force'})
+
+    def _event(self, kind: str, level: str, details: Mapping[str, Any]) -> None:
+        self.events_pub.publish(convert.event_msg(self.stamp_ns, self.get_name(), kind,
+                                                  level, details))
+        text = f'{kind} at t={self.stamp_ns / convert.NS_PER_S:.3f} s: {dict(details)}'
+        # Two calls, not one through a variable: rclpy refuses to log from one call site
+        # at two severities ('Logger severity cannot be changed between calls').
+        if level == 'ok':
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
+
+
+def main(args=None) -> int:
+    return run_node(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
