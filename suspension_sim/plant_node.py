@@ -130,8 +130,12 @@ class PlantNode(Node):
     def event(self, kind: str, level: str = 'warn', **details) -> None:
         self.events_pub.publish(convert.event_msg(self.stepper.time_ns(), 'plant', kind, level,
                                                   details))
-        log = self.get_logger().warning if level != 'ok' else self.get_logger().info
-        log(f'{kind} at t={self.stepper.t:.3f} s {details if details else ""}')
+        text = f'{kind} at t={self.stepper.t:.3f} s {details if details else ""}'
+        # rclpy refuses one call site logging at changing severities: one call per level.
+        if level == 'ok':
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
 
     # -- inputs ----------------------------------------------------------------------------
     def _on_road(self, msg: JointState) -> None:
