@@ -1,8 +1,10 @@
 """``suspension``: the project's command line, one console script with subcommands.
 
 ``suspension simulate --scenario bump --controller tdannc [--mass heavy] [--json]`` runs a
-scenario in-process (no ROS) and prints its scores. A user error (unknown name, bad value)
-prints one line and exits with status 2; it never shows a traceback.
+scenario in-process (no ROS) and prints its scores; ``suspension graph`` runs the same as
+road, plant and controller node processes (:mod:`suspension_msgs_py.graph`). A user error
+(unknown name, bad value) prints one line and exits with status 2; it never shows a
+traceback.
 """
 
 from __future__ import annotations
@@ -77,6 +79,49 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def format_graph_report(result) -> str:
+    """The text report of a graph run: scores, the plant's summary, events, exit codes."""
+    lo, hi = result.score_window
+    title = (f'{result.scenario} / {result.controller} ({result.mode} graph, mass '
+             f'{result.mass}, scored over {lo:g}..{hi:g} s)')
+    lines = [format_table(title, result.scores) if result.scores else f'{title}: no states']
+    done = result.finished
+    if done is not None:
+        lines.append(f"plant: {done.get('steps')} steps, saturated {done.get('saturated')}, "
+                     f"timeouts {done.get('timeouts')}, stale commands "
+                     f"{done.get('stale_commands')}, late {done.get('late')}, missed "
+                     f"{done.get('missed')}")
+    else:
+        lines.append('plant: did not finish')
+    seen = ', '.join(f"{e['kind']} ({e['node']}, {e['t']:.3f} s)" for e in result.events)
+    lines.append(f'events: {seen or "none"}')
+    lines.append('exit codes: ' + ', '.join(f'{name} {code}'
+                                            for name, code in result.exit_codes.items()))
+    startup = '' if result.startup_seconds is None else \
+        f' ({result.startup_seconds:.2f} s to the first state)'
+    lines.append(f'wall time {result.wall_seconds:.2f} s{startup}, loop '
+                 f'{result.loop_seconds:.2f} s at {result.steps_per_second:.0f} steps/s')
+    return '\n'.join(lines)
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    # Imported here: rclpy is only needed by this command.
+    from suspension_msgs_py.graph import GraphInterrupted, run_graph
+
+    try:
+        result = run_graph(args.scenario, args.controller, mass=args.mass, mode=args.mode,
+                           duration=args.duration, timeout=args.timeout)
+        status = 0 if result.ok else 1
+    except GraphInterrupted as exc:
+        result, status = exc.result, 130
+        print('suspension graph: interrupted; nodes stopped', file=sys.stderr)
+    if args.json:
+        print(json.dumps(result.report(), indent=2))
+    else:
+        print(format_graph_report(result))
+    return status
+
+
 def build_parser() -> argparse.ArgumentParser:
     from suspension_control.registry import controller_names
 
@@ -97,6 +142,25 @@ def build_parser() -> argparse.ArgumentParser:
                           help='override one controller gain (repeatable)')
     simulate.add_argument('--json', action='store_true', help='print the scores as JSON')
     simulate.set_defaults(handler=cmd_simulate)
+
+    graph = commands.add_parser(
+        'graph', help='run road, plant and controller as separate ROS processes and score '
+                      'the run')
+    graph.add_argument('--scenario', default='bump',
+                       help='scenario name in config/scenarios or a YAML path (default: bump)')
+    graph.add_argument('--controller', default='passive',
+                       help=f'one of {", ".join(controller_names())} (default: passive)')
+    graph.add_argument('--mass', default=None,
+                       help='sprung-mass schedule from plant.yaml: nominal, heavy, ramp')
+    graph.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
+                       help='lockstep (deterministic, as fast as possible) or realtime '
+                            '(default: lockstep)')
+    graph.add_argument('--duration', type=float, default=None, metavar='SECONDS',
+                       help="sim time to run (default: the scenario's)")
+    graph.add_argument('--timeout', type=float, default=600.0, metavar='SECONDS',
+                       help='wall time after which the nodes are stopped (default: 600)')
+    graph.add_argument('--json', action='store_true', help='print the report as JSON')
+    graph.set_defaults(handler=cmd_graph)
     return parser
 
 

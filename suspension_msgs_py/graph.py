@@ -1,0 +1,584 @@
+"""The node graph as separate processes: road, plant and controller, watched by a monitor.
+
+:func:`run_graph` starts each node as its own process (own session, so it can be stopped by
+signalling its process group, and a terminal's Ctrl-C reaches only this process), and spins
+a small monitor node here that collects the plant's states and events. It waits until the
+plant exits by itself (after its ``finished`` event) or a timeout, stops the other nodes
+(SIGINT, then SIGTERM, then SIGKILL) and scores the collected states like
+``suspension simulate``. Children inherit the environment (ROS_DOMAIN_ID,
+ROS_AUTOMATIC_DISCOVERY_RANGE, PYTHONPATH).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from suspension_msgs_py import convert, topics
+from suspension_sim.config import ConfigError
+from suspension_sim.plant_node import MODES
+
+NODES = ('road', 'plant', 'controller')
+MODULES = {'road': 'suspension_sim.road_node', 'plant': 'suspension_sim.plant_node',
+           'controller': 'suspension_control.controller_node'}
+SPIN_TIMEOUT = 0.1      # s: the EventsExecutor hangs when spun without a timeout
+POLL_PERIOD = 0.1       # s wall between two looks at the node processes
+STAMP_EVERY = 10        # states between two looks at the sim time (a deserialization)
+DRAIN_TIME = 1.5        # s wall for the last states and the road's own end after the plant's
+SELF_ENDING = ('road',)  # nodes that end by themselves after the plant's 'finished'
+STOP_WAIT = 5.0         # s wall after SIGINT before SIGTERM
+TERM_WAIT = 2.0         # s wall after SIGTERM before SIGKILL
+TAIL_LINES = 20
+
+ProgressHook = Callable[[float, Mapping[str, 'NodeProcess']], None]
+
+
+class GraphInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM) during :func:`run_graph`; the nodes are stopped, ``result`` kept."""
+
+    def __init__(self, result: 'GraphResult') -> None:
+        super().__init__('interrupted')
+        self.result = result
+
+
+# -- node processes ----------------------------------------------------------------------
+def param_arg(name: str, value: Any) -> str:
+    """``name:=value`` for ``--ros-args -p``, typed as ROS parses it (YAML)."""
+    def literal(v: Any) -> str:
+        if isinstance(v, bool):
+            return 'true' if v else 'false'
+        if isinstance(v, int):
+            return str(v)
+        if isinstance(v, float):
+            return repr(v)      # keeps the '.0' that makes ROS declare a double
+        if isinstance(v, (list, tuple)):
+            return '[' + ', '.join(literal(x) for x in v) + ']'
+        text = str(v)
+        if text and yaml.safe_load(text) == text and '"' not in text:
+            return text
+        return '"' + text.replace('\\', '\\\\').replace('"', '\\"') + '"'
+    return f'{name}:={literal(value)}'
+
+
+@dataclass
+class NodeProcess:
+    """One node's process, its log file and how it ended."""
+
+    name: str
+    command: list[str]
+    log_path: Path
+    popen: subprocess.Popen | None = None
+    stopped_with: str | None = None     # the last signal sent, None if it ended by itself
+
+    @property
+    def pid(self) -> int | None:
+        return self.popen.pid if self.popen else None
+
+    @property
+    def returncode(self) -> int | None:
+        return self.popen.poll() if self.popen else None
+
+    def running(self) -> bool:
+        return self.popen is not None and self.popen.poll() is None
+
+    def start(self) -> None:
+        with open(self.log_path, 'wb') as log:
+            # Own session: own process group, out of reach of the terminal's Ctrl-C.
+            self.popen = subprocess.Popen(self.command, stdin=subprocess.DEVNULL, stdout=log,
+                                          stderr=subprocess.STDOUT, start_new_session=True,
+                                          env={**os.environ, 'PYTHONUNBUFFERED': '1'})
+
+    def signal(self, signum: int) -> None:
+        # Only while the leader is unreaped: its pid, hence the group id, cannot be reused.
+        if self.running():
+            try:
+                os.killpg(self.popen.pid, signum)
+                self.stopped_with = signal.Signals(signum).name
+            except ProcessLookupError:
+                pass
+
+    def tail(self, lines: int = TAIL_LINES) -> str:
+        try:
+            text = self.log_path.read_text(encoding='utf-8', errors='replace')
+        except OSError:
+            return ''
+        return '\n'.join(text.splitlines()[-lines:])
+
+
+class StopRequests:
+    """Ctrl-C and SIGTERM as a count, not an exception.
+
+    A KeyboardInterrupt raised while the executor converts a message for a callback comes
+    out of rclpy as a RuntimeError; a handler that only counts keeps the executor intact.
+    Installed in the main thread only (elsewhere Ctrl-C stays a KeyboardInterrupt).
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.previous: dict[int, Any] = {}
+
+    def __enter__(self) -> 'StopRequests':
+        if threading.current_thread() is threading.main_thread():
+            for signum in self.SIGNALS:
+                self.previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for signum, handler in self.previous.items():
+            signal.signal(signum, handler)
+
+    def _handle(self, signum, frame) -> None:
+        self.count += 1
+
+
+def stop_processes(processes: Mapping[str, NodeProcess],
+                   impatient: Callable[[], bool] = lambda: False,
+                   first: tuple[str, ...] = ('plant',)) -> None:
+    """SIGINT every running node's group, then SIGTERM, then SIGKILL; reap them all.
+
+    The ``first`` nodes get their SIGINT first: once the plant is gone no more states flow
+    and the others are interrupted idle (a signal landing while rclpy's EventsExecutor
+    converts a message for a callback can end a node with a RuntimeError, status 1).
+    ``impatient()`` True (a second Ctrl-C) skips the waiting and kills.
+    """
+    def send_and_wait(names, signum: int, wait: float) -> None:
+        group = [processes[n] for n in names]
+        for process in group:
+            process.signal(signum)
+        deadline = time.monotonic() + wait
+        while any(p.running() for p in group) and time.monotonic() < deadline:
+            if impatient() and signum != signal.SIGKILL:
+                return
+            time.sleep(0.02)
+
+    everyone = list(processes)
+    try:
+        send_and_wait([n for n in first if n in processes], signal.SIGINT, STOP_WAIT)
+        send_and_wait([n for n in everyone if n not in first], signal.SIGINT, STOP_WAIT)
+        send_and_wait(everyone, signal.SIGTERM, TERM_WAIT)
+    except KeyboardInterrupt:
+        pass    # a second Ctrl-C outside the main thread: no more patience
+    send_and_wait(everyone, signal.SIGKILL, TERM_WAIT)
+
+
+# -- the monitor -------------------------------------------------------------------------
+class Monitor:
+    """A node of this process keeping the plant's states (serialized) and all events."""
+
+    def __init__(self, context: Context) -> None:
+        self.node = rclpy.create_node('graph_monitor', context=context)
+        self.raw_states: list[bytes] = []
+        self.first_at: float | None = None
+        self.last_at: float | None = None
+        self.events: list[dict] = []
+        # Raw: the callback only stores bytes, so this process keeps up with the plant and
+        # takes as little CPU as possible from the lockstep loop.
+        self.node.create_subscription(JointState, topics.STATE, self._on_state,
+                                      topics.DATA_QOS, raw=True)
+        self.node.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
+                                      topics.EVENTS_QOS)
+
+    def _on_state(self, data: bytes) -> None:
+        now = time.monotonic()
+        if self.first_at is None:
+            self.first_at = now
+        self.last_at = now
+        self.raw_states.append(data)
+
+    def _on_event(self, msg: DiagnosticArray) -> None:
+        self.events.extend(convert.event_from_msg(msg))
+
+    def latest_ns(self) -> int | None:
+        if not self.raw_states:
+            return None
+        return convert.stamp_ns(deserialize_message(self.raw_states[-1], JointState).header.stamp)
+
+    def event(self, kind: str, node: str = 'plant') -> dict | None:
+        return next((e for e in self.events if e['kind'] == kind and e['node'] == node), None)
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Channels by name and ``t`` (s), one sample per stamp (sample 0 may come twice)."""
+        by_stamp: dict[int, JointState] = {}
+        for data in self.raw_states:
+            msg = deserialize_message(data, JointState)
+            by_stamp.setdefault(convert.stamp_ns(msg.header.stamp), msg)
+        stamps = sorted(by_stamp)
+        values = np.array([by_stamp[s].position for s in stamps], dtype=float)
+        values = values.reshape(len(stamps), len(convert.STATE_CHANNELS))
+        arrays = {name: values[:, i] for i, name in enumerate(convert.STATE_CHANNELS)}
+        arrays['t'] = np.array(stamps, dtype=np.int64) / convert.NS_PER_S
+        return arrays
+
+
+# -- result ------------------------------------------------------------------------------
+@dataclass
+class GraphResult:
+    """What a graph run produced.
+
+    ``states`` holds the plant's state channels (:data:`convert.STATE_CHANNELS`) and ``t``
+    as arrays, one sample per step; ``finished`` the details of the plant's ``finished``
+    event (None if it never came); ``exit_codes`` each node's status (negative: killed by
+    that signal; None: never started); ``stopped_with`` the last signal a node was sent.
+    Of ``wall_seconds`` (processes started to all stopped), ``startup_seconds`` passed
+    before the first state and ``loop_seconds`` between the first and the last;
+    ``steps_per_second`` is the loop's rate.
+    """
+
+    scenario: str
+    controller: str
+    mode: str
+    mass: str
+    duration: float
+    score_window: tuple[float, float]
+    scores: dict[str, float]
+    states: dict[str, np.ndarray]
+    events: list[dict]
+    finished: dict | None
+    exit_codes: dict[str, int | None]
+    stopped_with: dict[str, str | None]
+    pids: dict[str, int | None]
+    wall_seconds: float
+    steps_per_second: float
+    startup_seconds: float | None = None
+    loop_seconds: float = 0.0
+    timed_out: bool = False
+    interrupted: bool = False
+    log_dir: Path | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def failed_nodes(self) -> list[str]:
+        return [name for name, code in self.exit_codes.items() if code != 0]
+
+    @property
+    def ok(self) -> bool:
+        """The plant finished, every node exited with status 0, no timeout."""
+        return (self.finished is not None and not self.timed_out and not self.interrupted
+                and not self.failed_nodes)
+
+    def report(self) -> dict[str, Any]:
+        """A JSON-ready summary."""
+        return {
+            'scenario': self.scenario, 'controller': self.controller, 'mode': self.mode,
+            'mass': self.mass, 'duration': self.duration,
+            'score_window': list(self.score_window),
+            'steps': max(len(self.states['t']) - 1, 0),
+            'scores': self.scores, 'finished': self.finished, 'events': self.events,
+            'exit_codes': self.exit_codes, 'wall_seconds': round(self.wall_seconds, 3),
+            'steps_per_second': round(self.steps_per_second, 1),
+            'startup_seconds': (None if self.startup_seconds is None
+                                else round(self.startup_seconds, 3)),
+            'loop_seconds': round(self.loop_seconds, 3),
+            'timed_out': self.timed_out, 'ok': self.ok,
+            'log_dir': str(self.log_dir) if self.log_dir else None,
+        }
+
+
+def _typed(value: str) -> Any:
+    for kind in (int, float):
+        try:
+            return kind(value)
+        except ValueError:
+            pass
+    return value
+
+
+# -- running -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class GraphPlan:
+    """A validated run: what to start and how to score it."""
+
+    scenario: Any
+    controller: str
+    mode: str
+    mass_name: str | None
+    mass_text: str
+    duration: float
+    window: tuple[float, float]
+    step: float
+
+
+def plan_graph(scenario: str, controller: str, mass: str | None = None,
+               mode: str = 'lockstep', duration: float | None = None,
+               timeout: float = 600.0) -> GraphPlan:
+    """Check every user input before any process starts (ConfigError / GainError)."""
+    from suspension_control.registry import controller_class
+    from suspension_sim.params import load_plant
+    from suspension_sim.scenario import load_scenario
+
+    loaded = load_scenario(scenario)
+    controller_class(controller)
+    if mode not in MODES:
+        raise ConfigError(f"mode: must be one of {', '.join(MODES)} (got {mode!r})")
+    plant = load_plant()
+    mass_name = mass or loaded.mass
+    mass_text = plant.mass_schedule(mass_name).describe()
+    duration = loaded.duration if duration is None else float(duration)
+    if not 0.0 < duration <= 1e6:
+        raise ConfigError(f'duration: must be positive (got {duration!r})')
+    if not timeout > 0.0:
+        raise ConfigError(f'timeout: must be positive (got {timeout!r})')
+    if duration <= loaded.score_start:
+        raise ConfigError(f'duration: {duration:g} s ends before the scoring window of '
+                          f'{loaded.name} starts ({loaded.score_start:g} s)')
+    # A shorter run is scored up to its end.
+    window = (loaded.score_start, min(loaded.score_end, duration))
+    return GraphPlan(loaded, controller, mode, mass, mass_text, duration, window, plant.step)
+
+
+def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 2,
+                    extra_params: Mapping[str, Mapping[str, Any]] | None = None
+                    ) -> dict[str, dict[str, Any]]:
+    """The parameters each node is started with; ``extra_params`` (by node) win."""
+    params = {
+        'road': {'scenario': scenario, 'duration': plan.duration},
+        'plant': {'scenario': scenario, 'mode': plan.mode, 'duration': plan.duration,
+                  'wait_for_subscribers': wait_for_subscribers},
+        'controller': {'controller': plan.controller},
+    }
+    if plan.mass_name:
+        params['plant']['mass'] = plan.mass_name
+    for node, values in (extra_params or {}).items():
+        if node not in params:
+            raise ConfigError(f'extra_params: unknown node {node!r} (nodes: '
+                              f'{", ".join(NODES)})')
+        params[node].update(values)
+    return params
+
+
+def _say(text: str) -> None:
+    print(f'graph: {text}', file=sys.stderr, flush=True)
+
+
+def run_graph(scenario: str, controller: str, mass: str | None = None,
+              mode: str = 'lockstep', duration: float | None = None, timeout: float = 600.0,
+              extra_params: Mapping[str, Mapping[str, Any]] | None = None,
+              progress: bool = True, on_progress: ProgressHook | None = None,
+              on_monitor: Callable[[Node], None] | None = None,
+              log_dir: str | os.PathLike | None = None) -> GraphResult:
+    """Run road, plant and controller as processes until the plant finishes; score it.
+
+    Parameters
+    ----------
+    scenario, controller, mass, mode, duration
+        As for ``suspension graph``; ``duration`` None runs the scenario's.
+    timeout : float
+        s of wall time after which the nodes are stopped and the run counts as failed.
+    extra_params : mapping, optional
+        More parameters by node name, e.g. ``{'controller': {'tdannc.xi': 600.0}}``.
+    progress : bool
+        Print a progress line to stderr about every 10 % of sim time.
+    on_progress : callable, optional
+        ``on_progress(sim_time, processes)`` as the states arrive (every few steps):
+        ``processes`` maps node names to :class:`NodeProcess` (pid, signal(), ...), for
+        example to kill the controller at some sim time.
+    on_monitor : callable, optional
+        Called with the monitor node before the processes start, to add subscriptions.
+    log_dir : path, optional
+        Where the node logs go (kept). Default: a temporary directory, removed after a
+        successful run and kept (its path printed) otherwise.
+
+    Raises ConfigError or GainError before starting anything when an input is refused, and
+    :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
+    """
+    plan = plan_graph(scenario, controller, mass, mode, duration, timeout)
+    params = node_parameters(plan, scenario, extra_params=extra_params)
+    temporary = log_dir is None
+    run_dir = Path(tempfile.mkdtemp(prefix='suspension-graph-') if temporary else log_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    processes = {
+        name: NodeProcess(name, [sys.executable, '-m', MODULES[name], '--ros-args',
+                                 *[a for k, v in params[name].items()
+                                   for a in ('-p', param_arg(k, v))]],
+                          run_dir / f'{name}.log')
+        for name in NODES}
+
+    context = Context()
+    rclpy.init(context=context)
+    executor = EventsExecutor(context=context)
+    try:
+        # Subscribed before the nodes start: the plant waits for this state subscriber.
+        monitor = Monitor(context)
+        executor.add_node(monitor.node)
+        if on_monitor is not None:
+            on_monitor(monitor.node)
+    except BaseException:
+        executor.shutdown()
+        context.try_shutdown()
+        if temporary:
+            shutil.rmtree(run_dir, ignore_errors=True)
+        raise
+    started_at = time.monotonic()
+    timed_out = interrupted = False
+    notes: list[str] = []
+    # Ctrl-C and SIGTERM (a supervisor, a test timeout) must stop the nodes: they are in
+    # their own sessions and would outlive this process.
+    with StopRequests() as stops:
+        try:
+            try:
+                for process in processes.values():
+                    process.start()
+                if progress:
+                    _say(f'{plan.scenario.name} / {plan.controller} ({plan.mode}, '
+                         f'{plan.duration:g} s): ' + ', '.join(
+                             f'{n} pid {p.pid}' for n, p in processes.items())
+                         + f'; logs in {run_dir}')
+                timed_out = _watch(plan, processes, monitor, executor, started_at + timeout,
+                                   progress, on_progress, notes, lambda: stops.count > 0)
+                if not timed_out and not stops.count and monitor.event('finished'):
+                    _drain(monitor, executor, plan, processes, lambda: stops.count > 0)
+            except KeyboardInterrupt:
+                stops.count += 1
+            finally:
+                if stops.count:
+                    interrupted = True
+                    notes.append('interrupted')
+                stop_processes(processes, lambda: stops.count > 1)
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            executor.shutdown()
+            monitor.node.destroy_node()
+            context.try_shutdown()
+    wall = time.monotonic() - started_at
+
+    result = _result(plan, processes, monitor, started_at, wall, timed_out, interrupted,
+                     notes, run_dir)
+    if result.finished is None and processes['plant'].stopped_with is None \
+            and 'plant' not in result.failed_nodes:
+        _say('the plant exited without its finished event')
+    for name in result.failed_nodes:
+        process = processes[name]
+        how = f' after {process.stopped_with}' if process.stopped_with else ''
+        _say(f'{name} exited with status {process.returncode}{how}; last lines of '
+             f'{process.log_path}:\n{_indent(process.tail())}')
+    if temporary and result.ok:
+        shutil.rmtree(run_dir, ignore_errors=True)
+        result.log_dir = None
+    elif not result.ok:
+        _say(f'node logs kept in {run_dir}')
+    if interrupted:
+        raise GraphInterrupted(result)
+    return result
+
+
+def _indent(text: str) -> str:
+    return '\n'.join('    ' + line for line in text.splitlines()) or '    (empty)'
+
+
+def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,
+           executor, deadline: float, progress: bool, on_progress: ProgressHook | None,
+           notes: list[str], stop: Callable[[], bool]) -> bool:
+    """Spin the monitor until the plant exits or ``stop()``; True if the deadline passed."""
+    plant = processes['plant']
+    next_report = 0.1
+    checked = 0
+    last_poll = 0.0
+    reported_exits: set[str] = set()
+    while True:
+        executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+        count = len(monitor.raw_states)
+        now = time.monotonic()
+        if count - checked >= STAMP_EVERY or (count > checked and now - last_poll > POLL_PERIOD):
+            checked = count
+            sim_time = monitor.latest_ns() / convert.NS_PER_S
+            if progress and sim_time >= next_report * plan.duration - 1e-9:
+                rate = (count - 1) / max(monitor.last_at - monitor.first_at, 1e-9)
+                _say(f't = {sim_time:6.3f} of {plan.duration:g} s '
+                     f'({100 * sim_time / plan.duration:3.0f} %), {rate:7.0f} steps/s')
+                next_report = np.floor(sim_time / plan.duration * 10 + 1e-9) / 10 + 0.1
+            if on_progress is not None:
+                on_progress(sim_time, processes)
+        if now - last_poll < POLL_PERIOD:
+            continue
+        last_poll = now
+        if not plant.running() or stop():
+            return False
+        for name, process in processes.items():
+            if name == 'plant' or process.running() or name in reported_exits:
+                continue
+            reported_exits.add(name)
+            if monitor.event('started') is None:
+                # The plant would wait its startup timeout for nothing: give up now.
+                notes.append(f'{name} exited before the plant started')
+                _say(f'{name} exited with status {process.returncode} before the plant '
+                     f'started; stopping')
+                return False
+            if process.returncode != 0 and monitor.event('finished') is None:
+                notes.append(f'{name} exited with status {process.returncode} during the run')
+                _say(notes[-1] + '; the plant carries on')
+        if now > deadline:
+            notes.append('timeout: the plant did not finish in time')
+            _say(notes[-1] + '; stopping')
+            return True
+
+
+def _drain(monitor: Monitor, executor, plan: GraphPlan,
+           processes: Mapping[str, NodeProcess], stop: Callable[[], bool]) -> None:
+    """After a good end: take the states still queued, let the self-ending nodes end.
+
+    The road ends by itself on 'finished'; a SIGINT landing in its clean-up would end it
+    with status -2 instead.
+    """
+    started = monitor.event('started')
+    steps = int(started['steps']) if started and 'steps' in started else None
+    last_ns = None if steps is None else steps * convert.seconds_to_ns(plan.step)
+    deadline = time.monotonic() + DRAIN_TIME
+    while time.monotonic() < deadline and not stop():
+        if (last_ns is None or monitor.latest_ns() == last_ns) \
+                and not any(processes[n].running() for n in SELF_ENDING):
+            return
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _result(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,
+            started_at: float, wall: float, timed_out: bool, interrupted: bool, notes: list[str],
+            run_dir: Path) -> GraphResult:
+    from suspension_sim.scores import basic_scores
+
+    states = monitor.state_arrays()
+    eps = 1e-9      # the window test of SimResult.window
+    mask = (states['t'] >= plan.window[0] - eps) & (states['t'] <= plan.window[1] + eps)
+    scores = {}
+    if mask.any():
+        scores = basic_scores(states['body_acceleration'][mask], states['deflection'][mask],
+                              states['tire_load'][mask])
+    finished = monitor.event('finished')
+    if finished is not None:
+        finished = {k: _typed(v) if isinstance(v, str) else v for k, v in finished.items()
+                    if k not in ('node', 'kind', 'level')}
+    steps = len(states['t']) - 1
+    loop = monitor.last_at - monitor.first_at if monitor.raw_states else 0.0
+    rate = steps / loop if steps > 0 and loop > 0 else 0.0
+    return GraphResult(
+        scenario=plan.scenario.name, controller=plan.controller, mode=plan.mode,
+        mass=plan.mass_text, duration=plan.duration, score_window=plan.window, scores=scores,
+        states=states, events=list(monitor.events), finished=finished,
+        exit_codes={n: p.returncode for n, p in processes.items()},
+        stopped_with={n: p.stopped_with for n, p in processes.items()},
+        pids={n: p.pid for n, p in processes.items()}, wall_seconds=wall,
+        steps_per_second=rate, loop_seconds=loop,
+        startup_seconds=None if monitor.first_at is None else monitor.first_at - started_at,
+        timed_out=timed_out, interrupted=interrupted,
+        log_dir=run_dir, notes=notes)

@@ -1,0 +1,96 @@
+"""``suspension graph``: road, plant and controller as processes reproduce ``simulate``."""
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+
+from numpy.testing import assert_allclose
+import pytest
+
+from suspension_control.registry import controller_names
+from suspension_msgs_py import convert
+from suspension_sim.scenario import load_scenario
+from suspension_sim.scores import score_result
+from suspension_sim.simulate import run
+
+pytestmark = pytest.mark.e2e
+
+CONTROLLER = 'tdc' if 'tdc' in controller_names() else 'passive'
+DURATION = 1.0
+
+
+def suspension(*args, env=None, timeout=120):
+    """The command line in a subprocess (it inherits the test run's ROS domain)."""
+    return subprocess.run([sys.executable, '-m', 'suspension_sim.cli', *args],
+                          capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def test_graph_reproduces_simulate():
+    proc = suspension('graph', '--scenario', 'bump', '--controller', CONTROLLER,
+                      '--duration', str(DURATION), '--timeout', '60', '--json')
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    report = json.loads(proc.stdout)
+    assert report['exit_codes'] == {'road': 0, 'plant': 0, 'controller': 0}, proc.stderr
+    assert 'finished' in [e['kind'] for e in report['events']]
+    assert report['finished']['steps'] == 1000 and report['finished']['timeouts'] == 0
+    assert report['steps'] == 1000 and report['steps_per_second'] > 0
+    scenario = dataclasses.replace(load_scenario('bump'), duration=DURATION,
+                                   score_end=DURATION)
+    reference = score_result(run(scenario, CONTROLLER))
+    assert report['score_window'] == [0.0, DURATION]
+    assert set(report['scores']) == set(reference)
+    for name, value in reference.items():
+        assert_allclose(report['scores'][name], value, rtol=1e-9, err_msg=name)
+
+
+def test_run_graph_hands_the_processes_to_a_hook():
+    from suspension_msgs_py.graph import run_graph
+    from suspension_sim.cli import format_graph_report
+
+    seen = []
+    result = run_graph('bump', 'passive', duration=0.5, timeout=60, progress=False,
+                       on_progress=lambda t, procs: seen.append(
+                           (t, {n: p.pid for n, p in procs.items()}, procs['plant'].running())))
+    assert result.ok, (result.exit_codes, result.notes)
+    assert result.log_dir is None      # the temporary logs of a good run are removed
+    times = [t for t, _, _ in seen]
+    assert times == sorted(times) and times[-1] == pytest.approx(0.5)
+    assert seen[0][1] == result.pids and seen[0][2]
+    assert set(result.states) == set(convert.STATE_CHANNELS) | {'t'}
+    assert len(result.states['t']) == 501
+    assert_allclose(result.states['t'], [k / 1000 for k in range(501)], rtol=0, atol=1e-12)
+    text = format_graph_report(result)
+    assert 'bump / passive (lockstep graph' in text and 'acc_rms' in text
+    assert 'exit codes: road 0, plant 0, controller 0' in text
+
+
+@pytest.mark.parametrize('argv, word', [
+    (['--controller', 'lqr'], 'unknown controller'),
+    (['--scenario', 'nowhere'], 'unknown scenario'),
+    (['--mass', 'huge'], 'unknown mass schedule'),
+    (['--duration', '-1'], 'duration'),
+])
+def test_user_errors_start_nothing(tmp_path, argv, word):
+    # Every run makes its log directory under TMPDIR before starting a node: an empty
+    # TMPDIR shows no node was started.
+    proc = suspension('graph', *argv, env={**os.environ, 'TMPDIR': str(tmp_path)}, timeout=60)
+    assert proc.returncode == 2
+    err = proc.stderr.strip()
+    assert len(err.splitlines()) == 1 and word in err, err
+    assert proc.stdout == ''
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unknown_controller_is_refused_before_any_process(monkeypatch, capsys):
+    from suspension_msgs_py import graph
+    from suspension_sim.cli import main
+
+    def refuse(*args, **kwargs):
+        raise AssertionError(f'a process was started: {args}')
+
+    monkeypatch.setattr(graph.subprocess, 'Popen', refuse)
+    assert main(['graph', '--controller', 'lqr']) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "unknown controller 'lqr'" in err
