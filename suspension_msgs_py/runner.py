@@ -4,10 +4,15 @@ The EventsExecutor is several times faster than the single-threaded one for a lo
 loop, but it hangs when spun without a timeout; it is always spun with
 ``spin_once(timeout_sec=...)`` in a loop here. SIGINT and SIGTERM end the loop and the
 process exits with status 0; a bad parameter at start exits with status 2 and one line.
+
+rclpy's own signal handler shuts the context down under a running callback, which then
+fails at random; instead, the handlers here only raise a flag that the spin loop checks
+between callbacks, so a node is always stopped between two messages.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 from typing import Callable, Sequence
@@ -16,6 +21,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 EXIT_OK = 0
 EXIT_USAGE = 2
@@ -46,7 +52,14 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     ``linger`` seconds of extra spinning after the node is done let reliable messages
     reach their subscribers before the process exits.
     """
-    rclpy.init(args=args)
+    stop = []
+
+    def request_stop(signum, frame) -> None:
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     status = EXIT_OK
     try:
@@ -57,8 +70,9 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
             return EXIT_USAGE
         executor = make_executor()
         executor.add_node(node)
-        spin_until(executor, lambda: getattr(node, 'done', False))
-        spin_until(executor, lambda: False, time.monotonic() + linger)
+        spin_until(executor, lambda: bool(stop) or getattr(node, 'done', False))
+        if not stop:
+            spin_until(executor, lambda: bool(stop), time.monotonic() + linger)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
