@@ -124,6 +124,7 @@ class ControllerNode(Node):
         self.answered: tuple[int, float] | None = None    # (stamp, force) of the last answer
         self.fault_ns: int | None = None
         self.foreign_warned = False
+        self.pending_switch: tuple | None = None   # (controller, event kind, details)
         self.force_pub = self.create_publisher(WrenchStamped, topics.FORCE, topics.DATA_QOS)
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
                                                 topics.EVENTS_QOS)
@@ -214,11 +215,21 @@ class ControllerNode(Node):
                            {'controller': controller, **changed[controller]})
 
     def _activate(self, controller: str, kind: str, details: Mapping[str, Any]) -> None:
-        """Replace the running law bumplessly: the new one starts from the force applied."""
+        """Replace the running law at the next sample (the gains are already validated).
+
+        The new law starts from the force acting at that sample, which the next state
+        message reports; the force for the current sample has already been sent.
+        """
+        self.controller = controller
+        self.pending_switch = (controller, kind, dict(details))
+
+    def _switch_now(self, applied_force: float) -> None:
+        controller, kind, details = self.pending_switch
+        self.pending_switch = None
         law = create_controller(controller, self.gains[controller], self.plant_context,
-                                previous_force=self.applied_force)
+                                previous_force=applied_force)
         self.law.deactivate()
-        self.law, self.controller = law, controller
+        self.law = law
         self._event(kind, 'ok', details)
 
     def destroy_node(self) -> None:
@@ -243,6 +254,8 @@ class ControllerNode(Node):
             self.force_pub.publish(convert.force_msg(self.answered[1], ns))
             return
         self.stamp_ns, self.applied_force = ns, measurement.applied_force
+        if self.pending_switch is not None:
+            self._switch_now(measurement.applied_force)
         faults = self.law.faults
         force = self.law.update(ns / convert.NS_PER_S, self.plant_context.step, measurement)
         self.answered = (ns, force)

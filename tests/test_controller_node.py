@@ -174,16 +174,18 @@ def test_controller_switch_is_bumpless_and_announced(ros):
     probe.answer(convert.state_msg(sample(1, applied_force=150.0), STEP_NS))
     result, = node.set_parameters([Parameter('controller', value='tdc')])
     assert result.successful, result.reason
-    assert node.controller == 'tdc' and isinstance(node.law, controller_class('tdc'))
+    # The force for sample 1 is already out: the new law takes over at the next sample,
+    # from the force the plant reports applied there, as suspension_sim.run's Switch does.
+    assert node.controller == 'tdc' and isinstance(node.law, controller_class('passive'))
+    law, context = pure_controller('tdc', previous_force=150.0)
+    state = sample(2, applied_force=150.0)
+    expected = law.update(2e-3, context.step, Measurement.from_sample(state))
+    assert probe.answer(convert.state_msg(state, 2 * STEP_NS)) == (2 * STEP_NS, expected)
+    assert isinstance(node.law, controller_class('tdc'))
     assert ros.spin_until(lambda: 'controller_switch' in probe.kinds())
     event, = (e for e in probe.events if e['kind'] == 'controller_switch')
     assert (event['from'], event['to'], event['t'], event['node']) == \
-        ('passive', 'tdc', 0.001, 'controller')
-    # The new law starts from the force applied at the switch, as in suspension_sim.run.
-    law, context = pure_controller('tdc', previous_force=150.0)
-    state = sample(2, applied_force=0.0)
-    expected = law.update(2e-3, context.step, Measurement.from_sample(state))
-    assert probe.answer(convert.state_msg(state, 2 * STEP_NS)) == (2 * STEP_NS, expected)
+        ('passive', 'tdc', 0.002, 'controller')
     # A fault after the switch: the same node logs and reports at another severity.
     bad = convert.state_msg(sample(3, body_position=math.nan), 3 * STEP_NS)
     assert probe.answer(bad) == (3 * STEP_NS, 0.0)
@@ -198,7 +200,9 @@ def test_gains_of_the_active_law_restart_it_those_of_another_are_stored(ros):
     result, = node.set_parameters([Parameter('pid.kp', value=1.0)])
     assert result.successful and node.law is running and node.gains['pid']['kp'] == 1.0
     result, = node.set_parameters([Parameter('tdc.lp', value=12.0)])
-    assert result.successful and node.law is not running and node.law.gains['lp'] == 12.0
+    assert result.successful and node.law is running      # takes effect at the next sample
+    probe.answer(convert.state_msg(sample(0), 0))
+    assert node.law is not running and node.law.gains['lp'] == 12.0
     assert not running.active
     assert ros.spin_until(lambda: 'gains_changed' in probe.kinds())
     event, = (e for e in probe.events if e['kind'] == 'gains_changed')

@@ -1,0 +1,92 @@
+"""The node graph under faults and at run time: a killed controller, a switch, real time."""
+
+import signal
+import time
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+
+from suspension_control.controller_node import ControllerNode
+from suspension_msgs_py.graph import run_graph
+from suspension_sim.plant_node import PlantNode
+from suspension_sim.road_node import RoadNode
+from suspension_sim.simulate import run, Switch
+
+from ros_harness import private_context, spin_until, Tap
+
+
+@pytest.mark.e2e
+def test_killed_controller_process_leaves_the_plant_passive_and_finishing():
+    killed = []
+
+    def kill_controller(t, processes):
+        if t >= 0.4 and not killed:
+            processes['controller'].signal(signal.SIGKILL)
+            killed.append(t)
+
+    result = run_graph('bump', 'tdc', duration=1.5, timeout=90, progress=False,
+                       extra_params={'plant': {'command_timeout': 0.3}},
+                       on_progress=kill_controller)
+    assert killed
+    assert result.exit_codes['controller'] == -signal.SIGKILL
+    assert result.exit_codes['plant'] == 0 and result.exit_codes['road'] == 0
+    assert result.finished is not None and int(result.finished['steps']) == 1500
+    assert int(result.finished['timeouts']) == 1
+    kinds = [e['kind'] for e in result.events]
+    assert 'controller_timeout' in kinds and kinds[-1] == 'finished'
+    # Before the kill TDC was acting; at the end the plant applies the passive force.
+    applied = result.states['applied_force']
+    assert np.any(applied[:300] != 0.0)
+    assert np.all(applied[-200:] == 0.0)
+
+
+@pytest.mark.ros
+def test_run_time_switch_is_bumpless_and_reported():
+    with private_context() as (context, executor):
+        road = RoadNode(context=context)
+        plant = PlantNode(context=context, parameter_overrides=[
+            Parameter('wait_for_subscribers', value=2)])
+        law = ControllerNode(context=context, parameter_overrides=[
+            Parameter('controller', value='tdc')])
+        tap = Tap(context)
+        for node in (road, plant, law, tap.node):
+            executor.add_node(node)
+        assert spin_until(executor, lambda: plant.stepper.t >= 0.15, 60)
+        result = law.set_parameters([Parameter('controller', value='tdannc')])[0]
+        assert result.successful, result.reason
+        refused = law.set_parameters([Parameter('tdannc.mass_estimate', value=500.0)])[0]
+        assert not refused.successful and 'mass_estimate' in refused.reason
+        assert spin_until(executor, lambda: plant.done, 120)
+        assert spin_until(executor, lambda: 'finished' in tap.kinds(), 10)
+        switches = [e for e in tap.events if e['kind'] == 'controller_switch']
+        assert len(switches) == 1 and switches[0]['to'] == 'tdannc'
+        applied = tap.applied_array()
+        for node in (road, plant, law, tap.node):
+            node.destroy_node()
+    t_switch = float(switches[0]['t'])
+    k = int(round(t_switch / 0.001))
+    steps = np.abs(np.diff(applied))
+    reference = np.abs(np.diff(run('bump', 'tdc').applied_force))
+    # No jump at the switch beyond the largest one-step change of a normal run.
+    assert steps[k - 2:k + 3].max() <= reference.max()
+    # And the run is the in-process one with the same switch: the event carries the stamp
+    # of the first sample the new law answered.
+    switched = run('bump', 'tdc', switches=[Switch(t_switch, 'tdannc')])
+    np.testing.assert_allclose(applied, switched.applied_force[:-1], atol=1e-9)
+
+
+@pytest.mark.e2e
+def test_real_time_mode_follows_the_wall_clock_and_reports_its_timing():
+    start = time.monotonic()
+    result = run_graph('bump', 'passive', mode='realtime', duration=2.0, timeout=90,
+                       progress=False)
+    assert result.ok, (result.exit_codes, result.notes)
+    finished = result.finished
+    assert int(finished['steps']) == 2000
+    for key in ('late', 'missed', 'jitter_p50_ms', 'jitter_p99_ms', 'jitter_max_ms'):
+        assert key in finished
+    # 2 s of sim time took at least 2 s of wall time, and did not lag far behind.
+    assert result.loop_seconds >= 1.9
+    assert time.monotonic() - start >= 2.0
+    assert float(finished['jitter_p50_ms']) < 1.0
