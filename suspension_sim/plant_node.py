@@ -34,6 +34,7 @@ WATCHDOG_PERIOD = 0.005     # s wall: how often the lockstep watchdog looks
 FAILSAFE_BATCH = 50         # passive steps per watchdog tick while no controller answers
 RESEND_PERIOD = 0.25        # s wall: re-offer sample 0 until the first command arrives
 RECOVERY_WINDOW = 200       # steps: a command this recent shows the controller is back
+STATS_EVERY = 1000          # steps between real-time timing reports
 
 
 def _param(description: str, read_only: bool = True) -> ParameterDescriptor:
@@ -60,6 +61,8 @@ class PlantNode(Node):
                        'passive (> 0)'))
         declare('wait_for_subscribers', 1,
                 _param('state subscribers (controller, recorder, ...) needed before step 0'))
+        declare('wait_for_recorders', 0,
+                _param("recorders whose 'recorder_ready' event is needed before step 0"))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         get = self.get_parameter
@@ -72,6 +75,8 @@ class PlantNode(Node):
         self.command_timeout = float(get('command_timeout').value)
         self.startup_timeout = float(get('startup_timeout').value)
         self.wait_for_subscribers = int(get('wait_for_subscribers').value)
+        self.wait_for_recorders = int(get('wait_for_recorders').value)
+        self.recorders_ready = 0
         try:
             directory = config_dir(get('config_dir').value or None)
             self.params = load_plant(directory / 'plant.yaml')
@@ -94,6 +99,10 @@ class PlantNode(Node):
         self.create_subscription(JointState, topics.ROAD, self._on_road, topics.ROAD_QOS)
         self.force_sub = self.create_subscription(WrenchStamped, topics.FORCE, self._on_force,
                                                   topics.DATA_QOS)
+        if self.wait_for_recorders:
+            # A recorder says when it has matched every topic: nothing of the run is lost.
+            self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
+                                     topics.EVENTS_QOS)
 
         self.started = False
         self.failsafe = False
@@ -170,6 +179,10 @@ class PlantNode(Node):
         else:
             self.counts['stale_commands'] += 1
 
+    def _on_event(self, msg: DiagnosticArray) -> None:
+        self.recorders_ready += sum(e['kind'] == 'recorder_ready'
+                                    for e in convert.event_from_msg(msg))
+
     def _recover_if_failsafe(self) -> None:
         if self.failsafe:
             self.failsafe = False
@@ -219,16 +232,22 @@ class PlantNode(Node):
 
     def _ready_to_start(self) -> bool:
         return (self.stepper.road_ready()
+                and self.recorders_ready >= self.wait_for_recorders
                 and self.state_pub.get_subscription_count() >= self.wait_for_subscribers
                 and self.force_sub.get_publisher_count() >= 1)
 
-    def _finish(self) -> None:
+    def _timing(self, jitter: list[float]) -> dict[str, str]:
+        """Counts and step-period jitter statistics (ms) for an event."""
         details = dict(self.counts)
-        if self.tick_lateness:
-            lateness = np.abs(np.array(self.tick_lateness)) * 1e3
+        if jitter:
+            lateness = np.abs(np.array(jitter)) * 1e3
             details.update(jitter_p50_ms=f'{np.percentile(lateness, 50):.4f}',
                            jitter_p99_ms=f'{np.percentile(lateness, 99):.4f}',
                            jitter_max_ms=f'{lateness.max():.4f}')
+        return details
+
+    def _finish(self) -> None:
+        details = self._timing(self.tick_lateness)
         self.summary = details
         self.event('finished', 'ok', **details)
         self.timer.cancel()
@@ -294,6 +313,9 @@ class PlantNode(Node):
             if self.failsafe:
                 self.counts['passive_steps'] += 1
             self._advance(command)
+            if self.counts['steps'] % STATS_EVERY == 0 and not self.done:
+                self.event('realtime_stats', 'ok',
+                           **self._timing(self.tick_lateness[-STATS_EVERY:]))
 
 
 def main(args=None) -> int:
