@@ -80,7 +80,13 @@ def sample_from_state(msg: JointState) -> PlantSample:
 
 
 def measurement_from_state(msg: JointState) -> Measurement:
-    return Measurement.from_sample(sample_from_state(msg))
+    """The controller's view of a state message (as ``Measurement.from_sample`` of it)."""
+    if tuple(msg.name) != STATE_CHANNELS or len(msg.position) != len(STATE_CHANNELS):
+        raise ValueError(f'state message has channels {list(msg.name)!r}, expected '
+                         f'{list(STATE_CHANNELS)!r}')
+    (x_c, v_c, a_c, x_w, v_w, a_w, deflection, _tire, _road, _road_v, applied,
+     _mass) = msg.position
+    return Measurement(x_c, v_c, a_c, x_w, v_w, a_w, deflection, v_c - v_w, applied)
 
 
 def imu_msg(sample: PlantSample, ns: int) -> Imu:

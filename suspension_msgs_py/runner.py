@@ -18,6 +18,7 @@ import time
 from typing import Callable, Sequence
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -41,16 +42,31 @@ def spin_until(executor, done: Callable[[], bool], deadline: float | None = None
     return True
 
 
+def flush(node: Node, timeout: float = 3.0) -> bool:
+    """Wait until every subscriber acknowledged what the node published (reliable QoS).
+
+    A node that ends by itself (the plant after its last step) must not exit while its
+    last messages, 'finished' above all, are still unacknowledged: a lost datagram is only
+    repaired by a later heartbeat, which an exiting writer never sends.
+    """
+    deadline = time.monotonic() + timeout
+    acked = True
+    for publisher in node.publishers:
+        remaining = max(deadline - time.monotonic(), 0.0)
+        acked &= publisher.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
+    return acked
+
+
 def make_executor(context=None):
     return EventsExecutor(context=context)
 
 
 def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
-             linger: float = 0.5) -> int:
+             linger: float = 0.2) -> int:
     """Create the node, spin it until it says it is done or a signal arrives, clean up.
 
-    ``linger`` seconds of extra spinning after the node is done let reliable messages
-    reach their subscribers before the process exits.
+    After the node is done, its publishers are flushed (:func:`flush`) and ``linger``
+    seconds of extra spinning answer any late request before the process exits.
     """
     stop = []
 
@@ -72,6 +88,7 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
         executor.add_node(node)
         spin_until(executor, lambda: bool(stop) or getattr(node, 'done', False))
         if not stop:
+            flush(node)
             spin_until(executor, lambda: bool(stop), time.monotonic() + linger)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

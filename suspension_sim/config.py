@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import sys
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -29,22 +30,28 @@ def config_dir(explicit: str | os.PathLike | None = None) -> Path:
     """Return the directory holding ``plant.yaml``, ``controllers.yaml`` and ``scenarios/``.
 
     Looked up in order: the explicit argument, ``$SUSPENSION_CONFIG_DIR``, the source tree
-    beside the installed Python packages (a development install), and the package's share
-    directory ``<prefix>/share/active_suspension/config`` (a regular install).
+    beside the Python packages (a checkout), then ``share/active_suspension/config`` under
+    the install prefix this module lives in (pip: ``sys.prefix``; colcon: the package's own
+    install space), and under each ``AMENT_PREFIX_PATH`` entry.
     """
-    candidates = []
     if explicit is not None:
-        candidates.append(Path(explicit))
+        candidates = [Path(explicit)]
     elif os.environ.get(CONFIG_ENV):
-        candidates.append(Path(os.environ[CONFIG_ENV]))
+        candidates = [Path(os.environ[CONFIG_ENV])]
     else:
-        import sys
-        candidates.append(Path(__file__).resolve().parent.parent / 'config')
-        candidates.append(Path(sys.prefix) / 'share' / 'active_suspension' / 'config')
+        here = Path(__file__).resolve()
+        candidates = [here.parent.parent / 'config']
+        share = Path('share') / 'active_suspension' / 'config'
+        # <prefix>/lib/pythonX.Y/site-packages/suspension_sim/config.py -> <prefix>
+        candidates += [parent / share for parent in here.parents[2:6]]
+        candidates.append(Path(sys.prefix) / share)
+        candidates += [Path(prefix) / share
+                       for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
+                       if prefix]
     for candidate in candidates:
         if (candidate / 'plant.yaml').is_file():
             return candidate
-    tried = ', '.join(str(c) for c in candidates)
+    tried = ', '.join(dict.fromkeys(str(c) for c in candidates))
     raise ConfigError(f'no configuration directory with plant.yaml found (tried {tried})')
 
 

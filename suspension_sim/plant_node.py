@@ -61,6 +61,9 @@ class PlantNode(Node):
                        'passive (> 0)'))
         declare('wait_for_subscribers', 1,
                 _param('state subscribers (controller, recorder, ...) needed before step 0'))
+        declare('clock_every', 10,
+                _param('publish /clock every this many steps (>= 1; the state carries every '
+                       'stamp)'))
         declare('wait_for_recorders', 0,
                 _param("recorders whose 'recorder_ready' event is needed before step 0"))
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -76,6 +79,9 @@ class PlantNode(Node):
         self.startup_timeout = float(get('startup_timeout').value)
         self.wait_for_subscribers = int(get('wait_for_subscribers').value)
         self.wait_for_recorders = int(get('wait_for_recorders').value)
+        self.clock_every = int(get('clock_every').value)
+        if self.clock_every < 1:
+            raise StartupError(f'clock_every: must be at least 1 (got {self.clock_every})')
         self.recorders_ready = 0
         try:
             directory = config_dir(get('config_dir').value or None)
@@ -114,7 +120,10 @@ class PlantNode(Node):
         self.sent_at = self.created_at
         self.last_command_at = self.created_at
         self.first_command_seen = False
+        self.road_warned = False
         self.tick_lateness: list[float] = []
+        self.schedule_lateness: list[float] = []
+        self._timing([0.0], [0.0])   # numpy's first percentile call is slow: not mid-run
         self.last_tick: float | None = None
         period = WATCHDOG_PERIOD if self.mode == 'lockstep' else self.params.step
         self.timer = self.create_timer(period, self._on_timer)
@@ -136,10 +145,11 @@ class PlantNode(Node):
         return SetParametersResult(successful=True)
 
     # -- events ----------------------------------------------------------------------------
-    def event(self, kind: str, level: str = 'warn', **details) -> None:
-        self.events_pub.publish(convert.event_msg(self.stepper.time_ns(), 'plant', kind, level,
-                                                  details))
-        text = f'{kind} at t={self.stepper.t:.3f} s {details if details else ""}'
+    def event(self, kind: str, level: str = 'warn', at_ns: int | None = None,
+              **details) -> None:
+        ns = self.stepper.time_ns() if at_ns is None else at_ns
+        self.events_pub.publish(convert.event_msg(ns, 'plant', kind, level, details))
+        text = f'{kind} at t={ns / convert.NS_PER_S:.3f} s {details if details else ""}'
         # rclpy refuses one call site logging at changing severities: one call per level.
         if level == 'ok':
             self.get_logger().info(text)
@@ -192,27 +202,32 @@ class PlantNode(Node):
     def _publish_sample(self) -> None:
         ns = self.stepper.time_ns()
         sample = self.stepper.sample()
-        # State first: the controller starts computing while the rest is published.
+        # State first: the controller starts computing while the rest is published. Each
+        # message costs tens of microseconds, so the IMU (a copy of the state's body
+        # acceleration) goes out only to a subscriber, and /clock every clock_every steps.
         self.state_pub.publish(convert.state_msg(sample, ns))
-        self.imu_pub.publish(convert.imu_msg(sample, ns))
-        self.clock_pub.publish(convert.clock_msg(ns))
         self.sent_at = time.monotonic()
+        if self.imu_pub.get_subscription_count():
+            self.imu_pub.publish(convert.imu_msg(sample, ns))
+        if self.stepper.k % self.clock_every == 0 or self.stepper.finished:
+            self.clock_pub.publish(convert.clock_msg(ns))
 
     def _advance(self, command: float) -> None:
         ns = self.stepper.time_ns()
         actuator = self.stepper.advance(command)
-        self.applied_pub.publish(convert.force_msg(actuator.applied, ns))
+        self._publish_sample()
+        if self.applied_pub.get_subscription_count():
+            self.applied_pub.publish(convert.force_msg(actuator.applied, ns))
         self.counts['steps'] += 1
         if actuator.saturated:
             if not self.counts['saturated']:
-                self.event('actuator_saturated', 'warn', commanded=actuator.commanded)
+                self.event('actuator_saturated', 'warn', ns, commanded=actuator.commanded)
             self.counts['saturated'] += 1
         if actuator.rejected:
             if not self.counts['rejected'] or self.counts['rejected'] % 1000 == 0:
-                self.event('command_rejected', 'error', commanded=actuator.commanded,
+                self.event('command_rejected', 'error', ns, commanded=actuator.commanded,
                            count=self.counts['rejected'] + 1)
             self.counts['rejected'] += 1
-        self._publish_sample()
         if self.stepper.finished:
             self._finish()
 
@@ -236,18 +251,21 @@ class PlantNode(Node):
                 and self.state_pub.get_subscription_count() >= self.wait_for_subscribers
                 and self.force_sub.get_publisher_count() >= 1)
 
-    def _timing(self, jitter: list[float]) -> dict[str, str]:
-        """Counts and step-period jitter statistics (ms) for an event."""
+    def _timing(self, jitter: list[float], lateness: list[float]) -> dict[str, str]:
+        """Counts, tick-period jitter and lateness behind the schedule (ms) for an event."""
         details = dict(self.counts)
-        if jitter:
-            lateness = np.abs(np.array(jitter)) * 1e3
-            details.update(jitter_p50_ms=f'{np.percentile(lateness, 50):.4f}',
-                           jitter_p99_ms=f'{np.percentile(lateness, 99):.4f}',
-                           jitter_max_ms=f'{lateness.max():.4f}')
+        for name, values in (('jitter', jitter), ('lateness', lateness)):
+            if values:
+                ms = np.abs(np.array(values)) * 1e3
+                p50, p99 = np.percentile(ms, [50, 99])
+                details.update({f'{name}_p50_ms': f'{p50:.4f}', f'{name}_p99_ms': f'{p99:.4f}',
+                                f'{name}_max_ms': f'{ms.max():.4f}'})
         return details
 
     def _finish(self) -> None:
-        details = self._timing(self.tick_lateness)
+        details = self._timing(self.tick_lateness, self.schedule_lateness)
+        # Wall time from sample 0 to the last step: the loop's rate, seen by the plant.
+        details['loop_seconds'] = f'{time.monotonic() - self.period_start:.6f}'
         self.summary = details
         self.event('finished', 'ok', **details)
         self.timer.cancel()
@@ -260,12 +278,18 @@ class PlantNode(Node):
         if not self.started:
             if self._ready_to_start():
                 self._start()
-            elif now - self.created_at > self.startup_timeout and self.stepper.road_ready():
-                self.event('startup_timeout', 'error',
-                           subscribers=self.state_pub.get_subscription_count(),
-                           controllers=self.force_sub.get_publisher_count())
-                self._start()
-                self._enter_failsafe('no controller at start')
+            elif now - self.created_at > self.startup_timeout:
+                if self.stepper.road_ready():
+                    self.event('startup_timeout', 'error',
+                               subscribers=self.state_pub.get_subscription_count(),
+                               controllers=self.force_sub.get_publisher_count())
+                    self._start()
+                    self._enter_failsafe('no controller at start')
+                elif not self.road_warned:
+                    # Without a road the plant cannot step: say so, and keep waiting.
+                    self.road_warned = True
+                    self.event('startup_timeout', 'error', reason='no road samples yet; is '
+                               'the road node (or a player) running?')
             return
         if self.mode == 'realtime':
             self._realtime_tick(now)
@@ -294,10 +318,12 @@ class PlantNode(Node):
 
     def _realtime_tick(self, now: float) -> None:
         # Sim time follows the wall clock: do the step due now, and any the timer missed.
+        # Ticks fall near multiples of the period: rounding keeps a few microseconds of
+        # dispatch jitter from pushing a step into the next tick.
         if self.last_tick is not None:
             self.tick_lateness.append(now - self.last_tick - self.params.step)
         self.last_tick = now
-        due = int((now - self.period_start) / self.params.step)
+        due = int(round((now - self.period_start) / self.params.step))
         behind = due - self.counts['steps']
         if behind <= 0:
             return
@@ -312,10 +338,14 @@ class PlantNode(Node):
             command = PASSIVE_FORCE if self.failsafe else self.latest_command
             if self.failsafe:
                 self.counts['passive_steps'] += 1
+            # How far behind its wall-clock deadline this step is integrated.
+            self.schedule_lateness.append(
+                now - self.period_start - (self.counts['steps'] + 1) * self.params.step)
             self._advance(command)
             if self.counts['steps'] % STATS_EVERY == 0 and not self.done:
                 self.event('realtime_stats', 'ok',
-                           **self._timing(self.tick_lateness[-STATS_EVERY:]))
+                           **self._timing(self.tick_lateness[-STATS_EVERY:],
+                                          self.schedule_lateness[-STATS_EVERY:]))
 
 
 def main(args=None) -> int:
