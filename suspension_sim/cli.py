@@ -2,9 +2,10 @@
 
 ``suspension simulate --scenario bump --controller tdannc [--mass heavy] [--json]`` runs a
 scenario in-process (no ROS) and prints its scores; ``suspension graph`` runs the same as
-road, plant and controller node processes (:mod:`suspension_msgs_py.graph`). A user error
-(unknown name, bad value) prints one line and exits with status 2; it never shows a
-traceback.
+road, plant and controller node processes (:mod:`suspension_msgs_py.graph`);
+``suspension bag info DIR`` and ``suspension bag repair DIR`` inspect and repair a recorded
+bag, without ROS (:mod:`suspension_msgs_py.bag`). A user error (unknown name, bad value)
+prints one line and exits with status 2; it never shows a traceback.
 """
 
 from __future__ import annotations
@@ -122,6 +123,42 @@ def cmd_graph(args: argparse.Namespace) -> int:
     return status
 
 
+def format_bag_info(reader) -> str:
+    """``suspension bag info``: files, messages, duration, summary, then one line per topic."""
+    size = sum(path.stat().st_size for path in reader.files)
+    files = f'{len(reader.files)} file' + ('s' if len(reader.files) != 1 else '')
+    summary = 'summary present' if reader.summary_present else 'summary missing'
+    lines = [f'bag {reader.directory}: {files}, {size} bytes, {summary}',
+             f'{reader.count()} messages, duration {reader.duration_ns / 1e9:.3f} s '
+             f'(log time {reader.start_ns / 1e9:.3f} to {reader.end_ns / 1e9:.3f} s)']
+    info = reader.topic_info()
+    width = max([len(name) for name in info] + [5])
+    type_width = max([len(t.type_name) for t in info.values()] + [4])
+    lines.append(f'{"topic":<{width}} {"type":<{type_width}} {"messages":>8}')
+    for name, topic in info.items():
+        lines.append(f'{name:<{width}} {topic.type_name:<{type_width}} '
+                     f'{topic.message_count:>8}')
+    if reader.truncation:
+        lines.append(reader.truncation)
+    return '\n'.join(lines)
+
+
+def cmd_bag(args: argparse.Namespace) -> int:
+    # Imported here: reading a bag needs neither rclpy nor the simulation.
+    from suspension_msgs_py.bag import BagError, BagReader, repair
+
+    try:
+        if args.bag_command == 'info':
+            reader = BagReader(args.path, allow_truncated=True)
+            print(format_bag_info(reader))
+            return 1 if reader.truncation else 0
+        print('\n'.join(repair(args.path).lines()))
+        return 0
+    except BagError as exc:
+        print(f'suspension bag {args.bag_command}: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+
+
 def build_parser() -> argparse.ArgumentParser:
     from suspension_control.registry import controller_names
 
@@ -161,6 +198,16 @@ def build_parser() -> argparse.ArgumentParser:
                        help='wall time after which the nodes are stopped (default: 600)')
     graph.add_argument('--json', action='store_true', help='print the report as JSON')
     graph.set_defaults(handler=cmd_graph)
+
+    bag = commands.add_parser('bag', help='inspect or repair a recorded bag (rosbag2, MCAP)')
+    actions = bag.add_subparsers(dest='bag_command', required=True, metavar='ACTION')
+    info = actions.add_parser('info', help='topics, types, counts, duration and whether the '
+                                           'MCAP summary is present (status 1: truncated)')
+    info.add_argument('path', metavar='DIR', help='the bag directory (or an .mcap file)')
+    fix = actions.add_parser('repair', help='rewrite a bag cut short by a killed recorder '
+                                            'from its completed chunks (keeps a .orig backup)')
+    fix.add_argument('path', metavar='DIR', help='the bag directory')
+    bag.set_defaults(handler=cmd_bag)
     return parser
 
 

@@ -1,0 +1,279 @@
+"""Recorder node: the graph's topics, as received (CDR bytes), into a rosbag2 MCAP bag.
+
+Every topic is subscribed raw with the QoS its publishers offer (``topics.TOPIC_QOS``:
+reliable, deep queues), so nothing is lost in lockstep, and nothing is deserialized but
+the header stamp. Times are sim time: ``log_time`` is the latest /clock received (0 before
+the first), ``publish_time`` the message's own stamp. Once every subscription has a
+publisher the node announces ``recorder_ready`` on the events topic (a plant started with
+``wait_for_recorders`` waits for it before step 0); it ends by itself once the plant's
+``finished`` event is recorded and the topics have been quiet for a moment. SIGINT and
+SIGTERM close the bag properly; a SIGKILL loses at most the chunk being filled.
+"""
+
+from __future__ import annotations
+
+import importlib
+import shutil
+import sys
+import time
+from functools import partial
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import LivelinessPolicy, QoSProfile
+from rclpy.serialization import deserialize_message
+
+from suspension_msgs_py import bag, convert, topics
+from suspension_msgs_py.runner import StartupError, run_node
+from suspension_sim.config import ConfigError, config_dir
+from suspension_sim.params import load_plant
+
+#: Topics stamped once per plant step: consecutive stamps must be exactly one step apart
+#: (/clock: evenly, see ``_check_step``).
+STEPPED_TOPICS = (topics.STATE, topics.APPLIED_FORCE, topics.BODY_IMU, topics.CLOCK)
+CHECK_PERIOD = 0.05     # s wall between two looks at the matches and the end
+READY_SETTLE = 0.1      # s wall every subscription must stay matched before 'recorder_ready'
+FINISH_GRACE = 0.5      # s wall without messages after the plant's 'finished' before the end
+FLUSH_PERIOD = 1.0      # s wall: a chunk older than this goes to disk even if not full
+GAPS_KEPT = 20          # gaps listed per topic in the summary (all are counted)
+
+
+def message_class(type_name: str):
+    """The Python class of ``pkg/msg/Type``."""
+    package, _, name = type_name.partition('/msg/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+def _policy(policy) -> str:
+    return policy.name.lower()
+
+
+def _duration(duration) -> dict:
+    # 0 is the RMW default; Fast DDS offers it as infinite, and rosbag2 records that.
+    ns = duration.nanoseconds
+    if ns <= 0:
+        return dict(bag.INFINITE_DURATION)
+    return {'sec': ns // convert.NS_PER_S, 'nsec': ns % convert.NS_PER_S}
+
+
+def offered_qos(profile: QoSProfile) -> dict:
+    """``profile`` as one entry of rosbag2's ``offered_qos_profiles`` (metadata version 9).
+
+    History and depth are the profile's own (discovery does not carry them, so rosbag2
+    itself writes ``unknown`` / 0); the system-default liveliness is written as the
+    ``automatic`` Fast DDS offers.
+    """
+    liveliness = profile.liveliness
+    if liveliness == LivelinessPolicy.SYSTEM_DEFAULT:
+        liveliness = LivelinessPolicy.AUTOMATIC
+    return {
+        'history': _policy(profile.history), 'depth': int(profile.depth),
+        'reliability': _policy(profile.reliability), 'durability': _policy(profile.durability),
+        'deadline': _duration(profile.deadline), 'lifespan': _duration(profile.lifespan),
+        'liveliness': _policy(liveliness),
+        'liveliness_lease_duration': _duration(profile.liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': bool(profile.avoid_ros_namespace_conventions),
+    }
+
+
+def _param(description: str) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=True)
+
+
+class RecorderNode(Node):
+    """Records the graph's topics into a bag; reports counts and gaps in ``summary``."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('recorder', **kwargs)
+        self.done = False
+        self.summary: dict | None = None
+        self.writer: bag.BagWriter | None = None
+        declare = self.declare_parameter
+        declare('bag', '', _param('output bag directory (required; must not exist yet)'))
+        declare('topics', list(topics.TOPIC_TYPES),
+                _param('topics to record (default: every topic of the graph)'))
+        declare('chunk_size', bag.DEFAULT_CHUNK_SIZE,
+                _param('uncompressed bytes per MCAP chunk: the most a kill can lose'))
+        declare('config_dir', '', _param("configuration directory ('' = default lookup)"))
+        get = self.get_parameter
+        path = str(get('bag').value).strip()
+        if not path:
+            raise StartupError('bag: required (a directory that does not exist yet)')
+        names = list(dict.fromkeys(get('topics').value or []))
+        unknown = [name for name in names if name not in topics.TOPIC_TYPES]
+        if unknown or not names:
+            raise StartupError(f'topics: must be some of {", ".join(topics.TOPIC_TYPES)} '
+                               f'(got {unknown or names!r})')
+        chunk_size = int(get('chunk_size').value)
+        if chunk_size < 1:
+            raise StartupError(f'chunk_size: must be positive (got {chunk_size})')
+        try:
+            directory = config_dir(get('config_dir').value or None)
+            self.step_ns = convert.seconds_to_ns(load_plant(directory / 'plant.yaml').step)
+        except ConfigError as exc:
+            raise StartupError(str(exc)) from None
+
+        self.topic_names = names
+        self.sim_ns = 0                     # the latest /clock: every message's log time
+        self.last_stamp: dict[str, int] = {}
+        # Per stepped topic: (stamp before, stamp after) of each gap; None before the first.
+        self.gaps: dict[str, list[tuple[int | None, int]]] = {n: [] for n in STEPPED_TOPICS
+                                                              if n in names}
+        self.gap_counts = {n: 0 for n in self.gaps}
+        self.repeats = {n: 0 for n in self.gaps}
+        self.clock_period: int | None = None
+        self.finished: dict | None = None   # the plant's 'finished' event, once recorded
+        self.ready_sent = False
+        self.matched_since: float | None = None
+        self.last_message_at = self.chunk_started_at = time.monotonic()
+        try:
+            self.writer = bag.BagWriter(path, chunk_size=chunk_size)
+            for name in names:
+                self.writer.add_topic(name, topics.TOPIC_TYPES[name],
+                                      bag.qos_profiles_yaml([offered_qos(topics.TOPIC_QOS[name])]))
+        except bag.BagError as exc:
+            if self.writer is not None:
+                # Created here a moment ago and holding nothing: leave no half bag behind.
+                self.writer.close()
+                shutil.rmtree(self.writer.path, ignore_errors=True)
+            raise StartupError(f'bag: {exc}') from None
+        self.subscriptions_by_topic = {
+            name: self.create_subscription(message_class(topics.TOPIC_TYPES[name]), name,
+                                           partial(self._on_message, name),
+                                           topics.TOPIC_QOS[name], raw=True)
+            for name in names}
+        self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
+                                                topics.EVENTS_QOS)
+        # Steady clock: with use_sim_time the node's clock stops with /clock, and the end
+        # comes after the last /clock.
+        self.create_timer(CHECK_PERIOD, self._on_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f'recording {len(names)} topics into {self.writer.mcap_path}')
+
+    # -- messages --------------------------------------------------------------------------
+    def _on_message(self, topic: str, data: bytes) -> None:
+        if self.writer is None or self.writer.closed:
+            return
+        stamp = bag.cdr_stamp_ns(data)
+        if topic == topics.CLOCK:
+            self.sim_ns = stamp
+        self.writer.write(topic, data, self.sim_ns, stamp)
+        self.last_message_at = time.monotonic()
+        if topic in self.gaps:
+            self._check_step(topic, stamp)
+        elif topic == topics.EVENTS and self.finished is None:
+            # Events are rare: decoding them costs nothing.
+            for event in convert.event_from_msg(deserialize_message(data, DiagnosticArray)):
+                if event['node'] == 'plant' and event['kind'] == 'finished':
+                    self.finished = event
+
+    def _check_step(self, topic: str, stamp: int) -> None:
+        last = self.last_stamp.get(topic)
+        if last == stamp:
+            self.repeats[topic] += 1        # sample 0 re-offered while the plant waits
+            return
+        if last is None:
+            gap = stamp != 0
+        elif topic == topics.CLOCK:
+            # The plant may publish /clock every few steps, and its last one sooner: only
+            # an interval longer than the first one (or going back) is a loss.
+            period = self.clock_period = self.clock_period or stamp - last
+            gap = not 0 < stamp - last <= period
+        else:
+            gap = stamp - last != self.step_ns
+        if gap:
+            self.gap_counts[topic] += 1
+            if len(self.gaps[topic]) < GAPS_KEPT:
+                self.gaps[topic].append((last, stamp))
+        self.last_stamp[topic] = stamp
+
+    # -- readiness and the end -------------------------------------------------------------
+    def _on_timer(self) -> None:
+        now = time.monotonic()
+        if not self.ready_sent:
+            if all(s.get_publisher_count() >= 1 for s in self.subscriptions_by_topic.values()):
+                # Matched on this side first; a moment lets the publishers match too. (The
+                # events topic always has one publisher: this node's own.)
+                self.matched_since = self.matched_since or now
+                if now - self.matched_since >= READY_SETTLE:
+                    self._event('recorder_ready', 'ok', bag=str(self.writer.path),
+                                topics=len(self.topic_names))
+                    self.ready_sent = True
+            else:
+                self.matched_since = None
+        if self.writer.closed:
+            return
+        if self.writer.pending == 0:
+            self.chunk_started_at = now
+        elif now - self.chunk_started_at >= FLUSH_PERIOD:
+            # Slow topics (events, a paused plant) would otherwise keep minutes in memory.
+            self.writer.flush()
+            self.chunk_started_at = now
+        if self.finished is not None and not self.done \
+                and now - self.last_message_at >= FINISH_GRACE:
+            self.close()
+            self.done = True
+
+    def _event(self, kind: str, level: str, **details) -> None:
+        self.events_pub.publish(convert.event_msg(self.sim_ns, 'recorder', kind, level,
+                                                  details))
+
+    def _missing_tail(self) -> dict[str, int]:
+        """Steps missing after the last stamp of each stepped topic, once the plant finished."""
+        if self.finished is None or 'steps' not in self.finished:
+            return {}
+        steps = int(self.finished['steps'])
+        missing = {}
+        for topic in self.gaps:
+            last_step = steps - 1 if topic == topics.APPLIED_FORCE else steps
+            last = self.last_stamp.get(topic)
+            count = last_step + 1 if last is None else last_step - last // self.step_ns
+            if count > 0:
+                missing[topic] = count
+        return missing
+
+    def close(self) -> None:
+        """Finish the bag (summary, metadata.yaml) and set ``summary``; idempotent."""
+        if self.writer is None or self.writer.closed:
+            return
+        self.writer.close()
+        counts = self.writer.counts()
+        missing = self._missing_tail()
+        self.summary = {
+            'bag': str(self.writer.path), 'messages': self.writer.message_count,
+            'counts': counts, 'gaps': dict(self.gaps), 'gap_counts': dict(self.gap_counts),
+            'repeats': dict(self.repeats), 'missing_tail': missing,
+            'finished': self.finished is not None, 'last_clock_ns': self.sim_ns,
+        }
+        gaps = sum(self.gap_counts.values())
+        text = (f'recorder_summary bag={self.writer.path} messages={self.writer.message_count} '
+                + ' '.join(f'{name}={count}' for name, count in counts.items())
+                + f' gaps={gaps} repeats={sum(self.repeats.values())}'
+                + f' missing_tail={sum(missing.values())}')
+        if gaps or missing:
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
+        try:
+            self._event('recorder_summary', 'warn' if gaps or missing else 'ok',
+                        bag=str(self.writer.path), messages=self.writer.message_count,
+                        gaps=gaps, missing_tail=sum(missing.values()))
+        except Exception:   # noqa: BLE001 - the context may be shutting down; the log has it
+            pass
+
+    def destroy_node(self) -> None:
+        # Signals end the spin loop and land here: the bag is finished, never left open.
+        try:
+            self.close()
+        finally:
+            super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run_node(RecorderNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
