@@ -14,7 +14,7 @@ RUN_STAMP := $(VENV)/.stamp-run
 TEST_STAMP := $(VENV)/.stamp-test
 OUT ?= results
 
-.PHONY: run test bench lint clean
+.PHONY: run test bench lint clean reference-bags
 
 run: $(RUN_STAMP)
 	$(VENV)/bin/suspension simulate --scenario bump --controller passive
@@ -33,6 +33,14 @@ $(RUN_STAMP): requirements.txt $(PKG_INPUTS) | $(PY)
 $(TEST_STAMP): requirements-test.txt $(RUN_STAMP)
 	$(PIP_INSTALL) -r requirements-test.txt
 	touch $@
+
+# The small bags the tests replay (committed): regenerate after a change of the plant, the
+# roads or the controllers' defaults.
+reference-bags: $(RUN_STAMP)
+	rm -rf bags/random_d_tdannc bags/bump_passive bags/bump_tdannc
+	$(VENV)/bin/suspension graph --scenario random_d --controller tdannc --bag bags/random_d_tdannc
+	$(VENV)/bin/suspension graph --scenario bump --controller passive --bag bags/bump_passive
+	$(VENV)/bin/suspension graph --scenario bump --controller tdannc --bag bags/bump_tdannc
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -39,12 +39,14 @@ from suspension_sim.plant_node import MODES
 
 NODES = ('road', 'plant', 'controller')
 MODULES = {'road': 'suspension_sim.road_node', 'plant': 'suspension_sim.plant_node',
-           'controller': 'suspension_control.controller_node'}
+           'controller': 'suspension_control.controller_node',
+           'player': 'suspension_msgs_py.player_node',
+           'recorder': 'suspension_msgs_py.recorder_node'}
 SPIN_TIMEOUT = 0.1      # s: the EventsExecutor hangs when spun without a timeout
 POLL_PERIOD = 0.1       # s wall between two looks at the node processes
 STAMP_EVERY = 10        # states between two looks at the sim time (a deserialization)
-DRAIN_TIME = 1.5        # s wall for the last states and the road's own end after the plant's
-SELF_ENDING = ('road',)  # nodes that end by themselves after the plant's 'finished'
+DRAIN_TIME = 20.0       # s wall at most for the last states and the self-ending nodes
+SELF_ENDING = ('road', 'player', 'recorder')  # they end by themselves after 'finished'
 STOP_WAIT = 5.0         # s wall after SIGINT before SIGTERM
 TERM_WAIT = 2.0         # s wall after SIGTERM before SIGKILL
 TAIL_LINES = 20
@@ -317,11 +319,47 @@ class GraphPlan:
     duration: float
     window: tuple[float, float]
     step: float
+    bag: str | None = None
+    road_from: str | None = None
+
+    @property
+    def nodes(self) -> tuple[str, ...]:
+        """The node processes of this run, in start order."""
+        road = 'player' if self.road_from else 'road'
+        return (('recorder',) if self.bag else ()) + (road, 'plant', 'controller')
+
+
+def check_road_bag(path: str, duration: float, step: float, substeps: int) -> None:
+    """Refuse a road bag that cannot drive ``duration`` s of plant steps (one line)."""
+    from suspension_msgs_py.bag import BagError, BagReader
+
+    try:
+        reader = BagReader(path)
+        if topics.ROAD not in reader.topics():
+            raise ConfigError(f'{path}: the bag has no {topics.ROAD} topic to replay')
+        last = 0
+        for message in reader.messages(topics=[topics.ROAD]):
+            first_index, count = road_extent(message.data)
+            last = max(last, first_index + count - 1)
+    except BagError as exc:
+        raise ConfigError(str(exc)) from None
+    needed = int(round(duration / step)) * 2 * substeps
+    if last < needed:
+        covered = last / (2 * substeps) * step
+        raise ConfigError(f'{path}: the recorded road covers {covered:g} s, the run needs '
+                          f'{duration:g} s')
+
+
+def road_extent(data: bytes) -> tuple[int, int]:
+    """``(first_grid_index, samples)`` of a serialized /road chunk."""
+    msg = deserialize_message(data, JointState)
+    return int(msg.effort[1]), len(msg.position)
 
 
 def plan_graph(scenario: str, controller: str, mass: str | None = None,
                mode: str = 'lockstep', duration: float | None = None,
-               timeout: float = 600.0) -> GraphPlan:
+               timeout: float = 600.0, bag: str | None = None,
+               road_from: str | None = None) -> GraphPlan:
     """Check every user input before any process starts (ConfigError / GainError)."""
     from suspension_control.registry import controller_class
     from suspension_sim.params import load_plant
@@ -342,9 +380,14 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
     if duration <= loaded.score_start:
         raise ConfigError(f'duration: {duration:g} s ends before the scoring window of '
                           f'{loaded.name} starts ({loaded.score_start:g} s)')
+    if bag is not None and os.path.exists(bag):
+        raise ConfigError(f'{bag}: already exists; the recorder writes a new bag directory')
+    if road_from is not None:
+        check_road_bag(road_from, duration, plant.step, plant.substeps)
     # A shorter run is scored up to its end.
     window = (loaded.score_start, min(loaded.score_end, duration))
-    return GraphPlan(loaded, controller, mode, mass, mass_text, duration, window, plant.step)
+    return GraphPlan(loaded, controller, mode, mass, mass_text, duration, window, plant.step,
+                     bag, road_from)
 
 
 def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 2,
@@ -357,12 +400,22 @@ def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 
                   'wait_for_subscribers': wait_for_subscribers},
         'controller': {'controller': plan.controller},
     }
+    if plan.road_from:
+        # The recorded road, replayed in step with the live plant, instead of the road node.
+        del params['road']
+        params['player'] = {'bag': str(plan.road_from), 'topics': [topics.ROAD],
+                            'mode': 'lockstep'}
+    if plan.bag:
+        # The plant starts only once the recorder has matched every topic: nothing is lost.
+        params['recorder'] = {'bag': str(plan.bag)}
+        params['plant']['wait_for_subscribers'] = wait_for_subscribers + 1
+        params['plant']['wait_for_recorders'] = 1
     if plan.mass_name:
         params['plant']['mass'] = plan.mass_name
     for node, values in (extra_params or {}).items():
         if node not in params:
             raise ConfigError(f'extra_params: unknown node {node!r} (nodes: '
-                              f'{", ".join(NODES)})')
+                              f'{", ".join(params)})')
         params[node].update(values)
     return params
 
@@ -376,7 +429,8 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
               extra_params: Mapping[str, Mapping[str, Any]] | None = None,
               progress: bool = True, on_progress: ProgressHook | None = None,
               on_monitor: Callable[[Node], None] | None = None,
-              log_dir: str | os.PathLike | None = None) -> GraphResult:
+              log_dir: str | os.PathLike | None = None, bag: str | None = None,
+              road_from: str | None = None) -> GraphResult:
     """Run road, plant and controller as processes until the plant finishes; score it.
 
     Parameters
@@ -398,11 +452,15 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
     log_dir : path, optional
         Where the node logs go (kept). Default: a temporary directory, removed after a
         successful run and kept (its path printed) otherwise.
+    bag : path, optional
+        Record every topic of the run into this new bag directory (a recorder process).
+    road_from : path, optional
+        Replay the ``/road`` of this bag (a player process) instead of the road node.
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
     """
-    plan = plan_graph(scenario, controller, mass, mode, duration, timeout)
+    plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from)
     params = node_parameters(plan, scenario, extra_params=extra_params)
     temporary = log_dir is None
     run_dir = Path(tempfile.mkdtemp(prefix='suspension-graph-') if temporary else log_dir)
@@ -412,7 +470,7 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
                                  *[a for k, v in params[name].items()
                                    for a in ('-p', param_arg(k, v))]],
                           run_dir / f'{name}.log')
-        for name in NODES}
+        for name in plan.nodes}
 
     context = Context()
     rclpy.init(context=context)
@@ -547,7 +605,7 @@ def _drain(monitor: Monitor, executor, plan: GraphPlan,
     deadline = time.monotonic() + DRAIN_TIME
     while time.monotonic() < deadline and not stop():
         if (last_ns is None or monitor.latest_ns() == last_ns) \
-                and not any(processes[n].running() for n in SELF_ENDING):
+                and not any(processes[n].running() for n in SELF_ENDING if n in processes):
             return
         executor.spin_once(timeout_sec=0.05)
 

@@ -111,7 +111,8 @@ def cmd_graph(args: argparse.Namespace) -> int:
 
     try:
         result = run_graph(args.scenario, args.controller, mass=args.mass, mode=args.mode,
-                           duration=args.duration, timeout=args.timeout)
+                           duration=args.duration, timeout=args.timeout, bag=args.bag,
+                           road_from=args.road_from)
         status = 0 if result.ok else 1
     except GraphInterrupted as exc:
         result, status = exc.result, 130
@@ -196,6 +197,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="sim time to run (default: the scenario's)")
     graph.add_argument('--timeout', type=float, default=600.0, metavar='SECONDS',
                        help='wall time after which the nodes are stopped (default: 600)')
+    graph.add_argument('--bag', default=None, metavar='DIR',
+                       help='record every topic of the run into this new bag directory')
+    graph.add_argument('--road-from', default=None, metavar='BAG',
+                       help="replay this bag's /road instead of the scenario's road node")
     graph.add_argument('--json', action='store_true', help='print the report as JSON')
     graph.set_defaults(handler=cmd_graph)
 

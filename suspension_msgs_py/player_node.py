@@ -1,0 +1,142 @@
+"""Player node: replays a bag's topics, timed by their stamps or in lockstep with a live plant.
+
+``mode: timed`` publishes each message when the replayed sim time reaches its publish
+stamp, the sim time running at ``rate`` times the wall clock, and publishes /clock. ``mode:
+lockstep`` follows a live plant instead: a message goes out once its stamp is at most
+``lead`` seconds of sim time ahead of the plant's /clock, as fast as the plant consumes;
+with ``topics: ['/road']`` a recorded road drives a live plant and a different controller,
+so two controllers meet exactly the same road. The bag is only read, never modified.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import sys
+import time
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from suspension_msgs_py import convert, topics
+from suspension_msgs_py.bag import BagError, BagReader
+from suspension_msgs_py.runner import StartupError, run_node
+
+MODES = ('timed', 'lockstep')
+TICK = 0.002           # s wall between publishing rounds
+CLOCK_PERIOD_NS = 10_000_000   # /clock every 10 ms of replayed sim time (timed mode)
+
+
+def message_class(type_name: str):
+    """The Python class of ``pkg/msg/Type``."""
+    package, _, name = type_name.replace('/msg/', '/').partition('/')
+    try:
+        return getattr(importlib.import_module(f'{package}.msg'), name)
+    except (ImportError, AttributeError):
+        raise StartupError(f'message type {type_name} is not installed') from None
+
+
+class PlayerNode(Node):
+    """Replays a bag; ends when everything selected has been published."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('player', **kwargs)
+        self.done = False
+        ro = dict(read_only=True)
+        self.declare_parameter('bag', '', ParameterDescriptor(
+            description='bag directory (or .mcap file) to replay', **ro))
+        self.declare_parameter('topics', [''], ParameterDescriptor(
+            description="topics to replay ([''] = every topic of the bag)", **ro))
+        self.declare_parameter('mode', 'timed', ParameterDescriptor(
+            description='timed (recorded timing x rate) or lockstep (follow a live /clock)',
+            **ro))
+        self.declare_parameter('rate', 1.0, ParameterDescriptor(
+            description='timed mode: sim seconds replayed per wall second (> 0)', **ro))
+        self.declare_parameter('lead', 1.0, ParameterDescriptor(
+            description='lockstep: sim seconds published ahead of the live /clock (> 0)', **ro))
+        get = self.get_parameter
+        self.mode = get('mode').value
+        self.rate = float(get('rate').value)
+        self.lead_ns = convert.seconds_to_ns(float(get('lead').value))
+        if self.mode not in MODES:
+            raise StartupError(f"mode: must be one of {', '.join(MODES)} (got {self.mode!r})")
+        if not (math.isfinite(self.rate) and self.rate > 0.0):
+            raise StartupError(f'rate: must be a positive number (got {self.rate!r})')
+        if self.lead_ns <= 0:
+            raise StartupError(f"lead: must be positive (got {get('lead').value!r})")
+        path = get('bag').value
+        if not path:
+            raise StartupError('bag: required (the bag directory to replay)')
+        wanted = [t for t in get('topics').value if t]
+        try:
+            reader = BagReader(path)
+            available = reader.topics()
+            missing = sorted(set(wanted) - set(available))
+            if missing:
+                raise StartupError(f'{path}: no topic {missing[0]} in the bag (it has '
+                                   f'{", ".join(sorted(available))})')
+            selected = wanted or sorted(available)
+            if self.mode == 'lockstep' or topics.CLOCK in selected:
+                # Sim time comes from the live plant (lockstep) or from this player.
+                selected = [t for t in selected if t != topics.CLOCK]
+            self.queue = sorted(
+                ((m.publish_time_ns, i, m.topic, m.data)
+                 for i, m in enumerate(reader.messages(topics=selected))),
+                key=lambda item: item[:2])
+        except BagError as exc:
+            raise StartupError(str(exc)) from None
+        self.publishers_by_topic = {
+            name: self.create_publisher(message_class(available[name]), name,
+                                        topics.TOPIC_QOS.get(name, topics.DATA_QOS))
+            for name in selected}
+        self.next = 0
+        self.live_clock_ns: int | None = None
+        if self.mode == 'lockstep':
+            self.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
+        else:
+            self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+            self.start_ns = self.queue[0][0] if self.queue else 0
+            self.last_clock_ns: int | None = None
+            self.started_at: float | None = None
+        self.create_timer(TICK, self._tick)
+        self.get_logger().info(f'{self.mode} replay of {len(self.queue)} messages on '
+                               f'{", ".join(selected)} from {path}')
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.live_clock_ns = convert.stamp_ns(msg.clock)
+        self._publish_until(self.live_clock_ns + self.lead_ns)
+
+    def _tick(self) -> None:
+        if self.done:
+            return
+        if self.mode == 'lockstep':
+            # Before the plant's first /clock, offer the start of the replay.
+            horizon = (self.live_clock_ns or 0) + self.lead_ns
+        else:
+            now = time.monotonic()
+            if self.started_at is None:
+                self.started_at = now
+            horizon = self.start_ns + int((now - self.started_at) * self.rate * 1e9)
+            if self.last_clock_ns is None or horizon - self.last_clock_ns >= CLOCK_PERIOD_NS:
+                self.clock_pub.publish(convert.clock_msg(max(horizon, 0)))
+                self.last_clock_ns = horizon
+        self._publish_until(horizon)
+
+    def _publish_until(self, horizon_ns: int) -> None:
+        queue = self.queue
+        while self.next < len(queue) and queue[self.next][0] <= horizon_ns:
+            _, _, topic, data = queue[self.next]
+            self.publishers_by_topic[topic].publish(data)
+            self.next += 1
+        if self.next == len(queue) and not self.done:
+            self.get_logger().info(f'replayed {len(queue)} messages')
+            self.done = True
+
+
+def main(args=None) -> int:
+    return run_node(PlayerNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

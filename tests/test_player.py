@@ -1,0 +1,129 @@
+"""The player: recorded roads drive live plants, bags replay with their timing, bad bags."""
+
+import os
+import shutil
+import time
+
+import numpy as np
+from numpy.testing import assert_allclose
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from suspension_msgs_py import convert, topics
+from suspension_msgs_py.bag import BagReader
+from suspension_msgs_py.graph import run_graph
+from suspension_msgs_py.player_node import PlayerNode
+from suspension_msgs_py.runner import StartupError
+from suspension_sim.scenario import load_scenario
+from suspension_sim.scores import basic_scores
+
+from ros_harness import private_context, spin_until, Tap
+
+BAGS = os.path.join(os.path.dirname(__file__), os.pardir, 'bags')
+RANDOM_TDANNC = os.path.join(BAGS, 'random_d_tdannc')
+BUMP_PASSIVE = os.path.join(BAGS, 'bump_passive')
+
+
+def recorded_states(path):
+    """State channels of a bag's /suspension/state, by channel name, plus 't'."""
+    msgs = [deserialize_message(m.data, JointState)
+            for m in BagReader(path).messages(topics=[topics.STATE])]
+    values = np.array([m.position for m in msgs])
+    states = {name: values[:, i] for i, name in enumerate(convert.STATE_CHANNELS)}
+    states['t'] = np.array([convert.stamp_ns(m.header.stamp) for m in msgs]) / 1e9
+    return states
+
+
+def window_scores(states, scenario):
+    eps = 1e-9
+    mask = (states['t'] >= scenario.score_start - eps) & (states['t'] <= scenario.score_end + eps)
+    return basic_scores(states['body_acceleration'][mask], states['deflection'][mask],
+                        states['tire_load'][mask])
+
+
+@pytest.mark.e2e
+def test_recorded_road_reproduces_the_recorded_tdannc_run():
+    scenario = load_scenario('random_d')
+    recorded = recorded_states(RANDOM_TDANNC)
+    assert recorded['t'].size == 10001
+    result = run_graph('random_d', 'tdannc', road_from=RANDOM_TDANNC, timeout=120,
+                       progress=False)
+    assert result.ok, (result.exit_codes, result.notes)
+    assert set(result.exit_codes) == {'player', 'plant', 'controller'}
+    expected = window_scores(recorded, scenario)
+    for name, value in expected.items():
+        assert_allclose(result.scores[name], value, rtol=0, atol=1e-6, err_msg=name)
+    assert_allclose(result.states['body_position'], recorded['body_position'], atol=1e-12)
+
+
+@pytest.mark.e2e
+def test_two_controllers_meet_exactly_the_same_recorded_road():
+    result = run_graph('random_d', 'passive', road_from=RANDOM_TDANNC, duration=2.0,
+                       timeout=120, progress=False)
+    assert result.ok, (result.exit_codes, result.notes)
+    recorded = recorded_states(RANDOM_TDANNC)
+    n = result.states['t'].size
+    assert n == 2001
+    assert np.array_equal(result.states['road_height'], recorded['road_height'][:n])
+    # A different controller on that road: a different body motion.
+    assert not np.allclose(result.states['body_position'], recorded['body_position'][:n])
+
+
+@pytest.mark.ros
+def test_timed_replay_publishes_every_message_with_its_timing():
+    with private_context() as (context, executor):
+        tap = Tap(context)
+        executor.add_node(tap.node)
+        player = PlayerNode(context=context, parameter_overrides=[
+            Parameter('bag', value=BUMP_PASSIVE), Parameter('rate', value=6.0),
+            Parameter('topics', value=[topics.STATE, topics.APPLIED_FORCE])])
+        executor.add_node(player)
+        clocks = []
+        tap.node.create_subscription(Clock, topics.CLOCK, clocks.append, topics.CLOCK_QOS)
+        start = time.monotonic()
+        assert spin_until(executor, lambda: player.done, 30)
+        wall = time.monotonic() - start
+        assert spin_until(executor, lambda: len(tap.states) == 3001, 10)
+        player.destroy_node()
+        tap.node.destroy_node()
+    states = tap.state_arrays()
+    recorded = recorded_states(BUMP_PASSIVE)
+    assert_allclose(states['t_ns'] / 1e9, recorded['t'])
+    assert np.array_equal(states['body_acceleration'], recorded['body_acceleration'])
+    assert len(tap.applied) == 3000
+    # 3 s of sim time at 6x: about half a second, not as fast as possible, not real time.
+    assert 0.4 < wall < 2.0
+    assert clocks and convert.stamp_ns(clocks[-1].clock) >= 2.9e9
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('case', ['missing', 'foreign', 'truncated', 'no_such_topic'])
+def test_bad_bags_are_refused_in_one_line(tmp_path, case):
+    if case == 'missing':
+        path = tmp_path / 'absent'
+    elif case == 'foreign':
+        path = tmp_path / 'foreign.mcap'
+        path.write_bytes(b'this is not an mcap file at all' * 10)
+    else:
+        path = tmp_path / 'bag'
+        shutil.copytree(BUMP_PASSIVE, path)
+    if case == 'truncated':
+        mcap = next(path.glob('*.mcap'))
+        data = mcap.read_bytes()
+        mcap.write_bytes(data[:len(data) // 2])
+        before = mcap.read_bytes()
+    wanted = ['/nowhere'] if case == 'no_such_topic' else ['']
+    with private_context() as (context, executor):
+        with pytest.raises(StartupError) as info:
+            PlayerNode(context=context, parameter_overrides=[
+                Parameter('bag', value=str(path)), Parameter('topics', value=wanted)])
+    message = str(info.value)
+    assert '\n' not in message and str(path) in message
+    if case == 'truncated':
+        assert 'repair' in message
+        assert mcap.read_bytes() == before        # never modified by the player
+    if case == 'no_such_topic':
+        assert '/nowhere' in message
