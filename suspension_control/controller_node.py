@@ -134,7 +134,10 @@ class ControllerNode(Node):
         self.add_pre_set_parameters_callback(self._coerce)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self.get_logger().info(f'controller {self.controller!r} active')
+        # Transient-local: a recorder started before the run keeps which law ran, and how.
+        self._event('controller_active', 'ok', {
+            'controller': self.controller,
+            **{f'{self.controller}.{k}': v for k, v in self.gains[self.controller].items()}})
 
     def _declare_gains(self, name: str, path) -> dict[str, Any]:
         """Declare ``<name>.<gain>`` for each gain; return the start values, validated."""

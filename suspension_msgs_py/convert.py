@@ -30,14 +30,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
 from suspension_control.measurement import Measurement
-from suspension_sim.plant import PlantSample
+from suspension_sim.plant import PlantSample, SAMPLE_CHANNELS
 
 NS_PER_S = 1_000_000_000
 FRAME = 'suspension'
 
-STATE_CHANNELS = ('body_position', 'body_velocity', 'body_acceleration', 'wheel_position',
-                  'wheel_velocity', 'wheel_acceleration', 'deflection', 'tire_load',
-                  'road_height', 'road_velocity', 'applied_force', 'sprung_mass')
+STATE_CHANNELS = SAMPLE_CHANNELS
 
 LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
           'error': DiagnosticStatus.ERROR}

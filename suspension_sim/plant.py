@@ -181,6 +181,12 @@ class PlantSample:
     sprung_mass: float
 
 
+#: The measured channels of a :class:`PlantSample`, in the order the state topic carries them.
+SAMPLE_CHANNELS = ('body_position', 'body_velocity', 'body_acceleration', 'wheel_position',
+                   'wheel_velocity', 'wheel_acceleration', 'deflection', 'tire_load',
+                   'road_height', 'road_velocity', 'applied_force', 'sprung_mass')
+
+
 class QuarterCar:
     """The quarter car with its fixed step, mass schedule and actuator.
 
