@@ -1,0 +1,215 @@
+"""The report writer on in-process runs: files, valid PNGs, tables consistent with the scores."""
+
+import dataclasses
+import math
+import struct
+
+import numpy as np
+import pytest
+
+from suspension_sim import paper
+from suspension_sim.params import load_plant
+from suspension_sim.report import ReportRun, format_score, write_report
+from suspension_sim.scenario import load_scenario
+from suspension_sim.scores import (
+    acceleration_spectrum, full_scores, performance_gains, sampling_rate, window_mask)
+from suspension_sim.simulate import run
+
+PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
+#: Every road figure the writer knows; with only bump runs all but the bump ones are skipped.
+ROAD_FIGURES = ('fig_bump_time.png', 'fig_bump_plus25_time.png', 'fig_sine_time.png',
+                'fig_random_time.png', 'fig_sine_fft.png', 'fig_random_fft.png')
+
+
+def report_run(scenario, controller, mass='nominal'):
+    """A ReportRun from an in-process run, scored with the project's own functions."""
+    plant = load_plant()
+    result = run(scenario, controller, plant=plant, mass=mass)
+    window = (scenario.score_start, scenario.score_end)
+    acc = result.signals['body_acceleration']
+    scores = full_scores(result.t, acc, result.signals['deflection'],
+                         result.signals['tire_load'], window, plant)
+    mask = window_mask(result.t, window)
+    spectrum = acceleration_spectrum(acc[mask], sampling_rate(result.t[mask]))
+    return ReportRun(scenario.name, controller, mass, result.t, dict(result.signals), scores,
+                     None, spectrum)
+
+
+@pytest.fixture(scope='module')
+def bump_runs():
+    # 1.5 s instead of 3 s: the scoring window is 0..1 s and the figure spans 0..1.5 s.
+    scenario = dataclasses.replace(load_scenario('bump'), duration=1.5)
+    runs = [report_run(scenario, c) for c in ('passive', 'tdc', 'tdannc')]
+    for r in runs[1:]:
+        r.gains = performance_gains(r.scores, runs[0].scores)
+    runs.append(report_run(scenario, 'tdannc', 'heavy'))
+    return runs
+
+
+@pytest.fixture(scope='module')
+def written(bump_runs, tmp_path_factory):
+    out = tmp_path_factory.mktemp('report')
+    result = write_report(out, bump_runs, title='Test report',
+                          notes=['A note on why TDC differs.'],
+                          meta={'date': '2026-01-02', 'machine': 'ci', 'command': 'make run',
+                                'wall_time': 12.5, 'git_revision': 'deadbeef'})
+    return out, result
+
+
+def section(markdown, heading):
+    """The text of one ``## heading`` section."""
+    start = markdown.index(f'## {heading}\n')
+    end = markdown.find('\n## ', start + 1)
+    return markdown[start:end if end >= 0 else None]
+
+
+def table_cell(text, row_label, header, occurrence=0):
+    """A cell of the ``occurrence``-th Markdown table in ``text`` with ``header``."""
+    tables = [block for block in text.split('\n\n') if block.startswith('| ')]
+    tables = [t for t in tables if header in t.splitlines()[0]]
+    lines = tables[occurrence].splitlines()
+    headers = [h.strip() for h in lines[0].strip('|').split(' | ')]
+    for line in lines[2:]:
+        cells = [c.strip() for c in line.strip('|').split(' | ')]
+        if cells[0] == row_label:
+            return cells[headers.index(header)]
+    raise AssertionError(f'no row {row_label!r} in the table with {header!r}')
+
+
+def png_size(path):
+    """(width, height) from the IHDR chunk, after checking the signature."""
+    data = path.read_bytes()
+    assert data[:8] == PNG_MAGIC, f'{path.name} is not a PNG'
+    assert data[12:16] == b'IHDR'
+    return struct.unpack('>II', data[16:24])
+
+
+def test_files_written(written):
+    out, result = written
+    assert (out / 'report.md').is_file() and (out / 'report.html').is_file()
+    assert result['markdown'] == str(out / 'report.md')
+    assert result['html'] == str(out / 'report.html')
+    names = sorted(p.rsplit('/', 1)[-1] for p in result['figures'])
+    assert names == ['fig_bump_time.png', 'fig_gains_bump.png', 'fig_mass_study.png']
+    assert sorted(p.name for p in out.glob('*.png')) == names
+
+
+def test_pngs_valid(written):
+    out, result = written
+    for path in map(type(out), result['figures']):
+        width, height = png_size(path)
+        assert 400 < width < 2000 and 300 < height < 2000, (path.name, width, height)
+        assert path.stat().st_size > 20_000, path.name
+
+
+def test_tables_match_scores(written, bump_runs):
+    out, _ = written
+    markdown = (out / 'report.md').read_text()
+    bump = section(markdown, 'Bump road (eq. 42)')
+    for r in bump_runs[:3]:
+        label = {'passive': 'Passive', 'tdc': 'TDC', 'tdannc': 'TDANNC'}[r.controller]
+        cell = table_cell(bump, label, 'acc_rms (m/s^2)')
+        assert cell == format_score('acc_rms', r.scores['acc_rms'])
+        assert cell == f'{r.scores["acc_rms"]:.3f}'
+        assert table_cell(bump, label, 'defl_max (m)') == f'{r.scores["defl_max"]:.5f}'
+    mass = section(markdown, 'Sprung-mass study')
+    heavy = bump_runs[3]
+    assert '| bump | TDANNC | heavy | 154.30 |' in mass
+    assert format_score('acc_rms', heavy.scores['acc_rms']) in mass
+
+
+def test_paper_numbers_beside(written, bump_runs):
+    out, _ = written
+    bump = section((out / 'report.md').read_text(), 'Bump road (eq. 42)')
+    for controller, values in paper.BUMP.items():
+        label = {'passive': 'Passive', 'pid': 'PID', 'tdc': 'TDC', 'nnc': 'NNC',
+                 'tdannc': 'TDANNC'}[controller]
+        row = next(line for line in bump.splitlines()
+                   if line.startswith(f'| {label} |') and str(values['fdyn_max']) in line)
+        for value in values.values():
+            assert str(value) in row
+    passive = bump_runs[0].scores
+    difference = passive['acc_max'] - paper.BUMP['passive']['acc_max']
+    cell = table_cell(bump, 'Passive', 'difference', occurrence=0)
+    assert cell.startswith(f'{difference:+.3f} (')
+    assert '83.42 %' in bump and '38.85 %' in bump
+
+
+def test_html_same_content(written, bump_runs):
+    out, result = written
+    page = (out / 'report.html').read_text()
+    assert page.startswith('<!DOCTYPE html>') and '</html>' in page
+    for path in result['figures']:
+        assert f'src="{path.rsplit("/", 1)[-1]}"' in page
+    for r in bump_runs:
+        assert f'>{format_score("acc_rms", r.scores["acc_rms"])}<' in page
+    assert '<code>make run</code>' in page and 'deadbeef' in page
+    assert page.count('<table>') == (out / 'report.md').read_text().count('\n|---')
+
+
+def test_skipped_and_meta(written):
+    out, result = written
+    markdown = (out / 'report.md').read_text()
+    for name in ROAD_FIGURES[1:] + ('fig_gains_sine.png', 'fig_gains_random_d.png'):
+        assert name in result['skipped']
+        assert f'`{name}`: skipped' in markdown
+    assert not (out / 'fig_sine_time.png').exists()
+    assert '| wall time | 12.5 s |' in markdown and '| git revision | deadbeef |' in markdown
+    assert 'A note on why TDC differs.' in section(markdown, 'Notes')
+    assert 'ok (margin ' in section(markdown, 'Bump road (eq. 42)')
+
+
+def synthetic(scenario, controller, gains, **scores):
+    """A short made-up run: only the report's handling is under test."""
+    t = np.arange(0, 2.0, 0.001)
+    acc = np.sin(2 * math.pi * 1.5 * t)
+    signals = {'body_acceleration': acc, 'deflection': 0.01 * acc, 'tire_load': 100 * acc,
+               'sprung_mass': np.full_like(t, 94.38)}
+    base = {'acc_max': 1.0, 'acc_min': -1.0, 'acc_rms': 0.707, 'defl_max': 0.01,
+            'defl_std': 0.007, 'fdyn_max': 100.0, 'fdyn_rms': 70.7, 'travel_ok': True,
+            'travel_limit': 0.05, 'travel_margin': 0.04, 'tire_load_ok': True,
+            'static_wheel_load': 1160.5, 'tire_load_margin': 1089.8}
+    spectrum = acceleration_spectrum(acc, 1000.0)
+    return ReportRun(scenario, controller, 'nominal', t, signals, {**base, **scores}, gains,
+                     spectrum)
+
+
+def test_violations_clipped_gains_and_plus25(tmp_path):
+    gains = {'acc_max': 0.2, 'acc_min': math.nan, 'acc_rms': -3.0, 'defl_max': -1.5,
+             'defl_std': 0.1, 'fdyn_max': 0.0, 'fdyn_rms': -0.2}
+    runs = [synthetic('random_d', 'passive', None),
+            synthetic('random_d', 'tdannc', gains, acc_rms=0.5, travel_ok=False,
+                      travel_margin=-0.01),
+            synthetic('bump_plus25', 'passive', None),
+            synthetic('bump_plus25', 'tdc', dict(gains))]
+    result = write_report(tmp_path, runs)
+    names = {p.rsplit('/', 1)[-1] for p in result['figures']}
+    assert {'fig_random_time.png', 'fig_random_fft.png', 'fig_gains_random_d.png',
+            'fig_bump_plus25_time.png', 'fig_gains_bump_plus25.png'} <= names
+    assert result['skipped']['fig_mass_study.png']
+    markdown = (tmp_path / 'report.md').read_text()
+    random = section(markdown, 'Random road, ISO 8608 class D (eq. 44)')
+    assert 'VIOLATED (margin -0.01000 m)' in random
+    assert table_cell(random, 'TDANNC', 'acc_rms', 1) == '-300.0 %'
+    assert table_cell(random, 'Passive', 'measured') == '29.3 %'  # 1 - 0.5 / 0.707
+    assert table_cell(random, 'Passive', 'paper') == '56.51 %'
+    plus25 = section(markdown, 'Bump road +25 % (section 4.4)')
+    assert table_cell(plus25, 'TDC', 'verdict') == 'differs'
+    assert 'No runs at other than nominal sprung mass: skipped.' in markdown
+    page = (tmp_path / 'report.html').read_text()
+    assert '<td style="text-align:right" class="bad">VIOLATED' in page
+
+
+def test_run_validation():
+    t = np.arange(10) * 0.001
+    with pytest.raises(ValueError, match='sprung_mass'):
+        ReportRun('bump', 'passive', 'nominal', t,
+                  {'body_acceleration': t, 'deflection': t, 'tire_load': t}, {}, None,
+                  (t, t))
+    with pytest.raises(ValueError, match='shape'):
+        ReportRun('bump', 'passive', 'nominal', t,
+                  {'body_acceleration': t[:5], 'deflection': t, 'tire_load': t,
+                   'sprung_mass': t}, {}, None, (t, t))
+    assert format_score('travel_ok', False) == 'VIOLATED'
+    assert format_score('fdyn_max', 789.0074) == '789.0'
+    assert format_score('acc_rms', math.nan) == 'n/a'
