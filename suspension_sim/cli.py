@@ -4,7 +4,8 @@
 scenario in-process (no ROS) and prints its scores; ``suspension graph`` runs the same as
 road, plant and controller node processes (:mod:`suspension_msgs_py.graph`);
 ``suspension bag info DIR`` and ``suspension bag repair DIR`` inspect and repair a recorded
-bag, without ROS (:mod:`suspension_msgs_py.bag`). A user error (unknown name, bad value)
+bag, without ROS (:mod:`suspension_msgs_py.bag`); ``suspension score BAG...`` scores
+recorded runs (:mod:`suspension_sim.analysis`). A user error (unknown name, bad value)
 prints one line and exits with status 2; it never shows a traceback.
 """
 
@@ -160,6 +161,28 @@ def cmd_bag(args: argparse.Namespace) -> int:
         return EXIT_USAGE
 
 
+def cmd_score(args: argparse.Namespace) -> int:
+    # Imported here: scoring bags needs neither rclpy nor the node graph.
+    from suspension_msgs_py.bag import BagError
+    from suspension_sim.analysis import (format_scores, score_bags, scores_document,
+                                         write_scores)
+
+    try:
+        runs = score_bags(args.bags)
+        written = write_scores(runs, args.out) if args.out else []
+    except BagError as exc:
+        print(f'suspension score: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    if args.json:
+        print(json.dumps(scores_document(runs), indent=2))
+    else:
+        print(format_scores(runs))
+    if written:
+        print(f"wrote {', '.join(str(p) for p in written)}",
+              file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from suspension_control.registry import controller_names
 
@@ -213,6 +236,17 @@ def build_parser() -> argparse.ArgumentParser:
                                             'from its completed chunks (keeps a .orig backup)')
     fix.add_argument('path', metavar='DIR', help='the bag directory')
     bag.set_defaults(handler=cmd_bag)
+
+    score = commands.add_parser(
+        'score', help='score recorded runs (SPEC section 4), with gains against the passive '
+                      'run on the same road; no ROS needed')
+    score.add_argument('bags', nargs='+', metavar='BAG',
+                       help='bag directories (or .mcap files) recorded from the graph')
+    score.add_argument('--json', action='store_true',
+                       help='print one JSON document (a list of runs, spectra included)')
+    score.add_argument('--out', default=None, metavar='DIR',
+                       help='also write scores.json and scores.csv (one row per run) there')
+    score.set_defaults(handler=cmd_score)
     return parser
 
 

@@ -87,6 +87,7 @@ class PlantNode(Node):
             directory = config_dir(get('config_dir').value or None)
             self.params = load_plant(directory / 'plant.yaml')
             self.scenario = load_scenario(get('scenario').value, directory)
+            self.mass_name = get('mass').value or self.scenario.mass or 'nominal'
             mass = self.params.mass_schedule(get('mass').value or self.scenario.mass)
             duration = float(get('duration').value) or self.scenario.duration
             if not 0.0 < duration <= 1e6:
@@ -240,7 +241,8 @@ class PlantNode(Node):
     def _start(self) -> None:
         self.started = True
         self.event('started', 'ok', mode=self.mode, steps=self.stepper.steps,
-                   scenario=self.scenario.name)
+                   scenario=self.scenario.name, mass=self.mass_name,
+                   mass_schedule=self.stepper.car.mass.describe())
         self._publish_sample()
         self.last_command_at = time.monotonic()
         self.period_start = time.monotonic()

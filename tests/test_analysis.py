@@ -1,0 +1,420 @@
+"""Scoring recorded bags: vectorised CDR decoding, runs, gains, ``suspension score``."""
+
+import json
+import math
+from pathlib import Path
+import shutil
+import subprocess
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+
+from suspension_msgs_py import bag, convert
+from suspension_sim import analysis, cli, simulate
+from suspension_sim.params import MassSchedule, load_plant
+from suspension_sim.plant import PlantSample, SAMPLE_CHANNELS
+from suspension_sim.scores import BASIC_SCORES, SCORES, full_score_result, performance_gain
+
+BAGS = Path(__file__).resolve().parent.parent / 'bags'
+BUMP_TDANNC = BAGS / 'bump_tdannc'
+BUMP_PASSIVE = BAGS / 'bump_passive'
+
+
+def exact_cdr(msg) -> bytes:
+    """The CDR bytes a publisher sends: rclpy's buffer without its trailing padding.
+
+    ``serialize_message`` returns a buffer of the estimated size, for JointState 8 bytes
+    longer than the fields (uninitialised); the fields end where the parser stops, and
+    that prefix must deserialize to the same message (compared by repr, which is exact
+    for floats and, unlike ==, equal for NaN).
+    """
+    data = serialize_message(msg)
+    exact = data[:analysis.parse_joint_state(data).length]
+    assert len(data) - len(exact) <= 8
+    assert repr(deserialize_message(exact, type(msg))) == repr(msg)
+    return exact
+
+
+def sample(k: int, rng) -> PlantSample:
+    values = rng.normal(size=len(SAMPLE_CHANNELS)) * 10.0 ** rng.integers(-12, 6, 12)
+    if k % 7 == 3:
+        values[k % 12] = [math.nan, math.inf, -math.inf, -0.0, 5e-324, 1.7e308][k % 6]
+    return PlantSample(k * 1e-3, *values)
+
+
+def stamps(n: int) -> list[int]:
+    """Stamps across second boundaries and near the int32 limit of ``sec``."""
+    base = [k * 1_000_000 for k in range(n - 3)]
+    return base + [999_999_999, 1_000_000_001, (2 ** 31 - 1) * convert.NS_PER_S + 999_999_999]
+
+
+def bits(values) -> np.ndarray:
+    """Float64 values as their bit patterns: equal means bit-for-bit (NaN, -0.0 included)."""
+    return np.asarray(values, dtype=np.float64).view(np.int64)
+
+
+def assert_decoded_equal(t_ns, channels, messages):
+    """The decoded arrays hold exactly what rclpy deserializes from each message."""
+    assert t_ns.dtype == np.int64 and list(channels) == list(SAMPLE_CHANNELS)
+    assert t_ns.tolist() == [convert.stamp_ns(m.header.stamp) for m in messages]
+    for i, name in enumerate(SAMPLE_CHANNELS):
+        assert channels[name].dtype == np.float64
+        assert np.array_equal(bits(channels[name]), bits([m.position[i] for m in messages]))
+
+
+@pytest.fixture(scope='module')
+def states():
+    rng = np.random.default_rng(7)
+    sent = [convert.state_msg(sample(k, rng), ns) for k, ns in enumerate(stamps(200))]
+    datas = [exact_cdr(msg) for msg in sent]
+    return [deserialize_message(d, JointState) for d in datas], datas
+
+
+def test_decode_states_equals_rclpy_deserialization(states):
+    received, datas = states
+    assert len({len(d) for d in datas}) == 1
+    decoder = analysis._StateDecoder()
+    decoder.add_messages(datas)
+    assert (decoder.vectorised, decoder.parsed) == (len(datas), 0)      # one array view
+    assert_decoded_equal(*decoder.result(), received)
+    assert_decoded_equal(*analysis.decode_states(datas), received)
+
+
+def test_alignment_padding_may_hold_anything(states):
+    # Serializers need not initialise the alignment gaps (rclpy's buffers do not): bytes
+    # there differ between messages of one layout, which stays vectorised.
+    received, datas = states
+    gaps = analysis.parse_joint_state(datas[0]).padding
+    assert gaps and gaps[0] == (27, 28)     # after 'suspension' and its NUL, before names
+    rng = np.random.default_rng(3)
+    noisy = []
+    for data in datas:
+        data = bytearray(data)
+        for lo, hi in gaps:
+            data[lo:hi] = rng.integers(0, 256, hi - lo, dtype=np.uint8).tobytes()
+        noisy.append(bytes(data) + rng.integers(0, 256, 8, dtype=np.uint8).tobytes())
+    assert deserialize_message(noisy[5], JointState).position[3] == received[5].position[3]
+    decoder = analysis._StateDecoder()
+    decoder.add_messages(noisy)
+    assert (decoder.vectorised, decoder.parsed) == (len(datas), 0)
+    assert_decoded_equal(*decoder.result(), received)
+
+
+def test_decode_states_parses_other_layouts_one_by_one(states):
+    received, datas = states
+    # rclpy's own padded buffers (their tail is not part of the fields), another frame id
+    # (another length), and velocities (another layout): the same values come out.
+    padded = [serialize_message(m) for m in received[:50]]
+    other = []
+    for msg in received[50:100]:
+        msg = deserialize_message(serialize_message(msg), JointState)
+        msg.header.frame_id = 'elsewhere'
+        other.append(msg)
+    moving = []
+    for msg in received[100:]:
+        msg = deserialize_message(serialize_message(msg), JointState)
+        msg.velocity = [1.5] * 3
+        msg.effort = [2.5]
+        moving.append(msg)
+    mixed = padded + [exact_cdr(m) for m in other + moving]
+    assert_decoded_equal(*analysis.decode_states(mixed), received[:50] + other + moving)
+    # Same length, another frame id of that length: those are parsed one by one, the
+    # others still go through the array view, and the order is kept.
+    renamed = list(received)
+    for i in (3, 77, 150):
+        renamed[i] = deserialize_message(serialize_message(received[i]), JointState)
+        renamed[i].header.frame_id = 'suspensioN'
+    decoder = analysis._StateDecoder()
+    decoder.add_messages([exact_cdr(m) for m in renamed])
+    assert (decoder.vectorised, decoder.parsed) == (len(datas) - 3, 3)
+    assert_decoded_equal(*decoder.result(), renamed)
+
+
+def test_parse_joint_state_reads_every_field_as_rclpy():
+    msg = JointState()
+    msg.header.stamp = convert.stamp(12_345_678_901)
+    msg.header.frame_id = 'r\u00e4der'
+    msg.name = ['a', 'bc', 'def', '']
+    msg.position = [0.5, -1.0, 2.0, 3.0]
+    msg.velocity = [4.0]
+    msg.effort = [5.0, 6.0]
+    fields = analysis.parse_joint_state(exact_cdr(msg))
+    assert fields.stamp_ns == 12_345_678_901 and fields.frame_id == msg.header.frame_id
+    assert fields.names == tuple(msg.name)
+    for mine, theirs in ((fields.position, msg.position), (fields.velocity, msg.velocity),
+                         (fields.effort, msg.effort)):
+        assert mine.tolist() == list(theirs)
+
+
+def test_decode_states_refuses_foreign_or_cut_messages(states):
+    _, datas = states
+    with pytest.raises(ValueError, match='encapsulation'):
+        analysis.decode_states([b'\x00\x07\x00\x00' + datas[0][4:]])
+    with pytest.raises(ValueError, match='ends inside|runs past'):
+        analysis.decode_states([datas[0][:100]])
+    msg = convert.state_msg(PlantSample(0.0, *range(12)), 0)
+    msg.name = list(msg.name[:-1]) + ['other']
+    with pytest.raises(ValueError, match='has channels'):
+        analysis.decode_states([datas[0], datas[1] + b'\x00' * 8, exact_cdr(msg)])
+    msg.position = msg.position[:5]
+    with pytest.raises(ValueError, match='12 channel names and 5 position values'):
+        analysis.decode_states([exact_cdr(msg)])
+    t_ns, channels = analysis.decode_states([])
+    assert t_ns.size == 0 and channels == {}
+
+
+def test_decode_events_equals_convert_event_from_msg():
+    msgs = [
+        convert.event_msg(3_000_000_000, 'plant', 'finished', 'ok',
+                          {'steps': 3000, 'saturated': 0, 'loop_seconds': 1.25}),
+        convert.event_msg(235_000_000, 'plant', 'actuator_saturated', 'warn',
+                          {'commanded': 2048.5}),
+        convert.event_msg(7, 'controller', 'controller_fault', 'error'),
+        convert.event_msg(1, 'n\u00f6de', 'k', 'ok', {'k\u00e9y': 'v\u00e4lue', '': ''}),
+    ]
+    two = convert.event_msg(5, 'a', 'first', 'ok', {'x': 1})
+    two.status = two.status + convert.event_msg(5, 'b', 'second', 'warn').status
+    two.status[1].level = b'\x03'                   # STALE: not in convert.LEVELS
+    for msg in msgs + [two]:
+        data = serialize_message(msg)
+        received = deserialize_message(data, DiagnosticArray)
+        assert analysis.decode_events(data) == convert.event_from_msg(received)
+
+
+# -- runs from the reference bags ---------------------------------------------------------
+@pytest.fixture(scope='module')
+def in_process():
+    plant = load_plant()
+    return plant, {name: simulate.run('bump', name, plant=plant)
+                   for name in ('passive', 'tdannc')}
+
+
+def test_load_run_reads_the_reference_bag(in_process):
+    _, results = in_process
+    run = analysis.load_run(BUMP_TDANNC)
+    assert run.t.size == 3001 and run.t_ns[-1] == 3_000_000_000
+    assert (run.vectorised, run.parsed) == (3001, 0)
+    assert run.scenario == 'bump' and run.controller == 'tdannc' and not run.switches
+    assert run.controller_gains['tdannc.xi'] == '1200.0'
+    assert run.mass == '94.38 kg' and np.all(run.sprung_mass == 94.38)
+    assert run.finished['steps'] == '3000' and run.finished['saturated'] == '0'
+    assert run.started['mode'] == 'lockstep'
+    assert run.counts[analysis.STATE_TOPIC] == 3001 and sum(run.counts.values()) > 12000
+    # Lockstep reproduces the in-process loop; the bag holds its values exactly.
+    expected = results['tdannc']
+    np.testing.assert_allclose(run.t, expected.t, rtol=0, atol=1e-12)
+    for name in simulate.SIGNALS:
+        assert np.array_equal(run.channels[name], expected.signals[name]), name
+    # Reading every message through BagReader gives the same run.
+    plain = analysis.load_run(BUMP_TDANNC, indexed=False)
+    assert np.array_equal(plain.t_ns, run.t_ns) and plain.events == run.events
+    assert all(np.array_equal(plain.channels[k], v) for k, v in run.channels.items())
+
+
+def test_score_run_equals_the_in_process_scores(in_process):
+    plant, results = in_process
+    scored = analysis.score_run(analysis.load_run(BUMP_TDANNC), plant)
+    expected = full_score_result(results['tdannc'], plant)
+    assert list(scored['scores']) == list(SCORES)
+    for name, value in expected.items():
+        if isinstance(value, bool):
+            assert scored['scores'][name] is value, name
+        else:
+            assert scored['scores'][name] == pytest.approx(value, rel=0, abs=1e-9), name
+    assert scored['window'] == (0.0, 1.0) and scored['samples'] == 1001
+    assert scored['sampling_rate'] == pytest.approx(1000.0)
+    frequency, magnitude = scored['fft']['frequency'], scored['fft']['magnitude']
+    assert frequency[0] == 0.0 and frequency[-1] <= 10.0 and frequency.size == magnitude.size
+    mask = results['tdannc'].window()
+    spectrum = np.abs(np.fft.rfft(results['tdannc'].body_acceleration[mask])) * 2 / mask.sum()
+    np.testing.assert_allclose(magnitude[1:], spectrum[1:frequency.size], rtol=0, atol=1e-12)
+
+
+def test_gains_against_the_passive_run_of_the_same_road(in_process):
+    plant, results = in_process
+    runs = analysis.score_bags([BUMP_TDANNC, BUMP_PASSIVE], plant)
+    tdannc, passive = runs
+    assert passive.gains is None and passive.reference is None
+    assert tdannc.reference == BUMP_PASSIVE
+    mine = full_score_result(results['tdannc'], plant)
+    theirs = full_score_result(results['passive'], plant)
+    assert set(tdannc.gains) == set(BASIC_SCORES) | {'acc_wk_rms'}
+    for name, gain in tdannc.gains.items():
+        assert gain == pytest.approx(1 - abs(mine[name]) / abs(theirs[name]), abs=1e-9)
+        assert gain == pytest.approx(performance_gain(mine[name], theirs[name]), abs=1e-12)
+    assert tdannc.gains['acc_rms'] == pytest.approx(1 - 0.327 / 1.973, abs=2e-3)
+    # Without its partner, or against a passive run on another road: no gains.
+    assert analysis.score_bags([BUMP_TDANNC], plant)[0].gains is None
+    other_road = analysis.score_bags([BUMP_TDANNC, BAGS / 'random_d_tdannc'], plant)
+    assert [r.gains for r in other_road] == [None, None]
+
+
+def test_same_road_is_checked_on_the_samples(in_process, monkeypatch):
+    plant, _ = in_process
+    original = analysis.load_run
+
+    def shifted(path, **kwargs):
+        run = original(path, **kwargs)
+        if run.controller == 'passive':
+            run.channels['road_height'] = run.channels['road_height'] + 1e-12
+        return run
+
+    monkeypatch.setattr(analysis, 'load_run', shifted)
+    assert analysis.score_bags([BUMP_TDANNC, BUMP_PASSIVE], plant)[0].gains is None
+
+
+@pytest.mark.parametrize('schedule, text', [
+    (MassSchedule('step', 94.38, 154.3, 0.5), '94.38 -> 154.3 kg at 0.5 s'),
+    (MassSchedule('ramp', 94.38, 154.3, 0.0, 1.0), '94.38 -> 154.3 kg over 0..1 s'),
+    (MassSchedule('ramp', 154.3, 100.0, 0.25, 2.0), '154.3 -> 100 kg over 0.25..2 s'),
+])
+def test_the_mass_channel_tells_the_schedule(schedule, text):
+    t = np.arange(3001) * 1e-3
+    assert analysis.describe_mass(t, [schedule(x) for x in t]) == text == schedule.describe()
+    assert analysis.describe_mass(t, np.where(t < 1, 94.38, 120 + t)) == '94.38..123 kg, varying'
+
+
+# -- the command line ---------------------------------------------------------------------
+def test_score_table_lists_scores_units_verdicts_and_gains(capsys):
+    assert cli.main(['score', str(BUMP_TDANNC), str(BUMP_PASSIVE)]) == 0
+    out = capsys.readouterr().out
+    assert f'{BUMP_TDANNC}: bump / tdannc (mass 94.38 kg, scored over 0..1 s' in out
+    assert f'against {BUMP_PASSIVE}' in out and 'gain: none (this is a passive run)' in out
+    line = next(line for line in out.splitlines() if line.startswith('acc_rms'))
+    assert line.split()[:4] == ['acc_rms', '0.32697', 'm/s^2', '+83.4%']
+    assert next(line for line in out.splitlines()
+                if line.startswith('travel_ok')).split()[:3] == ['travel_ok', 'yes', '-']
+    assert 'acc_wk_rms' in out and 'spectrum: 11 bins' in out and 'plant: steps 3000' in out
+
+
+def test_score_json_and_out_directory(tmp_path, capsys, in_process):
+    plant, results = in_process
+    out = tmp_path / 'scores'
+    assert cli.main(['score', str(BUMP_TDANNC), str(BUMP_PASSIVE), '--json',
+                     '--out', str(out)]) == 0
+    captured = capsys.readouterr()
+    document = json.loads(captured.out)
+    assert 'scores.json' in captured.err
+    assert json.loads((out / 'scores.json').read_text()) == document
+    tdannc, passive = document
+    assert tdannc['path'] == str(BUMP_TDANNC) and tdannc['controller'] == 'tdannc'
+    assert tdannc['scenario'] == 'bump' and tdannc['mass'] == '94.38 kg'
+    assert tdannc['score_window'] == [0.0, 1.0] and tdannc['gains_against'] == str(BUMP_PASSIVE)
+    assert passive['gains'] is None and passive['controller'] == 'passive'
+    expected = full_score_result(results['tdannc'], plant)
+    for name, value in expected.items():
+        assert tdannc['scores'][name] == pytest.approx(value, rel=0, abs=1e-9)
+    assert tdannc['units']['acc_rms'] == 'm/s^2' and tdannc['units']['fdyn_max'] == 'N'
+    spectrum = tdannc['spectrum']
+    assert len(spectrum['frequency']) == len(spectrum['magnitude']) == 11
+    assert spectrum['units'] == ['Hz', 'm/s^2']
+    assert tdannc['counts']['/suspension/state'] == 3001
+    rows = (out / 'scores.csv').read_text().splitlines()
+    header = rows[0].split(',')
+    assert len(rows) == 3 and header[:4] == ['path', 'scenario', 'controller', 'mass']
+    first = dict(zip(header, rows[1].split(',')))
+    assert float(first['acc_rms']) == tdannc['scores']['acc_rms']
+    assert first['travel_ok'] == 'true' and first['gains_against'] == str(BUMP_PASSIVE)
+    assert float(first['gain_acc_rms']) == tdannc['gains']['acc_rms']
+    second = dict(zip(header, rows[2].split(',')))
+    assert second['controller'] == 'passive' and second['gain_acc_rms'] == ''
+
+
+def write_bag(path, topics):
+    """A small bag: ``topics`` maps a topic to (type, list of (stamp_ns, CDR bytes))."""
+    with bag.BagWriter(path) as writer:
+        for name, (type_name, messages) in topics.items():
+            writer.add_topic(name, type_name)
+            for ns, data in messages:
+                writer.write(name, data, ns, ns)
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4', ''])
+def test_the_message_index_path_reads_what_bag_reader_reads(tmp_path, states, compression):
+    received, datas = states
+    padded = [serialize_message(m) for m in received[:30]]       # another length
+    order = datas[100:] + padded + datas[30:100]                 # not in stamp order
+    events = [serialize_message(convert.event_msg(0, 'plant', 'started', 'ok',
+                                                  {'scenario': 'bump'})),
+              serialize_message(convert.event_msg(5, 'plant', 'finished', 'ok', {'steps': 1}))]
+    path = tmp_path / 'mixed'
+    with bag.BagWriter(path, chunk_size=4096, compression=compression) as writer:
+        writer.add_topic(analysis.STATE_TOPIC, 'sensor_msgs/msg/JointState')
+        writer.add_topic(analysis.EVENTS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
+        writer.write(analysis.EVENTS_TOPIC, events[0], 0, 0)
+        for i, data in enumerate(order):
+            writer.write(analysis.STATE_TOPIC, data, i, i)
+        writer.write(analysis.EVENTS_TOPIC, events[1], len(order), len(order))
+    fast = analysis.load_run(path)
+    plain = analysis.load_run(path, indexed=False)
+    assert fast.vectorised == len(datas) - 30 and fast.parsed == 30
+    assert np.array_equal(fast.t_ns, plain.t_ns) and fast.events == plain.events
+    assert [e['kind'] for e in fast.events] == ['started', 'finished']
+    assert fast.scenario == 'bump' and fast.controller is None and fast.finished == {'steps': '1'}
+    assert_decoded_equal(fast.t_ns, fast.channels, received)
+    assert_decoded_equal(plain.t_ns, plain.channels, received)
+
+
+@pytest.fixture(scope='module')
+def bad_bags(tmp_path_factory):
+    root = tmp_path_factory.mktemp('bad')
+    clock = serialize_message(convert.clock_msg(0))
+    write_bag(root / 'no_state', {'/clock': ('rosgraph_msgs/msg/Clock', [(0, clock)])})
+    foreign = convert.state_msg(PlantSample(0.0, *range(12)), 0)
+    foreign.name = [f'joint{i}' for i in range(12)]
+    write_bag(root / 'foreign', {analysis.STATE_TOPIC: (
+        'sensor_msgs/msg/JointState', [(0, exact_cdr(foreign))])})
+    write_bag(root / 'wrong_type', {analysis.STATE_TOPIC: (
+        'rosgraph_msgs/msg/Clock', [(0, clock)])})
+    write_bag(root / 'empty_state', {analysis.STATE_TOPIC: ('sensor_msgs/msg/JointState', [])})
+    cut = root / 'cut'
+    cut.mkdir()
+    data = (BUMP_TDANNC / 'bump_tdannc_0.mcap').read_bytes()
+    (cut / 'cut_0.mcap').write_bytes(data[:len(data) * 2 // 3])
+    (root / 'not_a_bag').mkdir()
+    unknown = root / 'unknown_scenario'
+    shutil.copytree(BUMP_PASSIVE, unknown)
+    return root
+
+
+@pytest.mark.parametrize('name, words', [
+    ('missing', 'no such bag'),
+    ('not_a_bag', 'no MCAP file'),
+    ('no_state', 'no /suspension/state topic'),
+    ('foreign', 'lacks the channels body_acceleration'),
+    ('wrong_type', 'expected sensor_msgs/msg/JointState'),
+    ('empty_state', 'no message on /suspension/state'),
+    ('cut', 'run suspension bag repair'),
+])
+def test_a_bad_bag_is_one_line_and_status_2(bad_bags, capsys, name, words):
+    assert cli.main(['score', str(BUMP_PASSIVE), str(bad_bags / name)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ''
+    (line,) = captured.err.strip().splitlines()
+    assert line.startswith('suspension score: error: ') and words in line
+    assert str(bad_bags / name) in line
+
+
+def test_an_unknown_scenario_is_one_line(bad_bags, capsys, monkeypatch, tmp_path):
+    config = tmp_path / 'config'
+    shutil.copytree(BAGS.parent / 'config', config)
+    (config / 'scenarios' / 'bump.yaml').unlink()
+    monkeypatch.setenv('SUSPENSION_CONFIG_DIR', str(config))
+    assert cli.main(['score', str(bad_bags / 'unknown_scenario')]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "unknown scenario 'bump'" in line and 'unknown_scenario' in line
+
+
+def test_scoring_needs_no_rclpy():
+    code = ('import sys\n'
+            'from suspension_sim.cli import main\n'
+            f'assert main(["score", {str(BUMP_TDANNC)!r}, "--json"]) == 0\n'
+            'assert "rclpy" not in sys.modules, "rclpy imported"\n')
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          cwd=BAGS.parent, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)[0]['controller'] == 'tdannc'
