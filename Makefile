@@ -17,7 +17,7 @@ OUT ?= results
 .PHONY: run test bench lint clean reference-bags
 
 run: $(RUN_STAMP)
-	$(VENV)/bin/suspension simulate --scenario bump --controller passive
+	$(VENV)/bin/suspension experiment --out $(OUT)
 
 test: $(TEST_STAMP)
 	$(VENV)/bin/pytest

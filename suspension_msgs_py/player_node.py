@@ -40,6 +40,8 @@ def message_class(type_name: str):
 class PlayerNode(Node):
     """Replays a bag; ends when everything selected has been published."""
 
+    FLUSH_ON_EXIT = True    # the road's last chunks must reach the plant
+
     def __init__(self, **kwargs) -> None:
         super().__init__('player', **kwargs)
         self.done = False

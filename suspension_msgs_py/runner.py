@@ -65,8 +65,9 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
              linger: float = 0.2) -> int:
     """Create the node, spin it until it says it is done or a signal arrives, clean up.
 
-    After the node is done, its publishers are flushed (:func:`flush`) and ``linger``
-    seconds of extra spinning answer any late request before the process exits.
+    After the node is done, the publishers of a node with ``FLUSH_ON_EXIT`` (one whose last
+    messages others still need) are flushed (:func:`flush`), and ``linger`` seconds of
+    extra spinning answer any late request before the process exits.
     """
     stop = []
 
@@ -88,7 +89,8 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
         executor.add_node(node)
         spin_until(executor, lambda: bool(stop) or getattr(node, 'done', False))
         if not stop:
-            flush(node)
+            if getattr(node, 'FLUSH_ON_EXIT', False):
+                flush(node)
             spin_until(executor, lambda: bool(stop), time.monotonic() + linger)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

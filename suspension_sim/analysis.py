@@ -704,10 +704,17 @@ def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunData:
         order = np.argsort(t_ns, kind='stable')
         t_ns = t_ns[order]
         channels = {name: values[order] for name, values in channels.items()}
-        repeated = int(np.count_nonzero(np.diff(t_ns) == 0))
-        if repeated:
-            raise AnalysisError(f'{path}: {repeated} state messages repeat the stamp of '
-                                f'another: not one run')
+        same = np.flatnonzero(np.diff(t_ns) == 0)
+        # The plant re-offers sample 0 until the controller answers; the recorder keeps
+        # every copy. An exact copy is the same sample; a different one is another run.
+        values = np.column_stack([channels[name] for name in channels])
+        if not np.array_equal(values[same], values[same + 1], equal_nan=True):
+            raise AnalysisError(f'{path}: {same.size} state messages repeat the stamp of '
+                                f'another with other values: not one run')
+        keep = np.ones(t_ns.size, dtype=bool)
+        keep[same + 1] = False
+        t_ns = t_ns[keep]
+        channels = {name: values[keep] for name, values in channels.items()}
     started = _first(events, 'started', 'plant')
     active = _first(events, 'controller_active')
     gains = _details(active)

@@ -183,6 +183,13 @@ def cmd_score(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from suspension_sim.experiment import run_experiment
+
+    written = run_experiment(args.out, quick=args.quick, keep_bags=not args.no_bags)
+    return 1 if written['failed'] else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from suspension_control.registry import controller_names
 
@@ -247,6 +254,18 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument('--out', default=None, metavar='DIR',
                        help='also write scores.json and scores.csv (one row per run) there')
     score.set_defaults(handler=cmd_score)
+    experiment = commands.add_parser(
+        'experiment', help="the paper's experiment on the node graph: every road and "
+                           'controller, recorded, scored and reported')
+    experiment.add_argument('--out', default='results', metavar='DIR',
+                            help='output folder for bags, scores and the report '
+                                 '(default: results)')
+    experiment.add_argument('--quick', action='store_true',
+                            help='two roads, short runs, the heavy-mass study only '
+                                 '(about a minute)')
+    experiment.add_argument('--no-bags', action='store_true',
+                            help='delete the recorded bags after scoring')
+    experiment.set_defaults(handler=cmd_experiment)
     return parser
 
 

@@ -44,6 +44,8 @@ def _param(description: str, read_only: bool = True) -> ParameterDescriptor:
 class PlantNode(Node):
     """Quarter-car plant; publishes /clock, state, body IMU, applied force and events."""
 
+    FLUSH_ON_EXIT = True    # its 'finished' event and last states must reach everyone
+
     def __init__(self, **kwargs) -> None:
         super().__init__('plant', **kwargs)
         self.done = False

@@ -418,3 +418,18 @@ def test_scoring_needs_no_rclpy():
                           cwd=BAGS.parent, timeout=120)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)[0]['controller'] == 'tdannc'
+
+
+def test_a_re_offered_sample_is_kept_once_a_conflicting_one_is_refused(tmp_path, states):
+    received, datas = states
+    # The plant re-offers sample 0 until the controller answers: the recorder keeps copies.
+    write_bag(tmp_path / 'offered', {analysis.STATE_TOPIC: (
+        'sensor_msgs/msg/JointState',
+        [(0, datas[0]), (1, datas[0])] + [(i + 1, d) for i, d in enumerate(datas[1:], 1)])})
+    run = analysis.load_run(tmp_path / 'offered')
+    assert_decoded_equal(run.t_ns, run.channels, received)
+    other = convert.state_msg(PlantSample(0.0, *range(12)), 0)
+    write_bag(tmp_path / 'two_runs', {analysis.STATE_TOPIC: (
+        'sensor_msgs/msg/JointState', [(0, datas[0]), (1, exact_cdr(other))])})
+    with pytest.raises(analysis.AnalysisError, match='with other values'):
+        analysis.load_run(tmp_path / 'two_runs')

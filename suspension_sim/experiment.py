@@ -1,0 +1,191 @@
+"""The paper's experiment: every road and controller on the ROS node graph, scored and reported.
+
+``suspension experiment [--out DIR] [--quick]`` (what ``make run`` calls) runs, for each
+paper road (bump, +25 % bump, sine, ISO 8608 class D) and each registered controller, the
+road, plant and controller nodes as separate processes in lockstep, recording a bag of each
+run; then the sprung-mass study (TDC and TDANNC on the bump at nominal, heavy and ramped
+mass). It scores every bag (:mod:`suspension_sim.analysis`), checks each against the
+in-process reference run, and writes ``report.md``, ``report.html`` and the figures
+(:mod:`suspension_sim.report`) into the output folder.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import datetime
+import json
+import math
+import os
+from pathlib import Path
+import platform
+import shutil
+import subprocess
+import sys
+import time
+
+from suspension_control.registry import controller_names
+
+ROADS = ('bump', 'bump_plus25', 'sine', 'random_d')
+MASS_STUDY_CONTROLLERS = ('tdc', 'tdannc')
+MASS_SCHEDULES = ('nominal', 'heavy', 'ramp')
+QUICK_ROADS = ('bump', 'random_d')
+QUICK_DURATION = {'bump': 1.5, 'random_d': 3.0}
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One graph run of the experiment."""
+
+    scenario: str
+    controller: str
+    mass: str = 'nominal'
+    duration: float | None = None
+
+    @property
+    def label(self) -> str:
+        suffix = '' if self.mass == 'nominal' else f'_{self.mass}'
+        return f'{self.scenario}_{self.controller}{suffix}'
+
+
+def plan(quick: bool = False) -> list[PlannedRun]:
+    """The runs of the experiment, in order (the mass study reuses the nominal bump runs)."""
+    roads = QUICK_ROADS if quick else ROADS
+    runs = [PlannedRun(road, law, duration=QUICK_DURATION.get(road) if quick else None)
+            for road in roads for law in controller_names()]
+    masses = ('heavy',) if quick else MASS_SCHEDULES[1:]
+    duration = QUICK_DURATION['bump'] if quick else None
+    runs += [PlannedRun('bump', law, mass, duration)
+             for law in MASS_STUDY_CONTROLLERS if law in controller_names() for mass in masses]
+    return runs
+
+
+def _git_revision() -> str | None:
+    try:
+        out = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True,
+                             text=True, timeout=5, cwd=Path(__file__).resolve().parent)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None
+
+
+def _plain(value):
+    """Plain JSON values: numpy scalars as Python ones, NaN and infinities as null."""
+    if isinstance(value, dict):
+        return {key: _plain(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(item) for item in value]
+    if hasattr(value, 'item'):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def reference_deviation(run: PlannedRun, scores: dict) -> float:
+    """Largest difference between the graph run's basic scores and ``simulate``'s."""
+    from dataclasses import replace
+
+    from suspension_sim.scenario import load_scenario
+    from suspension_sim.scores import BASIC_SCORES, score_result
+    from suspension_sim.simulate import run as simulate
+
+    scenario = load_scenario(run.scenario)
+    if run.duration is not None:
+        scenario = replace(scenario, duration=run.duration,
+                           score_end=min(scenario.score_end, run.duration))
+    reference = score_result(simulate(scenario, run.controller,
+                                      mass=None if run.mass == 'nominal' else run.mass))
+    return max(abs(scores[name] - reference[name]) for name in BASIC_SCORES)
+
+
+def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
+                   keep_bags: bool = True) -> dict:
+    """Run, score and report the experiment into ``out``; return what was written."""
+    from suspension_msgs_py.graph import run_graph
+    from suspension_sim.analysis import load_run, score_bags
+    from suspension_sim.report import ReportRun, write_report
+
+    out = Path(out)
+    bags = out / 'bags'
+    if bags.exists():
+        shutil.rmtree(bags)      # a previous experiment's bags: this run records anew
+    bags.mkdir(parents=True)
+    runs = plan(quick)
+    started = time.monotonic()
+    deviations: dict[str, float] = {}
+    failed: list[str] = []
+    for i, planned in enumerate(runs, 1):
+        tic = time.monotonic()
+        result = run_graph(planned.scenario, planned.controller,
+                           mass=None if planned.mass == 'nominal' else planned.mass,
+                           duration=planned.duration, progress=False,
+                           bag=str(bags / planned.label))
+        if not result.ok:
+            failed.append(planned.label)
+            _say(f'[{i:2d}/{len(runs)}] {planned.label}: FAILED (exit codes '
+                 f'{result.exit_codes}; logs in {result.log_dir})')
+            continue
+        deviations[planned.label] = reference_deviation(planned, result.scores)
+        _say(f'[{i:2d}/{len(runs)}] {planned.label:<24} {time.monotonic() - tic:5.1f} s, '
+             f'{result.steps_per_second:6.0f} steps/s, acc_rms '
+             f'{result.scores["acc_rms"]:.4f} m/s^2 (graph vs simulate: '
+             f'{deviations[planned.label]:.1e})')
+    _say(f'scoring {len(runs) - len(failed)} bags ...')
+    paths = sorted(str(p) for p in bags.iterdir() if p.is_dir())
+    scored = score_bags(paths)
+    report_runs, saved = [], []
+    for score in scored:
+        recorded = load_run(score.path)
+        label = Path(score.path).name
+        mass = (recorded.started or {}).get('mass', 'nominal')
+        report_runs.append(ReportRun(
+            scenario=score.scenario, controller=score.controller, mass=mass, t=recorded.t,
+            signals=recorded.channels, scores=score.scores, gains=score.gains,
+            spectrum=score.spectrum, bag=str(score.path)))
+        saved.append({'label': label, 'scenario': score.scenario,
+                      'controller': score.controller, 'mass': mass,
+                      'scores': score.scores, 'gains': score.gains,
+                      'reference_deviation': deviations.get(label)})
+    (out / 'scores.json').write_text(json.dumps(_plain(saved), indent=1))
+    wall = time.monotonic() - started
+    worst = max(deviations.values(), default=float('nan'))
+    meta = {
+        'date': datetime.datetime.now().astimezone().isoformat(timespec='seconds'),
+        'machine': f'{platform.machine()}, {os.cpu_count()} cores, Python '
+                   f'{platform.python_version()}, {platform.platform()}',
+        'command': 'suspension experiment' + (' --quick' if quick else '') + f' --out {out}',
+        'wall time': f'{wall:.0f} s for {len(runs)} graph runs',
+        'git revision': _git_revision() or 'unknown',
+        'graph vs in-process reference': f'largest score difference {worst:.1e}',
+    }
+    notes = list(REPORT_NOTES)
+    if failed:
+        notes.insert(0, f'FAILED runs (not in the tables): {", ".join(failed)}')
+    written = write_report(out, report_runs, title='TDANNC active suspension: the paper '
+                           'experiment on the ROS 2 node graph', notes=notes, meta=meta)
+    if not keep_bags:
+        shutil.rmtree(bags)
+    _say(f'report: {out / "report.md"} and {out / "report.html"} ({wall:.0f} s)')
+    return {'runs': len(runs), 'failed': failed, 'deviations': deviations, **written}
+
+
+REPORT_NOTES = (
+    'Every run is the ROS 2 node graph (road, plant and controller as separate processes, '
+    'lockstep), recorded to an MCAP bag and scored from the bag; each score is checked '
+    'against the in-process reference run (`suspension simulate`).',
+    'The passive row agrees with the paper within a few per cent; the controlled rows do '
+    'not follow its ranking. With the same gains, TDC is an almost ideal body-isolating '
+    'law (the time-delay estimate cancels the suspension forces one sample late): it lowers '
+    'the body acceleration far more than the paper\'s TDC row and pays in suspension travel.',
+    'TDANNC (Gamma = 100 I, Lyapunov-consistent sign, weight bound 2: see README) lowers '
+    'the bump peak against TDC but not the rms, and keeps a small oscillation near the '
+    'wheel-hop frequency; on the random road it beats passive but not TDC.',
+    'The ISO 8608 class D road at 20 m/s is rough for this quarter car: even passive, the rms '
+    'dynamic tire load exceeds the static wheel load, and the time-delay laws saturate the '
+    'actuator and exceed the travel limit there.',
+)
+
