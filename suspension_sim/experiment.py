@@ -135,7 +135,7 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
              f'{result.scores["acc_rms"]:.4f} m/s^2 (graph vs simulate: '
              f'{deviations[planned.label]:.1e})')
     _say(f'scoring {len(runs) - len(failed)} bags ...')
-    paths = sorted(str(p) for p in bags.iterdir() if p.is_dir())
+    paths = [str(bags / r.label) for r in runs if r.label not in failed]   # plan order
     scored = score_bags(paths)
     report_runs, saved = [], []
     for score in scored:
