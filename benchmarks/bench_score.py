@@ -62,19 +62,6 @@ TOPIC_TYPES = {
 }
 
 
-def exact(msg) -> bytes:
-    """``msg``'s CDR as a publisher sends it: the shortest prefix of rclpy's buffer that
-    deserializes to the same message (rclpy's buffer may carry up to 8 padding bytes)."""
-    data = serialize_message(msg)
-    for size in range(max(len(data) - 8, 4), len(data)):
-        try:
-            if deserialize_message(data[:size], type(msg)) == msg:
-                return data[:size]
-        except Exception:   # noqa: BLE001 - too short: rclpy refuses the buffer
-            pass
-    return data
-
-
 def stamped(template: np.ndarray, stamps_ns: np.ndarray) -> np.ndarray:
     """Copies of a CDR message (uint8) with each stamp (int32 sec, uint32 nanosec after
     the 4-byte encapsulation header, as every stamped message and Clock start)."""
@@ -96,7 +83,7 @@ class Template:
 
     @classmethod
     def of(cls, msg, sentinels: list[float]) -> 'Template':
-        data = exact(msg)
+        data = convert.serialize_exact(msg)
         offset = data.find(struct.pack('<' + 'd' * len(sentinels), *sentinels))
         if offset < 0:
             raise RuntimeError(f'{type(msg).__name__}: values not found in the CDR')
@@ -144,7 +131,7 @@ def build_bag(path: Path, steps: int) -> tuple[int, float]:
     imu_sample = PlantSample(0.0, *[0.0] * 2, 3.25, *[0.0] * 9)
     imu = Template.of(convert.imu_msg(imu_sample, 0), [3.25])
     force = Template.of(convert.force_msg(-123.5, 0), [-123.5])
-    clock = np.frombuffer(exact(convert.clock_msg(0)), np.uint8)
+    clock = np.frombuffer(convert.serialize_exact(convert.clock_msg(0)), np.uint8)
     events = [
         (0, convert.event_msg(0, 'controller', 'controller_active', 'ok',
                               {'controller': 'passive'})),
@@ -157,7 +144,7 @@ def build_bag(path: Path, steps: int) -> tuple[int, float]:
         for name, type_name in TOPIC_TYPES.items():
             writer.add_topic(name, type_name, qos.get(name, ''))
         for ns, msg in events[:2]:
-            writer.write(analysis.EVENTS_TOPIC, exact(msg), ns, ns)
+            writer.write(analysis.EVENTS_TOPIC, convert.serialize_exact(msg), ns, ns)
         for first in range(0, steps + 1, BLOCK):
             k = np.arange(first, min(first + BLOCK, steps + 1))
             ns = k * STEP_NS
@@ -189,7 +176,7 @@ def build_bag(path: Path, steps: int) -> tuple[int, float]:
             if first == 0:
                 check_templates(states, imus, commands, signals, ns)
         ns, msg = events[2]
-        writer.write(analysis.EVENTS_TOPIC, exact(msg), ns, ns)
+        writer.write(analysis.EVENTS_TOPIC, convert.serialize_exact(msg), ns, ns)
         count = writer.message_count
     return count, time.perf_counter() - started
 

@@ -26,6 +26,7 @@ from typing import Mapping, Sequence
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
@@ -39,6 +40,25 @@ STATE_CHANNELS = SAMPLE_CHANNELS
 
 LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
           'error': DiagnosticStatus.ERROR}
+
+
+# -- serialization ------------------------------------------------------------------------
+def serialize_exact(msg) -> bytes:
+    """``msg``'s CDR bytes exactly as a publisher sends them.
+
+    ``rclpy.serialization.serialize_message`` returns a buffer of the estimated size, for
+    JointState up to 8 bytes longer than the fields (uninitialised), which strict readers
+    (rosbags) refuse; a raw subscription delivers the exact payload. The exact one is the
+    shortest prefix that deserializes to the same message.
+    """
+    data = serialize_message(msg)
+    for size in range(max(len(data) - 16, 4), len(data)):
+        try:
+            if deserialize_message(data[:size], type(msg)) == msg:
+                return data[:size]
+        except Exception:   # noqa: BLE001 - too short: rclpy refuses the buffer
+            pass
+    return data
 
 
 # -- sim time ----------------------------------------------------------------------------

@@ -12,7 +12,7 @@ from mcap.writer import IndexType, Writer
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
 import yaml
@@ -59,22 +59,7 @@ def graph_messages():
     return out
 
 
-def cdr(msg) -> bytes:
-    """The CDR bytes of ``msg`` as a publisher sends them.
-
-    rclpy's serialize_message returns a buffer of the estimated size: for JointState 8
-    bytes longer than the CDR (uninitialised), which strict readers (rosbags) refuse; a
-    raw subscription delivers the exact payload. The exact one is the shortest prefix that
-    deserializes to the message.
-    """
-    data = serialize_message(msg)
-    for size in range(max(len(data) - 16, 4), len(data)):
-        try:
-            if deserialize_message(data[:size], type(msg)) == msg:
-                return data[:size]
-        except Exception:   # noqa: BLE001 - too short: rclpy refuses the buffer
-            pass
-    return data
+cdr = convert.serialize_exact
 
 
 def stamp_of(topic, msg):

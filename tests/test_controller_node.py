@@ -6,7 +6,6 @@ from pathlib import Path
 import shutil
 import subprocess
 import sys
-import time
 from types import SimpleNamespace
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -28,6 +27,8 @@ from suspension_sim.config import config_dir
 from suspension_sim.params import load_plant
 from suspension_sim.plant import PlantSample
 from suspension_sim.simulate import plant_context
+
+from ros_harness import spin_until as harness_spin_until
 
 pytestmark = pytest.mark.ros
 
@@ -66,12 +67,7 @@ def ros():
         return node
 
     def spin_until(done, timeout=10.0):
-        deadline = time.monotonic() + timeout
-        while not done():
-            if time.monotonic() > deadline:
-                return False
-            executor.spin_once(timeout_sec=0.05)
-        return True
+        return harness_spin_until(executor, done, timeout)
 
     def controller(**overrides):
         """A ControllerNode; dotted names pass as ``**{'tdc.lp': 12.0}``."""
