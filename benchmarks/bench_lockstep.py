@@ -21,7 +21,7 @@ trip or step (from ``/proc``) and how many cores other processes kept busy meanw
 CPU figure is then the profiler's); ``--plant-module`` etc. swap a node's module for an A/B
 comparison.
 
-Every process gets a random ``ROS_DOMAIN_ID`` (40-90) and
+Every process gets a ``ROS_DOMAIN_ID`` no test run or other benchmark holds and
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. The code measured is this working tree (its
 root goes first on ``sys.path`` and ``PYTHONPATH``). Nothing is asserted.
 """
@@ -33,7 +33,6 @@ import datetime
 import importlib.util
 import os
 import platform
-import random
 import shlex
 import signal
 import statistics
@@ -54,7 +53,12 @@ NODE_MODULES = {'road': 'suspension_sim.road_node', 'plant': 'suspension_sim.pla
 
 def set_environment(domain: int | None) -> int:
     """Isolate this run (before rclpy is imported) and make children import this tree."""
-    domain = domain if domain is not None else random.randint(40, 90)
+    if str(REPO) not in sys.path:
+        sys.path.insert(0, str(REPO))
+    if domain is None:
+        # A domain no test run or other benchmark here holds: no cross talk.
+        from suspension_msgs_py.domains import claim_domain
+        domain = claim_domain()
     os.environ['ROS_DOMAIN_ID'] = str(domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
@@ -412,7 +416,7 @@ def main() -> int:
                              'passive,tdannc)')
     parser.add_argument('--repeat', type=int, default=3)
     parser.add_argument('--domain', type=int, default=None,
-                        help='ROS_DOMAIN_ID (default random in 40-90)')
+                        help='ROS_DOMAIN_ID (default: one no test run or benchmark here holds)')
     for node, module in NODE_MODULES.items():
         parser.add_argument(f'--{node}-module', default=module,
                             help=f'module run as the {node} process, for an A/B comparison '

@@ -7,7 +7,7 @@ own process, for ``--duration`` s of sim time (= wall time), then prints what th
 reports in its ``finished`` event on ``topics.EVENTS`` (steps, late and missed steps, p50 /
 p99 / max step jitter) beside what a monitor in this process saw of the state topic
 (arrival intervals and lag behind the wall-clock schedule). Environment as in
-``bench_lockstep.py`` (random ``ROS_DOMAIN_ID``, localhost discovery, this working tree).
+``bench_lockstep.py`` (a ``ROS_DOMAIN_ID`` of its own, localhost discovery, this tree).
 Nothing is asserted.
 """
 
@@ -158,7 +158,7 @@ def main() -> int:
     parser.add_argument('--events-only', action='store_true',
                         help='the monitor reads the events topic only, not the state')
     parser.add_argument('--domain', type=int, default=None,
-                        help='ROS_DOMAIN_ID (default random in 40-90)')
+                        help='ROS_DOMAIN_ID (default: one no test run or benchmark here holds)')
     for node, module in NODE_MODULES.items():
         parser.add_argument(f'--{node}-module', default=module,
                             help=f'module run as the {node} process, for an A/B comparison '

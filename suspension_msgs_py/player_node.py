@@ -16,6 +16,7 @@ import sys
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -25,6 +26,7 @@ from suspension_msgs_py.runner import StartupError, run_node
 
 MODES = ('timed', 'lockstep')
 TICK = 0.002           # s wall between publishing rounds
+FLOW_BATCH = 200       # messages out before checking that the subscribers have caught up
 CLOCK_PERIOD_NS = 10_000_000   # /clock every 10 ms of replayed sim time (timed mode)
 
 
@@ -57,6 +59,11 @@ class PlayerNode(Node):
             description='timed mode: sim seconds replayed per wall second (> 0)', **ro))
         self.declare_parameter('lead', 1.0, ParameterDescriptor(
             description='lockstep: sim seconds published ahead of the live /clock (> 0)', **ro))
+        self.declare_parameter('wait_for_subscribers', 1, ParameterDescriptor(
+            description='subscribers each replayed topic needs before the replay starts',
+            **ro))
+        self.declare_parameter('startup_timeout', 10.0, ParameterDescriptor(
+            description='s of wall time to wait for them before starting anyway', **ro))
         get = self.get_parameter
         self.mode = get('mode').value
         self.rate = float(get('rate').value)
@@ -92,7 +99,11 @@ class PlayerNode(Node):
             name: self.create_publisher(message_class(available[name]), name,
                                         topics.TOPIC_QOS.get(name, topics.DATA_QOS))
             for name in selected}
+        self.wait_for_subscribers = int(get('wait_for_subscribers').value)
+        self.startup_deadline = time.monotonic() + float(get('startup_timeout').value)
+        self.started = False
         self.next = 0
+        self.unchecked = 0
         self.live_clock_ns: int | None = None
         if self.mode == 'lockstep':
             self.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
@@ -105,12 +116,25 @@ class PlayerNode(Node):
         self.get_logger().info(f'{self.mode} replay of {len(self.queue)} messages on '
                                f'{", ".join(selected)} from {path}')
 
+    def _ready(self) -> bool:
+        """Start once every replayed topic has its subscribers: a volatile topic would lose
+        what is published before they are matched."""
+        if not self.started:
+            counts = {t: p.get_subscription_count() for t, p in self.publishers_by_topic.items()}
+            if all(n >= self.wait_for_subscribers for n in counts.values()):
+                self.started = True
+            elif time.monotonic() > self.startup_deadline:
+                self.get_logger().warning(f'starting without all subscribers: {counts}')
+                self.started = True
+        return self.started
+
     def _on_clock(self, msg: Clock) -> None:
         self.live_clock_ns = convert.stamp_ns(msg.clock)
-        self._publish_until(self.live_clock_ns + self.lead_ns)
+        if self._ready():
+            self._publish_until(self.live_clock_ns + self.lead_ns)
 
     def _tick(self) -> None:
-        if self.done:
+        if self.done or not self._ready():
             return
         if self.mode == 'lockstep':
             # Before the plant's first /clock, offer the start of the replay.
@@ -125,12 +149,24 @@ class PlayerNode(Node):
                 self.last_clock_ns = horizon
         self._publish_until(horizon)
 
+    def _caught_up(self) -> bool:
+        """True when every subscriber has acknowledged everything published so far."""
+        now = Duration(nanoseconds=0)
+        return all(p.wait_for_all_acked(now) for p in self.publishers_by_topic.values())
+
     def _publish_until(self, horizon_ns: int) -> None:
+        # Flow control: the history is keep-last, so a replay that outran a slow subscriber
+        # by more than its depth would drop messages; pause until it has caught up instead.
         queue = self.queue
         while self.next < len(queue) and queue[self.next][0] <= horizon_ns:
+            if self.unchecked >= FLOW_BATCH:
+                if not self._caught_up():
+                    return
+                self.unchecked = 0
             _, _, topic, data = queue[self.next]
             self.publishers_by_topic[topic].publish(data)
             self.next += 1
+            self.unchecked += 1
         if self.next == len(queue) and not self.done:
             self.get_logger().info(f'replayed {len(queue)} messages')
             self.done = True

@@ -23,8 +23,9 @@ TOPIC_TYPES = {
     EVENTS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
-#: Lockstep data: nothing may be lost, and a burst of a few hundred steps must fit.
-DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: Lockstep data: nothing may be lost. The plant lets every subscriber catch up every 500
+#: steps (its flow control); the depth leaves a slow subscriber ten times that slack.
+DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 

@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from diagnostic_msgs.msg import DiagnosticArray
@@ -35,6 +36,8 @@ FAILSAFE_BATCH = 50         # passive steps per watchdog tick while no controlle
 RESEND_PERIOD = 0.25        # s wall: re-offer sample 0 until the first command arrives
 RECOVERY_WINDOW = 200       # steps: a command this recent shows the controller is back
 STATS_EVERY = 1000          # steps between real-time timing reports
+FLOW_CHECK = 500            # lockstep: steps between checks that every subscriber keeps up
+FLOW_TIMEOUT = 2.0          # s wall a check waits for a lagging subscriber (then goes on)
 
 
 def _param(description: str, read_only: bool = True) -> ParameterDescriptor:
@@ -58,6 +61,9 @@ class PlantNode(Node):
         declare('command_timeout', 0.5,
                 _param('s of wall time without a valid command before the plant goes '
                        'passive (> 0)', read_only=False))
+        declare('road_timeout', 1.0,
+                _param('s of wall time without the road samples of the next step before the '
+                       'plant goes on over a flat road at the last height (> 0)'))
         declare('startup_timeout', 30.0,
                 _param('s of wall time to wait for controller and road before starting '
                        'passive (> 0)'))
@@ -74,11 +80,12 @@ class PlantNode(Node):
         self.mode = get('mode').value
         if self.mode not in MODES:
             raise StartupError(f"mode: must be one of {', '.join(MODES)} (got {self.mode!r})")
-        for name in ('command_timeout', 'startup_timeout'):
+        for name in ('command_timeout', 'startup_timeout', 'road_timeout'):
             if not get(name).value > 0.0:
                 raise StartupError(f'{name}: must be positive (got {get(name).value!r})')
         self.command_timeout = float(get('command_timeout').value)
         self.startup_timeout = float(get('startup_timeout').value)
+        self.road_timeout = float(get('road_timeout').value)
         self.wait_for_subscribers = int(get('wait_for_subscribers').value)
         self.wait_for_recorders = int(get('wait_for_recorders').value)
         self.clock_every = int(get('clock_every').value)
@@ -118,12 +125,19 @@ class PlantNode(Node):
         self.pending_command: float | None = None
         self.latest_command = PASSIVE_FORCE       # real-time mode: held between commands
         self.counts = {'steps': 0, 'saturated': 0, 'rejected': 0, 'timeouts': 0,
-                       'stale_commands': 0, 'passive_steps': 0, 'late': 0, 'missed': 0}
+                       'stale_commands': 0, 'passive_steps': 0, 'late': 0, 'missed': 0,
+                       'road_held_steps': 0}
         self.created_at = time.monotonic()
         self.sent_at = self.created_at
         self.last_command_at = self.created_at
         self.first_command_seen = False
         self.road_warned = False
+        self.road_lost = False
+        self.road_wait_since: float | None = None
+        self.flow_publishers = (self.state_pub, self.imu_pub, self.applied_pub, self.clock_pub)
+        self.flow_checked_at = 0
+        self.flow_wait_since: float | None = None
+        self.flow_lagging = False
         self.tick_lateness: list[float] = []
         self.schedule_lateness: list[float] = []
         self._timing([0.0], [0.0])   # numpy's first percentile call is slow: not mid-run
@@ -234,9 +248,61 @@ class PlantNode(Node):
         if self.stepper.finished:
             self._finish()
 
+    def _road_for_step(self) -> bool:
+        """True when the current step's road is there, or is held after a road timeout."""
+        if self.stepper.road_ready():
+            self.road_wait_since = None
+            if self.road_lost:
+                self.road_lost = False
+                self.event('road_recovered', 'ok')
+            return True
+        now = time.monotonic()
+        if not self.road_lost:
+            if self.road_wait_since is None:
+                self.road_wait_since = now
+            if now - self.road_wait_since <= self.road_timeout:
+                return False
+            self.road_lost = True
+            self.event('road_timeout', 'error',
+                       reason=f'no road samples for {self.road_timeout:g} s',
+                       action='flat road at the last height')
+        self.stepper.hold_road()
+        self.counts['road_held_steps'] += 1
+        return True
+
+    def _flow_ok(self) -> bool:
+        """Lockstep flow control: every FLOW_CHECK steps, let every subscriber catch up.
+
+        The controller paces the loop, but a slower subscriber (a recorder writing to disk)
+        would fall behind; past the history depth it would lose messages. So the plant
+        waits until everything it published is acknowledged, for FLOW_TIMEOUT at most: a
+        subscriber that died unannounced stays matched for a while and must not stall the
+        run (it is reported once, and not waited for again until all are caught up).
+        """
+        if self.stepper.k - self.flow_checked_at < FLOW_CHECK:
+            return True
+        zero = Duration(nanoseconds=0)
+        if all(p.wait_for_all_acked(zero) for p in self.flow_publishers):
+            self.flow_checked_at, self.flow_wait_since, self.flow_lagging = \
+                self.stepper.k, None, False
+            return True
+        if self.flow_lagging:
+            self.flow_checked_at = self.stepper.k
+            return True
+        now = time.monotonic()
+        if self.flow_wait_since is None:
+            self.flow_wait_since = now
+        if now - self.flow_wait_since <= FLOW_TIMEOUT:
+            return False
+        self.flow_lagging = True
+        self.flow_checked_at, self.flow_wait_since = self.stepper.k, None
+        self.event('subscriber_lagging', 'warn',
+                   reason=f'not acknowledged after {FLOW_TIMEOUT:g} s', action='going on')
+        return True
+
     def _step_while_ready(self) -> None:
         while (self.pending_command is not None and not self.stepper.finished
-               and self.stepper.road_ready()):
+               and self._flow_ok() and self._road_for_step()):
             command, self.pending_command = self.pending_command, None
             self._advance(command)
 
@@ -300,12 +366,15 @@ class PlantNode(Node):
             return
         if self.failsafe:
             for _ in range(FAILSAFE_BATCH):
-                if self.stepper.finished or not self.stepper.road_ready():
+                if self.stepper.finished or not self._flow_ok() or not self._road_for_step():
                     break
                 self.counts['passive_steps'] += 1
                 self._advance(PASSIVE_FORCE)
             return
-        if self.pending_command is None and now - self.sent_at > self.command_timeout:
+        if self.pending_command is not None:
+            self._step_while_ready()        # waiting for the road: the road watchdog
+            return
+        if now - self.sent_at > self.command_timeout:
             if not self.first_command_seen and now - self.created_at < self.startup_timeout:
                 # Discovery may lag behind the match count: offer sample 0 again.
                 if now - self.sent_at > RESEND_PERIOD:
@@ -337,7 +406,7 @@ class PlantNode(Node):
         if now - self.last_command_at > self.command_timeout and not self.failsafe:
             self._enter_failsafe(f'no command for {self.command_timeout:g} s')
         for _ in range(behind):
-            if self.stepper.finished or not self.stepper.road_ready():
+            if self.stepper.finished or not self._road_for_step():
                 break
             command = PASSIVE_FORCE if self.failsafe else self.latest_command
             if self.failsafe:

@@ -93,6 +93,22 @@ class PlantStepper:
             ahead += 1
         return ahead
 
+    def hold_road(self) -> int:
+        """Fill the current step's missing road samples: the last height, zero velocity.
+
+        The fail-safe when the road stops arriving: the car goes on over a flat road at the
+        height it was at. Returns the number of samples filled in.
+        """
+        grid = step_grid(self.k, self.params.substeps)
+        height = self._heights[grid[0]]
+        filled = 0
+        for i in grid:
+            if i not in self._heights:
+                self._heights[i] = height
+                self._velocities[i] = 0.0
+                filled += 1
+        return filled
+
     # -- stepping --------------------------------------------------------------------------
     def sample(self) -> PlantSample:
         """The measurement at the current step (needs :meth:`sample_ready`)."""

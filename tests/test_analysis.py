@@ -390,6 +390,7 @@ def bad_bags(tmp_path_factory):
     ('empty_state', 'no message on /suspension/state'),
     ('cut', 'run suspension bag repair'),
 ])
+@pytest.mark.faults
 def test_a_bad_bag_is_one_line_and_status_2(bad_bags, capsys, name, words):
     assert cli.main(['score', str(BUMP_PASSIVE), str(bad_bags / name)]) == 2
     captured = capsys.readouterr()

@@ -237,6 +237,7 @@ REFUSED = [
 
 @pytest.mark.parametrize('needed, param, reason', REFUSED,
                          ids=[f'{p.name}={p.value!r}' for _, p, _ in REFUSED])
+@pytest.mark.faults
 def test_refused_parameters_change_nothing(ros, needed, param, reason):
     needs('tdannc', *needed)
     node = ros.controller(controller='tdannc')

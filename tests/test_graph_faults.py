@@ -17,6 +17,7 @@ from ros_harness import private_context, spin_until, Tap
 
 
 @pytest.mark.e2e
+@pytest.mark.faults
 def test_killed_controller_process_leaves_the_plant_passive_and_finishing():
     killed = []
 

@@ -101,6 +101,7 @@ def test_timed_replay_publishes_every_message_with_its_timing():
 
 @pytest.mark.ros
 @pytest.mark.parametrize('case', ['missing', 'foreign', 'truncated', 'no_such_topic'])
+@pytest.mark.faults
 def test_bad_bags_are_refused_in_one_line(tmp_path, case):
     if case == 'missing':
         path = tmp_path / 'absent'

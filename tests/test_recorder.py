@@ -225,6 +225,7 @@ def assert_contiguous_states_from_zero(reader):
 
 
 @pytest.mark.e2e
+@pytest.mark.faults
 def test_killed_recorder_loses_only_its_last_chunk_and_is_repaired(tmp_path):
     path = tmp_path / 'killed'
     recorder = start_recorder(path, tmp_path / 'recorder.log', chunk_size=64 * 1024)
@@ -293,6 +294,7 @@ def test_killed_recorder_loses_only_its_last_chunk_and_is_repaired(tmp_path):
 
 
 @pytest.mark.e2e
+@pytest.mark.faults
 def test_sigint_finishes_the_bag_and_a_finished_run_ends_the_recorder(tmp_path):
     interrupted, finished = tmp_path / 'interrupted', tmp_path / 'finished'
     first = start_recorder(interrupted, tmp_path / 'interrupted.log', chunk_size=64 * 1024)
