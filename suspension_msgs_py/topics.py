@@ -23,8 +23,8 @@ TOPIC_TYPES = {
     EVENTS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
-#: Lockstep data: nothing may be lost. The plant lets every subscriber catch up every 500
-#: steps (its flow control); the depth leaves a slow subscriber ten times that slack.
+#: Lockstep data: nothing may be lost. The controller paces the loop; the depth is the slack
+#: a slower subscriber (a recorder writing to disk) has: 5 s of sim time at 1 kHz.
 DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)

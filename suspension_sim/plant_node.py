@@ -15,7 +15,6 @@ import time
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from diagnostic_msgs.msg import DiagnosticArray
@@ -36,8 +35,6 @@ FAILSAFE_BATCH = 50         # passive steps per watchdog tick while no controlle
 RESEND_PERIOD = 0.25        # s wall: re-offer sample 0 until the first command arrives
 RECOVERY_WINDOW = 200       # steps: a command this recent shows the controller is back
 STATS_EVERY = 1000          # steps between real-time timing reports
-FLOW_CHECK = 500            # lockstep: steps between checks that every subscriber keeps up
-FLOW_TIMEOUT = 2.0          # s wall a check waits for a lagging subscriber (then goes on)
 
 
 def _param(description: str, read_only: bool = True) -> ParameterDescriptor:
@@ -134,10 +131,6 @@ class PlantNode(Node):
         self.road_warned = False
         self.road_lost = False
         self.road_wait_since: float | None = None
-        self.flow_publishers = (self.state_pub, self.imu_pub, self.applied_pub, self.clock_pub)
-        self.flow_checked_at = 0
-        self.flow_wait_since: float | None = None
-        self.flow_lagging = False
         self.tick_lateness: list[float] = []
         self.schedule_lateness: list[float] = []
         self._timing([0.0], [0.0])   # numpy's first percentile call is slow: not mid-run
@@ -270,39 +263,9 @@ class PlantNode(Node):
         self.counts['road_held_steps'] += 1
         return True
 
-    def _flow_ok(self) -> bool:
-        """Lockstep flow control: every FLOW_CHECK steps, let every subscriber catch up.
-
-        The controller paces the loop, but a slower subscriber (a recorder writing to disk)
-        would fall behind; past the history depth it would lose messages. So the plant
-        waits until everything it published is acknowledged, for FLOW_TIMEOUT at most: a
-        subscriber that died unannounced stays matched for a while and must not stall the
-        run (it is reported once, and not waited for again until all are caught up).
-        """
-        if self.stepper.k - self.flow_checked_at < FLOW_CHECK:
-            return True
-        zero = Duration(nanoseconds=0)
-        if all(p.wait_for_all_acked(zero) for p in self.flow_publishers):
-            self.flow_checked_at, self.flow_wait_since, self.flow_lagging = \
-                self.stepper.k, None, False
-            return True
-        if self.flow_lagging:
-            self.flow_checked_at = self.stepper.k
-            return True
-        now = time.monotonic()
-        if self.flow_wait_since is None:
-            self.flow_wait_since = now
-        if now - self.flow_wait_since <= FLOW_TIMEOUT:
-            return False
-        self.flow_lagging = True
-        self.flow_checked_at, self.flow_wait_since = self.stepper.k, None
-        self.event('subscriber_lagging', 'warn',
-                   reason=f'not acknowledged after {FLOW_TIMEOUT:g} s', action='going on')
-        return True
-
     def _step_while_ready(self) -> None:
         while (self.pending_command is not None and not self.stepper.finished
-               and self._flow_ok() and self._road_for_step()):
+               and self._road_for_step()):
             command, self.pending_command = self.pending_command, None
             self._advance(command)
 
@@ -366,7 +329,7 @@ class PlantNode(Node):
             return
         if self.failsafe:
             for _ in range(FAILSAFE_BATCH):
-                if self.stepper.finished or not self._flow_ok() or not self._road_for_step():
+                if self.stepper.finished or not self._road_for_step():
                     break
                 self.counts['passive_steps'] += 1
                 self._advance(PASSIVE_FORCE)
