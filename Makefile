@@ -42,5 +42,9 @@ reference-bags: $(RUN_STAMP)
 	$(VENV)/bin/suspension graph --scenario bump --controller passive --bag bags/bump_passive
 	$(VENV)/bin/suspension graph --scenario bump --controller tdannc --bag bags/bump_tdannc
 
+# Every benchmark script, one after the other (several minutes), into docs/benchmarks.md.
+bench: $(TEST_STAMP)
+	$(PY) benchmarks/run_all.py --out docs/benchmarks.md
+
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -1,0 +1,502 @@
+"""Run every benchmark script and write their figures to one markdown file.
+
+Run: ``make bench`` (or ``.venv/bin/python benchmarks/run_all.py [--out docs/benchmarks.md]
+[--only plant,score] [--quick]``).
+
+Runs ``bench_plant.py``, ``bench_lockstep.py``, ``bench_realtime.py`` and
+``bench_score.py`` one after the other, each as a subprocess of this same Python, from the
+repository root, and writes a markdown file: the machine, the date and the git revision;
+then per benchmark the exact command line, its wall time, a table of the headline figures
+parsed from its output and the whole output. A figure that cannot be parsed is written as
+"not parsed", never guessed: the raw output is always kept. A script that fails has its
+exit code and the tail of its stderr recorded; the others still run and this script then
+exits 1. Nothing is asserted about the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import importlib.metadata
+import os
+import platform
+import re
+import shlex
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+REPO = Path(__file__).resolve().parents[1]
+HERE = Path(__file__).resolve().parent
+NOT_PARSED = 'not parsed'
+STDERR_TAIL = 40
+# Lines worth repeating above the raw output when a script prints them.
+FLAGGED = re.compile(r'FAILED|FAILSAFE|MISSING|VALUES DIFFER|interrupted|Traceback')
+
+
+@dataclass
+class Benchmark:
+    name: str
+    script: str
+    what: str
+    quick_args: list[str]
+    summarize: Callable[[str], 'Summary']
+
+
+@dataclass
+class Summary:
+    table: list[str] = field(default_factory=list)        # markdown lines
+    notes: list[str] = field(default_factory=list)        # markdown lines
+    headline: list[tuple[str, str, str]] = field(default_factory=list)  # figure, value, ratio
+
+
+@dataclass
+class Result:
+    bench: Benchmark
+    argv: list[str]
+    started: str
+    wall: float
+    returncode: int | None
+    stdout: str
+    stderr: str
+    error: str = ''                 # could not run or timed out
+    load: str = ''                  # load averages before and after
+
+
+def cell(value: str | None) -> str:
+    return NOT_PARSED if value is None else value
+
+
+def row(*cells: str | None) -> str:
+    return '| ' + ' | '.join(cell(c).replace('|', '\\|') for c in cells) + ' |'
+
+
+def header_row(*names: str) -> list[str]:
+    return [row(*names), '|' + '---|' * len(names)]
+
+
+def first(pattern: str, text: str, flags: int = re.M) -> re.Match | None:
+    return re.search(pattern, text, flags)
+
+
+def group(match: re.Match | None, name: str | int) -> str | None:
+    return match.group(name) if match else None
+
+
+# -- bench_plant.py -----------------------------------------------------------------------
+PLANT_ROW = re.compile(r'^(?P<name>\S.*?)\s+(?P<time>\d+\.\d+)\s+(?P<rate>\d+)\s+'
+                       r'(?P<ratio>\d+(?:\.\d+)?)x\s+(?P<err>[-+\d.eE]+|nan)\s*$', re.M)
+
+
+def summarize_plant(out: str) -> Summary:
+    s = Summary()
+    rows = {m['name']: m for m in PLANT_ROW.finditer(out)}
+
+    def find(prefix: str) -> re.Match | None:
+        return next((m for name, m in rows.items() if name.startswith(prefix)), None)
+
+    s.table += header_row('integrator', 'time (s)', 'steps/s', 'time / plant RK4',
+                          'max error (m)')
+    for label, prefix in (('plant RK4 (this project)', 'plant RK4'),
+                          ('in-process closed loop, passive controller', 'closed loop'),
+                          ('solve_ivp RK45, rtol 1e-6', 'solve_ivp RK45'),
+                          ('solve_ivp DOP853, rtol 1e-12 (reference)', 'solve_ivp DOP853')):
+        m = find(prefix)
+        s.table.append(row(label, group(m, 'time'), group(m, 'rate'),
+                           f'{m["ratio"]}x' if m else None, group(m, 'err')))
+    scenario = first(r'^scenario .*$', out)
+    if scenario:
+        s.notes.append(f'Setting: {scenario.group(0)}.')
+    plant, rk45, dop = find('plant RK4'), find('solve_ivp RK45'), find('solve_ivp DOP853')
+
+    def times(m: re.Match | None) -> str:
+        return f'{m["ratio"]}x as long ({m["rate"]} steps/s)' if m else NOT_PARSED
+
+    s.headline.append(('plant steps/s (RK4, no controller)', cell(group(plant, 'rate')),
+                       f'solve_ivp RK45 (rtol 1e-6) takes {times(rk45)}, DOP853 (rtol 1e-12) '
+                       f'{times(dop)}'))
+    return s
+
+
+# -- bench_lockstep.py --------------------------------------------------------------------
+LOCK_ROW = re.compile(r'^\s+(?P<label>ceiling \(ping-pong\)|closed loop (?P<law>\S+))\s+'
+                      r'(?P<best>\d+)\s+(?P<us>\d+)\s+(?P<median>\d+)\s+'
+                      r'(?P<bb>[\d.]+%)\s+(?P<mm>[\d.]+%)\s+(?P<runs>[\d ]*?)\s*$', re.M)
+
+
+def summarize_lockstep(out: str) -> Summary:
+    s = Summary()
+    header = first(r'^summary \((\d+) runs each', out)
+    rows = list(LOCK_ROW.finditer(out[header.start():] if header else ''))
+    if header:
+        s.notes.append(f'{header.group(1)} repetition(s), interleaved; each ratio is taken '
+                       f'against the ceiling measured in this same run.')
+    s.table += header_row('measurement', 'best /s (us each)', 'median /s', 'best / best',
+                          'median / median', 'each run /s')
+    ceiling = next((m for m in rows if m['law'] is None), None)
+    laws = [m for m in rows if m['law'] is not None]
+    for m in [ceiling] + laws if ceiling else laws:
+        label = ('ceiling: ping-pong round trips/s' if m['law'] is None
+                 else f'closed loop, {m["law"]}: steps/s')
+        s.table.append(row(label, f'{m["best"]} ({m["us"]} us)', m['median'], m['bb'],
+                           m['mm'], m['runs'] or None))
+    if ceiling is None:
+        s.table.append(row('ceiling: ping-pong round trips/s', None, None, None, None, None))
+    if not laws:
+        s.table.append(row('closed loop: steps/s', None, None, None, None, None))
+    for target in re.finditer(r'^\s+target \((.*?)\): (.*)$', out, re.M):
+        s.notes.append(f'Target ({target.group(1)}): {target.group(2)}.')
+    failed = re.findall(r'^\s+(\S+)\s+FAILED:', out, re.M)
+    if failed:
+        s.notes.append(f'Runs that failed (not in the figures): {", ".join(failed)}.')
+    others = [float(x) for x in re.findall(r'other processes (\d+\.\d+) cores', out)]
+    if others:
+        s.notes.append(f'Cores kept busy by other processes during the runs: up to '
+                       f'{max(others):.2f} (the raw output has it per run).')
+    for m in laws:
+        s.headline.append((
+            f'lockstep closed loop, {m["law"]}: steps/s (best)', m['best'],
+            f'{m["bb"]} of the ceiling ({ceiling["best"] if ceiling else NOT_PARSED} '
+            f'round trips/s) best/best, {m["mm"]} median/median'))
+    if not laws:
+        s.headline.append(('lockstep closed loop: steps/s', NOT_PARSED, NOT_PARSED))
+    return s
+
+
+# -- bench_realtime.py --------------------------------------------------------------------
+def summarize_realtime(out: str) -> Summary:
+    s = Summary()
+    setting = first(r'^real-time plant, (.*)$', out)
+    if setting:
+        s.notes.append(f'Setting: {setting.group(1)}.')
+    s.table += header_row('run', 'steps (of expected)', 'wall time (s)', 'late ticks',
+                          'missed steps', 'step jitter p50 / p99 / max (ms)',
+                          'lateness p50 / p99 / max (ms)')
+    blocks = re.split(r'^run (\d+):\s*$', out, flags=re.M)
+    runs = list(zip(blocks[1::2], blocks[2::2]))
+    for number, block in runs:
+        if re.search(r'^\s+FAILED:', block, re.M):
+            s.table.append(row(number, 'FAILED (see the raw output)', '-', '-', '-', '-', '-'))
+            continue
+        event = first(r'^\s+plant finished event.*\n\s+(.*)$', block)
+        details = dict(re.findall(r'(\w+)=([^,\s]+)', event.group(1))) if event else {}
+        expected = first(r'^\s+steps (\d+) of (\d+) expected', block)
+        wall = first(r'^\s+wall time started -> finished (\d+\.\d+) s', block)
+
+        def triple(prefix: str) -> str | None:
+            values = [details.get(f'{prefix}_{p}_ms') for p in ('p50', 'p99', 'max')]
+            return None if None in values else ' / '.join(values)
+
+        steps = details.get('steps')
+        if steps is not None and expected:
+            steps = f'{steps} (of {expected.group(2)})'
+        s.table.append(row(number, steps, group(wall, 1), details.get('late'),
+                           details.get('missed'), triple('jitter'), triple('lateness')))
+        cpu = first(r'^\s+wall time started -> finished .*?; CPU \(cores\) (.*)$', block)
+        if cpu:
+            s.notes.append(f'Run {number}, cores busy from started to finished: '
+                           f'{cpu.group(1)}.')
+        monitor = first(r'^\s+monitor: lag behind the wall-clock schedule[^:]*: (.*)$', block)
+        if monitor:
+            s.notes.append(f'Run {number}, seen by the monitor process: lag behind the '
+                           f'wall-clock schedule {monitor.group(1)}.')
+        if len(s.headline) == 0:
+            s.headline.append((
+                'real-time mode: steps done, late ticks, missed steps',
+                f'{cell(details.get("steps"))} of {cell(group(expected, 2))} steps, '
+                f'{cell(details.get("late"))} late ticks, '
+                f'{cell(details.get("missed"))} missed steps',
+                f'step jitter p50 / p99 / max {cell(triple("jitter"))} ms; lateness '
+                f'{cell(triple("lateness"))} ms'))
+    if not runs:
+        s.table.append(row('1', None, None, None, None, None, None))
+        s.headline.append(('real-time mode: steps, late, missed', NOT_PARSED, NOT_PARSED))
+    s.notes.append('Late ticks: timer ticks that found more than one step due; missed steps: '
+                   'the steps those ticks did late to catch up (none is dropped). Step jitter: '
+                   '|tick interval - 1 ms|; lateness: how far behind its wall-clock deadline '
+                   'each step was integrated. All four from the plant\'s finished event.')
+    return s
+
+
+# -- bench_score.py -----------------------------------------------------------------------
+SCORE_ROW = re.compile(r'^\|\s*(?P<what>[^|]*?)\s*\|\s*(?P<time>\d+\.\d+)\s*\|\s*'
+                       r'(?P<bag>[\d,]+|-)\s*\|\s*(?P<state>[\d,]+)\s*\|\s*'
+                       r'(?P<ratio>\d+(?:\.\d+)?)x\s*\|\s*(?P<check>[^|]*?)\s*\|\s*$', re.M)
+
+
+def summarize_score(out: str) -> Summary:
+    s = Summary()
+    bag = first(r'^bag: (.*)$', out)
+    if bag:
+        s.notes.append(f'Bag: {bag.group(1)}.')
+    rows = list(SCORE_ROW.finditer(out))
+    s.table += header_row('reader', 'time (s)', 'state messages/s', 'bag messages/s',
+                          'time / ours', 'check')
+    for m in rows:
+        s.table.append(row(m['what'], m['time'], m['state'], m['bag'], f'{m["ratio"]}x',
+                           m['check']))
+    if not rows:
+        s.table.append(row(None, None, None, None, None, None))
+    split = first(r'^of which (.*)$', out)
+    if split:
+        s.notes.append(f'Of which {split.group(1)}.')
+    ours = next((m for m in rows if 'message index' in m['what']), None)
+    readers = [m for m in rows if m['bag'] == '-']
+    s.headline.append((
+        'scoring: state messages/s (load_run + score_run, message index)',
+        cell(group(ours, 'state')),
+        '; '.join(f'{m["what"].split(" (")[0]} takes {m["ratio"]}x as long '
+                  f'({m["state"]} /s, {m["check"] or "-"})' for m in readers) or NOT_PARSED))
+    return s
+
+
+BENCHMARKS = [
+    Benchmark('plant', 'bench_plant.py',
+              'Plant steps per second on a 10 s scenario, against scipy\'s solve_ivp.',
+              [], summarize_plant),
+    Benchmark('lockstep', 'bench_lockstep.py',
+              'The lockstep closed loop across processes (road, plant, controller), '
+              'against the bare round trip of the same transport measured in the same run.',
+              ['--repeat', '1'], summarize_lockstep),
+    Benchmark('realtime', 'bench_realtime.py',
+              'The plant in real-time mode: late ticks, missed steps, step jitter and '
+              'lateness behind the wall-clock schedule.',
+              ['--duration', '10'], summarize_realtime),
+    Benchmark('score', 'bench_score.py',
+              'Scoring throughput on a 10-minute 1 kHz bag, against independent readers '
+              'decoding the same bag.',
+              [], summarize_score),
+]
+
+
+# -- the machine --------------------------------------------------------------------------
+def read(path: str) -> str:
+    try:
+        return Path(path).read_text(errors='replace')
+    except OSError:
+        return ''
+
+
+def machine() -> list[tuple[str, str]]:
+    cpu = first(r'^model name\s*:\s*(.*)$', read('/proc/cpuinfo'))
+    mem = first(r'^MemTotal:\s*(\d+) kB', read('/proc/meminfo'))
+    os_name = first(r'^PRETTY_NAME="?([^"\n]*)"?$', read('/etc/os-release'))
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        usable = None
+    cores = f'{os.cpu_count()}' + (f' ({usable} usable by this process)'
+                                   if usable is not None and usable != os.cpu_count() else '')
+    try:
+        numpy = importlib.metadata.version('numpy')
+    except importlib.metadata.PackageNotFoundError:
+        numpy = 'not installed'
+    return [
+        ('platform', f'{platform.platform()} ({platform.machine()})'
+                     + (f', {os_name.group(1)}' if os_name else '')),
+        ('cores', cores),
+        ('CPU', cpu.group(1).strip() if cpu else 'unknown (no model name in /proc/cpuinfo)'),
+        ('memory', f'{int(mem.group(1)) / 1024 ** 2:.1f} GiB' if mem else 'unknown'),
+        ('Python', f'{platform.python_version()} ({sys.executable})'),
+        ('numpy', numpy),
+        ('load average at start (1, 5, 15 min)', load_average()),
+    ]
+
+
+def git_revision() -> str:
+    def git(*args: str) -> str:
+        return subprocess.run(['git', *args], cwd=REPO, capture_output=True, text=True,
+                              check=True).stdout
+    try:
+        rev = git('rev-parse', 'HEAD').strip()
+        subject = git('log', '-1', '--format=%s').strip()
+        dirty = [line for line in git('status', '--porcelain').splitlines() if line.strip()]
+    except (OSError, subprocess.CalledProcessError):
+        return 'unknown (not a git checkout?)'
+    text = f'`{rev[:12]}` ({subject})'
+    if dirty:
+        text += (f', with uncommitted changes in {len(dirty)} path(s): '
+                 + ', '.join(f'`{line[3:]}`' for line in dirty))
+    return text
+
+
+def load_average() -> str:
+    try:
+        return ' '.join(f'{x:.2f}' for x in os.getloadavg())
+    except OSError:
+        return 'unknown'
+
+
+def now() -> str:
+    return datetime.datetime.now().astimezone().isoformat(timespec='seconds')
+
+
+# -- running ------------------------------------------------------------------------------
+def run_one(bench: Benchmark, quick: bool, timeout: float, index: int, total: int) -> Result:
+    argv = [sys.executable, f'benchmarks/{bench.script}', *(bench.quick_args if quick else [])]
+    print(f'[{index}/{total}] {bench.script} ...', end='', file=sys.stderr, flush=True)
+    started, t0, load_before = now(), time.monotonic(), load_average()
+    error = ''
+    try:
+        proc = subprocess.Popen(argv, cwd=REPO, stdin=subprocess.DEVNULL,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                errors='replace')
+    except OSError as exc:
+        print(' could not start', file=sys.stderr)
+        return Result(bench, argv, started, 0.0, None, '', '', f'could not start: {exc}')
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.terminate()            # the scripts stop their node processes on SIGTERM
+        try:
+            stdout, stderr = proc.communicate(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            stdout, stderr = proc.communicate()
+        error = f'timed out after {timeout:g} s and was stopped'
+    except KeyboardInterrupt:
+        proc.terminate()
+        proc.communicate()
+        raise
+    wall = time.monotonic() - t0
+    status = '' if proc.returncode == 0 and not error else \
+        f' FAILED (exit {proc.returncode}{", " + error if error else ""})'
+    print(f' {wall:.0f} s{status}', file=sys.stderr, flush=True)
+    return Result(bench, argv, started, wall, proc.returncode, stdout, stderr, error,
+                  f'{load_before} before, {load_average()} after')
+
+
+def failed(result: Result) -> bool:
+    return result.returncode != 0 or bool(result.error)
+
+
+def fence(text: str) -> list[str]:
+    ticks = '```'
+    while ticks in text:
+        ticks += '`'
+    return [ticks + 'text', text.rstrip('\n'), ticks]
+
+
+def summarize(result: Result) -> Summary:
+    try:
+        return result.bench.summarize(result.stdout)
+    except Exception as exc:        # a parser bug must not lose the raw output
+        s = Summary()
+        s.notes.append(f'The figures were not parsed ({type(exc).__name__}: {exc}); see the '
+                       f'raw output.')
+        s.headline.append((result.bench.name, NOT_PARSED, NOT_PARSED))
+        return s
+
+
+def render(results: list[Result], args, started: str, total_wall: float,
+           machine_rows: list[tuple[str, str]], revision: str) -> str:
+    summaries = [summarize(r) for r in results]
+    lines = [
+        '# Benchmarks',
+        '',
+        'Figures measured by the scripts in `benchmarks/`, each run once, one after the other, '
+        'on the machine below; every ratio is between figures measured side by side in the '
+        'same run of its script. Generated by `make bench` (`benchmarks/run_all.py`): do not '
+        'edit by hand, run it again. Nothing here is asserted by the tests. A figure the '
+        'generator could not read from a script\'s output says "not parsed"; the full output '
+        'of each script follows its summary.',
+        '',
+    ]
+    if args.quick:
+        lines += ['**Quick run** (`--quick`): shorter settings than the defaults '
+                  '(bench_lockstep `--repeat 1`, bench_realtime `--duration 10`), so the '
+                  'figures are noisier than a full `make bench`.', '']
+    lines += [
+        f'- date: {started}',
+        f'- command: `{shlex.join([sys.executable, *sys.argv])}`'
+        f' (from `{REPO}`), {total_wall:.0f} s in all',
+        f'- git revision: {revision}',
+        '- code measured: bench_plant and bench_score import the package installed in the '
+        'venv (`make bench` reinstalls it first when a source changed); bench_lockstep and '
+        'bench_realtime run the working tree\'s nodes directly',
+    ]
+    lines += [f'- {name}: {value}' for name, value in machine_rows]
+    lines += ['', '## Headline figures', '']
+    lines += header_row('benchmark', 'figure', 'value', 'ratios and details (same run)')
+    for result, summary in zip(results, summaries):
+        if failed(result):
+            lines.append(row(result.bench.script, 'FAILED',
+                             f'exit code {result.returncode}', result.error or '-'))
+        for figure, value, ratio in summary.headline:
+            lines.append(row(result.bench.script, figure, value, ratio))
+    for result, summary in zip(results, summaries):
+        lines += ['', f'## {result.bench.script}', '', result.bench.what, '',
+                  f'- command: `{shlex.join(result.argv)}` (from the repository root)',
+                  f'- started: {result.started}; wall time {result.wall:.1f} s; exit code '
+                  f'{result.returncode}' + (f'; {result.error}' if result.error else ''),
+                  f'- load average (1, 5, 15 min): {result.load}']
+        if failed(result):
+            lines += ['', f'**FAILED** (exit code {result.returncode}'
+                      + (f', {result.error}' if result.error else '') + '). Last lines of '
+                      'its stderr:', '']
+            lines += fence('\n'.join(result.stderr.splitlines()[-STDERR_TAIL:]) or '(empty)')
+        lines += [''] + summary.table
+        if summary.notes:
+            lines += [''] + [f'- {note}' for note in summary.notes]
+        flagged = [line.strip() for line in result.stdout.splitlines() if FLAGGED.search(line)]
+        if flagged:
+            lines += ['', 'Lines of the output flagged (failures, fail-safe, missing or '
+                      'differing values):', '']
+            lines += fence('\n'.join(flagged))
+        lines += ['', 'Full output (stdout):', '']
+        lines += fence(result.stdout or '(empty)')
+        if result.stderr.strip() and not failed(result):
+            lines += ['', f'Its stderr (last {STDERR_TAIL} lines):', '']
+            lines += fence('\n'.join(result.stderr.splitlines()[-STDERR_TAIL:]))
+    return '\n'.join(lines) + '\n'
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--out', default='docs/benchmarks.md',
+                        help='markdown file to write (default docs/benchmarks.md; relative '
+                             'to the current directory)')
+    parser.add_argument('--only', default=None, metavar='NAME[,NAME]',
+                        help='run only these: ' + ', '.join(b.name for b in BENCHMARKS))
+    parser.add_argument('--quick', action='store_true',
+                        help='shorter settings: bench_lockstep --repeat 1, bench_realtime '
+                             '--duration 10 (the others as by default)')
+    parser.add_argument('--timeout', type=float, default=1800.0,
+                        help='wall-time limit of one script, s (default 1800)')
+    args = parser.parse_args()
+
+    chosen = BENCHMARKS
+    if args.only:
+        names = [n.strip().removeprefix('bench_').removesuffix('.py')
+                 for n in args.only.split(',') if n.strip()]
+        unknown = [n for n in names if n not in {b.name for b in BENCHMARKS}]
+        if unknown or not names:
+            parser.error(f'--only {args.only!r}: expected names among '
+                         f'{", ".join(b.name for b in BENCHMARKS)}')
+        chosen = [b for b in BENCHMARKS if b.name in names]
+
+    out = Path(args.out)
+    started, t0 = now(), time.monotonic()
+    machine_rows, revision = machine(), git_revision()
+    results = []
+    try:
+        for i, bench in enumerate(chosen, 1):
+            results.append(run_one(bench, args.quick, args.timeout, i, len(chosen)))
+    except KeyboardInterrupt:
+        print(f'\ninterrupted: {out} not written', file=sys.stderr)
+        return 130
+    text = render(results, args, started, time.monotonic() - t0, machine_rows, revision)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + '.tmp')
+    tmp.write_text(text)
+    tmp.replace(out)
+    bad = [r.bench.script for r in results if failed(r)]
+    print(f'wrote {out}' + (f'; FAILED: {", ".join(bad)}' if bad else ''), file=sys.stderr)
+    return 1 if bad else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
