@@ -238,8 +238,7 @@ def one_line_error(path, **kwargs) -> str:
     text = str(error.value)
     assert '\n' not in text and str(path) in text
     return text
-
-
+@pytest.mark.faults
 def test_missing_foreign_and_empty_bags_are_refused_in_one_line(tmp_path):
     assert 'no such bag' in one_line_error(tmp_path / 'missing')
     assert 'no MCAP file' in one_line_error(tmp_path)

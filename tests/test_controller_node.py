@@ -143,8 +143,7 @@ def test_a_foreign_state_layout_is_ignored(ros):
     assert probe.answer(convert.state_msg(sample(3), 3 * STEP_NS))[0] == 3 * STEP_NS
     ros.spin_until(lambda: False, 0.3)
     assert len(probe.forces) == 1 and node.foreign_warned
-
-
+@pytest.mark.faults
 def test_faults_are_reported_first_then_once_per_simulated_second(ros):
     node = ros.controller()
     probe = Probe(ros, node)

@@ -312,6 +312,7 @@ BAD = [sample(body_position=float('nan')), sample(body_acceleration=float('inf')
               applied_force=1e308)]
 
 
+@pytest.mark.faults
 @pytest.mark.parametrize('name', controller_names())
 @pytest.mark.parametrize('bad', range(len(BAD)))
 def test_bad_measurement_never_gives_a_bad_force_nor_corrupts_state(name, bad):

@@ -136,3 +136,19 @@ def test_two_graphs_on_different_domains_do_not_talk_to_each_other():
         expected = score_result(run(scenario, controller))
         for name, value in expected.items():
             assert_allclose(report['scores'][name], value, rtol=1e-12, err_msg=name)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('value', [0.0, -1.0, float('nan'), 'soon'])
+def test_plant_refuses_a_bad_command_timeout_at_run_time(value):
+    with private_context() as (context, executor):
+        plant = PlantNode(context=context)
+        before = plant.command_timeout
+        result = plant.set_parameters([Parameter('command_timeout', value=value)])[0]
+        assert not result.successful
+        # rclpy refuses a wrong type itself (its reason names the type, not the parameter).
+        assert ('type' if isinstance(value, str) else 'command_timeout') in result.reason
+        assert plant.command_timeout == before
+        assert plant.set_parameters([Parameter('command_timeout', value=2.0)])[0].successful
+        assert plant.command_timeout == 2.0
+        plant.destroy_node()
