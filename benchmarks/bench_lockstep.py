@@ -69,6 +69,17 @@ def set_environment(domain: int | None) -> int:
     return domain
 
 
+def print_header(domain: int) -> None:
+    """The machine, date, command and ROS environment a benchmark's figures belong to."""
+    print(f'machine: {platform.machine()}, {os.cpu_count()} cores, '
+          f'Python {platform.python_version()}, {platform.platform()}')
+    print(f'date: {datetime.datetime.now().astimezone().isoformat(timespec="seconds")}, '
+          f'load average {" ".join(f"{x:.2f}" for x in os.getloadavg())}')
+    print(f'command: {shlex.join([sys.executable] + sys.argv)}')
+    print(f'ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST '
+          f'RMW_IMPLEMENTATION={os.environ["RMW_IMPLEMENTATION"]}; code: {REPO}')
+
+
 # -- child processes --------------------------------------------------------------------
 class Processes:
     """Child processes, each in its own session; stopped by signalling their groups."""
@@ -451,13 +462,7 @@ def main() -> int:
 
     from suspension_control.registry import controller_names
 
-    print(f'machine: {platform.machine()}, {os.cpu_count()} cores, '
-          f'Python {platform.python_version()}, {platform.platform()}')
-    print(f'date: {datetime.datetime.now().astimezone().isoformat(timespec="seconds")}, '
-          f'load average {" ".join(f"{x:.2f}" for x in os.getloadavg())}')
-    print(f'command: {shlex.join([sys.executable] + sys.argv)}')
-    print(f'ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST '
-          f'RMW_IMPLEMENTATION={os.environ["RMW_IMPLEMENTATION"]}; code: {REPO}')
+    print_header(domain)
     if args.cpus:
         print(f'all processes pinned to CPU(s) {args.cpus}')
     for node, module in modules.items():

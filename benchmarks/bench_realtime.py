@@ -14,10 +14,7 @@ Nothing is asserted.
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
-import platform
-import shlex
 import signal
 import sys
 import tempfile
@@ -27,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_lockstep import (NODE_MODULES, REPO, STEP_NS, Processes, Session,  # noqa: E402
-                            controller_available, cpu_seconds, set_environment, spin_until)
+from bench_lockstep import (NODE_MODULES, STEP_NS, Processes, Session,  # noqa: E402
+                            controller_available, cpu_seconds, print_header,
+                            set_environment, spin_until)
 
 EXPECTED = ('steps', 'late', 'missed', 'jitter_p50_ms', 'jitter_p99_ms', 'jitter_max_ms')
 
@@ -166,13 +164,7 @@ def main() -> int:
     args = parser.parse_args()
     domain = set_environment(args.domain)
 
-    print(f'machine: {platform.machine()}, {os.cpu_count()} cores, '
-          f'Python {platform.python_version()}, {platform.platform()}')
-    print(f'date: {datetime.datetime.now().astimezone().isoformat(timespec="seconds")}, '
-          f'load average {" ".join(f"{x:.2f}" for x in os.getloadavg())}')
-    print(f'command: {shlex.join([sys.executable] + sys.argv)}')
-    print(f'ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST '
-          f'RMW_IMPLEMENTATION={os.environ["RMW_IMPLEMENTATION"]}; code: {REPO}')
+    print_header(domain)
     print(f'real-time plant, scenario {args.scenario}, {args.duration:g} s, controller '
           f'{args.controller}, road + plant + controller processes, monitor here reading '
           f'{"events only" if args.events_only else "events and state"}')
