@@ -89,21 +89,23 @@ def state_msg(sample: PlantSample, ns: int) -> JointState:
     return msg
 
 
-def sample_from_state(msg: JointState) -> PlantSample:
-    """The :class:`PlantSample` a state message carries; refuses a foreign layout."""
+def _state_values(msg: JointState):
+    """A state message's values, in :data:`STATE_CHANNELS` order; refuses a foreign layout."""
     if tuple(msg.name) != STATE_CHANNELS or len(msg.position) != len(STATE_CHANNELS):
         raise ValueError(f'state message has channels {list(msg.name)!r}, expected '
                          f'{list(STATE_CHANNELS)!r}')
-    return PlantSample(stamp_ns(msg.header.stamp) / NS_PER_S, *map(float, msg.position))
+    return msg.position
+
+
+def sample_from_state(msg: JointState) -> PlantSample:
+    """The :class:`PlantSample` a state message carries; refuses a foreign layout."""
+    return PlantSample(stamp_ns(msg.header.stamp) / NS_PER_S, *map(float, _state_values(msg)))
 
 
 def measurement_from_state(msg: JointState) -> Measurement:
     """The controller's view of a state message (as ``Measurement.from_sample`` of it)."""
-    if tuple(msg.name) != STATE_CHANNELS or len(msg.position) != len(STATE_CHANNELS):
-        raise ValueError(f'state message has channels {list(msg.name)!r}, expected '
-                         f'{list(STATE_CHANNELS)!r}')
     (x_c, v_c, a_c, x_w, v_w, a_w, deflection, _tire, _road, _road_v, applied,
-     _mass) = msg.position
+     _mass) = _state_values(msg)
     return Measurement(x_c, v_c, a_c, x_w, v_w, a_w, deflection, v_c - v_w, applied)
 
 

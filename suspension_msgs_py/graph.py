@@ -221,15 +221,16 @@ class Monitor:
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Channels by name and ``t`` (s), one sample per stamp (sample 0 may come twice)."""
-        by_stamp: dict[int, JointState] = {}
-        for data in self.raw_states:
-            msg = deserialize_message(data, JointState)
-            by_stamp.setdefault(convert.stamp_ns(msg.header.stamp), msg)
-        stamps = sorted(by_stamp)
-        values = np.array([by_stamp[s].position for s in stamps], dtype=float)
-        values = values.reshape(len(stamps), len(convert.STATE_CHANNELS))
-        arrays = {name: values[:, i] for i, name in enumerate(convert.STATE_CHANNELS)}
-        arrays['t'] = np.array(stamps, dtype=np.int64) / convert.NS_PER_S
+        from suspension_sim.analysis import decode_states
+
+        if not self.raw_states:
+            arrays = {name: np.empty(0) for name in convert.STATE_CHANNELS}
+            arrays['t'] = np.empty(0)
+            return arrays
+        t_ns, channels = decode_states(self.raw_states)
+        stamps, first = np.unique(t_ns, return_index=True)   # sorted; the first of each
+        arrays = {name: channels[name][first] for name in convert.STATE_CHANNELS}
+        arrays['t'] = stamps / convert.NS_PER_S
         return arrays
 
 
@@ -613,11 +614,10 @@ def _drain(monitor: Monitor, executor, plan: GraphPlan,
 def _result(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,
             started_at: float, wall: float, timed_out: bool, interrupted: bool, notes: list[str],
             run_dir: Path) -> GraphResult:
-    from suspension_sim.scores import basic_scores
+    from suspension_sim.scores import basic_scores, window_mask
 
     states = monitor.state_arrays()
-    eps = 1e-9      # the window test of SimResult.window
-    mask = (states['t'] >= plan.window[0] - eps) & (states['t'] <= plan.window[1] + eps)
+    mask = window_mask(states['t'], plan.window)
     scores = {}
     if mask.any():
         scores = basic_scores(states['body_acceleration'][mask], states['deflection'][mask],

@@ -22,7 +22,7 @@ inner loop) is deliberate: for four states it is several times faster than array
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 import math
 from typing import Callable, Sequence
 
@@ -181,10 +181,9 @@ class PlantSample:
     sprung_mass: float
 
 
-#: The measured channels of a :class:`PlantSample`, in the order the state topic carries them.
-SAMPLE_CHANNELS = ('body_position', 'body_velocity', 'body_acceleration', 'wheel_position',
-                   'wheel_velocity', 'wheel_acceleration', 'deflection', 'tire_load',
-                   'road_height', 'road_velocity', 'applied_force', 'sprung_mass')
+#: The measured channels of a :class:`PlantSample` (every field but ``t``), in the order the
+#: state topic carries them.
+SAMPLE_CHANNELS = tuple(f.name for f in fields(PlantSample) if f.name != 't')
 
 
 class QuarterCar:

@@ -17,14 +17,13 @@ from suspension_control.base import Controller, PlantContext
 from suspension_control.measurement import Measurement
 from suspension_control.registry import create_controller, load_gains
 from suspension_sim.params import MassSchedule, PlantParams, load_plant
-from suspension_sim.plant import actuate, grid_interval, step_grid
-from suspension_sim.roads import road_on_grid
+from suspension_sim.plant import SAMPLE_CHANNELS, actuate, step_grid
 from suspension_sim.scenario import Scenario, load_scenario
 from suspension_sim.stepper import PlantStepper
 
-SIGNALS = ('body_position', 'body_velocity', 'body_acceleration', 'wheel_position',
-           'wheel_velocity', 'wheel_acceleration', 'deflection', 'tire_load', 'road_height',
-           'road_velocity', 'sprung_mass')
+#: The plant's channels a SimResult keeps per sample; the applied force is kept apart, as the
+#: force over the step that starts at the sample (the sample's own is the previous step's).
+SIGNALS = tuple(name for name in SAMPLE_CHANNELS if name != 'applied_force')
 
 
 def plant_context(params: PlantParams) -> PlantContext:
@@ -70,9 +69,9 @@ class SimResult:
 
     def window(self) -> np.ndarray:
         """Boolean mask of the samples inside the scenario's scoring window."""
-        eps = 1e-9
-        return ((self.t >= self.scenario.score_start - eps)
-                & (self.t <= self.scenario.score_end + eps))
+        from suspension_sim.scores import window_mask
+
+        return window_mask(self.t, (self.scenario.score_start, self.scenario.score_end))
 
 
 def run(scenario: Scenario | str, controller: str = 'passive',
@@ -123,11 +122,10 @@ def run(scenario: Scenario | str, controller: str = 'passive',
     applied = np.empty(steps + 1)
     saturated = rejected = faults = 0
     diagnostics: list[dict[str, float]] = []
-    interval = grid_interval(step, plant.substeps)
 
     def feed_road(k: int) -> None:
-        grid = step_grid(k, plant.substeps)
-        stepper.add_road(grid[0], *road_on_grid(scenario.road, grid[0], len(grid), interval))
+        stepper.add_road(step_grid(k, plant.substeps)[0],
+                         *stepper.car.road_samples(scenario.road, k))
 
     feed_road(0)
     report_every = max(steps // 10, 1)
