@@ -30,7 +30,7 @@ setup(
     python_requires='>=3.10',
     entry_points={
         'console_scripts': [
-            'suspension = suspension_sim.cli:main',
+            'suspension = suspension_sim.app.cli:main',
         ],
     },
 )

@@ -5,12 +5,12 @@ Run: ``.venv/bin/python benchmarks/bench_lockstep.py [--duration 3] [--repeat 3]
 Measures, side by side in this one run, on this machine:
 
 - the ceiling: a ping-pong between this process and an echo process over the lockstep
-  loop's own QoS (``topics.DATA_QOS``), message types and executor: a
+  loop's own QoS (``qos.DATA_QOS``), message types and executor: a
   sensor_msgs/JointState built with ``convert.state_msg`` out, a geometry_msgs/WrenchStamped
   built with ``convert.force_msg`` back, EventsExecutor spun with ``spin_once(timeout_sec=0.1)``;
   round trips per second after a warm-up;
 - the lockstep closed loop: road, plant and controller nodes, each its own process
-  (``python -m suspension_sim.road_node`` ...), a monitor node in this process subscribed
+  (``python -m suspension_sim.nodes.road`` ...), a monitor node in this process subscribed
   to the plant's state (the plant waits for it: ``wait_for_subscribers:=2``); steps per
   second = state samples 1..N over the wall time between their first receipts.
 
@@ -41,13 +41,14 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from suspension_msgs_py.ros import qos
 
 REPO = Path(__file__).resolve().parents[1]
 PING = '/bench_lockstep/ping'
 PONG = '/bench_lockstep/pong'
 STEP_NS = 1_000_000          # the plant's 1 kHz step; only used to space ping stamps
-CONTROLLER_MODULE = 'suspension_control.controller_node'
-NODE_MODULES = {'road': 'suspension_sim.road_node', 'plant': 'suspension_sim.plant_node',
+CONTROLLER_MODULE = 'suspension_control.nodes.controller'
+NODE_MODULES = {'road': 'suspension_sim.nodes.road', 'plant': 'suspension_sim.nodes.plant',
                 'controller': CONTROLLER_MODULE}
 
 
@@ -57,7 +58,7 @@ def set_environment(domain: int | None) -> int:
         sys.path.insert(0, str(REPO))
     if domain is None:
         # A domain no test run or other benchmark here holds: no cross talk.
-        from suspension_msgs_py.domains import claim_domain
+        from suspension_msgs_py.ros.domains import claim_domain
         domain = claim_domain()
     os.environ['ROS_DOMAIN_ID'] = str(domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -215,15 +216,16 @@ def echo_main(lifetime: float) -> int:
     from rclpy.experimental import EventsExecutor
     from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import JointState
-    from suspension_msgs_py import convert, topics
+    from suspension_msgs_py import topics
+    from suspension_msgs_py.ros import convert
 
     rclpy.init()
     node = rclpy.create_node('bench_echo')
-    pub = node.create_publisher(WrenchStamped, PONG, topics.DATA_QOS)
+    pub = node.create_publisher(WrenchStamped, PONG, qos.DATA_QOS)
     node.create_subscription(
         JointState, PING,
         lambda msg: pub.publish(convert.force_msg(0.0, convert.stamp_ns(msg.header.stamp))),
-        topics.DATA_QOS)
+        qos.DATA_QOS)
     executor = EventsExecutor()
     executor.add_node(node)
     parent = os.getppid()
@@ -243,7 +245,8 @@ def measure_ceiling(procs: Processes, round_trips: int, warmup: int) -> tuple[fl
     """Round trips per second between this process and a fresh echo process, and CPU."""
     from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import JointState
-    from suspension_msgs_py import convert, topics
+    from suspension_msgs_py import topics
+    from suspension_msgs_py.ros import convert
     from suspension_sim.plant import PlantSample
 
     echo = procs.start('echo', [sys.executable, str(Path(__file__).resolve()),
@@ -252,12 +255,12 @@ def measure_ceiling(procs: Processes, round_trips: int, warmup: int) -> tuple[fl
     sample = PlantSample(0.0, *([0.0] * 12))
     with Session() as session:
         node = session.node('bench_ping')
-        pub = node.create_publisher(JointState, PING, topics.DATA_QOS)
+        pub = node.create_publisher(JointState, PING, qos.DATA_QOS)
         answered = [-1]
         sub = node.create_subscription(
             WrenchStamped, PONG,
             lambda msg: answered.__setitem__(0, convert.stamp_ns(msg.header.stamp)),
-            topics.DATA_QOS)
+            qos.DATA_QOS)
         executor = session.executor
         if not spin_until(executor, lambda: pub.get_subscription_count() >= 1
                           and sub.get_publisher_count() >= 1, 30.0):
@@ -307,7 +310,8 @@ def measure_closed_loop(procs: Processes, law: str, scenario: str, duration: flo
         return measure_by_plant(procs, law, scenario, duration, modules, timeout, prefixes)
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
-    from suspension_msgs_py import convert, topics
+    from suspension_msgs_py import topics
+    from suspension_msgs_py.ros import convert
 
     py = sys.executable
     common = ['-p', f'scenario:={scenario}', '-p', f'duration:={duration}']
@@ -326,10 +330,10 @@ def measure_closed_loop(procs: Processes, law: str, scenario: str, duration: flo
                 if ns in (STEP_NS, last_expected):
                     cpu_at[ns] = cpu_seconds(pids)
 
-        node.create_subscription(JointState, topics.STATE, on_state, topics.DATA_QOS)
+        node.create_subscription(JointState, topics.STATE, on_state, qos.DATA_QOS)
         node.create_subscription(DiagnosticArray, topics.EVENTS,
                                  lambda m: events.extend(convert.event_from_msg(m)),
-                                 topics.EVENTS_QOS)
+                                 qos.EVENTS_QOS)
         pids['road'] = procs.start('road', [
             *prefixes.get('road', []), py, '-m', modules['road'], '--ros-args',
             *common]).pid
@@ -369,7 +373,8 @@ def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
                      prefixes: dict[str, list[str]]) -> tuple[float, dict, dict | None]:
     """The closed loop timed by the plant itself; this process only reads events."""
     from diagnostic_msgs.msg import DiagnosticArray
-    from suspension_msgs_py import convert, topics
+    from suspension_msgs_py import topics
+    from suspension_msgs_py.ros import convert
 
     py = sys.executable
     common = ['-p', f'scenario:={scenario}', '-p', f'duration:={duration}']
@@ -385,7 +390,7 @@ def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
                 if event['node'] == 'plant' and event['kind'] in ('started', 'finished'):
                     cpu_at[event['kind']] = (cpu_seconds(pids), time.perf_counter())
 
-        node.create_subscription(DiagnosticArray, topics.EVENTS, on_events, topics.EVENTS_QOS)
+        node.create_subscription(DiagnosticArray, topics.EVENTS, on_events, qos.EVENTS_QOS)
         pids['road'] = procs.start('road', [
             *prefixes.get('road', []), py, '-m', modules['road'], '--ros-args',
             *common]).pid
@@ -472,7 +477,7 @@ def main() -> int:
         print(f'{node} runs under: {shlex.join(command)} (figures not representative)')
     print(f'(a) ceiling: ping-pong between 2 processes (this one and a fresh echo process '
           f'each run), JointState built by convert.state_msg out, WrenchStamped built by '
-          f'convert.force_msg back, topics.DATA_QOS, EventsExecutor '
+          f'convert.force_msg back, qos.DATA_QOS, EventsExecutor '
           f'spin_once(timeout_sec=0.1); {args.round_trips} round trips after {args.warmup} '
           f'warm-up')
     if args.observer == 'plant':

@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 from suspension_sim.params import load_plant
 from suspension_sim.plant import REST, QuarterCar, accelerations
 from suspension_sim.scenario import load_scenario
-from suspension_sim.simulate import run
+from suspension_sim.evaluation.simulate import run
 
 
 def plant_only(car, road, steps, step):

@@ -27,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_lockstep import (NODE_MODULES, STEP_NS, Processes, Session,  # noqa: E402
                             controller_available, cpu_seconds, print_header,
                             set_environment, spin_until)
+from suspension_msgs_py.ros import qos
 
 EXPECTED = ('steps', 'late', 'missed', 'jitter_p50_ms', 'jitter_p99_ms', 'jitter_max_ms')
 
@@ -41,7 +42,8 @@ def percentiles(values_ms: np.ndarray) -> str:
 def run_once(procs: Processes, args, watch_state: bool) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
-    from suspension_msgs_py import convert, topics
+    from suspension_msgs_py import topics
+    from suspension_msgs_py.ros import convert
 
     py = sys.executable
     common = ['-p', f'scenario:={args.scenario}', '-p', f'duration:={args.duration}']
@@ -54,10 +56,10 @@ def run_once(procs: Processes, args, watch_state: bool) -> None:
                 JointState, topics.STATE,
                 lambda m: received.setdefault(convert.stamp_ns(m.header.stamp),
                                               time.monotonic()),
-                topics.DATA_QOS)
+                qos.DATA_QOS)
         node.create_subscription(DiagnosticArray, topics.EVENTS,
                                  lambda m: events.extend(convert.event_from_msg(m)),
-                                 topics.EVENTS_QOS)
+                                 qos.EVENTS_QOS)
         pids = {'monitor': os.getpid()}
         pids['road'] = procs.start('road', [py, '-m', args.road_module, '--ros-args',
                                             *common]).pid

@@ -3,7 +3,7 @@
 Run: ``.venv/bin/python benchmarks/bench_score.py [--minutes 10] [--keep DIR]``.
 
 Builds a bag as the recorder writes one (``suspension_msgs_py.bag.BagWriter``, CDR bytes
-from ``rclpy.serialization.serialize_message`` of ``suspension_msgs_py.convert`` messages)
+from ``rclpy.serialization.serialize_message`` of ``suspension_msgs_py.ros.convert`` messages)
 holding every per-step topic the plant's graph publishes: 600 001 states, body IMU
 samples and commanded forces, 600 000 applied forces, /clock every 10 steps, a road chunk
 every 250 steps and the plant's and controller's events. The values are a cheap synthetic
@@ -11,7 +11,7 @@ signal (one message per type is serialized by rclpy, the others are that templat
 stamp and values patched in; a sample of them is checked against rclpy's own
 serialization). Then, in this one run:
 
-(a) ``suspension_sim.analysis.load_run`` + ``score_run`` over the whole bag (every score
+(a) ``suspension_sim.evaluation.analysis.load_run`` + ``score_run`` over the whole bag (every score
     of SPEC section 4, spectrum included), through the MCAP message index (default) and
     through ``BagReader.messages``;
 (b) independent readers decoding the same bag's state topic into arrays: ``rosbags``
@@ -40,8 +40,9 @@ import time
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 
-from suspension_msgs_py import bag, convert
-from suspension_sim import analysis
+from suspension_msgs_py import bag
+from suspension_msgs_py.ros import convert
+from suspension_sim.evaluation import analysis
 from suspension_sim.params import load_plant
 from suspension_sim.plant import PlantSample, SAMPLE_CHANNELS
 from suspension_sim.scenario import load_scenario

@@ -47,7 +47,7 @@ def create_controller(name: str, gains: Mapping[str, Any],
 
 def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
     """The gains of controller ``name`` from ``controllers.yaml`` (validated on configure)."""
-    from suspension_sim.config import ConfigError, config_dir, load_yaml
+    from suspension_msgs_py.config import ConfigError, config_dir, load_yaml
 
     controller_class(name)
     path = Path(path) if path is not None else config_dir() / 'controllers.yaml'

@@ -1,8 +1,13 @@
-"""Topic names and QoS profiles of the node graph: the one place they are defined."""
+"""Topic names, message types, the state channel order and QoS of the node graph.
+
+The one place they are defined. Nothing here imports ROS: the bag format, the scoring and
+the tools read the same names without rclpy. :mod:`suspension_msgs_py.ros.qos` turns the
+QoS specifications into rclpy profiles.
+"""
 
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from typing import NamedTuple
 
 CLOCK = '/clock'
 ROAD = '/road'
@@ -23,21 +28,39 @@ TOPIC_TYPES = {
     EVENTS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
+#: The channels of a ``/suspension/state`` message (its ``name`` field), in order; the
+#: values are in ``position``, SI units. ``applied_force`` is the force held over the step
+#: that ended at the stamp.
+STATE_CHANNELS = (
+    'body_position', 'body_velocity', 'body_acceleration',
+    'wheel_position', 'wheel_velocity', 'wheel_acceleration',
+    'deflection', 'tire_load', 'road_height', 'road_velocity',
+    'applied_force', 'sprung_mass',
+)
+
+#: ``frame_id`` of every stamped message of the graph.
+FRAME = 'suspension'
+
+
+class QosSpec(NamedTuple):
+    """A topic's QoS: always reliable and keep-last; ``depth`` messages kept.
+
+    ``transient_local`` keeps the last ``depth`` messages for subscribers that join late.
+    """
+
+    depth: int
+    transient_local: bool = False
+
+
 #: Lockstep data: nothing may be lost. The controller paces the loop; the depth is the slack
 #: a slower subscriber (a recorder writing to disk) has: 5 s of sim time at 1 kHz.
-DATA_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+DATA_QOS = QosSpec(depth=5000)
 
 #: Road chunks are published ahead; a plant that joins late still gets the recent ones.
-ROAD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=16,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+ROAD_QOS = QosSpec(depth=16, transient_local=True)
 
 #: Events are rare and matter: kept for late joiners (a recorder started after a fault).
-EVENTS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+EVENTS_QOS = QosSpec(depth=200, transient_local=True)
 
 #: /clock is reliable too: in lockstep, sim time is the timeline.
 CLOCK_QOS = DATA_QOS
@@ -46,3 +69,7 @@ TOPIC_QOS = {
     CLOCK: CLOCK_QOS, ROAD: ROAD_QOS, STATE: DATA_QOS, BODY_IMU: DATA_QOS, FORCE: DATA_QOS,
     APPLIED_FORCE: DATA_QOS, EVENTS: EVENTS_QOS,
 }
+
+#: Event severities, as diagnostic_msgs/DiagnosticStatus levels.
+LEVELS = {'ok': 0, 'warn': 1, 'error': 2}
+LEVEL_NAMES = {value: name for name, value in LEVELS.items()}

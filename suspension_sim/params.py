@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, replace
 import os
 from pathlib import Path
 
-from suspension_sim.config import ConfigError, Fields, config_dir, load_yaml
+from suspension_msgs_py.config import ConfigError, Fields, config_dir, load_yaml
 
 MASS_KINDS = ('constant', 'step', 'ramp')
 

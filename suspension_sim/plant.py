@@ -27,6 +27,8 @@ import math
 from typing import Callable, Sequence
 
 from suspension_sim.params import MassSchedule, PlantParams
+from suspension_msgs_py.timebase import grid_interval, step_grid
+from suspension_msgs_py.topics import STATE_CHANNELS
 
 State = tuple[float, float, float, float]
 REST: State = (0.0, 0.0, 0.0, 0.0)
@@ -67,23 +69,6 @@ def tire_load(state: Sequence[float], road_height: float, road_velocity: float,
               p: PlantParams) -> float:
     """Dynamic tire load ``F_dyn = k_t (x_w - x_g) + C_t (x_w' - x_g')`` in N (eq. 8)."""
     return p.tire_stiffness * (state[2] - road_height) + p.tire_damping * (state[3] - road_velocity)
-
-
-def grid_interval(step: float, substeps: int) -> float:
-    """Spacing (s) of the road grid: half an RK4 sub-step."""
-    return step / (2 * substeps)
-
-
-def step_grid(k: int, substeps: int) -> range:
-    """Road-grid indices step ``k`` needs: its ``2 * substeps + 1`` RK4 stage instants.
-
-    Sub-step ``j`` of length ``h = step / substeps`` evaluates the road at its start, middle
-    and end; consecutive sub-steps, and consecutive steps, share an end point. Grid index
-    ``i`` is the instant ``i * grid_interval(step, substeps)``: every runner evaluates the
-    road at exactly the same floating-point times.
-    """
-    first = 2 * substeps * k
-    return range(first, first + 2 * substeps + 1)
 
 
 def stage_times(k: int, step: float, substeps: int) -> list[float]:
@@ -183,7 +168,9 @@ class PlantSample:
 
 #: The measured channels of a :class:`PlantSample` (every field but ``t``), in the order the
 #: state topic carries them.
-SAMPLE_CHANNELS = tuple(f.name for f in fields(PlantSample) if f.name != 't')
+SAMPLE_CHANNELS = STATE_CHANNELS
+if tuple(f.name for f in fields(PlantSample) if f.name != 't') != STATE_CHANNELS:
+    raise ImportError('PlantSample fields differ from the contract\'s STATE_CHANNELS')
 
 
 class QuarterCar:

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from suspension_sim.config import ConfigError, Fields
+from suspension_msgs_py.config import ConfigError, Fields
 
 ISO_CLASSES = 'ABCDEFGH'
 ISO_REFERENCE_FREQUENCY = 0.1  # n0, cycles/m (ISO 8608)

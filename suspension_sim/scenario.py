@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import os
 from pathlib import Path
 
-from suspension_sim.config import ConfigError, config_dir, load_yaml
+from suspension_msgs_py.config import ConfigError, config_dir, load_yaml
 from suspension_sim.roads import Road, parse_road
 
 

@@ -3,7 +3,7 @@
 :class:`PlantStepper` holds the quarter car, its state and step index, and a buffer of road
 samples indexed on the road grid (:func:`~suspension_sim.plant.step_grid`). A node hands it
 road chunks and force commands as they arrive; it says when step ``k`` can be integrated and
-does it with exactly the arithmetic of :func:`suspension_sim.simulate.run`, so a lockstep
+does it with exactly the arithmetic of :func:`suspension_sim.evaluation.simulate.run`, so a lockstep
 graph reproduces the in-process run.
 """
 

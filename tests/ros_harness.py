@@ -11,10 +11,12 @@ import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 
-from suspension_msgs_py import convert, topics
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert
 from sensor_msgs.msg import JointState
 from geometry_msgs.msg import WrenchStamped
 from diagnostic_msgs.msg import DiagnosticArray
+from suspension_msgs_py.ros import qos
 
 
 @contextlib.contextmanager
@@ -50,14 +52,14 @@ class Tap:
         self.applied: list[WrenchStamped] = []
         self.events: list[dict] = []
         self.node.create_subscription(JointState, topics.STATE, self.states.append,
-                                      topics.DATA_QOS)
+                                      qos.DATA_QOS)
         self.node.create_subscription(WrenchStamped, topics.FORCE, self.forces.append,
-                                      topics.DATA_QOS)
+                                      qos.DATA_QOS)
         self.node.create_subscription(WrenchStamped, topics.APPLIED_FORCE, self.applied.append,
-                                      topics.DATA_QOS)
+                                      qos.DATA_QOS)
         self.node.create_subscription(
             DiagnosticArray, topics.EVENTS,
-            lambda m: self.events.extend(convert.event_from_msg(m)), topics.EVENTS_QOS)
+            lambda m: self.events.extend(convert.event_from_msg(m)), qos.EVENTS_QOS)
 
     def kinds(self) -> list[str]:
         return [e['kind'] for e in self.events]
@@ -69,7 +71,7 @@ class Tap:
             by_stamp.setdefault(convert.stamp_ns(msg.header.stamp), msg)
         stamps = sorted(by_stamp)
         values = np.array([by_stamp[s].position for s in stamps])
-        arrays = {name: values[:, i] for i, name in enumerate(convert.STATE_CHANNELS)}
+        arrays = {name: values[:, i] for i, name in enumerate(topics.STATE_CHANNELS)}
         arrays['t_ns'] = np.array(stamps)
         return arrays
 

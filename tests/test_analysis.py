@@ -13,11 +13,15 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
-from suspension_msgs_py import bag, convert
-from suspension_sim import analysis, cli, simulate
+from suspension_msgs_py import bag
+from suspension_msgs_py.ros import convert
+from suspension_sim.app import cli
+from suspension_sim.evaluation import analysis, simulate
 from suspension_sim.params import MassSchedule, load_plant
 from suspension_sim.plant import PlantSample, SAMPLE_CHANNELS
-from suspension_sim.scores import BASIC_SCORES, SCORES, full_score_result, performance_gain
+from suspension_sim.evaluation.scores import BASIC_SCORES, SCORES, full_score_result, performance_gain
+from suspension_msgs_py import topics
+from suspension_msgs_py import timebase
 
 BAGS = Path(__file__).resolve().parent.parent / 'bags'
 BUMP_TDANNC = BAGS / 'bump_tdannc'
@@ -49,7 +53,7 @@ def sample(k: int, rng) -> PlantSample:
 def stamps(n: int) -> list[int]:
     """Stamps across second boundaries and near the int32 limit of ``sec``."""
     base = [k * 1_000_000 for k in range(n - 3)]
-    return base + [999_999_999, 1_000_000_001, (2 ** 31 - 1) * convert.NS_PER_S + 999_999_999]
+    return base + [999_999_999, 1_000_000_001, (2 ** 31 - 1) * timebase.NS_PER_S + 999_999_999]
 
 
 def bits(values) -> np.ndarray:
@@ -178,7 +182,7 @@ def test_decode_events_equals_convert_event_from_msg():
     ]
     two = convert.event_msg(5, 'a', 'first', 'ok', {'x': 1})
     two.status = two.status + convert.event_msg(5, 'b', 'second', 'warn').status
-    two.status[1].level = b'\x03'                   # STALE: not in convert.LEVELS
+    two.status[1].level = b'\x03'                   # STALE: not in topics.LEVELS
     for msg in msgs + [two]:
         data = serialize_message(msg)
         received = deserialize_message(data, DiagnosticArray)
@@ -412,7 +416,7 @@ def test_an_unknown_scenario_is_one_line(bad_bags, capsys, monkeypatch, tmp_path
 
 def test_scoring_needs_no_rclpy():
     code = ('import sys\n'
-            'from suspension_sim.cli import main\n'
+            'from suspension_sim.app.cli import main\n'
             f'assert main(["score", {str(BUMP_TDANNC)!r}, "--json"]) == 0\n'
             'assert "rclpy" not in sys.modules, "rclpy imported"\n')
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,

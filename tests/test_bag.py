@@ -17,9 +17,11 @@ from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
-from suspension_msgs_py import bag, convert, topics
-from suspension_sim import cli
+from suspension_msgs_py import bag, topics
+from suspension_msgs_py.ros import convert
+from suspension_sim.app import cli
 from suspension_sim.plant import PlantSample
+from suspension_msgs_py.ros import qos
 
 STEP_NS = 1_000_000
 STEPS = 400
@@ -29,7 +31,7 @@ QOS = {name: bag.qos_profiles_yaml([{
     'durability': profile.durability.name.lower(), 'deadline': bag.INFINITE_DURATION,
     'lifespan': bag.INFINITE_DURATION, 'liveliness': 'automatic',
     'liveliness_lease_duration': bag.INFINITE_DURATION,
-    'avoid_ros_namespace_conventions': False}]) for name, profile in topics.TOPIC_QOS.items()}
+    'avoid_ros_namespace_conventions': False}]) for name, profile in qos.TOPIC_QOS.items()}
 
 
 def sample(k: int) -> PlantSample:
@@ -176,9 +178,9 @@ def test_independent_rosbags_reader_opens_the_directory(recorded):
         assert reader.duration == STEPS * STEP_NS + 1      # rosbags counts the end inclusive
         assert reader.ros_distro == 'jazzy'
         for connection in reader.connections:
-            (qos,) = connection.ext.offered_qos_profiles
-            assert qos.depth == topics.TOPIC_QOS[connection.topic].depth
-            assert qos.reliability.name == 'RELIABLE'
+            (offered,) = connection.ext.offered_qos_profiles
+            assert offered.depth == qos.TOPIC_QOS[connection.topic].depth
+            assert offered.reliability.name == 'RELIABLE'
             assert connection.digest == bag.type_hash(connection.msgtype)
         messages = list(reader.messages())
     # Paired with the MCAP channels (a mismatch of name, type or QoS drops a topic).

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from suspension_sim.cli import main
+from suspension_sim.app.cli import main
 
 
 def test_simulate_json_prints_the_scores(capsys):

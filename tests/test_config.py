@@ -7,7 +7,7 @@ import sys
 import pytest
 import yaml
 
-from suspension_sim.config import ConfigError, config_dir
+from suspension_msgs_py.config import ConfigError, config_dir
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
 
@@ -98,7 +98,7 @@ def test_yaml11_exponent_without_sign_is_read_as_a_number(config_copy):
 def test_cli_reports_a_bad_config_in_one_line(config_copy):
     edit(config_copy / 'plant.yaml', lambda d: d.update(unsprung_mass=-1.0))
     proc = subprocess.run(
-        [sys.executable, '-m', 'suspension_sim.cli', 'simulate', '--scenario', 'bump'],
+        [sys.executable, '-m', 'suspension_sim.app.cli', 'simulate', '--scenario', 'bump'],
         capture_output=True, text=True, env={'SUSPENSION_CONFIG_DIR': str(config_copy),
                                              'PATH': '/usr/bin:/bin'})
     assert proc.returncode == 2

@@ -17,18 +17,20 @@ from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from suspension_control.controller_node import ControllerNode, ROS_TYPES
+from suspension_control.nodes.controller import ControllerNode, ROS_TYPES
 from suspension_control.measurement import Measurement
 from suspension_control.registry import (controller_class, controller_names,
                                          create_controller, load_gains)
-from suspension_msgs_py import convert, topics
-from suspension_msgs_py.runner import StartupError
-from suspension_sim.config import config_dir
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros.runner import StartupError
+from suspension_msgs_py.config import config_dir
 from suspension_sim.params import load_plant
 from suspension_sim.plant import PlantSample
-from suspension_sim.simulate import plant_context
+from suspension_sim.evaluation.simulate import plant_context
 
 from ros_harness import spin_until as harness_spin_until
+from suspension_msgs_py.ros import qos
 
 pytestmark = pytest.mark.ros
 
@@ -88,15 +90,15 @@ class Probe:
     def __init__(self, ros, controller):
         self.ros = ros
         self.node = ros.add(rclpy.create_node('probe', context=ros.context))
-        self.state_pub = self.node.create_publisher(JointState, topics.STATE, topics.DATA_QOS)
+        self.state_pub = self.node.create_publisher(JointState, topics.STATE, qos.DATA_QOS)
         self.forces = []
         self.events = []
         self.node.create_subscription(
             WrenchStamped, topics.FORCE,
-            lambda m: self.forces.append(convert.force_from_msg(m)), topics.DATA_QOS)
+            lambda m: self.forces.append(convert.force_from_msg(m)), qos.DATA_QOS)
         self.node.create_subscription(
             DiagnosticArray, topics.EVENTS,
-            lambda m: self.events.extend(convert.event_from_msg(m)), topics.EVENTS_QOS)
+            lambda m: self.events.extend(convert.event_from_msg(m)), qos.EVENTS_QOS)
         assert ros.spin_until(lambda: self.state_pub.get_subscription_count() >= 1
                               and controller.force_pub.get_subscription_count() >= 1
                               and controller.events_pub.get_subscription_count() >= 1)
@@ -293,7 +295,7 @@ def test_start_refusal_exits_2_with_one_line():
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(REPO)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
     proc = subprocess.run(
-        [sys.executable, '-m', 'suspension_control.controller_node', '--ros-args',
+        [sys.executable, '-m', 'suspension_control.nodes.controller', '--ros-args',
          '-p', 'tdc.mass_estimate:=500.0'], env=env, capture_output=True, text=True,
         timeout=60)
     assert proc.returncode == 2, proc.stderr

@@ -17,8 +17,8 @@ from suspension_control.measurement import Measurement
 from suspension_control.nnc import nn_design
 from suspension_control.registry import (controller_class, controller_names, create_controller,
                                          load_gains)
-from suspension_sim.scores import score_result
-from suspension_sim.simulate import run, SIGNALS, Switch
+from suspension_sim.evaluation.scores import score_result
+from suspension_sim.evaluation.simulate import run, SIGNALS, Switch
 
 ACTIVE = ['pid', 'tdc', 'nnc', 'tdannc', 'skyhook']
 DT = 0.001

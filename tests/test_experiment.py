@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
-from suspension_sim.analysis import score_bags
-from suspension_sim.experiment import plan
-from suspension_sim.report import format_score
+from suspension_sim.evaluation.analysis import score_bags
+from suspension_sim.app.experiment import plan
+from suspension_sim.evaluation.report import format_score
 
 pytestmark = pytest.mark.e2e
 
@@ -16,7 +16,7 @@ pytestmark = pytest.mark.e2e
 @pytest.fixture(scope='module')
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp('experiment')
-    proc = subprocess.run([sys.executable, '-m', 'suspension_sim.cli', 'experiment', '--quick',
+    proc = subprocess.run([sys.executable, '-m', 'suspension_sim.app.cli', 'experiment', '--quick',
                            '--out', str(out)], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-4000:]
     return out, proc

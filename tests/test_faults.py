@@ -22,16 +22,18 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from suspension_msgs_py import convert, topics
-from suspension_msgs_py.graph import run_graph
-from suspension_sim.plant_node import PlantNode
-from suspension_sim.road_node import RoadNode
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert
+from suspension_sim.app.graph import run_graph
+from suspension_sim.nodes.plant import PlantNode
+from suspension_sim.nodes.road import RoadNode
 from suspension_sim.scenario import load_scenario
-from suspension_sim.scores import score_result
-from suspension_sim.simulate import run
+from suspension_sim.evaluation.scores import score_result
+from suspension_sim.evaluation.simulate import run
 
-from suspension_msgs_py.domains import claim_domain
+from suspension_msgs_py.ros.domains import claim_domain
 from ros_harness import private_context, spin_until, Tap
+from suspension_msgs_py.ros import qos
 
 pytestmark = pytest.mark.faults
 
@@ -71,9 +73,9 @@ class BadController:
 
     def __init__(self, context, bad_steps):
         self.node = rclpy.create_node('bad_controller', context=context)
-        self.pub = self.node.create_publisher(WrenchStamped, topics.FORCE, topics.DATA_QOS)
+        self.pub = self.node.create_publisher(WrenchStamped, topics.FORCE, qos.DATA_QOS)
         self.bad_steps = bad_steps
-        self.node.create_subscription(JointState, topics.STATE, self.answer, topics.DATA_QOS)
+        self.node.create_subscription(JointState, topics.STATE, self.answer, qos.DATA_QOS)
 
     def answer(self, msg):
         ns = convert.stamp_ns(msg.header.stamp)
@@ -120,7 +122,7 @@ def test_two_graphs_on_different_domains_do_not_talk_to_each_other():
     for controller in ('passive', 'tdc'):
         env = dict(os.environ, ROS_DOMAIN_ID=str(claim_domain()))
         runs.append((controller, subprocess.Popen(
-            [sys.executable, '-m', 'suspension_sim.cli', 'graph', '--scenario', 'bump',
+            [sys.executable, '-m', 'suspension_sim.app.cli', 'graph', '--scenario', 'bump',
              '--controller', controller, '--duration', '1.5', '--json', '--timeout', '120'],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)))
     for controller, proc in runs:

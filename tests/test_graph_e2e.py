@@ -10,10 +10,11 @@ from numpy.testing import assert_allclose
 import pytest
 
 from suspension_control.registry import controller_names
-from suspension_msgs_py import convert
+from suspension_msgs_py.ros import convert
 from suspension_sim.scenario import load_scenario
-from suspension_sim.scores import score_result
-from suspension_sim.simulate import run
+from suspension_sim.evaluation.scores import score_result
+from suspension_sim.evaluation.simulate import run
+from suspension_msgs_py import topics
 
 pytestmark = pytest.mark.e2e
 
@@ -23,7 +24,7 @@ DURATION = 1.0
 
 def suspension(*args, env=None, timeout=120):
     """The command line in a subprocess (it inherits the test run's ROS domain)."""
-    return subprocess.run([sys.executable, '-m', 'suspension_sim.cli', *args],
+    return subprocess.run([sys.executable, '-m', 'suspension_sim.app.cli', *args],
                           capture_output=True, text=True, timeout=timeout, env=env)
 
 
@@ -46,8 +47,8 @@ def test_graph_reproduces_simulate():
 
 
 def test_run_graph_hands_the_processes_to_a_hook():
-    from suspension_msgs_py.graph import run_graph
-    from suspension_sim.cli import format_graph_report
+    from suspension_sim.app.graph import run_graph
+    from suspension_sim.app.cli import format_graph_report
 
     seen = []
     result = run_graph('bump', 'passive', duration=0.5, timeout=60, progress=False,
@@ -58,7 +59,7 @@ def test_run_graph_hands_the_processes_to_a_hook():
     times = [t for t, _, _ in seen]
     assert times == sorted(times) and times[-1] == pytest.approx(0.5)
     assert seen[0][1] == result.pids and seen[0][2]
-    assert set(result.states) == set(convert.STATE_CHANNELS) | {'t'}
+    assert set(result.states) == set(topics.STATE_CHANNELS) | {'t'}
     assert len(result.states['t']) == 501
     assert_allclose(result.states['t'], [k / 1000 for k in range(501)], rtol=0, atol=1e-12)
     text = format_graph_report(result)
@@ -84,8 +85,8 @@ def test_user_errors_start_nothing(tmp_path, argv, word):
 
 
 def test_unknown_controller_is_refused_before_any_process(monkeypatch, capsys):
-    from suspension_msgs_py import graph
-    from suspension_sim.cli import main
+    from suspension_sim.app import graph
+    from suspension_sim.app.cli import main
 
     def refuse(*args, **kwargs):
         raise AssertionError(f'a process was started: {args}')

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
-from suspension_control.controller_node import ControllerNode
-from suspension_msgs_py.graph import run_graph
-from suspension_sim.plant_node import PlantNode
-from suspension_sim.road_node import RoadNode
-from suspension_sim.simulate import run, Switch
+from suspension_control.nodes.controller import ControllerNode
+from suspension_sim.app.graph import run_graph
+from suspension_sim.nodes.plant import PlantNode
+from suspension_sim.nodes.road import RoadNode
+from suspension_sim.evaluation.simulate import run, Switch
 
 from ros_harness import private_context, spin_until, Tap
 

@@ -5,12 +5,12 @@ from numpy.testing import assert_allclose
 import pytest
 from rclpy.parameter import Parameter
 
-from suspension_control.controller_node import ControllerNode
+from suspension_control.nodes.controller import ControllerNode
 from suspension_control.registry import controller_names
-from suspension_msgs_py import convert
-from suspension_sim.plant_node import PlantNode
-from suspension_sim.road_node import RoadNode
-from suspension_sim.simulate import run
+from suspension_msgs_py.ros import convert
+from suspension_sim.nodes.plant import PlantNode
+from suspension_sim.nodes.road import RoadNode
+from suspension_sim.evaluation.simulate import run
 
 from ros_harness import private_context, spin_until, Tap
 

@@ -11,8 +11,8 @@ from scipy.integrate import solve_ivp
 from suspension_sim.params import MassSchedule, load_plant
 from suspension_sim.plant import QuarterCar, REST, accelerations, actuate, stage_times
 from suspension_sim.roads import BumpRoad, ZeroRoad
-from suspension_sim.scores import score_result
-from suspension_sim.simulate import run
+from suspension_sim.evaluation.scores import score_result
+from suspension_sim.evaluation.simulate import run
 
 
 def reference_rhs(p, road, mass):

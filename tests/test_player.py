@@ -12,15 +12,17 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from suspension_msgs_py import convert, topics
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert
 from suspension_msgs_py.bag import BagReader
-from suspension_msgs_py.graph import run_graph
-from suspension_msgs_py.player_node import PlayerNode
-from suspension_msgs_py.runner import StartupError
+from suspension_sim.app.graph import run_graph
+from suspension_msgs_py.nodes.player import PlayerNode
+from suspension_msgs_py.ros.runner import StartupError
 from suspension_sim.scenario import load_scenario
-from suspension_sim.scores import basic_scores
+from suspension_sim.evaluation.scores import basic_scores
 
 from ros_harness import private_context, spin_until, Tap
+from suspension_msgs_py.ros import qos
 
 BAGS = os.path.join(os.path.dirname(__file__), os.pardir, 'bags')
 RANDOM_TDANNC = os.path.join(BAGS, 'random_d_tdannc')
@@ -32,7 +34,7 @@ def recorded_states(path):
     msgs = [deserialize_message(m.data, JointState)
             for m in BagReader(path).messages(topics=[topics.STATE])]
     values = np.array([m.position for m in msgs])
-    states = {name: values[:, i] for i, name in enumerate(convert.STATE_CHANNELS)}
+    states = {name: values[:, i] for i, name in enumerate(topics.STATE_CHANNELS)}
     states['t'] = np.array([convert.stamp_ns(m.header.stamp) for m in msgs]) / 1e9
     return states
 
@@ -82,7 +84,7 @@ def test_timed_replay_publishes_every_message_with_its_timing():
             Parameter('topics', value=[topics.STATE, topics.APPLIED_FORCE])])
         executor.add_node(player)
         clocks = []
-        tap.node.create_subscription(Clock, topics.CLOCK, clocks.append, topics.CLOCK_QOS)
+        tap.node.create_subscription(Clock, topics.CLOCK, clocks.append, qos.CLOCK_QOS)
         start = time.monotonic()
         assert spin_until(executor, lambda: player.done, 30)
         wall = time.monotonic() - start

@@ -20,16 +20,18 @@ from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
 
-from suspension_control.controller_node import ControllerNode
-from suspension_msgs_py import bag, convert, topics
-from suspension_msgs_py.graph import run_graph
-from suspension_msgs_py.recorder_node import message_class, RecorderNode
+from suspension_control.nodes.controller import ControllerNode
+from suspension_msgs_py import bag, topics
+from suspension_msgs_py.ros import convert
+from suspension_sim.app.graph import run_graph
+from suspension_msgs_py.nodes.recorder import RecorderNode
 from suspension_sim.plant import PlantSample
-from suspension_sim.plant_node import PlantNode
-from suspension_sim.road_node import RoadNode
-from suspension_sim.simulate import run, SIGNALS
+from suspension_sim.nodes.plant import PlantNode
+from suspension_sim.nodes.road import RoadNode
+from suspension_sim.evaluation.simulate import run, SIGNALS
 
 from ros_harness import private_context, spin_until
+from suspension_msgs_py.ros import qos
 
 STEP_NS = 1_000_000
 PLANT_WAIT = {'wait_for_subscribers': 3, 'wait_for_recorders': 1}
@@ -42,9 +44,9 @@ class CountingTap:
         self.node = rclpy.create_node('counting_tap', context=context)
         self.counts = {name: 0 for name in topics.TOPIC_TYPES}
         for name, type_name in topics.TOPIC_TYPES.items():
-            self.node.create_subscription(message_class(type_name), name,
+            self.node.create_subscription(convert.message_class(type_name), name,
                                           lambda data, name=name: self._count(name),
-                                          topics.TOPIC_QOS[name], raw=True)
+                                          qos.TOPIC_QOS[name], raw=True)
 
     def _count(self, name):
         self.counts[name] += 1
@@ -106,7 +108,7 @@ def test_lockstep_run_is_recorded_whole_and_equals_simulate(tmp_path):
 
     events = [e for m in reader.messages(topics.EVENTS)
               for e in convert.event_from_msg(deserialize_message(
-                  m.data, message_class(topics.TOPIC_TYPES[topics.EVENTS])))]
+                  m.data, convert.message_class(topics.TOPIC_TYPES[topics.EVENTS])))]
     kinds = [(e['node'], e['kind']) for e in events]
     assert ('recorder', 'recorder_ready') in kinds
     assert kinds.index(('recorder', 'recorder_ready')) < kinds.index(('plant', 'started'))
@@ -124,7 +126,7 @@ def test_lockstep_run_is_recorded_whole_and_equals_simulate(tmp_path):
     stamps, values = recorded_states(reader)
     reference = run('bump', 'tdannc')
     assert_allclose(stamps, np.round(reference.t * 1e9), rtol=0, atol=0)
-    for i, name in enumerate(convert.STATE_CHANNELS):
+    for i, name in enumerate(topics.STATE_CHANNELS):
         expected = (reference.applied_force[:-1] if name == 'applied_force'
                     else getattr(reference, name))
         got = values[1:, i] if name == 'applied_force' else values[:, i]
@@ -161,7 +163,7 @@ def test_recorder_reports_gaps_and_repeats_in_the_stamps(tmp_path):
 
 @pytest.mark.ros
 def test_recorder_refuses_an_existing_bag_and_unknown_topics(tmp_path):
-    from suspension_msgs_py.runner import StartupError
+    from suspension_msgs_py.ros.runner import StartupError
 
     with private_context() as (context, _):
         with pytest.raises(StartupError, match='already exists'):
@@ -181,7 +183,7 @@ def start_recorder(path, log_path, chunk_size):
     """The recorder in its own session, as `suspension graph` starts nodes."""
     with open(log_path, 'wb') as log:
         return subprocess.Popen(
-            [sys.executable, '-m', 'suspension_msgs_py.recorder_node', '--ros-args',
+            [sys.executable, '-m', 'suspension_msgs_py.nodes.recorder', '--ros-args',
              '-p', f'bag:={path}', '-p', f'chunk_size:={chunk_size}'],
             stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
             start_new_session=True, env={**os.environ, 'PYTHONUNBUFFERED': '1'})
@@ -213,7 +215,7 @@ def complete_chunks(data: bytes) -> tuple[list[list], dict[int, str]]:
 
 
 def suspension(*args):
-    return subprocess.run([sys.executable, '-m', 'suspension_sim.cli', *args],
+    return subprocess.run([sys.executable, '-m', 'suspension_sim.app.cli', *args],
                           capture_output=True, text=True, timeout=60)
 
 
@@ -278,7 +280,7 @@ def test_killed_recorder_loses_only_its_last_chunk_and_is_repaired(tmp_path):
     assert stamps[-1] >= 1.0e9
     reference = run('bump', 'tdannc')
     n = len(stamps)
-    for i, name in enumerate(convert.STATE_CHANNELS):
+    for i, name in enumerate(topics.STATE_CHANNELS):
         if name in SIGNALS:
             assert_allclose(values[:, i], getattr(reference, name)[:n], rtol=0, atol=1e-12)
 

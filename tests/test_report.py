@@ -7,13 +7,13 @@ import struct
 import numpy as np
 import pytest
 
-from suspension_sim import paper
+from suspension_sim.evaluation import paper
 from suspension_sim.params import load_plant
-from suspension_sim.report import ReportRun, format_score, write_report
+from suspension_sim.evaluation.report import ReportRun, format_score, write_report
 from suspension_sim.scenario import load_scenario
-from suspension_sim.scores import (
+from suspension_sim.evaluation.scores import (
     acceleration_spectrum, full_scores, performance_gains, sampling_rate, window_mask)
-from suspension_sim.simulate import run
+from suspension_sim.evaluation.simulate import run
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 #: Every road figure the writer knows; with only bump runs all but the bump ones are skipped.

@@ -8,10 +8,10 @@ import pytest
 from scipy import signal as sps
 
 from suspension_sim.params import PlantParams
-from suspension_sim.scores import (
+from suspension_sim.evaluation.scores import (
     BASIC_SCORES, SCORES, acceleration_spectrum, basic_scores, constraint_checks, full_scores,
     performance_gains, rms, sampling_rate, window_mask)
-from suspension_sim.weighting import wk_gain, wk_rms, wk_weighted
+from suspension_sim.evaluation.weighting import wk_gain, wk_rms, wk_weighted
 
 FS = 1000.0
 

@@ -33,8 +33,8 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 import numpy as np  # noqa: E402
 
-from suspension_sim import paper  # noqa: E402
-from suspension_sim.scores import BASIC_SCORES, SCORES  # noqa: E402
+from suspension_sim.evaluation import paper  # noqa: E402
+from suspension_sim.evaluation.scores import BASIC_SCORES, SCORES  # noqa: E402
 
 #: Signals every :class:`ReportRun` must carry (SI units, sampled at ``t``).
 REQUIRED_SIGNALS = ('body_acceleration', 'deflection', 'tire_load', 'sprung_mass')
@@ -72,7 +72,7 @@ GAIN_FLOOR = -1.0
 
 #: Scores of the per-road tables, in order (the constraint checks have their own table).
 TABLE_SCORES = BASIC_SCORES + ('acc_wk_rms',)
-#: Keys of :func:`~suspension_sim.scores.full_scores` that are not objectives.
+#: Keys of :func:`~suspension_sim.evaluation.scores.full_scores` that are not objectives.
 CHECK_KEYS = tuple(name for name in SCORES if name not in TABLE_SCORES)
 
 #: Decimal places per unit in the tables.

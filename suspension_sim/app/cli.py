@@ -2,10 +2,10 @@
 
 ``suspension simulate --scenario bump --controller tdannc [--mass heavy] [--json]`` runs a
 scenario in-process (no ROS) and prints its scores; ``suspension graph`` runs the same as
-road, plant and controller node processes (:mod:`suspension_msgs_py.graph`);
+road, plant and controller node processes (:mod:`suspension_sim.app.graph`);
 ``suspension bag info DIR`` and ``suspension bag repair DIR`` inspect and repair a recorded
 bag, without ROS (:mod:`suspension_msgs_py.bag`); ``suspension score BAG...`` scores
-recorded runs (:mod:`suspension_sim.analysis`). A user error (unknown name, bad value)
+recorded runs (:mod:`suspension_sim.evaluation.analysis`). A user error (unknown name, bad value)
 prints one line and exits with status 2; it never shows a traceback.
 """
 
@@ -19,7 +19,7 @@ from typing import Any, Sequence
 import yaml
 
 from suspension_control.base import GainError
-from suspension_sim.config import ConfigError
+from suspension_msgs_py.config import ConfigError
 
 EXIT_USAGE = 2
 
@@ -36,7 +36,7 @@ def parse_assignment(text: str) -> tuple[str, Any]:
 
 
 def format_table(title: str, scores: dict[str, float]) -> str:
-    from suspension_sim.scores import SCORES
+    from suspension_sim.evaluation.scores import SCORES
 
     lines = [title, '-' * len(title)]
     for name, value in scores.items():
@@ -49,8 +49,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from suspension_control.registry import load_gains
     from suspension_sim.params import load_plant
     from suspension_sim.scenario import load_scenario
-    from suspension_sim.scores import score_result
-    from suspension_sim.simulate import run
+    from suspension_sim.evaluation.scores import score_result
+    from suspension_sim.evaluation.simulate import run
 
     scenario = load_scenario(args.scenario)
     plant = load_plant()
@@ -108,7 +108,7 @@ def format_graph_report(result) -> str:
 
 def cmd_graph(args: argparse.Namespace) -> int:
     # Imported here: rclpy is only needed by this command.
-    from suspension_msgs_py.graph import GraphInterrupted, run_graph
+    from suspension_sim.app.graph import GraphInterrupted, run_graph
 
     try:
         result = run_graph(args.scenario, args.controller, mass=args.mass, mode=args.mode,
@@ -164,7 +164,7 @@ def cmd_bag(args: argparse.Namespace) -> int:
 def cmd_score(args: argparse.Namespace) -> int:
     # Imported here: scoring bags needs neither rclpy nor the node graph.
     from suspension_msgs_py.bag import BagError
-    from suspension_sim.analysis import (format_scores, score_bags, scores_document,
+    from suspension_sim.evaluation.analysis import (format_scores, score_bags, scores_document,
                                          write_scores)
 
     try:
@@ -184,7 +184,7 @@ def cmd_score(args: argparse.Namespace) -> int:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from suspension_sim.experiment import run_experiment
+    from suspension_sim.app.experiment import run_experiment
 
     written = run_experiment(args.out, quick=args.quick, keep_bags=not args.no_bags)
     return 1 if written['failed'] else 0

@@ -7,7 +7,7 @@
 - :func:`performance_gains`: ``P_g = 1 - |obj_cont| / |obj_ref|`` (eq. 11).
 - :func:`acceleration_spectrum`: FFT magnitude of the body acceleration over 0-10 Hz
   (paper Figs. 9-10).
-- :func:`~suspension_sim.weighting.wk_rms`: ISO 2631-1 Wk-weighted rms acceleration
+- :func:`~suspension_sim.evaluation.weighting.wk_rms`: ISO 2631-1 Wk-weighted rms acceleration
   (beyond the paper).
 - :func:`full_scores`: all of the scalar ones over a scoring window.
 """
@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from suspension_sim.weighting import wk_rms
+from suspension_sim.evaluation.weighting import wk_rms
 
 #: The names :func:`basic_scores` returns, in report order.
 BASIC_SCORES = ('acc_max', 'acc_min', 'acc_rms', 'defl_max', 'defl_std', 'fdyn_max',
@@ -98,7 +98,7 @@ def basic_scores(body_acceleration, deflection, tire_load) -> dict[str, float]:
 
 
 def score_result(result) -> dict[str, float]:
-    """Basic scores of a :class:`~suspension_sim.simulate.SimResult` over its window."""
+    """Basic scores of a :class:`~suspension_sim.evaluation.simulate.SimResult` over its window."""
     mask = result.window()
     return basic_scores(result.signals['body_acceleration'][mask],
                         result.signals['deflection'][mask],
@@ -282,7 +282,7 @@ def full_scores(t, body_acceleration, deflection, tire_load, window, params):
     -------
     dict
         The keys of :data:`SCORES` in its order: :func:`basic_scores`, ``acc_wk_rms``
-        (m/s^2, :func:`~suspension_sim.weighting.wk_rms` of the windowed acceleration,
+        (m/s^2, :func:`~suspension_sim.evaluation.weighting.wk_rms` of the windowed acceleration,
         filtered circularly over the window) and :func:`constraint_checks`.
     """
     t = np.asarray(t, dtype=float)
@@ -302,7 +302,7 @@ def full_scores(t, body_acceleration, deflection, tire_load, window, params):
 
 
 def full_score_result(result, params):
-    """:func:`full_scores` of a :class:`~suspension_sim.simulate.SimResult` over its window.
+    """:func:`full_scores` of a :class:`~suspension_sim.evaluation.simulate.SimResult` over its window.
 
     ``params`` is the run's :class:`~suspension_sim.params.PlantParams`.
     """

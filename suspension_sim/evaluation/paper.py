@@ -3,7 +3,7 @@
 Only what the paper prints: the bump-road table of section 4.1, the rms reductions it
 states for TDANNC on the bump and the random road, and the +25 % bump claim of section 4.4.
 Controller keys are the registry names (``passive``, ``pid``, ``tdc``, ``nnc``,
-``tdannc``); score keys are those of :data:`suspension_sim.scores.SCORES`.
+``tdannc``); score keys are those of :data:`suspension_sim.evaluation.scores.SCORES`.
 """
 
 from __future__ import annotations

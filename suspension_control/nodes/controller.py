@@ -25,17 +25,20 @@ from sensor_msgs.msg import JointState
 from suspension_control.base import GainError, GainSpec, SAFE_FORCE
 from suspension_control.registry import (controller_class, controller_names,
                                          create_controller, load_gains)
-from suspension_msgs_py import convert, topics
-from suspension_msgs_py.runner import run_node, StartupError
-from suspension_sim.config import config_dir, ConfigError
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros.runner import run_node, StartupError
+from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_sim.params import load_plant
-from suspension_sim.simulate import plant_context
+from suspension_sim.evaluation.simulate import plant_context
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py import timebase
 
 #: The ROS parameter type each GainSpec kind is declared as.
 ROS_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER,
              'bool': Parameter.Type.BOOL, 'str': Parameter.Type.STRING,
              'float_list': Parameter.Type.DOUBLE_ARRAY}
-FAULT_REPORT_PERIOD = convert.NS_PER_S  # ns of sim time between two fault events
+FAULT_REPORT_PERIOD = timebase.NS_PER_S  # ns of sim time between two fault events
 
 
 def gain_descriptor(controller: str, spec: GainSpec) -> ParameterDescriptor:
@@ -125,10 +128,10 @@ class ControllerNode(Node):
         self.fault_ns: int | None = None
         self.foreign_warned = False
         self.pending_switch: tuple | None = None   # (controller, event kind, details)
-        self.force_pub = self.create_publisher(WrenchStamped, topics.FORCE, topics.DATA_QOS)
+        self.force_pub = self.create_publisher(WrenchStamped, topics.FORCE, qos.DATA_QOS)
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
-                                                topics.EVENTS_QOS)
-        self.create_subscription(JointState, topics.STATE, self._on_state, topics.DATA_QOS)
+                                                qos.EVENTS_QOS)
+        self.create_subscription(JointState, topics.STATE, self._on_state, qos.DATA_QOS)
         # Registered after the declarations: rclpy would call them once per declared gain,
         # before the other gains they are checked with exist.
         self.add_pre_set_parameters_callback(self._coerce)
@@ -260,7 +263,7 @@ class ControllerNode(Node):
         if self.pending_switch is not None:
             self._switch_now(measurement.applied_force)
         faults = self.law.faults
-        force = self.law.update(ns / convert.NS_PER_S, self.plant_context.step, measurement)
+        force = self.law.update(ns / timebase.NS_PER_S, self.plant_context.step, measurement)
         self.answered = (ns, force)
         self.force_pub.publish(convert.force_msg(force, ns))
         if self.law.faults > faults:
@@ -274,7 +277,7 @@ class ControllerNode(Node):
     def _event(self, kind: str, level: str, details: Mapping[str, Any]) -> None:
         self.events_pub.publish(convert.event_msg(self.stamp_ns, self.get_name(), kind,
                                                   level, details))
-        text = f'{kind} at t={self.stamp_ns / convert.NS_PER_S:.3f} s: {dict(details)}'
+        text = f'{kind} at t={self.stamp_ns / timebase.NS_PER_S:.3f} s: {dict(details)}'
         # Two calls, not one through a variable: rclpy refuses to log from one call site
         # at two severities ('Logger severity cannot be changed between calls').
         if level == 'ok':

@@ -33,15 +33,18 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from suspension_msgs_py import convert, topics
-from suspension_sim.config import ConfigError
-from suspension_sim.plant_node import MODES
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.config import ConfigError
+from suspension_sim.nodes.plant import MODES
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py import timebase
 
 NODES = ('road', 'plant', 'controller')
-MODULES = {'road': 'suspension_sim.road_node', 'plant': 'suspension_sim.plant_node',
-           'controller': 'suspension_control.controller_node',
-           'player': 'suspension_msgs_py.player_node',
-           'recorder': 'suspension_msgs_py.recorder_node'}
+MODULES = {'road': 'suspension_sim.nodes.road', 'plant': 'suspension_sim.nodes.plant',
+           'controller': 'suspension_control.nodes.controller',
+           'player': 'suspension_msgs_py.nodes.player',
+           'recorder': 'suspension_msgs_py.nodes.recorder'}
 SPIN_TIMEOUT = 0.1      # s: the EventsExecutor hangs when spun without a timeout
 POLL_PERIOD = 0.1       # s wall between two looks at the node processes
 STAMP_EVERY = 10        # states between two looks at the sim time (a deserialization)
@@ -197,9 +200,9 @@ class Monitor:
         # Raw: the callback only stores bytes, so this process keeps up with the plant and
         # takes as little CPU as possible from the lockstep loop.
         self.node.create_subscription(JointState, topics.STATE, self._on_state,
-                                      topics.DATA_QOS, raw=True)
+                                      qos.DATA_QOS, raw=True)
         self.node.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
-                                      topics.EVENTS_QOS)
+                                      qos.EVENTS_QOS)
 
     def _on_state(self, data: bytes) -> None:
         now = time.monotonic()
@@ -221,16 +224,16 @@ class Monitor:
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Channels by name and ``t`` (s), one sample per stamp (sample 0 may come twice)."""
-        from suspension_sim.analysis import decode_states
+        from suspension_sim.evaluation.analysis import decode_states
 
         if not self.raw_states:
-            arrays = {name: np.empty(0) for name in convert.STATE_CHANNELS}
+            arrays = {name: np.empty(0) for name in topics.STATE_CHANNELS}
             arrays['t'] = np.empty(0)
             return arrays
         t_ns, channels = decode_states(self.raw_states)
         stamps, first = np.unique(t_ns, return_index=True)   # sorted; the first of each
-        arrays = {name: channels[name][first] for name in convert.STATE_CHANNELS}
-        arrays['t'] = stamps / convert.NS_PER_S
+        arrays = {name: channels[name][first] for name in topics.STATE_CHANNELS}
+        arrays['t'] = stamps / timebase.NS_PER_S
         return arrays
 
 
@@ -239,7 +242,7 @@ class Monitor:
 class GraphResult:
     """What a graph run produced.
 
-    ``states`` holds the plant's state channels (:data:`convert.STATE_CHANNELS`) and ``t``
+    ``states`` holds the plant's state channels (:data:`topics.STATE_CHANNELS`) and ``t``
     as arrays, one sample per step; ``finished`` the details of the plant's ``finished``
     event (None if it never came); ``exit_codes`` each node's status (negative: killed by
     that signal; None: never started); ``stopped_with`` the last signal a node was sent.
@@ -561,7 +564,7 @@ def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monit
         now = time.monotonic()
         if count - checked >= STAMP_EVERY or (count > checked and now - last_poll > POLL_PERIOD):
             checked = count
-            sim_time = monitor.latest_ns() / convert.NS_PER_S
+            sim_time = monitor.latest_ns() / timebase.NS_PER_S
             if progress and sim_time >= next_report * plan.duration - 1e-9:
                 rate = (count - 1) / max(monitor.last_at - monitor.first_at, 1e-9)
                 _say(f't = {sim_time:6.3f} of {plan.duration:g} s '
@@ -602,7 +605,7 @@ def _drain(monitor: Monitor, executor, plan: GraphPlan,
     """
     started = monitor.event('started')
     steps = int(started['steps']) if started and 'steps' in started else None
-    last_ns = None if steps is None else steps * convert.seconds_to_ns(plan.step)
+    last_ns = None if steps is None else steps * timebase.seconds_to_ns(plan.step)
     deadline = time.monotonic() + DRAIN_TIME
     while time.monotonic() < deadline and not stop():
         if (last_ns is None or monitor.latest_ns() == last_ns) \
@@ -614,7 +617,7 @@ def _drain(monitor: Monitor, executor, plan: GraphPlan,
 def _result(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,
             started_at: float, wall: float, timed_out: bool, interrupted: bool, notes: list[str],
             run_dir: Path) -> GraphResult:
-    from suspension_sim.scores import basic_scores, window_mask
+    from suspension_sim.evaluation.scores import basic_scores, window_mask
 
     states = monitor.state_arrays()
     mask = window_mask(states['t'], plan.window)

@@ -42,7 +42,7 @@ def config_dir(explicit: str | os.PathLike | None = None) -> Path:
         here = Path(__file__).resolve()
         candidates = [here.parent.parent / 'config']
         share = Path('share') / 'active_suspension' / 'config'
-        # <prefix>/lib/pythonX.Y/site-packages/suspension_sim/config.py -> <prefix>
+        # <prefix>/lib/pythonX.Y/site-packages/suspension_msgs_py/config.py -> <prefix>
         candidates += [parent / share for parent in here.parents[2:6]]
         candidates.append(Path(sys.prefix) / share)
         candidates += [Path(prefix) / share

@@ -4,9 +4,9 @@
 paper road (bump, +25 % bump, sine, ISO 8608 class D) and each registered controller, the
 road, plant and controller nodes as separate processes in lockstep, recording a bag of each
 run; then the sprung-mass study (TDC and TDANNC on the bump at nominal, heavy and ramped
-mass). It scores every bag (:mod:`suspension_sim.analysis`), checks each against the
+mass). It scores every bag (:mod:`suspension_sim.evaluation.analysis`), checks each against the
 in-process reference run, and writes ``report.md``, ``report.html`` and the figures
-(:mod:`suspension_sim.report`) into the output folder.
+(:mod:`suspension_sim.evaluation.report`) into the output folder.
 """
 
 from __future__ import annotations
@@ -90,8 +90,8 @@ def reference_deviation(run: PlannedRun, scores: dict) -> float:
     from dataclasses import replace
 
     from suspension_sim.scenario import load_scenario
-    from suspension_sim.scores import BASIC_SCORES, score_result
-    from suspension_sim.simulate import run as simulate
+    from suspension_sim.evaluation.scores import BASIC_SCORES, score_result
+    from suspension_sim.evaluation.simulate import run as simulate
 
     scenario = load_scenario(run.scenario)
     if run.duration is not None:
@@ -105,9 +105,9 @@ def reference_deviation(run: PlannedRun, scores: dict) -> float:
 def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                    keep_bags: bool = True) -> dict:
     """Run, score and report the experiment into ``out``; return what was written."""
-    from suspension_msgs_py.graph import run_graph
-    from suspension_sim.analysis import load_run, score_bags
-    from suspension_sim.report import ReportRun, write_report
+    from suspension_sim.app.graph import run_graph
+    from suspension_sim.evaluation.analysis import load_run, score_bags
+    from suspension_sim.evaluation.report import ReportRun, write_report
 
     out = Path(out)
     bags = out / 'bags'

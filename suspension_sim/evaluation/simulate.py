@@ -17,7 +17,8 @@ from suspension_control.base import Controller, PlantContext
 from suspension_control.measurement import Measurement
 from suspension_control.registry import create_controller, load_gains
 from suspension_sim.params import MassSchedule, PlantParams, load_plant
-from suspension_sim.plant import SAMPLE_CHANNELS, actuate, step_grid
+from suspension_sim.plant import actuate, SAMPLE_CHANNELS
+from suspension_msgs_py.timebase import step_grid
 from suspension_sim.scenario import Scenario, load_scenario
 from suspension_sim.stepper import PlantStepper
 
@@ -69,7 +70,7 @@ class SimResult:
 
     def window(self) -> np.ndarray:
         """Boolean mask of the samples inside the scenario's scoring window."""
-        from suspension_sim.scores import window_mask
+        from suspension_sim.evaluation.scores import window_mask
 
         return window_mask(self.t, (self.scenario.score_start, self.scenario.score_end))
 

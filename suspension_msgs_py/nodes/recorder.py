@@ -1,6 +1,6 @@
 """Recorder node: the graph's topics, as received (CDR bytes), into a rosbag2 MCAP bag.
 
-Every topic is subscribed raw with the QoS its publishers offer (``topics.TOPIC_QOS``:
+Every topic is subscribed raw with the QoS its publishers offer (``qos.TOPIC_QOS``:
 reliable, deep queues), so nothing is lost in lockstep, and nothing is deserialized but
 the header stamp. Times are sim time: ``log_time`` is the latest /clock received (0 before
 the first), ``publish_time`` the message's own stamp. Once every subscription has a
@@ -12,7 +12,6 @@ SIGTERM close the bag properly; a SIGKILL loses at most the chunk being filled.
 
 from __future__ import annotations
 
-import importlib
 import shutil
 import sys
 import time
@@ -22,13 +21,15 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import LivelinessPolicy, QoSProfile
 from rclpy.serialization import deserialize_message
 
-from suspension_msgs_py import bag, convert, topics
-from suspension_msgs_py.runner import StartupError, run_node
-from suspension_sim.config import ConfigError, config_dir
+from suspension_msgs_py import bag, topics
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros.runner import StartupError, run_node
+from suspension_msgs_py.config import ConfigError, config_dir
 from suspension_sim.params import load_plant
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py import timebase
 
 #: Topics stamped once per plant step: consecutive stamps must be exactly one step apart
 #: (/clock: evenly, see ``_check_step``).
@@ -38,44 +39,6 @@ READY_SETTLE = 0.1      # s wall every subscription must stay matched before 're
 FINISH_GRACE = 0.5      # s wall without messages after the plant's 'finished' before the end
 FLUSH_PERIOD = 1.0      # s wall: a chunk older than this goes to disk even if not full
 GAPS_KEPT = 20          # gaps listed per topic in the summary (all are counted)
-
-
-def message_class(type_name: str):
-    """The Python class of ``pkg/msg/Type``."""
-    package, _, name = type_name.partition('/msg/')
-    return getattr(importlib.import_module(f'{package}.msg'), name)
-
-
-def _policy(policy) -> str:
-    return policy.name.lower()
-
-
-def _duration(duration) -> dict:
-    # 0 is the RMW default; Fast DDS offers it as infinite, and rosbag2 records that.
-    ns = duration.nanoseconds
-    if ns <= 0:
-        return dict(bag.INFINITE_DURATION)
-    return {'sec': ns // convert.NS_PER_S, 'nsec': ns % convert.NS_PER_S}
-
-
-def offered_qos(profile: QoSProfile) -> dict:
-    """``profile`` as one entry of rosbag2's ``offered_qos_profiles`` (metadata version 9).
-
-    History and depth are the profile's own (discovery does not carry them, so rosbag2
-    itself writes ``unknown`` / 0); the system-default liveliness is written as the
-    ``automatic`` Fast DDS offers.
-    """
-    liveliness = profile.liveliness
-    if liveliness == LivelinessPolicy.SYSTEM_DEFAULT:
-        liveliness = LivelinessPolicy.AUTOMATIC
-    return {
-        'history': _policy(profile.history), 'depth': int(profile.depth),
-        'reliability': _policy(profile.reliability), 'durability': _policy(profile.durability),
-        'deadline': _duration(profile.deadline), 'lifespan': _duration(profile.lifespan),
-        'liveliness': _policy(liveliness),
-        'liveliness_lease_duration': _duration(profile.liveliness_lease_duration),
-        'avoid_ros_namespace_conventions': bool(profile.avoid_ros_namespace_conventions),
-    }
 
 
 def _param(description: str) -> ParameterDescriptor:
@@ -111,7 +74,7 @@ class RecorderNode(Node):
             raise StartupError(f'chunk_size: must be positive (got {chunk_size})')
         try:
             directory = config_dir(get('config_dir').value or None)
-            self.step_ns = convert.seconds_to_ns(load_plant(directory / 'plant.yaml').step)
+            self.step_ns = timebase.seconds_to_ns(load_plant(directory / 'plant.yaml').step)
         except ConfigError as exc:
             raise StartupError(str(exc)) from None
 
@@ -132,7 +95,7 @@ class RecorderNode(Node):
             self.writer = bag.BagWriter(path, chunk_size=chunk_size)
             for name in names:
                 self.writer.add_topic(name, topics.TOPIC_TYPES[name],
-                                      bag.qos_profiles_yaml([offered_qos(topics.TOPIC_QOS[name])]))
+                                      bag.qos_profiles_yaml([qos.offered_qos(qos.TOPIC_QOS[name])]))
         except bag.BagError as exc:
             if self.writer is not None:
                 # Created here a moment ago and holding nothing: leave no half bag behind.
@@ -140,12 +103,12 @@ class RecorderNode(Node):
                 shutil.rmtree(self.writer.path, ignore_errors=True)
             raise StartupError(f'bag: {exc}') from None
         self.subscriptions_by_topic = {
-            name: self.create_subscription(message_class(topics.TOPIC_TYPES[name]), name,
+            name: self.create_subscription(convert.message_class(topics.TOPIC_TYPES[name]), name,
                                            partial(self._on_message, name),
-                                           topics.TOPIC_QOS[name], raw=True)
+                                           qos.TOPIC_QOS[name], raw=True)
             for name in names}
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
-                                                topics.EVENTS_QOS)
+                                                qos.EVENTS_QOS)
         # Steady clock: with use_sim_time the node's clock stops with /clock, and the end
         # comes after the last /clock.
         self.create_timer(CHECK_PERIOD, self._on_timer,

@@ -21,13 +21,16 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 
-from suspension_msgs_py import convert, topics
-from suspension_msgs_py.runner import StartupError, run_node
-from suspension_sim.config import ConfigError, config_dir
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros.runner import StartupError, run_node
+from suspension_msgs_py.config import ConfigError, config_dir
 from suspension_sim.params import load_plant
 from suspension_sim.plant import PASSIVE_FORCE
 from suspension_sim.scenario import load_scenario
 from suspension_sim.stepper import PlantStepper
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py import timebase
 
 MODES = ('lockstep', 'realtime')
 WATCHDOG_PERIOD = 0.005     # s wall: how often the lockstep watchdog looks
@@ -102,20 +105,20 @@ class PlantNode(Node):
         except (ConfigError, ValueError) as exc:
             raise StartupError(str(exc)) from None
 
-        self.state_pub = self.create_publisher(JointState, topics.STATE, topics.DATA_QOS)
-        self.imu_pub = self.create_publisher(Imu, topics.BODY_IMU, topics.DATA_QOS)
+        self.state_pub = self.create_publisher(JointState, topics.STATE, qos.DATA_QOS)
+        self.imu_pub = self.create_publisher(Imu, topics.BODY_IMU, qos.DATA_QOS)
         self.applied_pub = self.create_publisher(WrenchStamped, topics.APPLIED_FORCE,
-                                                 topics.DATA_QOS)
-        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+                                                 qos.DATA_QOS)
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK_QOS)
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
-                                                topics.EVENTS_QOS)
-        self.create_subscription(JointState, topics.ROAD, self._on_road, topics.ROAD_QOS)
+                                                qos.EVENTS_QOS)
+        self.create_subscription(JointState, topics.ROAD, self._on_road, qos.ROAD_QOS)
         self.force_sub = self.create_subscription(WrenchStamped, topics.FORCE, self._on_force,
-                                                  topics.DATA_QOS)
+                                                  qos.DATA_QOS)
         if self.wait_for_recorders:
             # A recorder says when it has matched every topic: nothing of the run is lost.
             self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
-                                     topics.EVENTS_QOS)
+                                     qos.EVENTS_QOS)
 
         self.started = False
         self.failsafe = False
@@ -159,7 +162,7 @@ class PlantNode(Node):
               **details) -> None:
         ns = self.stepper.time_ns() if at_ns is None else at_ns
         self.events_pub.publish(convert.event_msg(ns, 'plant', kind, level, details))
-        text = f'{kind} at t={ns / convert.NS_PER_S:.3f} s {details if details else ""}'
+        text = f'{kind} at t={ns / timebase.NS_PER_S:.3f} s {details if details else ""}'
         # rclpy refuses one call site logging at changing severities: one call per level.
         if level == 'ok':
             self.get_logger().info(text)

@@ -16,13 +16,16 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from suspension_msgs_py import convert, topics
-from suspension_msgs_py.runner import StartupError, run_node
-from suspension_sim.config import ConfigError, config_dir
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros.runner import StartupError, run_node
+from suspension_msgs_py.config import ConfigError, config_dir
 from suspension_sim.params import load_plant
-from suspension_sim.plant import grid_interval, step_grid
+from suspension_msgs_py.timebase import grid_interval, step_grid
 from suspension_sim.roads import road_on_grid
 from suspension_sim.scenario import load_scenario
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py import timebase
 
 TOP_UP_PERIOD = 0.02  # s wall
 
@@ -49,8 +52,8 @@ class RoadNode(Node):
         self.lead_chunks = int(get('lead_chunks').value)
         if self.chunk_steps < 1:
             raise StartupError(f'chunk_steps: must be at least 1 (got {self.chunk_steps})')
-        if not 1 <= self.lead_chunks <= topics.ROAD_QOS.depth:
-            raise StartupError(f'lead_chunks: must be in 1..{topics.ROAD_QOS.depth} '
+        if not 1 <= self.lead_chunks <= qos.ROAD_QOS.depth:
+            raise StartupError(f'lead_chunks: must be in 1..{qos.ROAD_QOS.depth} '
                                f'(got {self.lead_chunks})')
         try:
             directory = config_dir(get('config_dir').value or None)
@@ -60,16 +63,16 @@ class RoadNode(Node):
             raise StartupError(str(exc)) from None
         duration = float(get('duration').value) or self.scenario.duration
         self.substeps = plant.substeps
-        self.step_ns = convert.seconds_to_ns(plant.step)
+        self.step_ns = timebase.seconds_to_ns(plant.step)
         self.grid_ns = self.step_ns // (2 * plant.substeps)
         self.interval = grid_interval(plant.step, plant.substeps)
         self.total_steps = int(round(duration / plant.step))
         self.next_step = 0          # first step not yet published
         self.plant_step = 0
-        self.publisher = self.create_publisher(JointState, topics.ROAD, topics.ROAD_QOS)
-        self.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
+        self.publisher = self.create_publisher(JointState, topics.ROAD, qos.ROAD_QOS)
+        self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK_QOS)
         self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
-                                 topics.EVENTS_QOS)
+                                 qos.EVENTS_QOS)
         self.create_timer(TOP_UP_PERIOD, self._top_up)
         self._top_up()
 

@@ -10,7 +10,6 @@ so two controllers meet exactly the same road. The bag is only read, never modif
 
 from __future__ import annotations
 
-import importlib
 import math
 import sys
 import time
@@ -20,9 +19,12 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from suspension_msgs_py import convert, topics
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert
 from suspension_msgs_py.bag import BagError, BagReader
-from suspension_msgs_py.runner import StartupError, run_node
+from suspension_msgs_py.ros.runner import StartupError, run_node
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py import timebase
 
 MODES = ('timed', 'lockstep')
 TICK = 0.002           # s wall between publishing rounds
@@ -30,13 +32,6 @@ FLOW_BATCH = 200       # messages out before checking that the subscribers have 
 CLOCK_PERIOD_NS = 10_000_000   # /clock every 10 ms of replayed sim time (timed mode)
 
 
-def message_class(type_name: str):
-    """The Python class of ``pkg/msg/Type``."""
-    package, _, name = type_name.replace('/msg/', '/').partition('/')
-    try:
-        return getattr(importlib.import_module(f'{package}.msg'), name)
-    except (ImportError, AttributeError):
-        raise StartupError(f'message type {type_name} is not installed') from None
 
 
 class PlayerNode(Node):
@@ -67,7 +62,7 @@ class PlayerNode(Node):
         get = self.get_parameter
         self.mode = get('mode').value
         self.rate = float(get('rate').value)
-        self.lead_ns = convert.seconds_to_ns(float(get('lead').value))
+        self.lead_ns = timebase.seconds_to_ns(float(get('lead').value))
         if self.mode not in MODES:
             raise StartupError(f"mode: must be one of {', '.join(MODES)} (got {self.mode!r})")
         if not (math.isfinite(self.rate) and self.rate > 0.0):
@@ -95,10 +90,13 @@ class PlayerNode(Node):
                 key=lambda item: item[:2])
         except BagError as exc:
             raise StartupError(str(exc)) from None
-        self.publishers_by_topic = {
-            name: self.create_publisher(message_class(available[name]), name,
-                                        topics.TOPIC_QOS.get(name, topics.DATA_QOS))
-            for name in selected}
+        try:
+            self.publishers_by_topic = {
+                name: self.create_publisher(convert.message_class(available[name]), name,
+                                            qos.TOPIC_QOS.get(name, qos.DATA_QOS))
+                for name in selected}
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
         self.wait_for_subscribers = int(get('wait_for_subscribers').value)
         self.startup_deadline = time.monotonic() + float(get('startup_timeout').value)
         self.started = False
@@ -106,9 +104,9 @@ class PlayerNode(Node):
         self.unchecked = 0
         self.live_clock_ns: int | None = None
         if self.mode == 'lockstep':
-            self.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
+            self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK_QOS)
         else:
-            self.clock_pub = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+            self.clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK_QOS)
             self.start_ns = self.queue[0][0] if self.queue else 0
             self.last_clock_ns: int | None = None
             self.started_at: float | None = None

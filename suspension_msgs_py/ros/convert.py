@@ -21,6 +21,7 @@ back to its step index exactly). Layouts:
 
 from __future__ import annotations
 
+import importlib
 from typing import Mapping, Sequence
 
 from builtin_interfaces.msg import Time
@@ -31,15 +32,18 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
 from suspension_control.measurement import Measurement
-from suspension_sim.plant import PlantSample, SAMPLE_CHANNELS
+from suspension_msgs_py.timebase import NS_PER_S
+from suspension_msgs_py.topics import FRAME, LEVEL_NAMES, LEVELS, STATE_CHANNELS
+from suspension_sim.plant import PlantSample
 
-NS_PER_S = 1_000_000_000
-FRAME = 'suspension'
 
-STATE_CHANNELS = SAMPLE_CHANNELS
-
-LEVELS = {'ok': DiagnosticStatus.OK, 'warn': DiagnosticStatus.WARN,
-          'error': DiagnosticStatus.ERROR}
+def message_class(type_name: str):
+    """The Python class of ``pkg/msg/Type`` (or ``pkg/Type``); ValueError if not installed."""
+    package, _, name = type_name.replace('/msg/', '/').partition('/')
+    try:
+        return getattr(importlib.import_module(f'{package}.msg'), name)
+    except (ImportError, AttributeError):
+        raise ValueError(f'message type {type_name} is not installed') from None
 
 
 # -- serialization ------------------------------------------------------------------------
@@ -62,10 +66,6 @@ def serialize_exact(msg) -> bytes:
 
 
 # -- sim time ----------------------------------------------------------------------------
-def seconds_to_ns(seconds: float) -> int:
-    return int(round(seconds * NS_PER_S))
-
-
 def stamp(ns: int) -> Time:
     """A ``builtin_interfaces/Time`` for ``ns`` nanoseconds of sim time."""
     return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
@@ -165,7 +165,7 @@ def event_msg(ns: int, node: str, kind: str, level: str = 'warn',
               details: Mapping[str, object] | None = None) -> DiagnosticArray:
     msg = DiagnosticArray()
     msg.header.stamp = stamp(ns)
-    status = DiagnosticStatus(level=LEVELS[level], name=node, message=kind,
+    status = DiagnosticStatus(level=bytes([LEVELS[level]]), name=node, message=kind,
                               hardware_id='active_suspension')
     status.values = [KeyValue(key=str(k), value=str(v)) for k, v in (details or {}).items()]
     msg.status = [status]
@@ -175,7 +175,6 @@ def event_msg(ns: int, node: str, kind: str, level: str = 'warn',
 def event_from_msg(msg: DiagnosticArray) -> list[dict]:
     """Events as dicts ``{'t', 'node', 'kind', 'level', **details}``."""
     t = stamp_ns(msg.header.stamp) / NS_PER_S
-    names = {v: k for k, v in LEVELS.items()}
     return [{'t': t, 'node': s.name, 'kind': s.message,
-             'level': names.get(s.level, str(s.level)),
+             'level': LEVEL_NAMES.get(ord(s.level), str(s.level)),
              **{kv.key: kv.value for kv in s.values}} for s in msg.status]

@@ -40,8 +40,9 @@ from numpy.lib.stride_tricks import sliding_window_view
 from suspension_msgs_py.bag import BagError, BagReader, NS_PER_S
 from suspension_sim.params import MassSchedule, PlantParams, load_plant
 from suspension_sim.scenario import Scenario, load_scenario
-from suspension_sim.scores import (BASIC_SCORES, EXTRA_OBJECTIVES, SCORES, acceleration_spectrum,
+from suspension_sim.evaluation.scores import (BASIC_SCORES, EXTRA_OBJECTIVES, SCORES, acceleration_spectrum,
                                    full_scores, performance_gains, sampling_rate, window_mask)
+from suspension_msgs_py import topics
 
 #: Topic names and types read here (as in ``suspension_msgs_py.topics``, which needs rclpy).
 STATE_TOPIC = '/suspension/state'
@@ -53,8 +54,8 @@ EVENTS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 REQUIRED_CHANNELS = ('body_acceleration', 'deflection', 'tire_load', 'road_height',
                      'sprung_mass')
 
-#: diagnostic_msgs/DiagnosticStatus levels by value, named as ``convert.LEVELS`` names them.
-LEVEL_NAMES = {0: 'ok', 1: 'warn', 2: 'error'}
+#: diagnostic_msgs/DiagnosticStatus levels by value, named as ``topics.LEVELS`` names them.
+LEVEL_NAMES = topics.LEVEL_NAMES
 
 #: The upper end of the spectrum (Hz), as in the paper's Figs. 9-10.
 SPECTRUM_MAX_HZ = 10.0
@@ -193,7 +194,7 @@ def decode_events(data: bytes) -> list[dict]:
     Returns
     -------
     list of dict
-        One per status, as ``suspension_msgs_py.convert.event_from_msg`` gives them:
+        One per status, as ``suspension_msgs_py.ros.convert.event_from_msg`` gives them:
         ``{'t': stamp (s), 'node': name, 'kind': message, 'level': 'ok' | 'warn' | 'error'
         (else the level byte as text), **values}``, the values as strings.
 
@@ -758,10 +759,10 @@ def score_run(run: RunData, plant: PlantParams | None = None,
     Returns
     -------
     dict
-        ``scores``: :func:`~suspension_sim.scores.full_scores` (the keys of
-        :data:`~suspension_sim.scores.SCORES`, SI units); ``fft``: ``frequency`` (Hz) and
+        ``scores``: :func:`~suspension_sim.evaluation.scores.full_scores` (the keys of
+        :data:`~suspension_sim.evaluation.scores.SCORES`, SI units); ``fft``: ``frequency`` (Hz) and
         ``magnitude`` (m/s^2) arrays, the body acceleration's spectrum over 0-10 Hz
-        (:func:`~suspension_sim.scores.acceleration_spectrum` of the windowed samples);
+        (:func:`~suspension_sim.evaluation.scores.acceleration_spectrum` of the windowed samples);
         ``window`` (s, s); ``sampling_rate`` (Hz); ``samples`` scored; ``states`` in the
         bag; ``counts``: messages per topic.
 
@@ -793,7 +794,7 @@ class RunScore:
     """The scores of one bag, and its gains against its passive partner.
 
     ``gains`` are eq. 11's ``1 - |obj| / |obj_passive|`` (unitless) for
-    :data:`~suspension_sim.scores.BASIC_SCORES` and ``acc_wk_rms``, against ``reference``
+    :data:`~suspension_sim.evaluation.scores.BASIC_SCORES` and ``acc_wk_rms``, against ``reference``
     (the passive run of the same scenario, road and mass schedule among the bags scored
     together); None for a passive run and for a run without such a partner. ``spectrum``
     is (frequencies in Hz, magnitudes in m/s^2) over 0-10 Hz.
@@ -838,7 +839,7 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
     A run's partner is a passive run (``controller_active`` says ``passive``, no switch)
     of the same scenario whose road height and sprung mass equal the run's, sample for
     sample, over the scoring window: the same road and the same mass schedule. The
-    gains are :func:`~suspension_sim.scores.performance_gains` of the two score sets.
+    gains are :func:`~suspension_sim.evaluation.scores.performance_gains` of the two score sets.
 
     Raises
     ------

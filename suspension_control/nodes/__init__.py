@@ -1,0 +1,1 @@
+"""The ROS 2 controller node (a thin shell around the laws)."""

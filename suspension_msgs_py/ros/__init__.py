@@ -1,0 +1,1 @@
+"""ROS glue: QoS profiles, message conversions, the shared node main()."""

@@ -1,0 +1,1 @@
+"""Tools: the command line, the graph supervisor and the experiment."""

@@ -1,0 +1,1 @@
+"""Evaluation without ROS: the in-process reference, scores, bag analysis, report."""
