@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from suspension_sim.evaluation import paper
-from suspension_sim.params import load_plant
-from suspension_sim.evaluation.report import ReportRun, format_score, write_report
-from suspension_sim.scenario import load_scenario
-from suspension_sim.evaluation.scores import (
-    acceleration_spectrum, full_scores, performance_gains, sampling_rate, window_mask)
+from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.evaluation.report import format_score, write_report
+from suspension_sim.evaluation.scores import full_score_result, performance_gains
 from suspension_sim.evaluation.simulate import run
+from suspension_sim.params import load_plant
+from suspension_sim.scenario import load_scenario
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 #: Every road figure the writer knows; with only bump runs all but the bump ones are skipped.
@@ -22,17 +22,12 @@ ROAD_FIGURES = ('fig_bump_time.png', 'fig_bump_plus25_time.png', 'fig_sine_time.
 
 
 def report_run(scenario, controller, mass='nominal'):
-    """A ReportRun from an in-process run, scored with the project's own functions."""
+    """An in-process run, scored with the project's own functions, its schedule named."""
     plant = load_plant()
-    result = run(scenario, controller, plant=plant, mass=mass)
-    window = (scenario.score_start, scenario.score_end)
-    acc = result.signals['body_acceleration']
-    scores = full_scores(result.t, acc, result.signals['deflection'],
-                         result.signals['tire_load'], window, plant)
-    mask = window_mask(result.t, window)
-    spectrum = acceleration_spectrum(acc[mask], sampling_rate(result.t[mask]))
-    return ReportRun(scenario.name, controller, mass, result.t, dict(result.signals), scores,
-                     None, spectrum)
+    record = run(scenario, controller, plant=plant, mass=mass)
+    record.scores = full_score_result(record, plant)
+    record.meta['mass_schedule'] = mass
+    return record
 
 
 @pytest.fixture(scope='module')
@@ -41,7 +36,7 @@ def bump_runs():
     scenario = dataclasses.replace(load_scenario('bump'), duration=1.5)
     runs = [report_run(scenario, c) for c in ('passive', 'tdc', 'tdannc')]
     for r in runs[1:]:
-        r.gains = performance_gains(r.scores, runs[0].scores)
+        r.meta['performance_gains'] = performance_gains(r.scores, runs[0].scores)
     runs.append(report_run(scenario, 'tdannc', 'heavy'))
     return runs
 
@@ -163,15 +158,15 @@ def synthetic(scenario, controller, gains, **scores):
     """A short made-up run: only the report's handling is under test."""
     t = np.arange(0, 2.0, 0.001)
     acc = np.sin(2 * math.pi * 1.5 * t)
-    signals = {'body_acceleration': acc, 'deflection': 0.01 * acc, 'tire_load': 100 * acc,
-               'sprung_mass': np.full_like(t, 94.38)}
+    channels = {'body_acceleration': acc, 'deflection': 0.01 * acc, 'tire_load': 100 * acc,
+                'road_height': np.zeros_like(t), 'sprung_mass': np.full_like(t, 94.38)}
     base = {'acc_max': 1.0, 'acc_min': -1.0, 'acc_rms': 0.707, 'defl_max': 0.01,
             'defl_std': 0.007, 'fdyn_max': 100.0, 'fdyn_rms': 70.7, 'travel_ok': True,
             'travel_limit': 0.05, 'travel_margin': 0.04, 'tire_load_ok': True,
             'static_wheel_load': 1160.5, 'tire_load_margin': 1089.8}
-    spectrum = acceleration_spectrum(acc, 1000.0)
-    return ReportRun(scenario, controller, 'nominal', t, signals, {**base, **scores}, gains,
-                     spectrum)
+    return RunRecord(scenario, controller, '94.38 kg', t, channels, (0.0, 2.0),
+                     scores={**base, **scores},
+                     meta={'mass_schedule': 'nominal', 'performance_gains': gains})
 
 
 def test_violations_clipped_gains_and_plus25(tmp_path):
@@ -203,13 +198,13 @@ def test_violations_clipped_gains_and_plus25(tmp_path):
 def test_run_validation():
     t = np.arange(10) * 0.001
     with pytest.raises(ValueError, match='sprung_mass'):
-        ReportRun('bump', 'passive', 'nominal', t,
-                  {'body_acceleration': t, 'deflection': t, 'tire_load': t}, {}, None,
-                  (t, t))
+        RunRecord('bump', 'passive', '94.38 kg', t,
+                  {'body_acceleration': t, 'deflection': t, 'tire_load': t, 'road_height': t},
+                  (0.0, 0.01))
     with pytest.raises(ValueError, match='shape'):
-        ReportRun('bump', 'passive', 'nominal', t,
+        RunRecord('bump', 'passive', '94.38 kg', t,
                   {'body_acceleration': t[:5], 'deflection': t, 'tire_load': t,
-                   'sprung_mass': t}, {}, None, (t, t))
+                   'road_height': t, 'sprung_mass': t}, (0.0, 0.01))
     assert format_score('travel_ok', False) == 'VIOLATED'
     assert format_score('fdyn_max', 789.0074) == '789.0'
     assert format_score('acc_rms', math.nan) == 'n/a'
