@@ -11,9 +11,9 @@ signal (one message per type is serialized by rclpy, the others are that templat
 stamp and values patched in; a sample of them is checked against rclpy's own
 serialization). Then, in this one run:
 
-(a) ``suspension_sim.evaluation.analysis.load_run`` + ``score_run`` over the whole bag (every score
-    of SPEC section 4, spectrum included), through the MCAP message index (default) and
-    through ``BagReader.messages``;
+(a) ``suspension_sim.evaluation.analysis.load_run`` + ``bag_scores.score_run`` over the whole
+    bag (every score of SPEC section 4, spectrum included), through the MCAP message index
+    (default) and through ``BagReader.messages``;
 (b) independent readers decoding the same bag's state topic into arrays: ``rosbags``
     (``rosbags.rosbag2.Reader`` + the Jazzy typestore's ``deserialize_cdr``) and
     ``mcap_ros2``'s ``DecoderFactory`` through ``mcap.reader.make_reader``.
@@ -40,9 +40,9 @@ import time
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 
-from suspension_msgs_py import bag
+from suspension_msgs_py import bag, cdr, timebase, topics
 from suspension_msgs_py.ros import convert
-from suspension_sim.evaluation import analysis
+from suspension_sim.evaluation import analysis, bag_scores
 from suspension_sim.params import load_plant
 from suspension_sim.plant import PlantSample, SAMPLE_CHANNELS
 from suspension_sim.scenario import load_scenario
@@ -52,15 +52,6 @@ CLOCK_EVERY = 10
 ROAD_CHUNK = 250
 BLOCK = 20_000                    # steps built at once
 REFERENCE_BAG = Path(__file__).resolve().parent.parent / 'bags' / 'bump_tdannc'
-TOPIC_TYPES = {
-    '/clock': 'rosgraph_msgs/msg/Clock',
-    '/road': 'sensor_msgs/msg/JointState',
-    analysis.STATE_TOPIC: 'sensor_msgs/msg/JointState',
-    '/suspension/body_imu': 'sensor_msgs/msg/Imu',
-    '/suspension/force': 'geometry_msgs/msg/WrenchStamped',
-    '/suspension/applied_force': 'geometry_msgs/msg/WrenchStamped',
-    analysis.EVENTS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
-}
 
 
 def stamped(template: np.ndarray, stamps_ns: np.ndarray) -> np.ndarray:
@@ -68,8 +59,8 @@ def stamped(template: np.ndarray, stamps_ns: np.ndarray) -> np.ndarray:
     the 4-byte encapsulation header, as every stamped message and Clock start)."""
     rows = np.repeat(template[None, :], stamps_ns.size, axis=0)
     stamps = np.empty((stamps_ns.size, 2), '<u4')
-    stamps[:, 0] = stamps_ns // bag.NS_PER_S
-    stamps[:, 1] = stamps_ns % bag.NS_PER_S
+    stamps[:, 0] = stamps_ns // timebase.NS_PER_S
+    stamps[:, 1] = stamps_ns % timebase.NS_PER_S
     rows[:, 4:12] = stamps.view(np.uint8)
     return rows
 
@@ -142,10 +133,10 @@ def build_bag(path: Path, steps: int) -> tuple[int, float]:
                                             {'steps': steps, 'saturated': 0})),
     ]
     with bag.BagWriter(path) as writer:
-        for name, type_name in TOPIC_TYPES.items():
+        for name, type_name in topics.TOPIC_TYPES.items():
             writer.add_topic(name, type_name, qos.get(name, ''))
         for ns, msg in events[:2]:
-            writer.write(analysis.EVENTS_TOPIC, convert.serialize_exact(msg), ns, ns)
+            writer.write(topics.EVENTS, convert.serialize_exact(msg), ns, ns)
         for first in range(0, steps + 1, BLOCK):
             k = np.arange(first, min(first + BLOCK, steps + 1))
             ns = k * STEP_NS
@@ -166,9 +157,9 @@ def build_bag(path: Path, steps: int) -> tuple[int, float]:
                     heights = synthetic(grid / 2.0)['road_height']
                     road = convert.road_msg(2 * step, STEP_NS // 2, heights, -heights)
                     data = serialize_message(road)
-                    data = data[:analysis.parse_joint_state(data).length]
+                    data = data[:cdr.parse_joint_state(data).length]
                     writer.write('/road', data, log_ns, t_ns)
-                writer.write(analysis.STATE_TOPIC, states[i].tobytes(), log_ns, t_ns)
+                writer.write(topics.STATE, states[i].tobytes(), log_ns, t_ns)
                 writer.write('/suspension/body_imu', imus[i].tobytes(), log_ns, t_ns)
                 writer.write('/suspension/force', commands[i].tobytes(), log_ns, t_ns)
                 if step < steps:
@@ -177,7 +168,7 @@ def build_bag(path: Path, steps: int) -> tuple[int, float]:
             if first == 0:
                 check_templates(states, imus, commands, signals, ns)
         ns, msg = events[2]
-        writer.write(analysis.EVENTS_TOPIC, convert.serialize_exact(msg), ns, ns)
+        writer.write(topics.EVENTS, convert.serialize_exact(msg), ns, ns)
         count = writer.message_count
     return count, time.perf_counter() - started
 
@@ -195,7 +186,7 @@ def check_templates(states, imus, commands, signals, ns) -> None:
                           (imus, convert.imu_msg(sample, stamp)),
                           (commands, convert.force_msg(force, stamp))):
             if deserialize_message(rows[i].tobytes(), type(msg)) != msg:
-                raise RuntimeError(f'patched {type(msg).__name__} {i} differs from rclpy\'s')
+                raise RuntimeError(f"patched {type(msg).__name__} {i} differs from rclpy's")
 
 
 def timed(fn):
@@ -209,7 +200,7 @@ def score(path: Path, scenario, plant, indexed: bool):
     start = time.perf_counter()
     run = analysis.load_run(path, indexed=indexed)
     loaded = time.perf_counter()
-    scored = analysis.score_run(run, plant, scenario)
+    scored = bag_scores.score_run(run, plant, scenario)
     return run, scored, (loaded - start, time.perf_counter() - loaded)
 
 
@@ -220,10 +211,10 @@ def read_rosbags(path: Path) -> tuple[np.ndarray, np.ndarray]:
     typestore = get_typestore(Stores.ROS2_JAZZY)
     stamps, values = [], []
     with Reader(path) as reader:
-        connections = [c for c in reader.connections if c.topic == analysis.STATE_TOPIC]
+        connections = [c for c in reader.connections if c.topic == topics.STATE]
         for connection, _, raw in reader.messages(connections=connections):
             msg = typestore.deserialize_cdr(raw, connection.msgtype)
-            stamps.append(msg.header.stamp.sec * bag.NS_PER_S + msg.header.stamp.nanosec)
+            stamps.append(msg.header.stamp.sec * timebase.NS_PER_S + msg.header.stamp.nanosec)
             values.append(msg.position)
     return np.array(stamps, np.int64), np.array(values)
 
@@ -236,8 +227,8 @@ def read_mcap_ros2(path: Path) -> tuple[np.ndarray, np.ndarray]:
     for mcap_path in sorted(path.glob('*.mcap')):
         with open(mcap_path, 'rb') as stream:
             reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-            for _, _, _, msg in reader.iter_decoded_messages(topics=[analysis.STATE_TOPIC]):
-                stamps.append(msg.header.stamp.sec * bag.NS_PER_S + msg.header.stamp.nanosec)
+            for _, _, _, msg in reader.iter_decoded_messages(topics=[topics.STATE]):
+                stamps.append(msg.header.stamp.sec * timebase.NS_PER_S + msg.header.stamp.nanosec)
                 values.append(msg.position)
     return np.array(stamps, np.int64), np.array(values)
 
@@ -245,7 +236,7 @@ def read_mcap_ros2(path: Path) -> tuple[np.ndarray, np.ndarray]:
 def agrees(run, stamps, values) -> str:
     order = np.argsort(stamps, kind='stable')
     ours = np.stack([run.channels[name] for name in SAMPLE_CHANNELS], axis=1)
-    same = np.array_equal(stamps[order], run.t_ns) and np.array_equal(values[order], ours)
+    same = np.array_equal(stamps[order], run.meta['t_ns']) and np.array_equal(values[order], ours)
     return 'identical values' if same else 'VALUES DIFFER'
 
 
@@ -288,8 +279,8 @@ def main() -> None:
         print(f"scored {scored['samples']} samples over {scenario.score_end:g} s: acc_rms "
               f"{scored['scores']['acc_rms']:.4f} m/s^2, acc_wk_rms "
               f"{scored['scores']['acc_wk_rms']:.4f} m/s^2, {scored['fft']['frequency'].size} "
-              f"spectrum bins; states decoded through the array view: {run.vectorised}, "
-              f"one by one: {run.parsed}")
+              f'spectrum bins; states decoded through the array view: '
+              f"{run.meta['vectorised']}, one by one: {run.meta['parsed']}")
         print(f'of which load_run (reading, decoding) {split[0]:.2f} s and score_run '
               f'{split[1]:.2f} s; through BagReader.messages {plain_split[0]:.2f} s and '
               f'{plain_split[1]:.2f} s')

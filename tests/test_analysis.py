@@ -13,15 +13,15 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
-from suspension_msgs_py import bag
+from suspension_msgs_py import bag, cdr, timebase, topics
 from suspension_msgs_py.ros import convert
 from suspension_sim.app import cli
-from suspension_sim.evaluation import analysis, simulate
-from suspension_sim.params import MassSchedule, load_plant
+from suspension_sim.evaluation import analysis, bag_scores, simulate
+from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.evaluation.scores import (BASIC_SCORES, full_score_result, performance_gain,
+                                              SCORES)
+from suspension_sim.params import load_plant, MassSchedule
 from suspension_sim.plant import PlantSample, SAMPLE_CHANNELS
-from suspension_sim.evaluation.scores import BASIC_SCORES, SCORES, full_score_result, performance_gain
-from suspension_msgs_py import topics
-from suspension_msgs_py import timebase
 
 BAGS = Path(__file__).resolve().parent.parent / 'bags'
 BUMP_TDANNC = BAGS / 'bump_tdannc'
@@ -37,7 +37,7 @@ def exact_cdr(msg) -> bytes:
     for floats and, unlike ==, equal for NaN).
     """
     data = serialize_message(msg)
-    exact = data[:analysis.parse_joint_state(data).length]
+    exact = data[:cdr.parse_joint_state(data).length]
     assert len(data) - len(exact) <= 8
     assert repr(deserialize_message(exact, type(msg))) == repr(msg)
     return exact
@@ -81,18 +81,18 @@ def states():
 def test_decode_states_equals_rclpy_deserialization(states):
     received, datas = states
     assert len({len(d) for d in datas}) == 1
-    decoder = analysis._StateDecoder()
+    decoder = cdr.StateDecoder()
     decoder.add_messages(datas)
     assert (decoder.vectorised, decoder.parsed) == (len(datas), 0)      # one array view
     assert_decoded_equal(*decoder.result(), received)
-    assert_decoded_equal(*analysis.decode_states(datas), received)
+    assert_decoded_equal(*cdr.decode_states(datas), received)
 
 
 def test_alignment_padding_may_hold_anything(states):
     # Serializers need not initialise the alignment gaps (rclpy's buffers do not): bytes
     # there differ between messages of one layout, which stays vectorised.
     received, datas = states
-    gaps = analysis.parse_joint_state(datas[0]).padding
+    gaps = cdr.parse_joint_state(datas[0]).padding
     assert gaps and gaps[0] == (27, 28)     # after 'suspension' and its NUL, before names
     rng = np.random.default_rng(3)
     noisy = []
@@ -102,7 +102,7 @@ def test_alignment_padding_may_hold_anything(states):
             data[lo:hi] = rng.integers(0, 256, hi - lo, dtype=np.uint8).tobytes()
         noisy.append(bytes(data) + rng.integers(0, 256, 8, dtype=np.uint8).tobytes())
     assert deserialize_message(noisy[5], JointState).position[3] == received[5].position[3]
-    decoder = analysis._StateDecoder()
+    decoder = cdr.StateDecoder()
     decoder.add_messages(noisy)
     assert (decoder.vectorised, decoder.parsed) == (len(datas), 0)
     assert_decoded_equal(*decoder.result(), received)
@@ -125,14 +125,14 @@ def test_decode_states_parses_other_layouts_one_by_one(states):
         msg.effort = [2.5]
         moving.append(msg)
     mixed = padded + [exact_cdr(m) for m in other + moving]
-    assert_decoded_equal(*analysis.decode_states(mixed), received[:50] + other + moving)
+    assert_decoded_equal(*cdr.decode_states(mixed), received[:50] + other + moving)
     # Same length, another frame id of that length: those are parsed one by one, the
     # others still go through the array view, and the order is kept.
     renamed = list(received)
     for i in (3, 77, 150):
         renamed[i] = deserialize_message(serialize_message(received[i]), JointState)
         renamed[i].header.frame_id = 'suspensioN'
-    decoder = analysis._StateDecoder()
+    decoder = cdr.StateDecoder()
     decoder.add_messages([exact_cdr(m) for m in renamed])
     assert (decoder.vectorised, decoder.parsed) == (len(datas) - 3, 3)
     assert_decoded_equal(*decoder.result(), renamed)
@@ -146,7 +146,7 @@ def test_parse_joint_state_reads_every_field_as_rclpy():
     msg.position = [0.5, -1.0, 2.0, 3.0]
     msg.velocity = [4.0]
     msg.effort = [5.0, 6.0]
-    fields = analysis.parse_joint_state(exact_cdr(msg))
+    fields = cdr.parse_joint_state(exact_cdr(msg))
     assert fields.stamp_ns == 12_345_678_901 and fields.frame_id == msg.header.frame_id
     assert fields.names == tuple(msg.name)
     for mine, theirs in ((fields.position, msg.position), (fields.velocity, msg.velocity),
@@ -157,17 +157,17 @@ def test_parse_joint_state_reads_every_field_as_rclpy():
 def test_decode_states_refuses_foreign_or_cut_messages(states):
     _, datas = states
     with pytest.raises(ValueError, match='encapsulation'):
-        analysis.decode_states([b'\x00\x07\x00\x00' + datas[0][4:]])
+        cdr.decode_states([b'\x00\x07\x00\x00' + datas[0][4:]])
     with pytest.raises(ValueError, match='ends inside|runs past'):
-        analysis.decode_states([datas[0][:100]])
+        cdr.decode_states([datas[0][:100]])
     msg = convert.state_msg(PlantSample(0.0, *range(12)), 0)
     msg.name = list(msg.name[:-1]) + ['other']
     with pytest.raises(ValueError, match='has channels'):
-        analysis.decode_states([datas[0], datas[1] + b'\x00' * 8, exact_cdr(msg)])
+        cdr.decode_states([datas[0], datas[1] + b'\x00' * 8, exact_cdr(msg)])
     msg.position = msg.position[:5]
     with pytest.raises(ValueError, match='12 channel names and 5 position values'):
-        analysis.decode_states([exact_cdr(msg)])
-    t_ns, channels = analysis.decode_states([])
+        cdr.decode_states([exact_cdr(msg)])
+    t_ns, channels = cdr.decode_states([])
     assert t_ns.size == 0 and channels == {}
 
 
@@ -186,7 +186,7 @@ def test_decode_events_equals_convert_event_from_msg():
     for msg in msgs + [two]:
         data = serialize_message(msg)
         received = deserialize_message(data, DiagnosticArray)
-        assert analysis.decode_events(data) == convert.event_from_msg(received)
+        assert cdr.decode_events(data) == convert.event_from_msg(received)
 
 
 # -- runs from the reference bags ---------------------------------------------------------
@@ -200,28 +200,32 @@ def in_process():
 def test_load_run_reads_the_reference_bag(in_process):
     _, results = in_process
     run = analysis.load_run(BUMP_TDANNC)
-    assert run.t.size == 3001 and run.t_ns[-1] == 3_000_000_000
-    assert (run.vectorised, run.parsed) == (3001, 0)
-    assert run.scenario == 'bump' and run.controller == 'tdannc' and not run.switches
-    assert run.controller_gains['tdannc.xi'] == '1200.0'
-    assert run.mass == '94.38 kg' and np.all(run.sprung_mass == 94.38)
-    assert run.finished['steps'] == '3000' and run.finished['saturated'] == '0'
-    assert run.started['mode'] == 'lockstep'
-    assert run.counts[analysis.STATE_TOPIC] == 3001 and sum(run.counts.values()) > 12000
+    meta = run.meta
+    assert isinstance(run, RunRecord) and run.source == str(BUMP_TDANNC)
+    assert run.t.size == 3001 and meta['t_ns'][-1] == 3_000_000_000
+    assert (meta['vectorised'], meta['parsed']) == (3001, 0)
+    assert run.scenario == 'bump' and run.controller == 'tdannc' == meta['law']
+    assert not meta['switches'] and run.window == (0.0, 1.0)
+    assert meta['controller_gains']['tdannc.xi'] == '1200.0'
+    assert run.mass == '94.38 kg' and np.all(run['sprung_mass'] == 94.38)
+    assert meta['finished']['steps'] == '3000' and meta['finished']['saturated'] == '0'
+    assert meta['started']['mode'] == 'lockstep'
+    counts = meta['topic_counts']
+    assert counts[topics.STATE] == 3001 and sum(counts.values()) > 12000
     # Lockstep reproduces the in-process loop; the bag holds its values exactly.
     expected = results['tdannc']
     np.testing.assert_allclose(run.t, expected.t, rtol=0, atol=1e-12)
-    for name in simulate.SIGNALS:
-        assert np.array_equal(run.channels[name], expected.signals[name]), name
+    for name, values in expected.state_channels().items():
+        assert np.array_equal(run[name], values), name
     # Reading every message through BagReader gives the same run.
     plain = analysis.load_run(BUMP_TDANNC, indexed=False)
-    assert np.array_equal(plain.t_ns, run.t_ns) and plain.events == run.events
+    assert np.array_equal(plain.meta['t_ns'], meta['t_ns']) and plain.events == run.events
     assert all(np.array_equal(plain.channels[k], v) for k, v in run.channels.items())
 
 
 def test_score_run_equals_the_in_process_scores(in_process):
     plant, results = in_process
-    scored = analysis.score_run(analysis.load_run(BUMP_TDANNC), plant)
+    scored = bag_scores.score_run(analysis.load_run(BUMP_TDANNC), plant)
     expected = full_score_result(results['tdannc'], plant)
     assert list(scored['scores']) == list(SCORES)
     for name, value in expected.items():
@@ -233,14 +237,14 @@ def test_score_run_equals_the_in_process_scores(in_process):
     assert scored['sampling_rate'] == pytest.approx(1000.0)
     frequency, magnitude = scored['fft']['frequency'], scored['fft']['magnitude']
     assert frequency[0] == 0.0 and frequency[-1] <= 10.0 and frequency.size == magnitude.size
-    mask = results['tdannc'].window()
-    spectrum = np.abs(np.fft.rfft(results['tdannc'].body_acceleration[mask])) * 2 / mask.sum()
+    mask = results['tdannc'].window_mask()
+    spectrum = np.abs(np.fft.rfft(results['tdannc']['body_acceleration'][mask])) * 2 / mask.sum()
     np.testing.assert_allclose(magnitude[1:], spectrum[1:frequency.size], rtol=0, atol=1e-12)
 
 
 def test_gains_against_the_passive_run_of_the_same_road(in_process):
     plant, results = in_process
-    runs = analysis.score_bags([BUMP_TDANNC, BUMP_PASSIVE], plant)
+    runs = bag_scores.score_bags([BUMP_TDANNC, BUMP_PASSIVE], plant)
     tdannc, passive = runs
     assert passive.gains is None and passive.reference is None
     assert tdannc.reference == BUMP_PASSIVE
@@ -252,8 +256,8 @@ def test_gains_against_the_passive_run_of_the_same_road(in_process):
         assert gain == pytest.approx(performance_gain(mine[name], theirs[name]), abs=1e-12)
     assert tdannc.gains['acc_rms'] == pytest.approx(1 - 0.327 / 1.973, abs=2e-3)
     # Without its partner, or against a passive run on another road: no gains.
-    assert analysis.score_bags([BUMP_TDANNC], plant)[0].gains is None
-    other_road = analysis.score_bags([BUMP_TDANNC, BAGS / 'random_d_tdannc'], plant)
+    assert bag_scores.score_bags([BUMP_TDANNC], plant)[0].gains is None
+    other_road = bag_scores.score_bags([BUMP_TDANNC, BAGS / 'random_d_tdannc'], plant)
     assert [r.gains for r in other_road] == [None, None]
 
 
@@ -263,12 +267,12 @@ def test_same_road_is_checked_on_the_samples(in_process, monkeypatch):
 
     def shifted(path, **kwargs):
         run = original(path, **kwargs)
-        if run.controller == 'passive':
+        if run.meta['law'] == 'passive':
             run.channels['road_height'] = run.channels['road_height'] + 1e-12
         return run
 
-    monkeypatch.setattr(analysis, 'load_run', shifted)
-    assert analysis.score_bags([BUMP_TDANNC, BUMP_PASSIVE], plant)[0].gains is None
+    monkeypatch.setattr(bag_scores, 'load_run', shifted)
+    assert bag_scores.score_bags([BUMP_TDANNC, BUMP_PASSIVE], plant)[0].gains is None
 
 
 @pytest.mark.parametrize('schedule, text', [
@@ -328,10 +332,10 @@ def test_score_json_and_out_directory(tmp_path, capsys, in_process):
     assert second['controller'] == 'passive' and second['gain_acc_rms'] == ''
 
 
-def write_bag(path, topics):
-    """A small bag: ``topics`` maps a topic to (type, list of (stamp_ns, CDR bytes))."""
+def write_bag(path, by_topic):
+    """A small bag: ``by_topic`` maps a topic to (type, list of (stamp_ns, CDR bytes))."""
     with bag.BagWriter(path) as writer:
-        for name, (type_name, messages) in topics.items():
+        for name, (type_name, messages) in by_topic.items():
             writer.add_topic(name, type_name)
             for ns, data in messages:
                 writer.write(name, data, ns, ns)
@@ -347,20 +351,21 @@ def test_the_message_index_path_reads_what_bag_reader_reads(tmp_path, states, co
               serialize_message(convert.event_msg(5, 'plant', 'finished', 'ok', {'steps': 1}))]
     path = tmp_path / 'mixed'
     with bag.BagWriter(path, chunk_size=4096, compression=compression) as writer:
-        writer.add_topic(analysis.STATE_TOPIC, 'sensor_msgs/msg/JointState')
-        writer.add_topic(analysis.EVENTS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray')
-        writer.write(analysis.EVENTS_TOPIC, events[0], 0, 0)
+        writer.add_topic(topics.STATE, 'sensor_msgs/msg/JointState')
+        writer.add_topic(topics.EVENTS, 'diagnostic_msgs/msg/DiagnosticArray')
+        writer.write(topics.EVENTS, events[0], 0, 0)
         for i, data in enumerate(order):
-            writer.write(analysis.STATE_TOPIC, data, i, i)
-        writer.write(analysis.EVENTS_TOPIC, events[1], len(order), len(order))
+            writer.write(topics.STATE, data, i, i)
+        writer.write(topics.EVENTS, events[1], len(order), len(order))
     fast = analysis.load_run(path)
     plain = analysis.load_run(path, indexed=False)
-    assert fast.vectorised == len(datas) - 30 and fast.parsed == 30
-    assert np.array_equal(fast.t_ns, plain.t_ns) and fast.events == plain.events
+    assert fast.meta['vectorised'] == len(datas) - 30 and fast.meta['parsed'] == 30
+    assert np.array_equal(fast.meta['t_ns'], plain.meta['t_ns']) and fast.events == plain.events
     assert [e['kind'] for e in fast.events] == ['started', 'finished']
-    assert fast.scenario == 'bump' and fast.controller is None and fast.finished == {'steps': '1'}
-    assert_decoded_equal(fast.t_ns, fast.channels, received)
-    assert_decoded_equal(plain.t_ns, plain.channels, received)
+    assert fast.scenario == 'bump' and fast.meta['law'] is None and fast.controller == '?'
+    assert fast.meta['finished'] == {'steps': '1'}
+    assert_decoded_equal(fast.meta['t_ns'], fast.channels, received)
+    assert_decoded_equal(plain.meta['t_ns'], plain.channels, received)
 
 
 @pytest.fixture(scope='module')
@@ -370,11 +375,11 @@ def bad_bags(tmp_path_factory):
     write_bag(root / 'no_state', {'/clock': ('rosgraph_msgs/msg/Clock', [(0, clock)])})
     foreign = convert.state_msg(PlantSample(0.0, *range(12)), 0)
     foreign.name = [f'joint{i}' for i in range(12)]
-    write_bag(root / 'foreign', {analysis.STATE_TOPIC: (
+    write_bag(root / 'foreign', {topics.STATE: (
         'sensor_msgs/msg/JointState', [(0, exact_cdr(foreign))])})
-    write_bag(root / 'wrong_type', {analysis.STATE_TOPIC: (
+    write_bag(root / 'wrong_type', {topics.STATE: (
         'rosgraph_msgs/msg/Clock', [(0, clock)])})
-    write_bag(root / 'empty_state', {analysis.STATE_TOPIC: ('sensor_msgs/msg/JointState', [])})
+    write_bag(root / 'empty_state', {topics.STATE: ('sensor_msgs/msg/JointState', [])})
     cut = root / 'cut'
     cut.mkdir()
     data = (BUMP_TDANNC / 'bump_tdannc_0.mcap').read_bytes()
@@ -428,13 +433,14 @@ def test_scoring_needs_no_rclpy():
 def test_a_re_offered_sample_is_kept_once_a_conflicting_one_is_refused(tmp_path, states):
     received, datas = states
     # The plant re-offers sample 0 until the controller answers: the recorder keeps copies.
-    write_bag(tmp_path / 'offered', {analysis.STATE_TOPIC: (
+    write_bag(tmp_path / 'offered', {topics.STATE: (
         'sensor_msgs/msg/JointState',
         [(0, datas[0]), (1, datas[0])] + [(i + 1, d) for i, d in enumerate(datas[1:], 1)])})
     run = analysis.load_run(tmp_path / 'offered')
-    assert_decoded_equal(run.t_ns, run.channels, received)
+    assert_decoded_equal(run.meta['t_ns'], run.channels, received)
+    assert run.scenario == '?' and run.window == (run.t[0], run.t[-1])
     other = convert.state_msg(PlantSample(0.0, *range(12)), 0)
-    write_bag(tmp_path / 'two_runs', {analysis.STATE_TOPIC: (
+    write_bag(tmp_path / 'two_runs', {topics.STATE: (
         'sensor_msgs/msg/JointState', [(0, datas[0]), (1, exact_cdr(other))])})
     with pytest.raises(analysis.AnalysisError, match='with other values'):
         analysis.load_run(tmp_path / 'two_runs')

@@ -18,10 +18,10 @@ from rosbags.typesys import get_typestore, Stores
 import yaml
 
 from suspension_msgs_py import bag, topics
-from suspension_msgs_py.ros import convert
+from suspension_msgs_py.cdr import cdr_stamp_ns
+from suspension_msgs_py.ros import convert, qos
 from suspension_sim.app import cli
 from suspension_sim.plant import PlantSample
-from suspension_msgs_py.ros import qos
 
 STEP_NS = 1_000_000
 STEPS = 400
@@ -129,12 +129,18 @@ def test_round_trip_with_our_reader_and_rclpy(recorded):
     for message, (topic, msg, log_ns) in zip(got, sent):
         assert message.type_name == topics.TOPIC_TYPES[topic]
         assert (message.log_time_ns, message.publish_time_ns) == (log_ns, stamp_of(topic, msg))
-        assert bag.cdr_stamp_ns(message.data) == stamp_of(topic, msg)
+        assert cdr_stamp_ns(message.data) == stamp_of(topic, msg)
         decoded = deserialize_message(message.data, type(msg))
         assert_same_values(topic, decoded, msg)
     states = list(reader.messages([topics.STATE, topics.CLOCK]))
     assert {m.topic for m in states} == {topics.STATE, topics.CLOCK}
     assert len(states) == 2 * (STEPS + 1)
+    # In bulk through the message indexes: the same messages, states as payload rows.
+    bulk = reader.read_topics([topics.STATE, topics.CLOCK], rows=[topics.STATE])
+    assert bulk[topics.CLOCK].messages == [m for m in states if m.topic == topics.CLOCK]
+    assert bulk[topics.STATE].messages == [] and len(bulk[topics.STATE].rows) > 1
+    assert sorted(row.tobytes() for rows in bulk[topics.STATE].rows for row in rows) == sorted(
+        m.data for m in states if m.topic == topics.STATE)
     info = reader.topic_info()[topics.ROAD]
     assert info.offered_qos_profiles == QOS[topics.ROAD]
     assert info.type_description_hash == bag.type_hash('sensor_msgs/msg/JointState')
@@ -240,6 +246,8 @@ def one_line_error(path, **kwargs) -> str:
     text = str(error.value)
     assert '\n' not in text and str(path) in text
     return text
+
+
 @pytest.mark.faults
 def test_missing_foreign_and_empty_bags_are_refused_in_one_line(tmp_path):
     assert 'no such bag' in one_line_error(tmp_path / 'missing')
@@ -332,6 +340,8 @@ def test_a_truncated_file_is_reported_with_what_it_holds(small_chunks, tmp_path)
         got = list(reader.messages())
         assert [(m.topic, m.log_time_ns) for m in got] == [
             (t, ns) for t, _, ns in sent[:expected]]
+        assert reader.read_topics([topics.STATE], rows=[topics.STATE])[topics.STATE] == (
+            bag.TopicData([], [m for m in got if m.topic == topics.STATE]))
         assert (killed / 'graph_0.mcap').read_bytes() == before     # reading changes nothing
         assert sorted(p.name for p in killed.iterdir()) == ['graph_0.mcap']
 

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from suspension_sim.evaluation.analysis import score_bags
+from suspension_sim.evaluation.bag_scores import score_bags
 from suspension_sim.app.experiment import plan
 from suspension_sim.evaluation.report import format_score
 

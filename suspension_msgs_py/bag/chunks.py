@@ -1,0 +1,186 @@
+"""Bulk reading of an indexed MCAP file, payloads gathered with array indexing.
+
+Chunks are found through the summary's chunk index, records through each chunk's message
+index.
+
+What :meth:`~suspension_msgs_py.bag.reader.BagReader.read_topics` uses on the files the
+writer closed: each chunk holding a wanted topic is decompressed once, the topic's message
+records are located through the chunk's message index, and the payloads of one length
+become one uint8 array (messages, bytes) with one indexing operation, instead of one
+record object per message from the MCAP library's reader.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+import struct
+from typing import Mapping, NamedTuple, Sequence
+
+import lz4.frame
+from mcap.records import ChunkIndex
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+import zstandard
+
+from suspension_msgs_py.bag.layout import BagMessage
+
+# MCAP records inside a chunk (https://mcap.dev/spec): opcode, record length, then for a
+# Message channel id (u16), sequence (u32), log time and publish time (u64): 22 bytes.
+_OPCODE_MESSAGE = 0x05
+_OPCODE_CHUNK = 0x06
+_OPCODE_MESSAGE_INDEX = 0x07
+_RECORD_HEAD = 9
+_MESSAGE_HEAD = 22
+_MESSAGE_TIMES = _RECORD_HEAD + 2 + 4       # where log time and publish time start
+
+
+@dataclass
+class TopicData:
+    """One topic's messages as read in bulk.
+
+    ``rows`` holds blocks of payloads of one length each, as C-contiguous uint8 arrays
+    (messages, bytes), in file order; ``messages`` the others as
+    :class:`~suspension_msgs_py.bag.layout.BagMessage`, in log-time order (recording order
+    among equal times).
+    """
+
+    rows: list[np.ndarray] = field(default_factory=list)
+    messages: list[BagMessage] = field(default_factory=list)
+
+
+class WantedChannel(NamedTuple):
+    """A channel to read: its topic, its type and whether its payloads come as rows."""
+
+    topic: str
+    type_name: str
+    as_rows: bool
+
+
+def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
+                 channels: Mapping[int, WantedChannel],
+                 counts: Mapping[int, int]) -> dict[str, TopicData] | None:
+    """The messages of ``channels`` (channel id -> what to read) of an indexed MCAP file.
+
+    ``counts`` are the file's messages per channel (its statistics). None when the file
+    does not allow bulk reading (no chunk index, messages outside chunks, an unknown
+    compression, a record that does not decode): the caller then reads the messages one
+    by one.
+    """
+    if not chunk_indexes:
+        return None
+    found = {wanted.topic: TopicData() for wanted in channels.values()}
+    timed: dict[str, list[tuple[int, int, BagMessage]]] = {topic: [] for topic in found}
+    indexed = dict.fromkeys(channels, 0)
+    order = 0
+    try:
+        with open(path, 'rb') as stream:
+            for chunk_index in chunk_indexes:
+                cids = [cid for cid in channels if cid in chunk_index.message_index_offsets]
+                if not cids:
+                    continue
+                records = _chunk_records(stream, chunk_index)
+                if records is None:
+                    return None
+                stream.seek(chunk_index.chunk_start_offset + chunk_index.chunk_length)
+                index_bytes = stream.read(chunk_index.message_index_length)
+                for cid in cids:
+                    position = (chunk_index.message_index_offsets[cid]
+                                - chunk_index.chunk_start_offset - chunk_index.chunk_length)
+                    entries = _message_index(index_bytes, position, cid)
+                    if entries is None:
+                        return None
+                    indexed[cid] += len(entries)
+                    wanted = channels[cid]
+                    if not _gather(records, entries, cid, wanted, found[wanted.topic],
+                                   timed[wanted.topic], order):
+                        return None
+                    order += len(entries)
+    except (OSError, ValueError, struct.error):
+        return None
+    if any(indexed[cid] != counts.get(cid, 0) for cid in channels):
+        return None         # some messages are not in indexed chunks
+    for topic, data in found.items():
+        data.messages = [message for *_, message in sorted(timed[topic])]
+    return found
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes | None:
+    if compression == '':
+        return data
+    try:
+        if compression == 'zstd':
+            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        if compression == 'lz4':
+            return lz4.frame.decompress(data)
+    except Exception:   # noqa: BLE001 - a bad chunk: the caller reads the slow way
+        return None
+    return None
+
+
+def _chunk_records(stream, chunk_index: ChunkIndex) -> np.ndarray | None:
+    """The decompressed records of the chunk ``chunk_index`` points to, as uint8."""
+    stream.seek(chunk_index.chunk_start_offset)
+    raw = stream.read(chunk_index.chunk_length)
+    if len(raw) != chunk_index.chunk_length or raw[0] != _OPCODE_CHUNK:
+        return None
+    position = _RECORD_HEAD + 8 + 8                     # start and end times
+    uncompressed_size, _crc, name_length = struct.unpack_from('<QII', raw, position)
+    position += 16
+    compression = raw[position:position + name_length].decode('utf-8')
+    position += name_length
+    (size,) = struct.unpack_from('<Q', raw, position)
+    position += 8
+    data = _decompress(compression, raw[position:position + size], uncompressed_size)
+    if data is None or len(data) != uncompressed_size:
+        return None
+    return np.frombuffer(data, np.uint8)
+
+
+def _message_index(index_bytes: bytes, position: int, cid: int) -> np.ndarray | None:
+    """(log_time, offset) pairs of a MessageIndex record, as an (n, 2) uint64 array."""
+    if position < 0 or index_bytes[position] != _OPCODE_MESSAGE_INDEX:
+        return None
+    channel, size = struct.unpack_from('<HI', index_bytes, position + _RECORD_HEAD)
+    if channel != cid or size % 16:
+        return None
+    start = position + _RECORD_HEAD + 6
+    return np.frombuffer(index_bytes, '<u8', size // 8, start).reshape(-1, 2)
+
+
+def _gather(records: np.ndarray, entries: np.ndarray, cid: int, wanted: WantedChannel,
+            into: TopicData, timed: list[tuple[int, int, BagMessage]], order: int) -> bool:
+    """Append the payloads of the Message records at ``entries``' offsets.
+
+    To ``into`` as rows, or to ``timed`` as (log time, order, message). False if a record
+    is not what it should be.
+    """
+    offsets = entries[:, 1].astype(np.int64)
+    if offsets.size == 0:
+        return True
+    if offsets.max() + _RECORD_HEAD + _MESSAGE_HEAD > records.size:
+        return False
+    if not np.all(records[offsets] == _OPCODE_MESSAGE):
+        return False
+    lengths = sliding_window_view(records, 8)[offsets + 1].copy().view('<u8').ravel()
+    channels = sliding_window_view(records, 2)[offsets + _RECORD_HEAD].copy().view('<u2')
+    if not np.all(channels == cid) or np.any(lengths < _MESSAGE_HEAD):
+        return False
+    starts = offsets + _RECORD_HEAD + _MESSAGE_HEAD
+    sizes = (lengths - _MESSAGE_HEAD).astype(np.int64)
+    if np.any(starts + sizes > records.size):
+        return False
+    one_by_one = range(offsets.size)
+    if wanted.as_rows:
+        # One block per payload length: one indexing operation each.
+        for size in np.unique(sizes[sizes > 0]).tolist():
+            into.rows.append(sliding_window_view(records, size)[starts[sizes == size]])
+        one_by_one = np.flatnonzero(sizes == 0).tolist()
+    for i in one_by_one:
+        start, size = int(starts[i]), int(sizes[i])
+        log_time, publish_time = struct.unpack_from('<QQ', records,
+                                                    int(offsets[i]) + _MESSAGE_TIMES)
+        timed.append((log_time, order + i, BagMessage(
+            wanted.topic, wanted.type_name, log_time, publish_time,
+            records[start:start + size].tobytes())))
+    return True

@@ -1,0 +1,308 @@
+"""Reading a rosbag2 bag directory (or one ``.mcap`` file) written with MCAP storage.
+
+A file with its summary is read through it; a file without one (a recorder killed
+mid-write) through a record-by-record scan (:mod:`suspension_msgs_py.bag.scan`). Many
+messages of a few topics are read in bulk through the chunks' message indexes
+(:mod:`suspension_msgs_py.bag.chunks`).
+"""
+
+from __future__ import annotations
+
+import heapq
+import io
+import os
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from mcap.opcode import Opcode
+from mcap.reader import make_reader
+from mcap.records import Channel, Header
+import yaml
+
+from suspension_msgs_py.bag.chunks import read_indexed, TopicData, WantedChannel
+from suspension_msgs_py.bag.layout import (BagError, BagMessage, MAGIC, MESSAGE_ENCODING,
+                                           METADATA_FILE, PROFILE, STORAGE_IDENTIFIER,
+                                           TopicInfo)
+from suspension_msgs_py.bag.scan import Scan, scan_file
+
+_FOOTER_SIZE = 1 + 8 + 20       # opcode, record length, summary start / offset start / crc
+
+
+class McapFile:
+    """One MCAP file of a bag: channels, counts and messages, via its summary if it has one."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.size = path.stat().st_size
+        self.scan: Scan | None = None
+        summary = self._read_summary()
+        if summary is None:
+            self.scan = scan_file(path)
+            header = self.scan.header
+            schemas, channels = self.scan.schemas, self.scan.channels
+            self.counts = {cid: 0 for cid in channels}
+            for message in self.scan.messages:
+                self.counts[message.channel_id] = self.counts.get(message.channel_id, 0) + 1
+            times = [m.log_time for m in self.scan.messages]
+            self.start_ns, self.end_ns = (min(times), max(times)) if times else (0, 0)
+            self.has_summary = False
+            self.chunk_indexes = []
+        else:
+            header, schemas, channels, statistics, self.chunk_indexes = summary
+            self.counts = {cid: statistics.channel_message_counts.get(cid, 0)
+                           for cid in channels}
+            self.start_ns = statistics.message_start_time
+            self.end_ns = statistics.message_end_time
+            self.has_summary = True
+        self._check_ros2(header, schemas, channels)
+        self.schemas, self.channels = schemas, channels
+
+    @property
+    def truncated(self) -> bool:
+        return self.scan is not None and not self.scan.complete
+
+    def _read_summary(self):
+        """What the summary section holds, or None.
+
+        (header, schemas, channels, statistics, chunk indexes).
+        """
+        with open(self.path, 'rb') as stream:
+            head = stream.read(len(MAGIC))
+            if head != MAGIC or self.size < 2 * len(MAGIC) + _FOOTER_SIZE:
+                return None
+            stream.seek(-(len(MAGIC) + _FOOTER_SIZE), io.SEEK_END)
+            tail = stream.read()
+            if tail[-len(MAGIC):] != MAGIC or tail[0] != Opcode.FOOTER:
+                return None
+            try:
+                stream.seek(0)
+                reader = make_reader(stream)
+                summary = reader.get_summary()
+                if summary is None or summary.statistics is None:
+                    return None
+                header = reader.get_header()
+            except Exception:   # noqa: BLE001 - a summary that does not decode: scan
+                return None
+        return (header, summary.schemas, summary.channels, summary.statistics,
+                summary.chunk_indexes)
+
+    def _check_ros2(self, header: Header | None, schemas, channels) -> None:
+        if header is not None and header.profile != PROFILE:
+            raise BagError(f'{self.path}: MCAP profile {header.profile!r}, not {PROFILE!r}: '
+                           f'not a rosbag2 bag')
+        for channel in channels.values():
+            if channel.message_encoding != MESSAGE_ENCODING:
+                raise BagError(f'{self.path}: topic {channel.topic} is encoded as '
+                               f'{channel.message_encoding!r}, not {MESSAGE_ENCODING!r}')
+            if channel.schema_id not in schemas:
+                raise BagError(f'{self.path}: topic {channel.topic} has no schema')
+
+    def type_of(self, channel_id: int) -> str:
+        return self.schemas[self.channels[channel_id].schema_id].name
+
+    def messages(self, topics: set[str] | None) -> Iterator[BagMessage]:
+        """This file's messages in log-time order (file order among equal times)."""
+        def wanted(channel: Channel) -> bool:
+            return topics is None or channel.topic in topics
+
+        if self.scan is not None:
+            chosen = [m for m in self.scan.messages if wanted(self.channels[m.channel_id])]
+            chosen.sort(key=lambda m: m.log_time)          # stable: file order kept
+            for m in chosen:
+                channel = self.channels[m.channel_id]
+                yield BagMessage(channel.topic, self.type_of(m.channel_id), m.log_time,
+                                 m.publish_time, m.data)
+            return
+        with open(self.path, 'rb') as stream:
+            reader = make_reader(stream)
+            names = None if topics is None else sorted(topics)
+            for schema, channel, m in reader.iter_messages(topics=names, log_time_order=True):
+                yield BagMessage(channel.topic, schema.name, m.log_time, m.publish_time,
+                                 m.data)
+
+    def read_indexed(self, topics: set[str], rows: set[str]) -> dict[str, TopicData] | None:
+        """This file's messages of ``topics`` through its chunk index, or None.
+
+        See :func:`~suspension_msgs_py.bag.chunks.read_indexed`.
+        """
+        wanted = {cid: WantedChannel(channel.topic, self.type_of(cid), channel.topic in rows)
+                  for cid, channel in self.channels.items() if channel.topic in topics}
+        return read_indexed(self.path, self.chunk_indexes, wanted, self.counts)
+
+
+class BagReader:
+    """Read a rosbag2 bag directory (or one ``.mcap`` file) written with MCAP storage.
+
+    Parameters
+    ----------
+    path : path-like
+        The bag directory (its ``metadata.yaml`` lists the files; without one, its
+        ``*.mcap`` files are read) or a single ``.mcap`` file.
+    allow_truncated : bool
+        Read what a file cut short (a recorder killed mid-write) holds instead of raising:
+        every message of its completed chunks. :attr:`truncation` then says what was lost.
+
+    Attributes
+    ----------
+    metadata : dict or None
+        The parsed ``metadata.yaml`` (top key ``rosbag2_bagfile_information``), or None.
+    files : list of Path
+        The MCAP files, in order.
+    summary_present : bool
+        Every file has its MCAP summary (index and statistics) section.
+    truncation : str or None
+        One line describing the cut when a file is truncated (only with
+        ``allow_truncated``; otherwise that line is the :class:`BagError`).
+
+    Raises
+    ------
+    BagError
+        One line: no such directory or file, not an MCAP file, an MCAP file that is not a
+        rosbag2 (``ros2`` profile, ``cdr`` channels) bag, or a truncated file.
+
+    A bag is never modified by reading it.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, allow_truncated: bool = False) -> None:
+        self.path = Path(path)
+        self.directory, self.files, self.metadata = locate(self.path)
+        self._files = [McapFile(p) for p in self.files]
+        cut = [f.scan for f in self._files if f.truncated]
+        self.truncation = None
+        if cut:
+            self.truncation = cut[0].truncation(self.directory)
+            if not allow_truncated:
+                raise BagError(self.truncation)
+        self.summary_present = all(f.has_summary for f in self._files)
+
+    def __enter__(self) -> 'BagReader':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass        # no file stays open between calls
+
+    def topics(self) -> dict[str, str]:
+        """Topic name -> message type (``pkg/msg/Type``), in recording order."""
+        return {name: info.type_name for name, info in self.topic_info().items()}
+
+    def topic_info(self) -> dict[str, TopicInfo]:
+        """Topic name -> :class:`TopicInfo` (type, offered QoS YAML, type hash, count)."""
+        found: dict[str, TopicInfo] = {}
+        for mcap_file in self._files:
+            for cid, channel in mcap_file.channels.items():
+                count = mcap_file.counts.get(cid, 0)
+                known = found.get(channel.topic)
+                if known is not None:
+                    found[channel.topic] = known._replace(
+                        message_count=known.message_count + count)
+                    continue
+                found[channel.topic] = TopicInfo(
+                    channel.topic, mcap_file.type_of(cid),
+                    channel.metadata.get('offered_qos_profiles', ''),
+                    channel.metadata.get('topic_type_hash', ''), count)
+        return found
+
+    def counts(self) -> dict[str, int]:
+        """Messages by topic."""
+        return {name: info.message_count for name, info in self.topic_info().items()}
+
+    def count(self, topic: str | None = None) -> int:
+        """Messages in the bag, or on ``topic``."""
+        if topic is not None:
+            return self.counts().get(topic, 0)
+        return sum(sum(f.counts.values()) for f in self._files)
+
+    @property
+    def start_ns(self) -> int:
+        """Log time of the first message (0 for an empty bag)."""
+        times = [f.start_ns for f in self._files if sum(f.counts.values())]
+        return min(times, default=0)
+
+    @property
+    def end_ns(self) -> int:
+        """Log time of the last message (0 for an empty bag)."""
+        times = [f.end_ns for f in self._files if sum(f.counts.values())]
+        return max(times, default=0)
+
+    @property
+    def duration_ns(self) -> int:
+        return self.end_ns - self.start_ns
+
+    def messages(self, topics: Iterable[str] | str | None = None) -> Iterator[BagMessage]:
+        """The messages, of ``topics`` only if given, as :class:`BagMessage`.
+
+        In log-time order; messages with equal log times come in recording order.
+        """
+        chosen = {topics} if isinstance(topics, str) else (
+            None if topics is None else set(topics))
+        streams = [f.messages(chosen) for f in self._files]
+        if len(streams) == 1:
+            return streams[0]
+        return heapq.merge(*streams, key=lambda m: m.log_time_ns)
+
+    def read_topics(self, topics: Iterable[str], *, rows: Iterable[str] = (),
+                    indexed: bool = True) -> dict[str, TopicData]:
+        """The messages of ``topics`` read in bulk, by topic, as :class:`TopicData`.
+
+        Where every file has its summary and chunk index (what :class:`BagWriter` writes),
+        each chunk holding one of the topics is decompressed once and the topics' records
+        are located through its message index; the payloads of the topics in ``rows``
+        then come as blocks of one length each (``TopicData.rows``), gathered with one
+        array indexing each. Otherwise (a cut file, messages outside chunks, an unknown
+        compression, or ``indexed=False``) every message comes through :meth:`messages`,
+        in ``TopicData.messages``. Either way, ``TopicData.messages`` are in log-time
+        order, recording order among equal times.
+        """
+        chosen, as_rows = set(topics), set(rows)
+        if indexed:
+            gathered = [f.read_indexed(chosen, as_rows) for f in self._files]
+            if all(found is not None for found in gathered):
+                return {topic: _merged([found.get(topic, TopicData()) for found in gathered])
+                        for topic in chosen}
+        found = {topic: TopicData() for topic in chosen}
+        for message in self.messages(chosen):
+            found[message.topic].messages.append(message)
+        return found
+
+
+def _merged(parts: list[TopicData]) -> TopicData:
+    """One topic's data from the files of a bag, messages in log-time order."""
+    if len(parts) == 1:
+        return parts[0]
+    return TopicData([block for part in parts for block in part.rows],
+                     list(heapq.merge(*(part.messages for part in parts),
+                                      key=lambda m: m.log_time_ns)))
+
+
+def locate(path: Path) -> tuple[Path, list[Path], dict | None]:
+    """(bag directory, MCAP files, parsed metadata.yaml or None) of a bag path."""
+    if not path.exists():
+        raise BagError(f'{path}: no such bag directory or file')
+    if path.is_file():
+        return path.parent, [path], None
+    metadata = None
+    metadata_path = path / METADATA_FILE
+    if metadata_path.is_file():
+        try:
+            metadata = yaml.safe_load(metadata_path.read_text(encoding='utf-8'))
+        except (OSError, yaml.YAMLError, UnicodeDecodeError) as exc:
+            raise BagError(f'{metadata_path}: cannot be read as YAML ({exc})') from None
+        info = (metadata.get('rosbag2_bagfile_information')
+                if isinstance(metadata, dict) else None)
+        if not isinstance(info, dict):
+            raise BagError(f'{metadata_path}: no rosbag2_bagfile_information: not a '
+                           f'rosbag2 bag')
+        storage = info.get('storage_identifier')
+        if storage != STORAGE_IDENTIFIER:
+            raise BagError(f'{path}: storage {storage!r} is not supported (only mcap)')
+        files = [path / Path(p).name for p in info.get('relative_file_paths') or []]
+        missing = [str(p) for p in files if not p.is_file()]
+        if missing:
+            raise BagError(f'{path}: {METADATA_FILE} lists missing files: '
+                           f'{", ".join(missing)}')
+    else:
+        # A bag whose recorder was killed has no metadata.yaml yet.
+        files = sorted(path.glob('*.mcap'))
+    if not files:
+        raise BagError(f'{path}: no MCAP file in the bag directory')
+    return path, files, metadata

@@ -1,0 +1,167 @@
+"""Scores of recorded runs: every score of SPEC section 4 per bag, gains against passive.
+
+``suspension score BAG...`` is this module on the command line (its output is
+:mod:`suspension_sim.evaluation.score_output`). Each bag is loaded
+(:func:`~suspension_sim.evaluation.analysis.load_run`) and scored over its scenario's
+scoring window (:func:`score_run`); among several bags, a run gets the performance gains
+of eq. 11 against the passive run of the same scenario, road and mass schedule
+(:func:`score_bags`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+import os
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from suspension_sim.evaluation.analysis import AnalysisError, load_run, scenario_of
+from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.evaluation.scores import (acceleration_spectrum, full_scores,
+                                              performance_gains, sampling_rate, window_mask)
+from suspension_sim.params import load_plant, PlantParams
+from suspension_sim.scenario import Scenario
+
+#: The upper end of the spectrum (Hz), as in the paper's Figs. 9-10.
+SPECTRUM_MAX_HZ = 10.0
+
+
+def score_run(run: RunRecord, plant: PlantParams | None = None,
+              scenario: Scenario | None = None) -> dict[str, Any]:
+    """Every score of SPEC section 4 of one run, over its scenario's scoring window.
+
+    Parameters
+    ----------
+    run : RunRecord
+        The run (:func:`~suspension_sim.evaluation.analysis.load_run`).
+    plant : PlantParams, optional
+        Gives the travel limit and the static wheel load; default ``plant.yaml``.
+    scenario : Scenario, optional
+        Gives the scoring window; default the scenario named by the run's ``started`` event,
+        loaded from the configuration.
+
+    Returns
+    -------
+    dict
+        ``scores``: :func:`~suspension_sim.evaluation.scores.full_scores` (the keys of
+        :data:`~suspension_sim.evaluation.scores.SCORES`, SI units); ``fft``: ``frequency``
+        (Hz) and ``magnitude`` (m/s^2) arrays, the body acceleration's spectrum over 0-10 Hz
+        (:func:`~suspension_sim.evaluation.scores.acceleration_spectrum` of the windowed
+        samples); ``window`` (s, s); ``sampling_rate`` (Hz); ``samples`` scored; ``states``
+        in the bag; ``counts``: messages per topic.
+
+    Raises
+    ------
+    AnalysisError
+        If the scenario is unknown or the window holds no uniformly spaced samples.
+    """
+    plant = plant or load_plant()
+    scenario = scenario if scenario is not None else scenario_of(run)
+    window = (scenario.score_start, scenario.score_end)
+    acc = run['body_acceleration']
+    try:
+        scores = full_scores(run.t, acc, run['deflection'], run['tire_load'], window, plant)
+        mask = window_mask(run.t, window)
+        fs = sampling_rate(run.t[mask])
+        frequency, magnitude = acceleration_spectrum(acc[mask], fs, SPECTRUM_MAX_HZ)
+    except ValueError as exc:
+        raise AnalysisError(f'{run.source}: cannot score over {window[0]:g}..{window[1]:g} '
+                            f's: {exc}') from None
+    return {'scores': scores, 'fft': {'frequency': frequency, 'magnitude': magnitude},
+            'window': window, 'sampling_rate': fs, 'samples': int(mask.sum()),
+            'states': int(run.t.size), 'counts': dict(run.meta['topic_counts'])}
+
+
+@dataclass
+class RunScore:
+    """The scores of one bag, and its gains against its passive partner.
+
+    ``gains`` are eq. 11's ``1 - |obj| / |obj_passive|`` (unitless) for
+    :data:`~suspension_sim.evaluation.scores.BASIC_SCORES` and ``acc_wk_rms``, against
+    ``reference`` (the passive run of the same scenario, road and mass schedule among the
+    bags scored together); None for a passive run and for a run without such a partner.
+    ``spectrum`` is (frequencies in Hz, magnitudes in m/s^2) over 0-10 Hz.
+    """
+
+    path: Path
+    scenario: str
+    controller: str | None
+    mass: str
+    scores: dict[str, Any]
+    gains: dict[str, float] | None
+    spectrum: tuple[np.ndarray, np.ndarray]
+    reference: Path | None = None
+    window: tuple[float, float] = (0.0, 0.0)
+    sampling_rate: float = math.nan
+    samples: int = 0
+    states: int = 0
+    counts: dict[str, int] = field(default_factory=dict)
+    finished: dict | None = None
+    controller_text: str = '?'
+    controller_gains: dict[str, str] = field(default_factory=dict)
+
+
+def _is_passive(run: RunRecord) -> bool:
+    return run.meta['law'] == 'passive' and not run.meta['switches']
+
+
+def _same_road_and_mass(run: RunRecord, other: RunRecord, window: tuple[float, float]) -> bool:
+    """Whether both runs saw the same road and sprung mass in the scoring window.
+
+    The same road heights and sprung masses at the same stamps.
+    """
+    mine, theirs = window_mask(run.t, window), window_mask(other.t, window)
+    if not np.array_equal(run.meta['t_ns'][mine], other.meta['t_ns'][theirs]):
+        return False
+    return all(np.array_equal(run[name][mine], other[name][theirs])
+               for name in ('road_height', 'sprung_mass'))
+
+
+def _run_score(run: RunRecord, scenario: Scenario, scored: dict, gains: dict | None,
+               reference: Path | None) -> RunScore:
+    return RunScore(
+        run.meta['path'], scenario.name, run.meta['law'], run.mass, scored['scores'], gains,
+        (scored['fft']['frequency'], scored['fft']['magnitude']), reference,
+        scored['window'], scored['sampling_rate'], scored['samples'], scored['states'],
+        scored['counts'], run.meta['finished'], run.controller, run.meta['controller_gains'])
+
+
+def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = None,
+               *, indexed: bool = True) -> list[RunScore]:
+    """Score every bag of ``paths``, with gains against a passive partner among them.
+
+    A run's partner is a passive run (``controller_active`` says ``passive``, no switch)
+    of the same scenario whose road height and sprung mass equal the run's, sample for
+    sample, over the scoring window: the same road and the same mass schedule. The
+    gains are :func:`~suspension_sim.evaluation.scores.performance_gains` of the two score
+    sets.
+
+    Raises
+    ------
+    AnalysisError
+        On the first bag that cannot be read or scored (one line naming it).
+    """
+    plant = plant or load_plant()
+    runs: list[tuple[RunRecord, Scenario, dict]] = []
+    scenarios: dict[str, Scenario] = {}
+    for path in paths:
+        run = load_run(path, indexed=indexed)
+        if run.scenario not in scenarios:
+            scenarios[run.scenario] = scenario_of(run)
+        scenario = scenarios[run.scenario]
+        runs.append((run, scenario, score_run(run, plant, scenario)))
+    results = []
+    for run, scenario, scored in runs:
+        gains = reference = None
+        if not _is_passive(run):
+            for other, _, other_scored in runs:
+                if (_is_passive(other) and other.scenario == run.scenario
+                        and _same_road_and_mass(run, other, scored['window'])):
+                    gains = performance_gains(scored['scores'], other_scored['scores'])
+                    reference = other.meta['path']
+                    break
+        results.append(_run_score(run, scenario, scored, gains, reference))
+    return results
