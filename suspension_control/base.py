@@ -17,8 +17,9 @@ import math
 from typing import Any, Mapping, Sequence
 
 from suspension_control.measurement import Measurement
-
-SAFE_FORCE = 0.0  # N: the passive suspension, what every controller falls back to
+from suspension_msgs_py.config import (check_boolean, check_integer, check_number, check_string,
+                                       Invalid)
+from suspension_msgs_py.topics import PASSIVE_FORCE
 
 
 class GainError(ValueError):
@@ -45,46 +46,26 @@ class GainSpec:
 
     def check(self, value: Any) -> Any:
         """Return ``value`` converted to this gain's type, or raise :class:`GainError`."""
-        if self.kind == 'bool':
-            if not isinstance(value, bool):
-                raise GainError(f'{self.name}: expected true or false (got {value!r})')
-            return value
-        if self.kind == 'str':
-            if not isinstance(value, str):
-                raise GainError(f'{self.name}: expected a string (got {value!r})')
-            if self.choices and value not in self.choices:
-                raise GainError(f'{self.name}: must be one of {", ".join(self.choices)} '
-                                f'(got {value!r})')
-            return value
-        if self.kind == 'float_list':
-            if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
-                raise GainError(f'{self.name}: expected a list of numbers (got {value!r})')
-            if self.length is not None and len(value) != self.length:
-                raise GainError(f'{self.name}: expected {self.length} numbers '
-                                f'(got {len(value)})')
-            return tuple(self._number(v) for v in value)
-        if self.kind == 'int':
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise GainError(f'{self.name}: expected an integer (got {value!r})')
-            return int(self._number(value))
-        return self._number(value)
+        try:
+            if self.kind == 'bool':
+                return check_boolean(value)
+            if self.kind == 'str':
+                return check_string(value, self.choices or None)
+            if self.kind == 'float_list':
+                if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+                    raise Invalid('expected a list of numbers', value)
+                if self.length is not None and len(value) != self.length:
+                    raise Invalid(f'expected {self.length} numbers', len(value))
+                return tuple(self._number(v) for v in value)
+            if self.kind == 'int':
+                return int(self._number(check_integer(value)))
+            return self._number(value)
+        except Invalid as exc:
+            raise GainError(f'{self.name}: {exc}') from None
 
     def _number(self, value: Any) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise GainError(f'{self.name}: expected a number (got {value!r})')
-        value = float(value)
-        if not math.isfinite(value):
-            raise GainError(f'{self.name}: must be finite (got {value!r})')
-        if self.minimum is not None:
-            if self.exclusive_minimum and value <= self.minimum:
-                raise GainError(f'{self.name}: must be greater than {self.minimum:g} '
-                                f'(got {value:g})')
-            if value < self.minimum:
-                raise GainError(f'{self.name}: must be at least {self.minimum:g} '
-                                f'(got {value:g})')
-        if self.maximum is not None and value > self.maximum:
-            raise GainError(f'{self.name}: must be at most {self.maximum:g} (got {value:g})')
-        return value
+        return check_number(value, minimum=self.minimum, maximum=self.maximum,
+                            exclusive_minimum=self.exclusive_minimum)
 
 
 @dataclass(frozen=True)
@@ -100,6 +81,15 @@ class PlantContext:
     mass_max: float = 154.3
     force_limit: float = 2000.0
     step: float = 0.001
+
+    @classmethod
+    def of(cls, params) -> 'PlantContext':
+        """The context of validated plant parameters (a ``suspension_sim.params.PlantParams``).
+
+        Read by attribute, so the laws need not import the physics.
+        """
+        return cls(params.sprung_mass, params.sprung_mass_min, params.sprung_mass_max,
+                   params.actuator_force_limit, params.step)
 
 
 class Controller(abc.ABC):
@@ -158,12 +148,12 @@ class Controller(abc.ABC):
         self._configured = True
         self._active = False
 
-    def activate(self, previous_force: float = SAFE_FORCE) -> None:
+    def activate(self, previous_force: float = PASSIVE_FORCE) -> None:
         """Reset internal state to the present; ``previous_force`` (N) is acting now."""
         if not self._configured:
             raise RuntimeError(f'controller {self.NAME!r} activated before configure()')
         if not math.isfinite(previous_force):
-            previous_force = SAFE_FORCE
+            previous_force = PASSIVE_FORCE
         self._reset(float(previous_force))
         self._fade_offset = float(previous_force) if self.FADE_ON_ACTIVATE else None
         self._fade_remaining = self.TRANSFER_TIME
@@ -203,10 +193,10 @@ class Controller(abc.ABC):
     def _fault(self, reason: str) -> float:
         self.faults += 1
         self.last_fault = reason
-        return SAFE_FORCE
+        return PASSIVE_FORCE
 
     def diagnostics(self) -> dict[str, float]:
-        """Internal state as named numbers (for the diagnostics topic and tests)."""
+        """Internal state as named numbers: what ``simulate`` records when asked and tests read."""
         values = {'faults': float(self.faults)}
         values.update(self._diagnostics())
         return values

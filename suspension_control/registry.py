@@ -13,6 +13,7 @@ from suspension_control.pid import PIDController
 from suspension_control.skyhook import SkyhookController
 from suspension_control.tdannc import TDANNCController
 from suspension_control.tdc import TDCController
+from suspension_msgs_py.config import config_dir, ConfigError, load_yaml
 
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.NAME: cls
@@ -47,8 +48,6 @@ def create_controller(name: str, gains: Mapping[str, Any],
 
 def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
     """The gains of controller ``name`` from ``controllers.yaml`` (validated on configure)."""
-    from suspension_msgs_py.config import ConfigError, config_dir, load_yaml
-
     controller_class(name)
     path = Path(path) if path is not None else config_dir() / 'controllers.yaml'
     fields = load_yaml(path)

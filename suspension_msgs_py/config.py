@@ -1,9 +1,10 @@
-"""Validated configuration files.
+"""Validated configuration files, and the typed checks every validator of the project uses.
 
 Every parameter of the project lives in a YAML file under ``config/``. This module loads such
 a file and reads its fields through :class:`Fields`, which refuses a missing field, a wrong
 type, a non-finite or out-of-range value with a :class:`ConfigError` whose one-line message
-names the file, the field and the value.
+names the file, the field and the value. The checks themselves (:func:`check_number` and its
+siblings) are shared: the controllers' gain table uses the same ones.
 """
 
 from __future__ import annotations
@@ -24,6 +25,71 @@ _YAML11_EXPONENT = re.compile(r'[-+]?(\d+\.?\d*|\.\d+)[eE]\d+')
 
 class ConfigError(ValueError):
     """A configuration value was refused; the message is one line for the user."""
+
+
+class Invalid(ValueError):
+    """A value refused by a typed check: ``problem`` says why, ``value`` is what was given."""
+
+    def __init__(self, problem: str, value: Any) -> None:
+        super().__init__(f'{problem} (got {value!r})')
+        self.problem = problem
+        self.value = value
+
+
+def check_number(value: Any, *, positive: bool = False, nonnegative: bool = False,
+                 minimum: float | None = None, maximum: float | None = None,
+                 exclusive_minimum: bool = False) -> float:
+    """``value`` as a finite float within the bounds, or :class:`Invalid`."""
+    if isinstance(value, str) and _YAML11_EXPONENT.fullmatch(value.strip()):
+        # PyYAML follows YAML 1.1, which reads 1.0e6 (no exponent sign) as a string.
+        value = float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise Invalid('expected a number', value)
+    value = float(value)
+    if not math.isfinite(value):
+        raise Invalid('must be finite', value)
+    if positive and value <= 0.0:
+        raise Invalid('must be positive', value)
+    if nonnegative and value < 0.0:
+        raise Invalid('must not be negative', value)
+    if minimum is not None:
+        if exclusive_minimum and value <= minimum:
+            raise Invalid(f'must be greater than {minimum:g}', value)
+        if value < minimum:
+            raise Invalid(f'must be at least {minimum:g}', value)
+    if maximum is not None and value > maximum:
+        raise Invalid(f'must be at most {maximum:g}', value)
+    return value
+
+
+def check_integer(value: Any, *, minimum: int | None = None,
+                  maximum: int | None = None) -> int:
+    """``value`` as an integer within the bounds (a bool is not one), or :class:`Invalid`."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise Invalid('expected an integer', value)
+    if minimum is not None and value < minimum:
+        raise Invalid(f'must be at least {minimum:g}', value)
+    if maximum is not None and value > maximum:
+        raise Invalid(f'must be at most {maximum:g}', value)
+    return value
+
+
+def check_boolean(value: Any) -> bool:
+    """``value`` if it is true or false, else :class:`Invalid`."""
+    if not isinstance(value, bool):
+        raise Invalid('expected true or false', value)
+    return value
+
+
+def check_string(value: Any, choices: Iterable[str] | None = None) -> str:
+    """``value`` if it is a string (one of ``choices`` when given), else :class:`Invalid`."""
+    if not isinstance(value, str):
+        raise Invalid('expected a string', value)
+    if choices is not None:
+        choices = list(choices)
+        if value not in choices:
+            raise Invalid(f'must be one of {", ".join(choices)}', value)
+    return value
 
 
 def config_dir(explicit: str | os.PathLike | None = None) -> Path:
@@ -116,57 +182,26 @@ class Fields:
             return default
         return self._data[name]
 
-    def number(self, name: str, default: Any = _MISSING, *, positive: bool = False,
-               nonnegative: bool = False, minimum: float | None = None,
-               maximum: float | None = None) -> float:
-        """A finite real number, optionally bounded."""
-        value = self.raw(name, default)
-        if isinstance(value, str) and _YAML11_EXPONENT.fullmatch(value.strip()):
-            # PyYAML follows YAML 1.1, which reads 1.0e6 (no exponent sign) as a string.
-            value = float(value)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(name, 'expected a number', value)
-        value = float(value)
-        if not math.isfinite(value):
-            raise self.fail(name, 'must be finite', value)
-        if positive and value <= 0.0:
-            raise self.fail(name, 'must be positive', value)
-        if nonnegative and value < 0.0:
-            raise self.fail(name, 'must not be negative', value)
-        if minimum is not None and value < minimum:
-            raise self.fail(name, f'must be at least {minimum:g}', value)
-        if maximum is not None and value > maximum:
-            raise self.fail(name, f'must be at most {maximum:g}', value)
-        return value
+    def _checked(self, name: str, default: Any, check, **bounds) -> Any:
+        try:
+            return check(self.raw(name, default), **bounds)
+        except Invalid as exc:
+            raise self.fail(name, exc.problem, exc.value) from None
 
-    def integer(self, name: str, default: Any = _MISSING, *, minimum: int | None = None,
-                maximum: int | None = None) -> int:
-        """An integer, optionally bounded."""
-        value = self.raw(name, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(name, 'expected an integer', value)
-        if minimum is not None and value < minimum:
-            raise self.fail(name, f'must be at least {minimum}', value)
-        if maximum is not None and value > maximum:
-            raise self.fail(name, f'must be at most {maximum}', value)
-        return value
+    def number(self, name: str, default: Any = _MISSING, **bounds) -> float:
+        """A finite real number; ``bounds`` as for :func:`check_number`."""
+        return self._checked(name, default, check_number, **bounds)
+
+    def integer(self, name: str, default: Any = _MISSING, **bounds) -> int:
+        """An integer; ``bounds`` as for :func:`check_integer`."""
+        return self._checked(name, default, check_integer, **bounds)
 
     def boolean(self, name: str, default: Any = _MISSING) -> bool:
-        value = self.raw(name, default)
-        if not isinstance(value, bool):
-            raise self.fail(name, 'expected true or false', value)
-        return value
+        return self._checked(name, default, check_boolean)
 
     def string(self, name: str, default: Any = _MISSING, *,
                choices: Iterable[str] | None = None) -> str:
-        value = self.raw(name, default)
-        if not isinstance(value, str):
-            raise self.fail(name, 'expected a string', value)
-        if choices is not None:
-            choices = list(choices)
-            if value not in choices:
-                raise self.fail(name, f'must be one of {", ".join(choices)}', value)
-        return value
+        return self._checked(name, default, check_string, choices=choices)
 
     def section(self, name: str, default: Any = _MISSING) -> 'Fields':
         """A nested mapping, wrapped for the same checks."""

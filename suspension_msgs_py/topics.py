@@ -41,6 +41,10 @@ STATE_CHANNELS = (
 #: ``frame_id`` of every stamped message of the graph.
 FRAME = 'suspension'
 
+#: N: the force of the passive suspension (no actuator force), and the fail-safe command of
+#: every controller and of the plant's watchdog.
+PASSIVE_FORCE = 0.0
+
 
 class QosSpec(NamedTuple):
     """A topic's QoS: always reliable and keep-last; ``depth`` messages kept.

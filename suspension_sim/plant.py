@@ -27,8 +27,9 @@ import math
 from typing import Callable, Sequence
 
 from suspension_sim.params import MassSchedule, PlantParams
+from suspension_sim.roads import road_on_grid
 from suspension_msgs_py.timebase import grid_interval, step_grid
-from suspension_msgs_py.topics import STATE_CHANNELS
+from suspension_msgs_py.topics import PASSIVE_FORCE, STATE_CHANNELS
 
 State = tuple[float, float, float, float]
 REST: State = (0.0, 0.0, 0.0, 0.0)
@@ -124,9 +125,6 @@ class ForceCommand:
     rejected: bool
 
 
-PASSIVE_FORCE = 0.0
-
-
 def actuate(command: float, limit: float) -> ForceCommand:
     """Saturate a commanded force to ``+/- limit``; a non-finite command becomes passive.
 
@@ -217,8 +215,6 @@ class QuarterCar:
     def road_samples(self, road: Callable[[float], tuple[float, float]],
                      k: int) -> tuple[list[float], list[float]]:
         """Evaluate a road function at step ``k``'s stage times."""
-        from suspension_sim.roads import road_on_grid
-
         grid = step_grid(k, self.substeps)
         return road_on_grid(road, grid[0], len(grid), grid_interval(self.step_size,
                                                                     self.substeps))

@@ -1,21 +1,20 @@
 """The plant as a step-by-step process fed by asynchronous inputs (no ROS).
 
 :class:`PlantStepper` holds the quarter car, its state and step index, and a buffer of road
-samples indexed on the road grid (:func:`~suspension_sim.plant.step_grid`). A node hands it
-road chunks and force commands as they arrive; it says when step ``k`` can be integrated and
-does it with exactly the arithmetic of :func:`suspension_sim.evaluation.simulate.run`, so a lockstep
-graph reproduces the in-process run.
+samples indexed on the road grid (:func:`~suspension_msgs_py.timebase.step_grid`). A node
+hands it road chunks and force commands as they arrive; it says when step ``k`` can be
+integrated and does it with exactly the arithmetic of
+:func:`suspension_sim.evaluation.simulate.run`, so a lockstep graph reproduces the in-process
+run.
 """
 
 from __future__ import annotations
 
 from typing import Sequence
 
+from suspension_msgs_py.timebase import NS_PER_S, step_grid
 from suspension_sim.params import MassSchedule, PlantParams
-from suspension_sim.plant import (ForceCommand, PlantSample, QuarterCar, REST, actuate,
-                                  step_grid)
-
-NS_PER_S = 1_000_000_000
+from suspension_sim.plant import actuate, ForceCommand, PlantSample, QuarterCar, REST
 
 
 class PlantStepper:
@@ -78,20 +77,13 @@ class PlantStepper:
                 self._velocities[index] = velocity
 
     def road_ready(self, k: int | None = None) -> bool:
-        """True when every road sample step ``k`` needs has arrived."""
+        """Return True when every road sample step ``k`` needs has arrived."""
         grid = step_grid(self.k if k is None else k, self.params.substeps)
         return all(i in self._heights for i in grid)
 
     def sample_ready(self) -> bool:
-        """True when the current sample can be measured (its road sample has arrived)."""
+        """Return True when the current sample can be measured (its road sample is in)."""
         return step_grid(self.k, self.params.substeps)[0] in self._heights
-
-    def road_horizon(self) -> int:
-        """Number of whole steps ahead of the current one whose road is buffered."""
-        ahead = 0
-        while self.road_ready(self.k + ahead):
-            ahead += 1
-        return ahead
 
     def hold_road(self) -> int:
         """Fill the current step's missing road samples: the last height, zero velocity.
@@ -111,7 +103,7 @@ class PlantStepper:
 
     # -- stepping --------------------------------------------------------------------------
     def sample(self) -> PlantSample:
-        """The measurement at the current step (needs :meth:`sample_ready`)."""
+        """Return the measurement at the current step (needs :meth:`sample_ready`)."""
         first = step_grid(self.k, self.params.substeps)[0]
         return self.car.sample(self.t, self.state, self.held_force, self._heights[first],
                                self._velocities[first])

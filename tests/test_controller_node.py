@@ -27,7 +27,7 @@ from suspension_msgs_py.ros.runner import StartupError
 from suspension_msgs_py.config import config_dir
 from suspension_sim.params import load_plant
 from suspension_sim.plant import PlantSample
-from suspension_sim.evaluation.simulate import plant_context
+from suspension_control.base import PlantContext
 
 from ros_harness import spin_until as harness_spin_until
 from suspension_msgs_py.ros import qos
@@ -115,7 +115,7 @@ class Probe:
 
 
 def pure_controller(name, previous_force=0.0):
-    context = plant_context(load_plant())
+    context = PlantContext.of(load_plant())
     return create_controller(name, load_gains(name), context, previous_force), context
 
 

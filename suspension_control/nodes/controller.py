@@ -22,15 +22,17 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from suspension_control.base import GainError, GainSpec, SAFE_FORCE
+from suspension_control.base import GainError, GainSpec
 from suspension_control.registry import (controller_class, controller_names,
                                          create_controller, load_gains)
 from suspension_msgs_py import topics
+from suspension_msgs_py.topics import PASSIVE_FORCE
 from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros.events import publish_event
 from suspension_msgs_py.ros.runner import run_node, StartupError
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_sim.params import load_plant
-from suspension_sim.evaluation.simulate import plant_context
+from suspension_control.base import PlantContext
 from suspension_msgs_py.ros import qos
 from suspension_msgs_py import timebase
 
@@ -108,7 +110,7 @@ class ControllerNode(Node):
                             f'{", ".join(names)}',
                 additional_constraints=f'one of: {", ".join(names)}'))
             directory = config_dir(self.get_parameter('config_dir').value or None)
-            self.plant_context = plant_context(load_plant(directory / 'plant.yaml'))
+            self.plant_context = PlantContext.of(load_plant(directory / 'plant.yaml'))
             self.gains = {name: self._declare_gains(name, directory / 'controllers.yaml')
                           for name in names}
             self.controller = self.get_parameter('controller').value
@@ -123,7 +125,7 @@ class ControllerNode(Node):
             raise StartupError(str(exc)) from None
 
         self.stamp_ns = 0                 # sim time of the latest state: events are put there
-        self.applied_force = SAFE_FORCE   # what the plant applied last: a new law starts there
+        self.applied_force = PASSIVE_FORCE    # what the plant applied last: a new law starts there
         self.answered: tuple[int, float] | None = None    # (stamp, force) of the last answer
         self.fault_ns: int | None = None
         self.foreign_warned = False
@@ -275,15 +277,7 @@ class ControllerNode(Node):
                              'faults': self.law.faults, 'action': 'passive force'})
 
     def _event(self, kind: str, level: str, details: Mapping[str, Any]) -> None:
-        self.events_pub.publish(convert.event_msg(self.stamp_ns, self.get_name(), kind,
-                                                  level, details))
-        text = f'{kind} at t={self.stamp_ns / timebase.NS_PER_S:.3f} s: {dict(details)}'
-        # Two calls, not one through a variable: rclpy refuses to log from one call site
-        # at two severities ('Logger severity cannot be changed between calls').
-        if level == 'ok':
-            self.get_logger().info(text)
-        else:
-            self.get_logger().warning(text)
+        publish_event(self, self.events_pub, self.stamp_ns, kind, level, details)
 
 
 def main(args=None) -> int:

@@ -97,11 +97,6 @@ def _state_values(msg: JointState):
     return msg.position
 
 
-def sample_from_state(msg: JointState) -> PlantSample:
-    """The :class:`PlantSample` a state message carries; refuses a foreign layout."""
-    return PlantSample(stamp_ns(msg.header.stamp) / NS_PER_S, *map(float, _state_values(msg)))
-
-
 def measurement_from_state(msg: JointState) -> Measurement:
     """The controller's view of a state message (as ``Measurement.from_sample`` of it)."""
     (x_c, v_c, a_c, x_w, v_w, a_w, deflection, _tire, _road, _road_v, applied,

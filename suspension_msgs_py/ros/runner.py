@@ -78,7 +78,6 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     signal.signal(signal.SIGTERM, request_stop)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
-    status = EXIT_OK
     try:
         try:
             node = factory()
@@ -98,4 +97,4 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return status
+    return EXIT_OK

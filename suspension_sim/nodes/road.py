@@ -16,16 +16,14 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from suspension_msgs_py import topics
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros.runner import StartupError, run_node
-from suspension_msgs_py.config import ConfigError, config_dir
-from suspension_sim.params import load_plant
+from suspension_msgs_py import timebase, topics
+from suspension_msgs_py.config import config_dir, ConfigError
+from suspension_msgs_py.ros import convert, qos
+from suspension_msgs_py.ros.runner import run_node, StartupError
 from suspension_msgs_py.timebase import grid_interval, step_grid
+from suspension_sim.params import load_plant
 from suspension_sim.roads import road_on_grid
 from suspension_sim.scenario import load_scenario
-from suspension_msgs_py.ros import qos
-from suspension_msgs_py import timebase
 
 TOP_UP_PERIOD = 0.02  # s wall
 
@@ -36,7 +34,7 @@ class RoadNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('road', **kwargs)
         self.done = False
-        ro = dict(read_only=True)
+        ro = {'read_only': True}
         self.declare_parameter('scenario', 'bump', ParameterDescriptor(
             description='scenario name or YAML path', **ro))
         self.declare_parameter('config_dir', '', ParameterDescriptor(

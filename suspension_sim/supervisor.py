@@ -1,0 +1,404 @@
+"""The plant's supervision: start-up gating, watchdogs, fail-safe and real-time pacing (no ROS).
+
+:class:`PlantSupervisor` wraps a :class:`~suspension_sim.stepper.PlantStepper` and decides,
+from what the plant node hands it (road chunks, force commands, timer ticks), when a step
+is integrated and with which force. Every call takes the wall time (s, monotonic) and
+returns what to publish, in order, as plain records (:class:`Sample`, :class:`Applied`,
+:class:`Event`); the node converts and publishes them.
+
+Lockstep: step k is integrated once the command answering sample k and the road samples of
+step k have arrived; the trajectory equals ``suspension simulate``'s. Real time: ticks at
+the step period integrate the steps due by the wall clock, the latest command held, and
+:class:`RealtimeStats` times them. In both, a watchdog applies the passive force when no
+valid command arrives in time, and the car goes on over a flat road at the last height
+when the road stops arriving.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Mapping, NamedTuple, Sequence
+
+import numpy as np
+
+from suspension_msgs_py.topics import PASSIVE_FORCE
+from suspension_sim.plant import PlantSample
+from suspension_sim.stepper import PlantStepper
+
+MODES = ('lockstep', 'realtime')
+FAILSAFE_BATCH = 50         # passive steps per lockstep tick while no controller answers
+RESEND_PERIOD = 0.25        # s wall: re-offer sample 0 until the first command arrives
+RECOVERY_WINDOW = 200       # steps: a command this recent shows the controller is back
+STATS_EVERY = 1000          # steps between real-time timing reports
+REJECTED_EVERY = 1000       # rejected commands between two command_rejected events
+
+
+class Sample(NamedTuple):
+    """The plant's measurement at sim time ``ns`` (integer ns); ``clock``: /clock too."""
+
+    ns: int
+    sample: PlantSample
+    clock: bool
+
+
+class Applied(NamedTuple):
+    """The force (N) the actuator applied over the step that started at ``ns``."""
+
+    ns: int
+    force: float
+
+
+class Event(NamedTuple):
+    """An event of the plant at sim time ``ns``; ``level`` is a key of ``topics.LEVELS``."""
+
+    ns: int
+    kind: str
+    level: str
+    details: dict[str, object]
+
+
+@dataclass
+class SupervisorSettings:
+    """The supervision parameters; wall-clock times in s. Refused with a ValueError.
+
+    Attributes
+    ----------
+    mode : str
+        One of :data:`MODES`.
+    command_timeout : float
+        s without a valid command before the plant goes passive (> 0); may change in a run.
+    road_timeout : float
+        s without the road samples of the next step before the road is held (> 0).
+    startup_timeout : float
+        s to wait for controller and road before starting passive (> 0).
+    wait_for_subscribers : int
+        State subscribers needed before step 0.
+    wait_for_recorders : int
+        ``recorder_ready`` events needed before step 0.
+    clock_every : int
+        Publish /clock every this many steps (>= 1).
+    """
+
+    mode: str = 'lockstep'
+    command_timeout: float = 0.5
+    road_timeout: float = 1.0
+    startup_timeout: float = 30.0
+    wait_for_subscribers: int = 1
+    wait_for_recorders: int = 0
+    clock_every: int = 10
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"mode: must be one of {', '.join(MODES)} (got {self.mode!r})")
+        for name in ('command_timeout', 'startup_timeout', 'road_timeout'):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f'{name}: must be positive (got {getattr(self, name)!r})')
+        if self.clock_every < 1:
+            raise ValueError(f'clock_every: must be at least 1 (got {self.clock_every})')
+
+
+def _percentiles(name: str, values: Sequence[float]) -> dict[str, str]:
+    """p50, p99 and max of ``|values|`` (s) in ms, as event details; none for no values."""
+    if not values:
+        return {}
+    ms = np.abs(np.array(values)) * 1e3
+    p50, p99 = np.percentile(ms, [50, 99])
+    return {f'{name}_p50_ms': f'{p50:.4f}', f'{name}_p99_ms': f'{p99:.4f}',
+            f'{name}_max_ms': f'{ms.max():.4f}'}
+
+
+class RealtimeStats:
+    """Timing of the real-time loop: late ticks, missed steps, tick jitter, step lateness.
+
+    Parameters
+    ----------
+    period : float
+        The step period (s of wall time) the ticks should keep.
+    """
+
+    def __init__(self, period: float) -> None:
+        self.period = period
+        self.late = 0           # ticks that found more than one step due
+        self.missed = 0         # steps those ticks did late to catch up (none is dropped)
+        self.jitter: list[float] = []       # s: each tick interval minus the period
+        self.lateness: list[float] = []     # s: each step's integration behind its deadline
+        self._last_tick: float | None = None
+        _percentiles('jitter', [0.0])   # numpy's first percentile call is slow: not mid-run
+
+    def steps_due(self, now: float, start: float, done: int) -> int:
+        """Record a tick at ``now`` (s); steps due by then, from ``start`` with ``done`` done."""
+        if self._last_tick is not None:
+            self.jitter.append(now - self._last_tick - self.period)
+        self._last_tick = now
+        # Ticks fall near multiples of the period: rounding keeps a few microseconds of
+        # dispatch jitter from pushing a step into the next tick.
+        behind = int(round((now - start) / self.period)) - done
+        if behind > 1:
+            self.missed += behind - 1
+            self.late += 1
+        return behind
+
+    def step_done(self, now: float, start: float, k: int) -> None:
+        """Record step ``k`` integrated at ``now``: its deadline is ``start + (k + 1) period``."""
+        self.lateness.append(now - start - (k + 1) * self.period)
+
+    def summary(self, last: int | None = None) -> dict[str, str]:
+        """Jitter and lateness percentiles (ms, as text), over the ``last`` entries if given."""
+        details = {}
+        for name, values in (('jitter', self.jitter), ('lateness', self.lateness)):
+            details.update(_percentiles(name, values[-last:] if last else values))
+        return details
+
+
+class PlantSupervisor:
+    """Decides when the plant steps, with which force, and what it reports.
+
+    Parameters
+    ----------
+    stepper : PlantStepper
+        The plant, at step 0.
+    settings : SupervisorSettings
+        Timeouts and start-up conditions; ``command_timeout`` is read at every check.
+    peers : callable
+        ``peers() -> (state subscribers, command publishers)`` matched now.
+    now : float
+        Wall time (s) of the plant's creation: the start-up timeout runs from it.
+    run_details : mapping, optional
+        Details of the run for the ``started`` event (scenario, mass, ...).
+    """
+
+    def __init__(self, stepper: PlantStepper, settings: SupervisorSettings,
+                 peers: Callable[[], tuple[int, int]], now: float,
+                 run_details: Mapping[str, object] | None = None) -> None:
+        self.stepper = stepper
+        self.settings = settings
+        self.peers = peers
+        self.run_details = dict(run_details or {})
+        self.realtime = settings.mode == 'realtime'
+        self.stats = RealtimeStats(stepper.params.step)
+        self.started = False
+        self.failsafe = False
+        self.done = False
+        self.pending_command: float | None = None   # lockstep: the command for step k
+        self.latest_command = PASSIVE_FORCE          # real time: held between commands
+        self.tally = dict.fromkeys(('saturated', 'rejected', 'timeouts', 'stale_commands',
+                                    'passive_steps', 'road_held_steps'), 0)
+        self.recorders_ready = 0
+        self.created_at = self.sent_at = self.last_command_at = now
+        self.started_at = now       # wall time of sample 0: set again at the start
+        self.first_command_seen = False
+        self.road_warned = False
+        self.road_lost = False
+        self.road_wait_since: float | None = None
+        self._out: list[Sample | Applied | Event] = []
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Return the steps done and every fault and timing count, as ``finished`` has them."""
+        tally, stats = self.tally, self.stats
+        return {'steps': self.stepper.k, 'saturated': tally['saturated'],
+                'rejected': tally['rejected'], 'timeouts': tally['timeouts'],
+                'stale_commands': tally['stale_commands'],
+                'passive_steps': tally['passive_steps'], 'late': stats.late,
+                'missed': stats.missed, 'road_held_steps': tally['road_held_steps']}
+
+    def event(self, kind: str, level: str = 'warn', at_ns: int | None = None,
+              **details) -> Event:
+        """Return an event at sim time ``at_ns`` (default: the current sample's)."""
+        return Event(self.stepper.time_ns() if at_ns is None else at_ns, kind, level, details)
+
+    # -- inputs: each returns what to publish ----------------------------------------------
+    def on_road(self, first_index: int, heights: Sequence[float],
+                velocities: Sequence[float], now: float) -> list:
+        """Store road samples at grid indices ``first_index, ...``; step if they were due."""
+        self.stepper.add_road(first_index, heights, velocities)
+        if self.started and not self.realtime:
+            self._step_while_ready(now)
+        return self._take()
+
+    def on_command(self, stamp_ns: int, force: float, now: float) -> list:
+        """Take a force command (N) answering the sample stamped ``stamp_ns``."""
+        k = self.stepper.index_of(stamp_ns)
+        if self.realtime:
+            if k is not None and k <= self.stepper.k:
+                self.latest_command = force
+                self.last_command_at = now
+                self._recover_if_failsafe()
+        elif self.started and not self.stepper.finished:
+            if self.failsafe and k is not None and k >= self.stepper.k - RECOVERY_WINDOW:
+                self._recover_if_failsafe()
+            if k == self.stepper.k and self.pending_command is None and not self.failsafe:
+                self.first_command_seen = True
+                self.last_command_at = now
+                self.pending_command = force
+                self._step_while_ready(now)
+            else:
+                self.tally['stale_commands'] += 1
+        return self._take()
+
+    def on_recorder_ready(self, count: int = 1) -> None:
+        """Count ``count`` recorders that have matched every topic."""
+        self.recorders_ready += count
+
+    def on_tick(self, now: float) -> list:
+        """Handle a tick of the node's timer: start, step in real time, or watch the inputs."""
+        if self.done:
+            return []
+        if not self.started:
+            self._gate_start(now)
+        elif self.realtime:
+            self._realtime_tick(now)
+        elif self.failsafe:
+            for _ in range(FAILSAFE_BATCH):
+                if self.stepper.finished or not self._road_for_step(now):
+                    break
+                self.tally['passive_steps'] += 1
+                self._advance(PASSIVE_FORCE, now)
+        elif self.pending_command is not None:
+            self._step_while_ready(now)     # waiting for the road: the road watchdog
+        else:
+            self._watch_commands(now)
+        return self._take()
+
+    # -- start-up --------------------------------------------------------------------------
+    def _gate_start(self, now: float) -> None:
+        settings = self.settings
+        subscribers, controllers = self.peers()
+        if (self.stepper.road_ready() and self.recorders_ready >= settings.wait_for_recorders
+                and subscribers >= settings.wait_for_subscribers and controllers >= 1):
+            self._start(now)
+        elif now - self.created_at > settings.startup_timeout:
+            if self.stepper.road_ready():
+                self._emit('startup_timeout', 'error', subscribers=subscribers,
+                           controllers=controllers)
+                self._start(now)
+                self._enter_failsafe('no controller at start')
+            elif not self.road_warned:
+                # Without a road the plant cannot step: say so, and keep waiting.
+                self.road_warned = True
+                self._emit('startup_timeout', 'error', reason='no road samples yet; is the '
+                           'road node (or a player) running?')
+
+    def _start(self, now: float) -> None:
+        self.started = True
+        self._emit('started', 'ok', mode=self.settings.mode, steps=self.stepper.steps,
+                   **self.run_details, mass_schedule=self.stepper.car.mass.describe())
+        self._offer_sample(now)
+        self.last_command_at = self.started_at = now
+
+    # -- the watchdogs ---------------------------------------------------------------------
+    def _watch_commands(self, now: float) -> None:
+        """Lockstep, no command pending: re-offer sample 0, or go passive after the timeout.
+
+        Known issue, kept as it is for now: a re-offer restarts the command timeout (it is
+        measured from the last sample sent), so a matched controller that never answers
+        gets sample 0 again every RESEND_PERIOD and, with a command timeout longer than
+        that, the plant waits at sample 0 without going passive.
+        """
+        since_sent = now - self.sent_at
+        if since_sent > self.settings.command_timeout:
+            if (not self.first_command_seen
+                    and now - self.created_at < self.settings.startup_timeout):
+                # Discovery may lag behind the match count: offer sample 0 again.
+                if since_sent > RESEND_PERIOD:
+                    self._offer_sample(now)
+                return
+            self._enter_failsafe(f'no command for {self.settings.command_timeout:g} s')
+        elif not self.first_command_seen and since_sent > RESEND_PERIOD:
+            self._offer_sample(now)
+
+    def _enter_failsafe(self, reason: str) -> None:
+        self.failsafe = True
+        self.tally['timeouts'] += 1
+        self._emit('controller_timeout', 'error', reason=reason, action='passive force')
+
+    def _recover_if_failsafe(self) -> None:
+        if self.failsafe:
+            self.failsafe = False
+            self._emit('controller_recovered', 'ok')
+
+    def _road_for_step(self, now: float) -> bool:
+        """Return True when the current step's road is there, or held after a road timeout."""
+        if self.stepper.road_ready():
+            self.road_wait_since = None
+            if self.road_lost:
+                self.road_lost = False
+                self._emit('road_recovered', 'ok')
+            return True
+        if not self.road_lost:
+            if self.road_wait_since is None:
+                self.road_wait_since = now
+            if now - self.road_wait_since <= self.settings.road_timeout:
+                return False
+            self.road_lost = True
+            self._emit('road_timeout', 'error',
+                       reason=f'no road samples for {self.settings.road_timeout:g} s',
+                       action='flat road at the last height')
+        self.stepper.hold_road()
+        self.tally['road_held_steps'] += 1
+        return True
+
+    # -- stepping --------------------------------------------------------------------------
+    def _step_while_ready(self, now: float) -> None:
+        while (self.pending_command is not None and not self.stepper.finished
+               and self._road_for_step(now)):
+            command, self.pending_command = self.pending_command, None
+            self._advance(command, now)
+
+    def _realtime_tick(self, now: float) -> None:
+        # Sim time follows the wall clock: do the step due now, and any the timer missed.
+        behind = self.stats.steps_due(now, self.started_at, self.stepper.k)
+        if behind <= 0:
+            return
+        if now - self.last_command_at > self.settings.command_timeout and not self.failsafe:
+            self._enter_failsafe(f'no command for {self.settings.command_timeout:g} s')
+        for _ in range(behind):
+            if self.stepper.finished or not self._road_for_step(now):
+                break
+            if self.failsafe:
+                self.tally['passive_steps'] += 1
+            self.stats.step_done(now, self.started_at, self.stepper.k)
+            self._advance(PASSIVE_FORCE if self.failsafe else self.latest_command, now)
+            if self.stepper.k % STATS_EVERY == 0 and not self.done:
+                self._emit('realtime_stats', 'ok', **self.counts,
+                           **self.stats.summary(STATS_EVERY))
+
+    def _advance(self, command: float, now: float) -> None:
+        ns = self.stepper.time_ns()
+        actuator = self.stepper.advance(command)
+        # State first: the controller starts computing while the rest is published.
+        self._offer_sample(now)
+        self._out.append(Applied(ns, actuator.applied))
+        tally = self.tally
+        if actuator.saturated:
+            if not tally['saturated']:
+                self._emit('actuator_saturated', 'warn', ns, commanded=actuator.commanded)
+            tally['saturated'] += 1
+        if actuator.rejected:
+            if not tally['rejected'] or tally['rejected'] % REJECTED_EVERY == 0:
+                self._emit('command_rejected', 'error', ns, commanded=actuator.commanded,
+                           count=tally['rejected'] + 1)
+            tally['rejected'] += 1
+        if self.stepper.finished:
+            self._finish(now)
+
+    def _finish(self, now: float) -> None:
+        details = {**self.counts, **self.stats.summary()}
+        # Wall time from sample 0 to the last step: the loop's rate, seen by the plant.
+        details['loop_seconds'] = f'{now - self.started_at:.6f}'
+        self._emit('finished', 'ok', **details)
+        self.done = True
+
+    def _offer_sample(self, now: float) -> None:
+        stepper = self.stepper
+        clock = stepper.k % self.settings.clock_every == 0 or stepper.finished
+        self._out.append(Sample(stepper.time_ns(), stepper.sample(), clock))
+        self.sent_at = now
+
+    # -- outputs ---------------------------------------------------------------------------
+    def _emit(self, kind: str, level: str, at_ns: int | None = None, **details) -> None:
+        self._out.append(self.event(kind, level, at_ns, **details))
+
+    def _take(self) -> list:
+        out, self._out = self._out, []
+        return out
