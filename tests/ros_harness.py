@@ -61,8 +61,9 @@ class Tap:
             DiagnosticArray, topics.EVENTS,
             lambda m: self.events.extend(convert.event_from_msg(m)), qos.EVENTS_QOS)
 
-    def kinds(self) -> list[str]:
-        return [e['kind'] for e in self.events]
+    def kinds(self, node: str = 'plant') -> list[str]:
+        """The event kinds ``node`` published, in its order (nodes' events may interleave)."""
+        return [e['kind'] for e in self.events if e['node'] == node]
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """State channels by name, deduplicated by stamp (sample 0 may be offered twice)."""

@@ -18,7 +18,8 @@ from suspension_control.nnc import nn_design
 from suspension_control.registry import (controller_class, controller_names, create_controller,
                                          load_gains)
 from suspension_sim.evaluation.scores import score_result
-from suspension_sim.evaluation.simulate import run, SIGNALS, Switch
+from suspension_msgs_py import topics
+from suspension_sim.evaluation.simulate import run, Switch
 
 ACTIVE = ['pid', 'tdc', 'nnc', 'tdannc', 'skyhook']
 DT = 0.001
@@ -51,7 +52,7 @@ def weight_norms(result):
 
 def max_step(result):
     """Largest one-step change of the applied force (N)."""
-    return float(np.max(np.abs(np.diff(result.applied_force))))
+    return float(np.max(np.abs(np.diff(result['force']))))
 
 
 def make(name, previous_force=0.0, context=None, **overrides):
@@ -403,7 +404,7 @@ def test_bump_matches_the_spec_reference(controller, overrides, rms, peaks):
     assert_allclose(scores['acc_rms'], rms, rtol=0.03)
     for key, value in peaks.items():
         assert_allclose(scores[key], value, rtol=0.03, err_msg=key)
-    assert result.controller_faults == 0 and result.saturated_steps == 0
+    assert result.counts['controller_faults'] == 0 and result.counts['saturated_steps'] == 0
 
 
 @pytest.mark.parametrize('scenario', ['bump', 'random_d'])
@@ -413,8 +414,8 @@ def test_every_active_controller_beats_passive(scenario, controller):
     active = cached_run(scenario, controller)
     scores = score_result(active)
     assert scores['acc_rms'] < passive['acc_rms']
-    assert active.controller_faults == 0
-    assert np.all(np.isfinite(active.applied_force))
+    assert active.counts['controller_faults'] == 0
+    assert np.all(np.isfinite(active['force']))
 
 
 def test_printed_gamma_makes_tdannc_exactly_tdc():
@@ -422,10 +423,9 @@ def test_printed_gamma_makes_tdannc_exactly_tdc():
                  record_diagnostics=True)
     tdc = cached_run('bump', 'tdc')
     assert_array_equal(weight_norms(tdannc), 0.0)  # P B = 0: the weights never move
-    assert_allclose(tdannc.applied_force, tdc.applied_force, rtol=1e-12, atol=1e-9)
-    for name in SIGNALS:
-        assert_allclose(tdannc.signals[name], tdc.signals[name], rtol=1e-12, atol=1e-12,
-                        err_msg=name)
+    assert_allclose(tdannc['force'], tdc['force'], rtol=1e-12, atol=1e-9)
+    for name in topics.STATE_CHANNELS:
+        assert_allclose(tdannc[name], tdc[name], rtol=1e-12, atol=1e-12, err_msg=name)
 
 
 def test_default_gamma_weights_adapt_and_stay_bounded():
@@ -447,7 +447,7 @@ def test_printed_sign_of_eq29_diverges():
                   record_diagnostics=True)
     scores = score_result(printed)
     assert scores['acc_rms'] > 5.0
-    assert printed.saturated_steps > 1000       # drifts until the actuator saturates
+    assert printed.counts['saturated_steps'] > 1000       # drifts until the actuator saturates
     norms = weight_norms(printed)
     assert norms.max() > 1000 * weight_norms(lyapunov).max()
     assert norms[-1] > norms[len(norms) // 2] > norms[len(norms) // 4]   # still growing
@@ -462,7 +462,7 @@ def test_gamma_size_300_chatters_100_is_stable():
     big = run('bump', 'tdannc', gains('tdannc', gamma=[300.0, 0.0, 0.0, 300.0],
                                       weight_limit=0.0))
     assert score_result(big)['acc_rms'] > 5.0
-    assert big.saturated_steps > 0
+    assert big.counts['saturated_steps'] > 0
     default = score_result(cached_run('bump', 'tdannc'))
     assert default['acc_rms'] < 0.5
 
@@ -482,26 +482,26 @@ def test_tdc_is_stable_over_the_mass_range(scenario, mass):
     result = cached_run(scenario, 'tdc', mass)
     passive = score_result(cached_run(scenario, 'passive', mass))
     scores = score_result(result)
-    assert result.saturated_steps == 0 and result.controller_faults == 0
+    assert result.counts['saturated_steps'] == 0 and result.counts['controller_faults'] == 0
     assert scores['acc_rms'] < 0.5 * passive['acc_rms']
-    assert np.max(np.abs(result.body_position)) < 0.05
+    assert np.max(np.abs(result['body_position'])) < 0.05
     # No growing oscillation: the last 0.5 s is calmer than the first second.
-    last = np.abs(result.body_acceleration[-500:]).max()
-    assert last < np.abs(result.body_acceleration[:1000]).max()
+    last = np.abs(result['body_acceleration'][-500:]).max()
+    assert last < np.abs(result['body_acceleration'][:1000]).max()
 
 
 def test_tdc_seeds_its_delayed_term_with_the_applied_force():
     result = cached_run('random_d', 'tdc')
-    assert result.saturated_steps > 0  # the road saturates the actuator
+    assert result.counts['saturated_steps'] > 0  # the road saturates the actuator
     u = np.array([d['u'] for d in result.diagnostics])
     tde = np.array([d['tde_estimate'] for d in result.diagnostics])
     u0 = np.array([d['u0'] for d in result.diagnostics])
     # u_{k-1} is the force applied (after saturation), so the command never runs away.
-    assert_allclose(u[1:], result.applied_force[:-1] / M_NOMINAL + u0[1:]
-                    - result.body_acceleration[1:], rtol=1e-9, atol=1e-9)
-    assert_allclose(tde, result.body_acceleration - np.concatenate(
-        ([0.0], result.applied_force[:-1])) / M_NOMINAL, rtol=1e-9, atol=1e-9)
-    assert np.max(np.abs(result.command)) < 2.0 * 2000.0
+    assert_allclose(u[1:], result['force'][:-1] / M_NOMINAL + u0[1:]
+                    - result['body_acceleration'][1:], rtol=1e-9, atol=1e-9)
+    assert_allclose(tde, result['body_acceleration'] - np.concatenate(
+        ([0.0], result['force'][:-1])) / M_NOMINAL, rtol=1e-9, atol=1e-9)
+    assert np.max(np.abs(result['command'])) < 2.0 * 2000.0
 
 
 # -- switching ------------------------------------------------------------------------------
@@ -517,12 +517,12 @@ def test_switch_mid_run_is_bumpless(before, after, time):
     result = run('bump', before, switches=[Switch(time, after)])
     k = int(round(time / DT))
     assert_allclose(result.t[k], time)
-    force = result.applied_force
+    force = result['force']
     assert abs(force[k] - force[k - 1]) <= bound
     transfer = slice(k - 1, k + int(Controller.TRANSFER_TIME / DT) + 1)
     assert np.max(np.abs(np.diff(force[transfer]))) <= bound
-    assert result.controller_faults == 0
-    assert not np.array_equal(force[k:], cached_run('bump', before).applied_force[k:])
+    assert result.counts['controller_faults'] == 0
+    assert not np.array_equal(force[k:], cached_run('bump', before)['force'][k:])
 
 
 @pytest.mark.parametrize('before, after', [('pid', 'tdannc'), ('tdc', 'skyhook')])
@@ -532,8 +532,8 @@ def test_switch_without_transfer_would_jump(before, after):
     k = int(round(time / DT))
     bound = max(max_step(cached_run('bump', before)), max_step(cached_run('bump', after)))
     ran = cached_run('bump', before)
-    previous = ran.applied_force[k - 1]
-    x, v, a = ran.body_position[k], ran.body_velocity[k], ran.body_acceleration[k]
+    previous = ran['force'][k - 1]
+    x, v, a = ran['body_position'][k], ran['body_velocity'][k], ran['body_acceleration'][k]
     if after == 'tdannc':
         g = load_gains('tdannc')
         raw = previous + M_NOMINAL * (g['ld'] * -v + g['lp'] * -x - a)

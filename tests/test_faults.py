@@ -53,16 +53,17 @@ def test_killed_road_node_the_plant_goes_on_over_a_flat_road_and_finishes():
     assert result.exit_codes['plant'] == 0 and result.exit_codes['controller'] == 0
     finished = result.finished
     assert int(finished['steps']) == 4000 and int(finished['road_held_steps']) > 0
-    kinds = [e['kind'] for e in result.events]
+    # Only the plant's own events have an order (one publisher); other nodes' may interleave.
+    kinds = [e['kind'] for e in result.record.events if e['node'] == 'plant']
     assert 'road_timeout' in kinds and kinds[-1] == 'finished'
-    states = result.states
+    states = result.record.channels
     assert all(np.all(np.isfinite(values)) for values in states.values())
     # Up to the end of the road it had, the run is the fault-free one: nothing lost.
     held = int(finished['road_held_steps'])
     intact = 4000 - held
     reference = run('random_d', 'passive')
     assert_allclose(states['body_position'][:intact + 1],
-                    reference.body_position[:intact + 1], atol=1e-12)
+                    reference['body_position'][:intact + 1], atol=1e-12)
     # Then a flat road at the last height.
     assert np.all(states['road_height'][intact:] == states['road_height'][intact])
     assert np.all(states['road_velocity'][intact + 1:] == 0.0)

@@ -15,6 +15,8 @@ from suspension_sim.scenario import load_scenario
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run
 from suspension_msgs_py import topics
+from suspension_sim.app import processes
+from suspension_sim.app.cli import main
 
 pytestmark = pytest.mark.e2e
 
@@ -59,9 +61,9 @@ def test_run_graph_hands_the_processes_to_a_hook():
     times = [t for t, _, _ in seen]
     assert times == sorted(times) and times[-1] == pytest.approx(0.5)
     assert seen[0][1] == result.pids and seen[0][2]
-    assert set(result.states) == set(topics.STATE_CHANNELS) | {'t'}
-    assert len(result.states['t']) == 501
-    assert_allclose(result.states['t'], [k / 1000 for k in range(501)], rtol=0, atol=1e-12)
+    assert set(result.record.channels) == set(topics.STATE_CHANNELS)
+    assert len(result.record.t) == 501
+    assert_allclose(result.record.t, [k / 1000 for k in range(501)], rtol=0, atol=1e-12)
     text = format_graph_report(result)
     assert 'bump / passive (lockstep graph' in text and 'acc_rms' in text
     assert 'exit codes: road 0, plant 0, controller 0' in text
@@ -85,13 +87,10 @@ def test_user_errors_start_nothing(tmp_path, argv, word):
 
 
 def test_unknown_controller_is_refused_before_any_process(monkeypatch, capsys):
-    from suspension_sim.app import graph
-    from suspension_sim.app.cli import main
-
     def refuse(*args, **kwargs):
         raise AssertionError(f'a process was started: {args}')
 
-    monkeypatch.setattr(graph.subprocess, 'Popen', refuse)
+    monkeypatch.setattr(processes.subprocess, 'Popen', refuse)
     assert main(['graph', '--controller', 'lqr']) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "unknown controller 'lqr'" in err

@@ -34,10 +34,11 @@ def test_killed_controller_process_leaves_the_plant_passive_and_finishing():
     assert result.exit_codes['plant'] == 0 and result.exit_codes['road'] == 0
     assert result.finished is not None and int(result.finished['steps']) == 1500
     assert int(result.finished['timeouts']) == 1
-    kinds = [e['kind'] for e in result.events]
+    # Only the plant's own events have an order (one publisher); other nodes' may interleave.
+    kinds = [e['kind'] for e in result.record.events if e['node'] == 'plant']
     assert 'controller_timeout' in kinds and kinds[-1] == 'finished'
     # Before the kill TDC was acting; at the end the plant applies the passive force.
-    applied = result.states['applied_force']
+    applied = result.record['applied_force']
     assert np.any(applied[:300] != 0.0)
     assert np.all(applied[-200:] == 0.0)
 
@@ -68,13 +69,13 @@ def test_run_time_switch_is_bumpless_and_reported():
     t_switch = float(switches[0]['t'])
     k = int(round(t_switch / 0.001))
     steps = np.abs(np.diff(applied))
-    reference = np.abs(np.diff(run('bump', 'tdc').applied_force))
+    reference = np.abs(np.diff(run('bump', 'tdc')['force']))
     # No jump at the switch beyond the largest one-step change of a normal run.
     assert steps[k - 2:k + 3].max() <= reference.max()
     # And the run is the in-process one with the same switch: the event carries the stamp
     # of the first sample the new law answered.
     switched = run('bump', 'tdc', switches=[Switch(t_switch, 'tdannc')])
-    np.testing.assert_allclose(applied, switched.applied_force[:-1], atol=1e-9)
+    np.testing.assert_allclose(applied, switched['force'][:-1], atol=1e-9)
 
 
 @pytest.mark.e2e

@@ -51,11 +51,11 @@ def test_lockstep_graph_reproduces_simulate(controller):
     assert_allclose(states['t_ns'], np.round(reference.t * 1e9))
     for name in ('body_position', 'wheel_position', 'body_acceleration', 'deflection',
                  'tire_load'):
-        assert_allclose(states[name], getattr(reference, name), rtol=0, atol=1e-9,
+        assert_allclose(states[name], reference[name], rtol=0, atol=1e-9,
                         err_msg=name)
     # A state's applied_force is the force held over the step that ended at its stamp.
-    assert_allclose(states['applied_force'][1:], reference.applied_force[:-1], atol=1e-9)
-    assert_allclose(tap.applied_array(), reference.applied_force[:-1], rtol=0, atol=1e-9)
+    assert_allclose(states['applied_force'][1:], reference['force'][:-1], atol=1e-9)
+    assert_allclose(tap.applied_array(), reference['force'][:-1], rtol=0, atol=1e-9)
     assert plant.counts['timeouts'] == 0 and plant.counts['steps'] == 3000
     # Every command was answered for its own sample: the force stamps are the state stamps.
     force_stamps = {convert.stamp_ns(m.header.stamp) for m in tap.forces}

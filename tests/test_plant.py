@@ -135,16 +135,16 @@ def test_actuator_saturates_and_rejects_non_finite_force():
 
 def test_step_result_reports_every_quantity(plant):
     result = run('bump', 'passive', plant=plant)
-    assert_allclose(result.deflection, result.body_position - result.wheel_position)
-    fdyn = (plant.tire_stiffness * (result.wheel_position - result.road_height)
-            + plant.tire_damping * (result.wheel_velocity - result.road_velocity))
-    assert_allclose(result.tire_load, fdyn)
-    assert np.all(result.applied_force == 0.0)
+    assert_allclose(result['deflection'], result['body_position'] - result['wheel_position'])
+    fdyn = (plant.tire_stiffness * (result['wheel_position'] - result['road_height'])
+            + plant.tire_damping * (result['wheel_velocity'] - result['road_velocity']))
+    assert_allclose(result['tire_load'], fdyn)
+    assert np.all(result['force'] == 0.0)
     # Accelerations are the derivative of the velocities (central differences); without the
     # steep friction terms the signals are smooth enough for a tight check.
     smooth = run('bump', 'passive', plant=plant.without_friction())
-    numeric = np.gradient(smooth.body_velocity, plant.step)
-    assert_allclose(numeric[50:-50], smooth.body_acceleration[50:-50], atol=0.01)
+    numeric = np.gradient(smooth['body_velocity'], plant.step)
+    assert_allclose(numeric[50:-50], smooth['body_acceleration'][50:-50], atol=0.01)
 
 
 def test_substeps_cover_the_step():

@@ -57,8 +57,8 @@ def test_recorded_road_reproduces_the_recorded_tdannc_run():
     assert set(result.exit_codes) == {'player', 'plant', 'controller'}
     expected = window_scores(recorded, scenario)
     for name, value in expected.items():
-        assert_allclose(result.scores[name], value, rtol=0, atol=1e-6, err_msg=name)
-    assert_allclose(result.states['body_position'], recorded['body_position'], atol=1e-12)
+        assert_allclose(result.record.scores[name], value, rtol=0, atol=1e-6, err_msg=name)
+    assert_allclose(result.record['body_position'], recorded['body_position'], atol=1e-12)
 
 
 @pytest.mark.e2e
@@ -67,11 +67,11 @@ def test_two_controllers_meet_exactly_the_same_recorded_road():
                        timeout=120, progress=False)
     assert result.ok, (result.exit_codes, result.notes)
     recorded = recorded_states(RANDOM_TDANNC)
-    n = result.states['t'].size
+    n = result.record.t.size
     assert n == 2001
-    assert np.array_equal(result.states['road_height'], recorded['road_height'][:n])
+    assert np.array_equal(result.record['road_height'], recorded['road_height'][:n])
     # A different controller on that road: a different body motion.
-    assert not np.allclose(result.states['body_position'], recorded['body_position'][:n])
+    assert not np.allclose(result.record['body_position'], recorded['body_position'][:n])
 
 
 @pytest.mark.ros

@@ -11,7 +11,7 @@ from mcap.data_stream import ReadDataStream
 from mcap.records import Channel, Chunk, Message
 from mcap.stream_reader import breakup_chunk
 import numpy as np
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
@@ -28,7 +28,7 @@ from suspension_msgs_py.nodes.recorder import RecorderNode
 from suspension_sim.plant import PlantSample
 from suspension_sim.nodes.plant import PlantNode
 from suspension_sim.nodes.road import RoadNode
-from suspension_sim.evaluation.simulate import run, SIGNALS
+from suspension_sim.evaluation.simulate import run
 
 from ros_harness import private_context, spin_until
 from suspension_msgs_py.ros import qos
@@ -127,11 +127,9 @@ def test_lockstep_run_is_recorded_whole_and_equals_simulate(tmp_path):
     reference = run('bump', 'tdannc')
     assert_allclose(stamps, np.round(reference.t * 1e9), rtol=0, atol=0)
     for i, name in enumerate(topics.STATE_CHANNELS):
-        expected = (reference.applied_force[:-1] if name == 'applied_force'
-                    else getattr(reference, name))
-        got = values[1:, i] if name == 'applied_force' else values[:, i]
-        assert name == 'applied_force' or name in SIGNALS
-        assert_allclose(got, expected, rtol=0, atol=1e-12, err_msg=name)
+        assert_allclose(values[:, i], reference[name], rtol=0, atol=1e-12, err_msg=name)
+    # A state's applied_force is the force held over the step that ended at its stamp.
+    assert_array_equal(reference['applied_force'][1:], reference['force'][:-1])
 
 
 @pytest.mark.ros
@@ -281,8 +279,7 @@ def test_killed_recorder_loses_only_its_last_chunk_and_is_repaired(tmp_path):
     reference = run('bump', 'tdannc')
     n = len(stamps)
     for i, name in enumerate(topics.STATE_CHANNELS):
-        if name in SIGNALS:
-            assert_allclose(values[:, i], getattr(reference, name)[:n], rtol=0, atol=1e-12)
+        assert_allclose(values[:, i], reference[name][:n], rtol=0, atol=1e-12, err_msg=name)
 
     typestore = get_typestore(Stores.ROS2_JAZZY)
     with RosbagsReader(path) as independent:

@@ -66,7 +66,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         'mass': mass.describe(),
         'score_window': [scenario.score_start, scenario.score_end],
         'steps': int(result.t.size - 1),
-        'saturated_steps': result.saturated_steps,
+        'saturated_steps': result.counts['saturated_steps'],
         'scores': scores,
     }
     if args.json:
@@ -75,18 +75,19 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         title = (f'{scenario.name} / {args.controller} (mass {mass.describe()}, scored over '
                  f'{scenario.score_start:g}..{scenario.score_end:g} s)')
         print(format_table(title, scores))
-        if result.saturated_steps:
-            print(f'actuator saturated on {result.saturated_steps} of '
+        if result.counts['saturated_steps']:
+            print(f"actuator saturated on {result.counts['saturated_steps']} of "
                   f'{result.t.size - 1} steps')
     return 0
 
 
 def format_graph_report(result) -> str:
     """The text report of a graph run: scores, the plant's summary, events, exit codes."""
-    lo, hi = result.score_window
-    title = (f'{result.scenario} / {result.controller} ({result.mode} graph, mass '
-             f'{result.mass}, scored over {lo:g}..{hi:g} s)')
-    lines = [format_table(title, result.scores) if result.scores else f'{title}: no states']
+    record = result.record
+    lo, hi = record.window
+    title = (f'{record.scenario} / {record.controller} ({result.mode} graph, mass '
+             f'{record.mass}, scored over {lo:g}..{hi:g} s)')
+    lines = [format_table(title, record.scores) if record.scores else f'{title}: no states']
     done = result.finished
     if done is not None:
         lines.append(f"plant: {done.get('steps')} steps, saturated {done.get('saturated')}, "
@@ -95,7 +96,7 @@ def format_graph_report(result) -> str:
                      f"{done.get('missed')}")
     else:
         lines.append('plant: did not finish')
-    seen = ', '.join(f"{e['kind']} ({e['node']}, {e['t']:.3f} s)" for e in result.events)
+    seen = ', '.join(f"{e['kind']} ({e['node']}, {e['t']:.3f} s)" for e in record.events)
     lines.append(f'events: {seen or "none"}')
     lines.append('exit codes: ' + ', '.join(f'{name} {code}'
                                             for name, code in result.exit_codes.items()))
@@ -164,8 +165,9 @@ def cmd_bag(args: argparse.Namespace) -> int:
 def cmd_score(args: argparse.Namespace) -> int:
     # Imported here: scoring bags needs neither rclpy nor the node graph.
     from suspension_msgs_py.bag import BagError
-    from suspension_sim.evaluation.analysis import (format_scores, score_bags, scores_document,
-                                         write_scores)
+    from suspension_sim.evaluation.bag_scores import score_bags
+    from suspension_sim.evaluation.score_output import (format_scores, scores_document,
+                                                        write_scores)
 
     try:
         runs = score_bags(args.bags)

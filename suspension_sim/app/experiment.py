@@ -4,14 +4,14 @@
 paper road (bump, +25 % bump, sine, ISO 8608 class D) and each registered controller, the
 road, plant and controller nodes as separate processes in lockstep, recording a bag of each
 run; then the sprung-mass study (TDC and TDANNC on the bump at nominal, heavy and ramped
-mass). It scores every bag (:mod:`suspension_sim.evaluation.analysis`), checks each against the
+mass). It scores every bag (:mod:`suspension_sim.evaluation.bag_scores`), checks each against the
 in-process reference run, and writes ``report.md``, ``report.html`` and the figures
 (:mod:`suspension_sim.evaluation.report`) into the output folder.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import datetime
 import json
 import math
@@ -24,6 +24,13 @@ import sys
 import time
 
 from suspension_control.registry import controller_names
+from suspension_sim.app.graph import run_graph
+from suspension_sim.evaluation.analysis import load_run
+from suspension_sim.evaluation.bag_scores import score_bags
+from suspension_sim.evaluation.report import write_report
+from suspension_sim.evaluation.scores import BASIC_SCORES, score_result
+from suspension_sim.evaluation.simulate import run as simulate
+from suspension_sim.scenario import load_scenario
 
 ROADS = ('bump', 'bump_plus25', 'sine', 'random_d')
 MASS_STUDY_CONTROLLERS = ('tdc', 'tdannc')
@@ -87,12 +94,6 @@ def _say(text: str) -> None:
 
 def reference_deviation(run: PlannedRun, scores: dict) -> float:
     """Largest difference between the graph run's basic scores and ``simulate``'s."""
-    from dataclasses import replace
-
-    from suspension_sim.scenario import load_scenario
-    from suspension_sim.evaluation.scores import BASIC_SCORES, score_result
-    from suspension_sim.evaluation.simulate import run as simulate
-
     scenario = load_scenario(run.scenario)
     if run.duration is not None:
         scenario = replace(scenario, duration=run.duration,
@@ -105,10 +106,6 @@ def reference_deviation(run: PlannedRun, scores: dict) -> float:
 def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                    keep_bags: bool = True) -> dict:
     """Run, score and report the experiment into ``out``; return what was written."""
-    from suspension_sim.app.graph import run_graph
-    from suspension_sim.evaluation.analysis import load_run, score_bags
-    from suspension_sim.evaluation.report import ReportRun, write_report
-
     out = Path(out)
     bags = out / 'bags'
     if bags.exists():
@@ -129,10 +126,10 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
             _say(f'[{i:2d}/{len(runs)}] {planned.label}: FAILED (exit codes '
                  f'{result.exit_codes}; logs in {result.log_dir})')
             continue
-        deviations[planned.label] = reference_deviation(planned, result.scores)
+        deviations[planned.label] = reference_deviation(planned, result.record.scores)
         _say(f'[{i:2d}/{len(runs)}] {planned.label:<24} {time.monotonic() - tic:5.1f} s, '
              f'{result.steps_per_second:6.0f} steps/s, acc_rms '
-             f'{result.scores["acc_rms"]:.4f} m/s^2 (graph vs simulate: '
+             f'{result.record.scores["acc_rms"]:.4f} m/s^2 (graph vs simulate: '
              f'{deviations[planned.label]:.1e})')
     _say(f'scoring {len(runs) - len(failed)} bags ...')
     paths = [str(bags / r.label) for r in runs if r.label not in failed]   # plan order
@@ -141,11 +138,10 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     for score in scored:
         recorded = load_run(score.path)
         label = Path(score.path).name
-        mass = (recorded.started or {}).get('mass', 'nominal')
-        report_runs.append(ReportRun(
-            scenario=score.scenario, controller=score.controller, mass=mass, t=recorded.t,
-            signals=recorded.channels, scores=score.scores, gains=score.gains,
-            spectrum=score.spectrum, bag=str(score.path)))
+        mass = (recorded.meta['started'] or {}).get('mass', 'nominal')
+        recorded.scores = score.scores
+        recorded.meta.update(mass_schedule=mass, performance_gains=score.gains)
+        report_runs.append(recorded)
         saved.append({'label': label, 'scenario': score.scenario,
                       'controller': score.controller, 'mass': mass,
                       'scores': score.scores, 'gains': score.gains,

@@ -11,34 +11,34 @@ ROS_AUTOMATIC_DISCOVERY_RANGE, PYTHONPATH).
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import os
+from pathlib import Path
 import shutil
-import signal
-import subprocess
 import sys
 import tempfile
-import threading
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
 import rclpy
-import yaml
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from suspension_msgs_py import topics
-from suspension_msgs_py.ros import convert
+from suspension_control.registry import controller_class
+from suspension_msgs_py import timebase, topics
+from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.config import ConfigError
-from suspension_sim.nodes.plant import MODES
-from suspension_msgs_py.ros import qos
-from suspension_msgs_py import timebase
+from suspension_sim.app.monitor import Monitor
+from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes, StopRequests
+from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.evaluation.scores import score_result
+from suspension_sim.supervisor import MODES
+from suspension_sim.params import load_plant
+from suspension_sim.scenario import load_scenario
 
 NODES = ('road', 'plant', 'controller')
 MODULES = {'road': 'suspension_sim.nodes.road', 'plant': 'suspension_sim.nodes.plant',
@@ -50,9 +50,6 @@ POLL_PERIOD = 0.1       # s wall between two looks at the node processes
 STAMP_EVERY = 10        # states between two looks at the sim time (a deserialization)
 DRAIN_TIME = 20.0       # s wall at most for the last states and the self-ending nodes
 SELF_ENDING = ('road', 'player', 'recorder')  # they end by themselves after 'finished'
-STOP_WAIT = 5.0         # s wall after SIGINT before SIGTERM
-TERM_WAIT = 2.0         # s wall after SIGTERM before SIGKILL
-TAIL_LINES = 20
 
 ProgressHook = Callable[[float, Mapping[str, 'NodeProcess']], None]
 
@@ -65,201 +62,23 @@ class GraphInterrupted(KeyboardInterrupt):
         self.result = result
 
 
-# -- node processes ----------------------------------------------------------------------
-def param_arg(name: str, value: Any) -> str:
-    """``name:=value`` for ``--ros-args -p``, typed as ROS parses it (YAML)."""
-    def literal(v: Any) -> str:
-        if isinstance(v, bool):
-            return 'true' if v else 'false'
-        if isinstance(v, int):
-            return str(v)
-        if isinstance(v, float):
-            return repr(v)      # keeps the '.0' that makes ROS declare a double
-        if isinstance(v, (list, tuple)):
-            return '[' + ', '.join(literal(x) for x in v) + ']'
-        text = str(v)
-        if text and yaml.safe_load(text) == text and '"' not in text:
-            return text
-        return '"' + text.replace('\\', '\\\\').replace('"', '\\"') + '"'
-    return f'{name}:={literal(value)}'
-
-
-@dataclass
-class NodeProcess:
-    """One node's process, its log file and how it ended."""
-
-    name: str
-    command: list[str]
-    log_path: Path
-    popen: subprocess.Popen | None = None
-    stopped_with: str | None = None     # the last signal sent, None if it ended by itself
-
-    @property
-    def pid(self) -> int | None:
-        return self.popen.pid if self.popen else None
-
-    @property
-    def returncode(self) -> int | None:
-        return self.popen.poll() if self.popen else None
-
-    def running(self) -> bool:
-        return self.popen is not None and self.popen.poll() is None
-
-    def start(self) -> None:
-        with open(self.log_path, 'wb') as log:
-            # Own session: own process group, out of reach of the terminal's Ctrl-C.
-            self.popen = subprocess.Popen(self.command, stdin=subprocess.DEVNULL, stdout=log,
-                                          stderr=subprocess.STDOUT, start_new_session=True,
-                                          env={**os.environ, 'PYTHONUNBUFFERED': '1'})
-
-    def signal(self, signum: int) -> None:
-        # Only while the leader is unreaped: its pid, hence the group id, cannot be reused.
-        if self.running():
-            try:
-                os.killpg(self.popen.pid, signum)
-                self.stopped_with = signal.Signals(signum).name
-            except ProcessLookupError:
-                pass
-
-    def tail(self, lines: int = TAIL_LINES) -> str:
-        try:
-            text = self.log_path.read_text(encoding='utf-8', errors='replace')
-        except OSError:
-            return ''
-        return '\n'.join(text.splitlines()[-lines:])
-
-
-class StopRequests:
-    """Ctrl-C and SIGTERM as a count, not an exception.
-
-    A KeyboardInterrupt raised while the executor converts a message for a callback comes
-    out of rclpy as a RuntimeError; a handler that only counts keeps the executor intact.
-    Installed in the main thread only (elsewhere Ctrl-C stays a KeyboardInterrupt).
-    """
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self) -> None:
-        self.count = 0
-        self.previous: dict[int, Any] = {}
-
-    def __enter__(self) -> 'StopRequests':
-        if threading.current_thread() is threading.main_thread():
-            for signum in self.SIGNALS:
-                self.previous[signum] = signal.signal(signum, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for signum, handler in self.previous.items():
-            signal.signal(signum, handler)
-
-    def _handle(self, signum, frame) -> None:
-        self.count += 1
-
-
-def stop_processes(processes: Mapping[str, NodeProcess],
-                   impatient: Callable[[], bool] = lambda: False,
-                   first: tuple[str, ...] = ('plant',)) -> None:
-    """SIGINT every running node's group, then SIGTERM, then SIGKILL; reap them all.
-
-    The ``first`` nodes get their SIGINT first: once the plant is gone no more states flow
-    and the others are interrupted idle (a signal landing while rclpy's EventsExecutor
-    converts a message for a callback can end a node with a RuntimeError, status 1).
-    ``impatient()`` True (a second Ctrl-C) skips the waiting and kills.
-    """
-    def send_and_wait(names, signum: int, wait: float) -> None:
-        group = [processes[n] for n in names]
-        for process in group:
-            process.signal(signum)
-        deadline = time.monotonic() + wait
-        while any(p.running() for p in group) and time.monotonic() < deadline:
-            if impatient() and signum != signal.SIGKILL:
-                return
-            time.sleep(0.02)
-
-    everyone = list(processes)
-    try:
-        send_and_wait([n for n in first if n in processes], signal.SIGINT, STOP_WAIT)
-        send_and_wait([n for n in everyone if n not in first], signal.SIGINT, STOP_WAIT)
-        send_and_wait(everyone, signal.SIGTERM, TERM_WAIT)
-    except KeyboardInterrupt:
-        pass    # a second Ctrl-C outside the main thread: no more patience
-    send_and_wait(everyone, signal.SIGKILL, TERM_WAIT)
-
-
-# -- the monitor -------------------------------------------------------------------------
-class Monitor:
-    """A node of this process keeping the plant's states (serialized) and all events."""
-
-    def __init__(self, context: Context) -> None:
-        self.node = rclpy.create_node('graph_monitor', context=context)
-        self.raw_states: list[bytes] = []
-        self.first_at: float | None = None
-        self.last_at: float | None = None
-        self.events: list[dict] = []
-        # Raw: the callback only stores bytes, so this process keeps up with the plant and
-        # takes as little CPU as possible from the lockstep loop.
-        self.node.create_subscription(JointState, topics.STATE, self._on_state,
-                                      qos.DATA_QOS, raw=True)
-        self.node.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
-                                      qos.EVENTS_QOS)
-
-    def _on_state(self, data: bytes) -> None:
-        now = time.monotonic()
-        if self.first_at is None:
-            self.first_at = now
-        self.last_at = now
-        self.raw_states.append(data)
-
-    def _on_event(self, msg: DiagnosticArray) -> None:
-        self.events.extend(convert.event_from_msg(msg))
-
-    def latest_ns(self) -> int | None:
-        if not self.raw_states:
-            return None
-        return convert.stamp_ns(deserialize_message(self.raw_states[-1], JointState).header.stamp)
-
-    def event(self, kind: str, node: str = 'plant') -> dict | None:
-        return next((e for e in self.events if e['kind'] == kind and e['node'] == node), None)
-
-    def state_arrays(self) -> dict[str, np.ndarray]:
-        """Channels by name and ``t`` (s), one sample per stamp (sample 0 may come twice)."""
-        from suspension_sim.evaluation.analysis import decode_states
-
-        if not self.raw_states:
-            arrays = {name: np.empty(0) for name in topics.STATE_CHANNELS}
-            arrays['t'] = np.empty(0)
-            return arrays
-        t_ns, channels = decode_states(self.raw_states)
-        stamps, first = np.unique(t_ns, return_index=True)   # sorted; the first of each
-        arrays = {name: channels[name][first] for name in topics.STATE_CHANNELS}
-        arrays['t'] = stamps / timebase.NS_PER_S
-        return arrays
-
-
 # -- result ------------------------------------------------------------------------------
 @dataclass
 class GraphResult:
-    """What a graph run produced.
+    """What a graph run produced: the run's record and how its processes went.
 
-    ``states`` holds the plant's state channels (:data:`topics.STATE_CHANNELS`) and ``t``
-    as arrays, one sample per step; ``finished`` the details of the plant's ``finished``
-    event (None if it never came); ``exit_codes`` each node's status (negative: killed by
-    that signal; None: never started); ``stopped_with`` the last signal a node was sent.
-    Of ``wall_seconds`` (processes started to all stopped), ``startup_seconds`` passed
-    before the first state and ``loop_seconds`` between the first and the last;
+    ``record`` holds the plant's states (one sample per step), the events and the scores
+    over the scoring window; ``finished`` the details of the plant's ``finished`` event
+    (None if it never came); ``exit_codes`` each node's status (negative: killed by that
+    signal; None: never started); ``stopped_with`` the last signal a node was sent. Of
+    ``wall_seconds`` (processes started to all stopped), ``startup_seconds`` passed before
+    the first state and ``loop_seconds`` between the first and the last;
     ``steps_per_second`` is the loop's rate.
     """
 
-    scenario: str
-    controller: str
+    record: RunRecord
     mode: str
-    mass: str
     duration: float
-    score_window: tuple[float, float]
-    scores: dict[str, float]
-    states: dict[str, np.ndarray]
-    events: list[dict]
     finished: dict | None
     exit_codes: dict[str, int | None]
     stopped_with: dict[str, str | None]
@@ -285,12 +104,12 @@ class GraphResult:
 
     def report(self) -> dict[str, Any]:
         """A JSON-ready summary."""
+        record = self.record
         return {
-            'scenario': self.scenario, 'controller': self.controller, 'mode': self.mode,
-            'mass': self.mass, 'duration': self.duration,
-            'score_window': list(self.score_window),
-            'steps': max(len(self.states['t']) - 1, 0),
-            'scores': self.scores, 'finished': self.finished, 'events': self.events,
+            'scenario': record.scenario, 'controller': record.controller, 'mode': self.mode,
+            'mass': record.mass, 'duration': self.duration,
+            'score_window': list(record.window), 'steps': max(record.samples - 1, 0),
+            'scores': record.scores, 'finished': self.finished, 'events': record.events,
             'exit_codes': self.exit_codes, 'wall_seconds': round(self.wall_seconds, 3),
             'steps_per_second': round(self.steps_per_second, 1),
             'startup_seconds': (None if self.startup_seconds is None
@@ -335,8 +154,6 @@ class GraphPlan:
 
 def check_road_bag(path: str, duration: float, step: float, substeps: int) -> None:
     """Refuse a road bag that cannot drive ``duration`` s of plant steps (one line)."""
-    from suspension_msgs_py.bag import BagError, BagReader
-
     try:
         reader = BagReader(path)
         if topics.ROAD not in reader.topics():
@@ -365,10 +182,6 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
                timeout: float = 600.0, bag: str | None = None,
                road_from: str | None = None) -> GraphPlan:
     """Check every user input before any process starts (ConfigError / GainError)."""
-    from suspension_control.registry import controller_class
-    from suspension_sim.params import load_plant
-    from suspension_sim.scenario import load_scenario
-
     loaded = load_scenario(scenario)
     controller_class(controller)
     if mode not in MODES:
@@ -475,7 +288,6 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
                                    for a in ('-p', param_arg(k, v))]],
                           run_dir / f'{name}.log')
         for name in plan.nodes}
-
     context = Context()
     rclpy.init(context=context)
     executor = EventsExecutor(context=context)
@@ -492,10 +304,38 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
             shutil.rmtree(run_dir, ignore_errors=True)
         raise
     started_at = time.monotonic()
+    try:
+        timed_out, interrupted, notes = _supervise(
+            plan, processes, monitor, executor, run_dir, started_at + timeout, progress,
+            on_progress)
+    finally:
+        executor.shutdown()
+        monitor.node.destroy_node()
+        context.try_shutdown()
+    result = _result(plan, processes, monitor, started_at, time.monotonic() - started_at,
+                     timed_out, interrupted, notes, run_dir)
+    _explain(result, processes)
+    if temporary and result.ok:
+        shutil.rmtree(run_dir, ignore_errors=True)
+        result.log_dir = None
+    elif not result.ok:
+        _say(f'node logs kept in {run_dir}')
+    if interrupted:
+        raise GraphInterrupted(result)
+    return result
+
+
+def _supervise(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,
+               executor, run_dir: Path, deadline: float, progress: bool,
+               on_progress: ProgressHook | None) -> tuple[bool, bool, list[str]]:
+    """Start the nodes, watch them until the plant ends, stop them all.
+
+    Ctrl-C and SIGTERM (a supervisor, a test timeout) must stop the nodes: they are in
+    their own sessions and would outlive this process. Returns ``(timed_out, interrupted,
+    notes)``.
+    """
     timed_out = interrupted = False
     notes: list[str] = []
-    # Ctrl-C and SIGTERM (a supervisor, a test timeout) must stop the nodes: they are in
-    # their own sessions and would outlive this process.
     with StopRequests() as stops:
         try:
             try:
@@ -506,8 +346,8 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
                          f'{plan.duration:g} s): ' + ', '.join(
                              f'{n} pid {p.pid}' for n, p in processes.items())
                          + f'; logs in {run_dir}')
-                timed_out = _watch(plan, processes, monitor, executor, started_at + timeout,
-                                   progress, on_progress, notes, lambda: stops.count > 0)
+                timed_out = _watch(plan, processes, monitor, executor, deadline, progress,
+                                   on_progress, notes, lambda: stops.count > 0)
                 if not timed_out and not stops.count and monitor.event('finished'):
                     _drain(monitor, executor, plan, processes, lambda: stops.count > 0)
             except KeyboardInterrupt:
@@ -519,14 +359,11 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
                 stop_processes(processes, lambda: stops.count > 1)
         except KeyboardInterrupt:
             interrupted = True
-        finally:
-            executor.shutdown()
-            monitor.node.destroy_node()
-            context.try_shutdown()
-    wall = time.monotonic() - started_at
+    return timed_out, interrupted, notes
 
-    result = _result(plan, processes, monitor, started_at, wall, timed_out, interrupted,
-                     notes, run_dir)
+
+def _explain(result: GraphResult, processes: Mapping[str, NodeProcess]) -> None:
+    """Say why a run failed: the plant's missing end, each failed node's last log lines."""
     if result.finished is None and processes['plant'].stopped_with is None \
             and 'plant' not in result.failed_nodes:
         _say('the plant exited without its finished event')
@@ -535,14 +372,6 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
         how = f' after {process.stopped_with}' if process.stopped_with else ''
         _say(f'{name} exited with status {process.returncode}{how}; last lines of '
              f'{process.log_path}:\n{_indent(process.tail())}')
-    if temporary and result.ok:
-        shutil.rmtree(run_dir, ignore_errors=True)
-        result.log_dir = None
-    elif not result.ok:
-        _say(f'node logs kept in {run_dir}')
-    if interrupted:
-        raise GraphInterrupted(result)
-    return result
 
 
 def _indent(text: str) -> str:
@@ -617,25 +446,21 @@ def _drain(monitor: Monitor, executor, plan: GraphPlan,
 def _result(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,
             started_at: float, wall: float, timed_out: bool, interrupted: bool, notes: list[str],
             run_dir: Path) -> GraphResult:
-    from suspension_sim.evaluation.scores import basic_scores, window_mask
-
     states = monitor.state_arrays()
-    mask = window_mask(states['t'], plan.window)
-    scores = {}
-    if mask.any():
-        scores = basic_scores(states['body_acceleration'][mask], states['deflection'][mask],
-                              states['tire_load'][mask])
+    t = states.pop('t')
+    record = RunRecord(plan.scenario.name, plan.controller, plan.mass_text, t, states,
+                       plan.window, 'graph', events=list(monitor.events))
+    if record.window_mask().any():
+        record.scores = score_result(record)
     finished = monitor.event('finished')
     if finished is not None:
         finished = {k: _typed(v) if isinstance(v, str) else v for k, v in finished.items()
                     if k not in ('node', 'kind', 'level')}
-    steps = len(states['t']) - 1
+    steps = record.samples - 1
     loop = monitor.last_at - monitor.first_at if monitor.raw_states else 0.0
     rate = steps / loop if steps > 0 and loop > 0 else 0.0
     return GraphResult(
-        scenario=plan.scenario.name, controller=plan.controller, mode=plan.mode,
-        mass=plan.mass_text, duration=plan.duration, score_window=plan.window, scores=scores,
-        states=states, events=list(monitor.events), finished=finished,
+        record=record, mode=plan.mode, duration=plan.duration, finished=finished,
         exit_codes={n: p.returncode for n, p in processes.items()},
         stopped_with={n: p.stopped_with for n, p in processes.items()},
         pids={n: p.pid for n, p in processes.items()}, wall_seconds=wall,

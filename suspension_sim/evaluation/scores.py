@@ -97,12 +97,11 @@ def basic_scores(body_acceleration, deflection, tire_load) -> dict[str, float]:
     }
 
 
-def score_result(result) -> dict[str, float]:
-    """Basic scores of a :class:`~suspension_sim.evaluation.simulate.SimResult` over its window."""
-    mask = result.window()
-    return basic_scores(result.signals['body_acceleration'][mask],
-                        result.signals['deflection'][mask],
-                        result.signals['tire_load'][mask])
+def score_result(record) -> dict[str, float]:
+    """Basic scores of a :class:`~suspension_sim.evaluation.record.RunRecord` over its window."""
+    mask = record.window_mask()
+    return basic_scores(record['body_acceleration'][mask], record['deflection'][mask],
+                        record['tire_load'][mask])
 
 
 def constraint_checks(deflection, tire_load, sprung_mass: float, unsprung_mass: float,
@@ -301,12 +300,10 @@ def full_scores(t, body_acceleration, deflection, tire_load, window, params):
     return {name: scores[name] for name in SCORES}
 
 
-def full_score_result(result, params):
-    """:func:`full_scores` of a :class:`~suspension_sim.evaluation.simulate.SimResult` over its window.
+def full_score_result(record, params):
+    """:func:`full_scores` of a :class:`~suspension_sim.evaluation.record.RunRecord` over its window.
 
     ``params`` is the run's :class:`~suspension_sim.params.PlantParams`.
     """
-    scenario = result.scenario
-    return full_scores(result.t, result.signals['body_acceleration'],
-                       result.signals['deflection'], result.signals['tire_load'],
-                       (scenario.score_start, scenario.score_end), params)
+    return full_scores(record.t, record['body_acceleration'], record['deflection'],
+                       record['tire_load'], record.window, params)

@@ -8,7 +8,7 @@ accelerations measured at ``t_k`` are those under the force held over the previo
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -16,21 +16,12 @@ import numpy as np
 from suspension_control.base import Controller, PlantContext
 from suspension_control.measurement import Measurement
 from suspension_control.registry import create_controller, load_gains
-from suspension_sim.params import MassSchedule, PlantParams, load_plant
-from suspension_sim.plant import actuate, SAMPLE_CHANNELS
 from suspension_msgs_py.timebase import step_grid
-from suspension_sim.scenario import Scenario, load_scenario
+from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.params import load_plant, MassSchedule, PlantParams
+from suspension_sim.plant import actuate, SAMPLE_CHANNELS
+from suspension_sim.scenario import load_scenario, Scenario
 from suspension_sim.stepper import PlantStepper
-
-#: The plant's channels a SimResult keeps per sample; the applied force is kept apart, as the
-#: force over the step that starts at the sample (the sample's own is the previous step's).
-SIGNALS = tuple(name for name in SAMPLE_CHANNELS if name != 'applied_force')
-
-
-def plant_context(params: PlantParams) -> PlantContext:
-    """What controllers are told of the plant (mass bounds, force limit, step)."""
-    return PlantContext(params.sprung_mass, params.sprung_mass_min, params.sprung_mass_max,
-                        params.actuator_force_limit, params.step)
 
 
 @dataclass(frozen=True)
@@ -42,45 +33,16 @@ class Switch:
     gains: Mapping[str, Any] | None = None
 
 
-@dataclass
-class SimResult:
-    """A closed-loop run sampled at every step (arrays of length ``steps + 1``).
-
-    The plant signals of :data:`SIGNALS` are in SI units at ``t``; ``command`` is the force
-    the controller asked for at ``t`` and ``applied_force`` what the actuator applied over
-    ``[t, t + step)`` after saturation (N).
-    """
-
-    scenario: Scenario
-    controller: str
-    t: np.ndarray
-    signals: dict[str, np.ndarray]
-    command: np.ndarray
-    applied_force: np.ndarray
-    saturated_steps: int = 0
-    rejected_steps: int = 0
-    controller_faults: int = 0
-    diagnostics: list[dict[str, float]] = field(default_factory=list)
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        signals = self.__dict__.get('signals', {})
-        if name in signals:
-            return signals[name]
-        raise AttributeError(name)
-
-    def window(self) -> np.ndarray:
-        """Boolean mask of the samples inside the scenario's scoring window."""
-        from suspension_sim.evaluation.scores import window_mask
-
-        return window_mask(self.t, (self.scenario.score_start, self.scenario.score_end))
-
-
 def run(scenario: Scenario | str, controller: str = 'passive',
         gains: Mapping[str, Any] | None = None, plant: PlantParams | None = None,
         mass: MassSchedule | str | None = None, switches: Sequence[Switch] = (),
         record_diagnostics: bool = False,
-        progress: Callable[[float], None] | None = None) -> SimResult:
-    """Run ``scenario`` in closed loop with ``controller`` and return the sampled trajectory.
+        progress: Callable[[float], None] | None = None) -> RunRecord:
+    """Run ``scenario`` in closed loop with ``controller``: the sampled trajectory as a record.
+
+    The record has every state channel of the contract plus ``command`` and ``force`` (see
+    :mod:`suspension_sim.evaluation.record`), its counts (``saturated_steps``,
+    ``rejected_steps``, ``controller_faults``) and, when asked, the diagnostics.
 
     Parameters
     ----------
@@ -110,7 +72,7 @@ def run(scenario: Scenario | str, controller: str = 'passive',
     if mass is None or isinstance(mass, str):
         mass = plant.mass_schedule(mass)
     stepper = PlantStepper(plant, mass, scenario.duration)
-    context = plant_context(plant)
+    context = PlantContext.of(plant)
     law: Controller = create_controller(
         controller, load_gains(controller) if gains is None else gains, context)
     pending = sorted(switches, key=lambda s: s.time)
@@ -118,9 +80,7 @@ def run(scenario: Scenario | str, controller: str = 'passive',
     step = plant.step
     steps = stepper.steps
     t = np.arange(steps + 1) * step
-    columns = {name: np.empty(steps + 1) for name in SIGNALS}
-    command = np.empty(steps + 1)
-    applied = np.empty(steps + 1)
+    columns = {name: np.empty(steps + 1) for name in (*SAMPLE_CHANNELS, 'command', 'force')}
     saturated = rejected = faults = 0
     diagnostics: list[dict[str, float]] = []
 
@@ -132,7 +92,7 @@ def run(scenario: Scenario | str, controller: str = 'passive',
     report_every = max(steps // 10, 1)
     for k in range(steps + 1):
         sample = stepper.sample()
-        for name in SIGNALS:
+        for name in SAMPLE_CHANNELS:
             columns[name][k] = getattr(sample, name)
         while pending and sample.t >= pending[0].time - 1e-12:
             change = pending.pop(0)
@@ -150,11 +110,14 @@ def run(scenario: Scenario | str, controller: str = 'passive',
         else:
             actuator = stepper.advance(force)
             feed_road(k + 1)
-        command[k] = actuator.commanded
-        applied[k] = actuator.applied
+        columns['command'][k] = actuator.commanded
+        columns['force'][k] = actuator.applied
         saturated += actuator.saturated
         rejected += actuator.rejected
         if progress is not None and k % report_every == 0:
             progress(k / steps)
-    return SimResult(scenario, controller, t, columns, command, applied, saturated, rejected,
-                     faults + law.faults, diagnostics)
+    counts = {'saturated_steps': saturated, 'rejected_steps': rejected,
+              'controller_faults': faults + law.faults}
+    return RunRecord(scenario.name, controller, mass.describe(), t, columns,
+                     (scenario.score_start, scenario.score_end), 'simulate', counts=counts,
+                     diagnostics=diagnostics)
