@@ -5,12 +5,12 @@ from glob import glob
 from setuptools import find_packages, setup
 
 PACKAGE = 'active_suspension'
+PACKAGES = ('suspension_sim', 'suspension_control', 'suspension_msgs_py')
 
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=find_packages(include=['suspension_sim*', 'suspension_control*',
-                                    'suspension_msgs_py*']),
+    packages=find_packages(include=[f'{name}*' for name in PACKAGES]),
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
@@ -21,6 +21,8 @@ setup(
         # (pip ignores setup.cfg's install_scripts, so console scripts would miss lib/).
         (f'lib/{PACKAGE}', sorted(glob('scripts/*'))),
     ],
+    # PEP 561: the packages are typed (annotations throughout).
+    package_data={name: ['py.typed'] for name in PACKAGES},
     install_requires=['setuptools', 'numpy', 'PyYAML'],
     zip_safe=True,
     maintainer='Active Suspension Maintainers',
