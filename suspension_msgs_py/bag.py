@@ -4,10 +4,11 @@ A bag is a directory holding ``<name>_0.mcap`` and, once closed, ``metadata.yaml
 layout rosbag2 Jazzy writes (metadata version 9), so ``ros2 bag``, Foxglove, the ``mcap``
 tools and the ``rosbags`` library read it. Inside the MCAP file: profile ``ros2``, one
 schema per message type (encoding ``ros2msg``: the type's installed ``.msg`` text followed
-by its dependencies), one channel per topic (message encoding ``cdr``, channel metadata
-``offered_qos_profiles`` and ``topic_type_hash``), messages with ``log_time`` (receive time)
-and ``publish_time`` (send time) in integer nanoseconds, chunked and zstd-compressed, and a
-Metadata record ``rosbag2`` holding the bag's YAML, as rosbag2 writes it.
+by its dependencies, exactly as rosbag2 composes it), one channel per topic (message
+encoding ``cdr``, channel metadata ``offered_qos_profiles`` and ``topic_type_hash``),
+messages with ``log_time`` (receive time) and ``publish_time`` (send time) in integer
+nanoseconds, chunked and zstd-compressed, and a Metadata record ``rosbag2`` holding the
+bag's YAML, as rosbag2 writes it.
 
 Only ``mcap`` and ``yaml`` are used here, never rclpy: the scorer and the command line read
 bags on machines without ROS.
@@ -56,10 +57,14 @@ DEFAULT_CHUNK_SIZE = 256 * 1024
 COMPRESSIONS = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 '': CompressionType.NONE, 'none': CompressionType.NONE}
 DEFINITION_SEPARATOR = '=' * 80
-#: .msg field types that are not messages (rosidl's primitive types).
+#: .msg field types that are not messages, as rosbag2 lists them (``wstring`` is missing
+#: there: a type with a wstring field has no ros2msg definition in rosbag2 either).
 PRIMITIVE_TYPES = frozenset({
     'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
-    'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'})
+    'int32', 'uint32', 'int64', 'uint64', 'string'})
+#: The first word of a .msg line, rosbag2's MSG_FIELD_TYPE_REGEX: a line whose type is
+#: followed by '<=' (a bounded string) or starts with '#' names no dependency.
+_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+', re.ASCII)
 #: RMW_DURATION_INFINITE as rosbag2 writes it in offered QoS profiles.
 INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
 NS_PER_S = 1_000_000_000
@@ -124,47 +129,58 @@ def _interface_file(type_name: str, suffix: str) -> Path:
 
 
 def _field_types(text: str, package: str) -> list[str]:
-    """The message types a .msg text uses, as ``pkg/msg/Type``, sorted, each once."""
+    """List the message types a .msg text uses, as rosbag2 finds them, sorted, each once.
+
+    A type is named as the field writes it, ``pkg/Type`` (``Type`` alone is of ``package``),
+    never ``pkg/msg/Type``; sorted as rosbag2's ``std::set`` orders them (byte order).
+    """
     found = set()
-    for line in text.splitlines():
-        words = line.split('#', 1)[0].split()
-        if len(words) < 2:
-            continue
-        base = words[0].split('[', 1)[0].split('<=', 1)[0]
-        if base in PRIMITIVE_TYPES:
-            continue
-        dependency_package, _, name = base.rpartition('/')
-        found.add(f'{dependency_package or package}/msg/{name}')
+    for match in _FIELD_TYPE.finditer(text):
+        base = match.group(1)
+        if base not in PRIMITIVE_TYPES:
+            found.add(base if '/' in base else f'{package}/{base}')
     return sorted(found)
 
 
-@lru_cache(maxsize=None)
-def message_definition(type_name: str) -> str:
-    """The ``ros2msg`` schema text of ``type_name`` (``pkg/msg/Type``), as rosbag2 builds it.
+def compose_definition(type_name: str, msg_text) -> str:
+    """Compose the ``ros2msg`` text of ``type_name``, reading ``.msg`` texts with ``msg_text``.
 
-    The installed ``.msg`` text of the type comes first; then each message type it uses,
-    recursively (depth first, each level in name order, each once), as a line of 80 ``=``,
-    a line ``MSG: pkg/msg/Type`` and that type's ``.msg`` text. (rosbag2's own writer
-    names a dependency as the ``.msg`` spells it, ``std_msgs/Header``; the documented
-    encoding, followed here, and every reader take the full name.)
-
-    Raises
-    ------
-    BagError
-        If a ``.msg`` file is not installed in any share directory.
+    ``msg_text(name)`` gives the ``.msg`` text of a type; the layout is rosbag2's
+    ``LocalMessageDefinitionSource::get_full_text`` (Jazzy): the type's ``.msg``
+    text, then each message type it uses, recursively (depth first, each level in name
+    order, each once in the whole text), as a newline, a line of 80 ``=``, a line
+    ``MSG: pkg/Type`` and that type's ``.msg`` text. The dependency is named as the field
+    writes it (rosbag2's tests expect ``MSG: rosbag2_test_msgdefs/BasicMsg``; Foxglove's
+    parser refuses ``MSG: pkg/msg/Type``, the form of the example in rosbag2's
+    ``docs/message_definition_encoding.md``, which its code never writes).
     """
-    seen = {_normalize(type_name)}
+    seen: set[str] = set()
 
     def expand(name: str) -> str:
         package, _ = _split_type(name)
-        text = _interface_file(name, '.msg').read_text(encoding='utf-8')
+        text = msg_text(name)
         for dependency in _field_types(text, package):
             if dependency not in seen:
                 seen.add(dependency)
                 text += f'\n{DEFINITION_SEPARATOR}\nMSG: {dependency}\n' + expand(dependency)
         return text
 
-    return expand(_normalize(type_name))
+    return expand(type_name)
+
+
+@lru_cache(maxsize=None)
+def message_definition(type_name: str) -> str:
+    """The ``ros2msg`` schema text of ``type_name`` (``pkg/msg/Type``), as rosbag2 writes it.
+
+    Composed from the installed ``.msg`` files by :func:`compose_definition`.
+
+    Raises
+    ------
+    BagError
+        If a ``.msg`` file is not installed in any share directory.
+    """
+    return compose_definition(_normalize(type_name), lambda name: _interface_file(
+        name, '.msg').read_text(encoding='utf-8'))
 
 
 def _normalize(type_name: str) -> str:

@@ -223,9 +223,10 @@ def test_message_definition_lists_each_dependency_once_after_the_type():
     assert text.startswith(installed)
     separator = '=' * 80 + '\nMSG: '
     names = [part.split('\n', 1)[0] for part in text.split(separator)[1:]]
-    # Depth first, each level in name order (rosbag2 keeps its dependencies in a std::set).
-    assert names == ['geometry_msgs/msg/Wrench', 'geometry_msgs/msg/Vector3',
-                     'std_msgs/msg/Header', 'builtin_interfaces/msg/Time']
+    # Depth first, each level in name order (rosbag2 keeps its dependencies in a std::set),
+    # each named as its field writes it.
+    assert names == ['geometry_msgs/Wrench', 'geometry_msgs/Vector3', 'std_msgs/Header',
+                     'builtin_interfaces/Time']
     assert bag.message_definition('rosgraph_msgs/Clock').count('MSG: ') == 1
     with pytest.raises(bag.BagError, match='no_such_msgs'):
         bag.message_definition('no_such_msgs/msg/Thing')
