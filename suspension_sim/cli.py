@@ -3,10 +3,12 @@
 ``suspension simulate --scenario bump --controller tdannc [--mass heavy] [--json]`` runs a
 scenario in-process (no ROS) and prints its scores; ``suspension graph`` runs the same as
 road, plant and controller node processes (:mod:`suspension_msgs_py.graph`);
-``suspension bag info DIR`` and ``suspension bag repair DIR`` inspect and repair a recorded
-bag, without ROS (:mod:`suspension_msgs_py.bag`); ``suspension score BAG...`` scores
-recorded runs (:mod:`suspension_sim.analysis`). A user error (unknown name, bad value)
-prints one line and exits with status 2; it never shows a traceback.
+``suspension bag info DIR``, ``suspension bag repair DIR`` and ``suspension bag upgrade DIR``
+inspect, repair and upgrade (schemas as rosbag2 writes them) a recorded bag, without ROS
+(:mod:`suspension_msgs_py.bag`, :mod:`suspension_msgs_py.bag_upgrade`);
+``suspension score BAG...`` scores recorded runs (:mod:`suspension_sim.analysis`). A user
+error (unknown name, bad value) prints one line and exits with status 2; it never shows a
+traceback.
 """
 
 from __future__ import annotations
@@ -148,13 +150,15 @@ def format_bag_info(reader) -> str:
 def cmd_bag(args: argparse.Namespace) -> int:
     # Imported here: reading a bag needs neither rclpy nor the simulation.
     from suspension_msgs_py.bag import BagError, BagReader, repair
+    from suspension_msgs_py.bag_upgrade import upgrade
 
     try:
         if args.bag_command == 'info':
             reader = BagReader(args.path, allow_truncated=True)
             print(format_bag_info(reader))
             return 1 if reader.truncation else 0
-        print('\n'.join(repair(args.path).lines()))
+        action = upgrade if args.bag_command == 'upgrade' else repair
+        print('\n'.join(action(args.path).lines()))
         return 0
     except BagError as exc:
         print(f'suspension bag {args.bag_command}: error: {exc}', file=sys.stderr)
@@ -234,7 +238,8 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument('--json', action='store_true', help='print the report as JSON')
     graph.set_defaults(handler=cmd_graph)
 
-    bag = commands.add_parser('bag', help='inspect or repair a recorded bag (rosbag2, MCAP)')
+    bag = commands.add_parser('bag', help='inspect, repair or upgrade a recorded bag '
+                                          '(rosbag2, MCAP)')
     actions = bag.add_subparsers(dest='bag_command', required=True, metavar='ACTION')
     info = actions.add_parser('info', help='topics, types, counts, duration and whether the '
                                            'MCAP summary is present (status 1: truncated)')
@@ -242,6 +247,10 @@ def build_parser() -> argparse.ArgumentParser:
     fix = actions.add_parser('repair', help='rewrite a bag cut short by a killed recorder '
                                             'from its completed chunks (keeps a .orig backup)')
     fix.add_argument('path', metavar='DIR', help='the bag directory')
+    lift = actions.add_parser('upgrade', help="rewrite an older bag's schemas as rosbag2 "
+                                              'writes them (Foxglove reads them), messages '
+                                              'unchanged (keeps a .pre-upgrade backup)')
+    lift.add_argument('path', metavar='DIR', help='the bag directory')
     bag.set_defaults(handler=cmd_bag)
 
     score = commands.add_parser(
