@@ -170,3 +170,13 @@ def test_upgraded_text_of_rosbag2s_example_and_broken_schemas():
         upgraded_definition('rosbag2_test_msgdefs/msg/ComplexMsg',
                             old.replace('MSG: ', 'IDL: '))
 
+
+@pytest.mark.parametrize('name', ['bump_passive', 'bump_tdannc', 'random_d_tdannc'])
+def test_reference_bags_have_rosbag2s_schemas(name, tmp_path):
+    (mcap_path,) = bag.BagReader(BAGS / name).files
+    schemas, _, _ = records(mcap_path)
+    for type_name, (_, text) in schemas.items():
+        assert text == bag.message_definition(type_name), type_name
+    copy = tmp_path / name
+    shutil.copytree(BAGS / name, copy)
+    assert not upgrade(copy).upgraded
