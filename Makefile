@@ -12,6 +12,10 @@ PKG_INPUTS := setup.py setup.cfg package.xml constraints.txt $(shell find suspen
   suspension_control suspension_msgs_py config resource scripts launch -type f -not -name '*.pyc' 2>/dev/null)
 RUN_STAMP := $(VENV)/.stamp-run
 TEST_STAMP := $(VENV)/.stamp-test
+# Foxglove's own decoders (npm, pinned by tests/foxglove/package-lock.json) for
+# tests/test_foxglove.py, installed where npm exists; without node that test is skipped.
+FOXGLOVE := tests/foxglove
+FOXGLOVE_STAMP := $(if $(shell command -v npm 2>/dev/null),$(FOXGLOVE)/node_modules/.stamp-npm)
 OUT ?= results
 
 .PHONY: run test bench lint clean reference-bags
@@ -19,7 +23,7 @@ OUT ?= results
 run: $(RUN_STAMP)
 	$(VENV)/bin/suspension experiment --out $(OUT)
 
-test: $(TEST_STAMP)
+test: $(TEST_STAMP) $(FOXGLOVE_STAMP)
 	$(VENV)/bin/pytest
 
 $(PY):
@@ -32,6 +36,11 @@ $(RUN_STAMP): requirements.txt $(PKG_INPUTS) | $(PY)
 
 $(TEST_STAMP): requirements-test.txt $(RUN_STAMP)
 	$(PIP_INSTALL) -r requirements-test.txt
+	touch $@
+
+# No install scripts: every package ships its code (and zstd/lz4 as WebAssembly) ready.
+$(FOXGLOVE)/node_modules/.stamp-npm: $(FOXGLOVE)/package.json $(FOXGLOVE)/package-lock.json
+	npm ci --prefix $(FOXGLOVE) --ignore-scripts --no-audit --no-fund
 	touch $@
 
 # The small bags the tests replay (committed): regenerate after a change of the plant, the
@@ -47,4 +56,4 @@ bench: $(TEST_STAMP)
 	$(PY) benchmarks/run_all.py --out docs/benchmarks.md
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache $(FOXGLOVE)/node_modules
