@@ -114,6 +114,7 @@ def test_upgrade_rewrites_the_schemas_and_nothing_else(old_bag, tmp_path, capsys
     assert decoded == len(messages)
 
 
+@pytest.mark.faults
 def test_upgrade_refuses_a_second_time_and_leaves_an_upgraded_bag_alone(old_bag, tmp_path,
                                                                         capsys):
     path = tmp_path / 'bump_passive'
@@ -136,6 +137,7 @@ def test_upgrade_refuses_a_second_time_and_leaves_an_upgraded_bag_alone(old_bag,
     assert mcap_path.read_bytes() == upgraded
 
 
+@pytest.mark.faults
 def test_upgrade_refuses_truncated_bags_files_and_missing_paths(old_bag, tmp_path):
     path = tmp_path / 'killed'
     path.mkdir()
