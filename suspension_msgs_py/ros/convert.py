@@ -130,29 +130,35 @@ def force_from_msg(msg: WrenchStamped) -> tuple[int, float]:
 # -- road --------------------------------------------------------------------------------
 def road_msg(first_index: int, grid_interval_ns: int, heights: Sequence[float],
              velocities: Sequence[float]) -> JointState:
+    """A chunk of road samples from grid index ``first_index``, stamped at its instant."""
     msg = JointState()
     msg.header.stamp = stamp(first_index * grid_interval_ns)
     msg.header.frame_id = 'road'
     msg.name = ['road']
     msg.position = [float(h) for h in heights]
     msg.velocity = [float(v) for v in velocities]
-    msg.effort = [float(grid_interval_ns), float(first_index)]
+    msg.effort = [float(grid_interval_ns)]
     return msg
 
 
-def road_from_msg(msg: JointState, grid_interval_ns: int) -> tuple[int, list, list]:
-    """``(first_grid_index, heights, velocities)``; refuses a chunk off the plant's grid."""
-    if list(msg.name) != ['road'] or len(msg.effort) != 2:
+def road_from_msg(msg: JointState, grid_interval_ns: int) -> tuple[int, Sequence, Sequence]:
+    """``(first_grid_index, heights, velocities)``; refuses a chunk off the plant's grid.
+
+    The first index is the stamp over the grid interval. A chunk recorded before the index
+    was dropped from ``effort`` (``[grid_ns, first_index]``) is read too, if the two agree.
+    The arrays are the message's own, not copies.
+    """
+    if list(msg.name) != ['road'] or len(msg.effort) not in (1, 2):
         raise ValueError('road message without the road chunk layout')
     if int(msg.effort[0]) != grid_interval_ns:
         raise ValueError(f'road grid interval {int(msg.effort[0])} ns differs from the '
                          f"plant's {grid_interval_ns} ns (check step and substeps)")
     if len(msg.position) != len(msg.velocity):
         raise ValueError('road message with unequal height and velocity counts')
-    first = int(msg.effort[1])
-    if stamp_ns(msg.header.stamp) != first * grid_interval_ns:
+    first, off_grid = divmod(stamp_ns(msg.header.stamp), grid_interval_ns)
+    if off_grid or (len(msg.effort) == 2 and int(msg.effort[1]) != first):
         raise ValueError('road message stamp is not on its grid index')
-    return first, list(msg.position), list(msg.velocity)
+    return first, msg.position, msg.velocity
 
 
 # -- events ------------------------------------------------------------------------------

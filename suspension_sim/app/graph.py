@@ -32,6 +32,7 @@ from suspension_control.registry import controller_class
 from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.config import ConfigError
+from suspension_msgs_py.ros import convert
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes, StopRequests
 from suspension_sim.evaluation.record import RunRecord
@@ -159,22 +160,22 @@ def check_road_bag(path: str, duration: float, step: float, substeps: int) -> No
         if topics.ROAD not in reader.topics():
             raise ConfigError(f'{path}: the bag has no {topics.ROAD} topic to replay')
         last = 0
+        grid_ns = timebase.seconds_to_ns(timebase.grid_interval(step, substeps))
         for message in reader.messages(topics=[topics.ROAD]):
-            first_index, count = road_extent(message.data)
-            last = max(last, first_index + count - 1)
+            chunk = deserialize_message(message.data, JointState)
+            first_index, heights, _ = convert.road_from_msg(chunk, grid_ns)
+            last = max(last, first_index + len(heights) - 1)
+    except ConfigError:
+        raise
     except BagError as exc:
         raise ConfigError(str(exc)) from None
+    except ValueError as exc:       # a chunk off the plant's grid
+        raise ConfigError(f'{path}: {exc}') from None
     needed = int(round(duration / step)) * 2 * substeps
     if last < needed:
         covered = last / (2 * substeps) * step
         raise ConfigError(f'{path}: the recorded road covers {covered:g} s, the run needs '
                           f'{duration:g} s')
-
-
-def road_extent(data: bytes) -> tuple[int, int]:
-    """``(first_grid_index, samples)`` of a serialized /road chunk."""
-    msg = deserialize_message(data, JointState)
-    return int(msg.effort[1]), len(msg.position)
 
 
 def plan_graph(scenario: str, controller: str, mass: str | None = None,
