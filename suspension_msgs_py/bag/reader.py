@@ -274,6 +274,27 @@ def _merged(parts: list[TopicData]) -> TopicData:
                                       key=lambda m: m.log_time_ns)))
 
 
+def files_to_rewrite(path: str | os.PathLike, backup_suffix: str,
+                     action: str) -> tuple[Path, list[Path], dict | None]:
+    """``(directory, mcap files, metadata)`` of a bag that ``action`` is about to rewrite.
+
+    Refuses a path that is not a bag directory, and a bag with a file whose backup (name +
+    ``backup_suffix``) exists: ``action`` (``'repair'``, ``'upgrade'``) was done before.
+    """
+    directory = Path(path)
+    if not directory.is_dir():
+        raise BagError(f'{directory}: no such bag directory' if not directory.exists()
+                       else f'{directory}: {action} takes the bag directory, not a file')
+    _, files, metadata = locate(directory)
+    done = {'repair': 'repaired', 'upgrade': 'upgraded'}.get(action, f'{action}ed')
+    for mcap_path in files:
+        backup = mcap_path.with_name(mcap_path.name + backup_suffix)
+        if backup.exists():
+            raise BagError(f'{backup} exists: {directory} was {done} before (move the '
+                           f'backup away to {action} again)')
+    return directory, files, metadata
+
+
 def locate(path: Path) -> tuple[Path, list[Path], dict | None]:
     """(bag directory, MCAP files, parsed metadata.yaml or None) of a bag path."""
     if not path.exists():

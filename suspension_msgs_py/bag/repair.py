@@ -11,7 +11,7 @@ import os
 from pathlib import Path
 
 from suspension_msgs_py.bag.layout import BACKUP_SUFFIX, BagError
-from suspension_msgs_py.bag.reader import locate, McapFile
+from suspension_msgs_py.bag.reader import files_to_rewrite, McapFile
 from suspension_msgs_py.bag.writer import (bag_metadata, BagWriter, FileSummary,
                                            RecordedTopic, write_metadata_file)
 from suspension_msgs_py.timebase import NS_PER_S
@@ -65,16 +65,7 @@ def repair(path: str | os.PathLike) -> RepairReport:
         If ``path`` is not a bag directory, a file is not a rosbag2 MCAP file, or a backup
         exists already (the bag was repaired before: move the backup away to repair again).
     """
-    directory = Path(path)
-    if not directory.is_dir():
-        raise BagError(f'{directory}: no such bag directory' if not directory.exists()
-                       else f'{directory}: repair takes the bag directory, not a file')
-    _, files, metadata = locate(directory)
-    for mcap_path in files:
-        backup = mcap_path.with_name(mcap_path.name + BACKUP_SUFFIX)
-        if backup.exists():
-            raise BagError(f'{backup} exists: {directory} was repaired before (move the '
-                           f'backup away to repair again)')
+    directory, files, metadata = files_to_rewrite(path, BACKUP_SUFFIX, 'repair')
     opened = [McapFile(p) for p in files]
     report = RepairReport(directory, {}, [])
     summaries = []

@@ -24,7 +24,7 @@ from pathlib import Path
 from suspension_msgs_py.bag.layout import BagError, SCHEMA_ENCODING
 from suspension_msgs_py.bag.msgdefs import (_split_type, compose_definition,
                                             DEFINITION_SEPARATOR)
-from suspension_msgs_py.bag.reader import locate, McapFile
+from suspension_msgs_py.bag.reader import files_to_rewrite, McapFile
 from suspension_msgs_py.bag.scan import scan_file
 from suspension_msgs_py.bag.writer import bag_metadata, BagWriter
 
@@ -114,16 +114,7 @@ def upgrade(path: str | os.PathLike) -> UpgradeReport:
         If ``path`` is not a bag directory, a file is truncated (repair it first) or not a
         rosbag2 MCAP file, a schema cannot be recomposed, or a backup exists already.
     """
-    directory = Path(path)
-    if not directory.is_dir():
-        raise BagError(f'{directory}: no such bag directory' if not directory.exists()
-                       else f'{directory}: upgrade takes the bag directory, not a file')
-    _, files, _ = locate(directory)
-    for mcap_path in files:
-        backup = mcap_path.with_name(mcap_path.name + UPGRADE_BACKUP_SUFFIX)
-        if backup.exists():
-            raise BagError(f'{backup} exists: {directory} was upgraded before (move the '
-                           f'backup away to upgrade again)')
+    directory, files, _ = files_to_rewrite(path, UPGRADE_BACKUP_SUFFIX, 'upgrade')
     report = UpgradeReport(directory)
     plans = []
     # Everything is checked before anything is written: a refused bag is left as it was.
