@@ -1,4 +1,5 @@
-"""Lockstep closed loop across processes, against the bare round trip of its transport.
+"""
+Lockstep closed loop across processes, against the bare round trip of its transport.
 
 Run: ``.venv/bin/python benchmarks/bench_lockstep.py [--duration 3] [--repeat 3]``.
 
@@ -32,6 +33,7 @@ import argparse
 import datetime
 import importlib.util
 import os
+from pathlib import Path
 import platform
 import shlex
 import signal
@@ -40,7 +42,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
+
 from suspension_msgs_py.ros import qos
 
 REPO = Path(__file__).resolve().parents[1]
@@ -71,7 +73,7 @@ def set_environment(domain: int | None) -> int:
 
 
 def print_header(domain: int) -> None:
-    """The machine, date, command and ROS environment a benchmark's figures belong to."""
+    """Return the machine, date, command and ROS environment a benchmark's figures belong to."""
     print(f'machine: {platform.machine()}, {os.cpu_count()} cores, '
           f'Python {platform.python_version()}, {platform.platform()}')
     print(f'date: {datetime.datetime.now().astimezone().isoformat(timespec="seconds")}, '
@@ -142,8 +144,12 @@ CLK_TCK = os.sysconf('SC_CLK_TCK')
 
 
 def cpu_seconds(pids: dict[str, int]) -> dict[str, float]:
-    """User + system CPU time of each process (this one by process_time), seconds; and the
-    whole machine's busy time under the key ``'_machine'``."""
+    """
+    Return the user + system CPU time of each process, in seconds.
+
+    This process's own by process_time; the whole machine's busy time under the key
+    ``'_machine'``.
+    """
     out = {}
     for name, pid in pids.items():
         if pid == os.getpid():
@@ -163,8 +169,12 @@ def cpu_seconds(pids: dict[str, int]) -> dict[str, float]:
 
 
 def cpu_per_event(before: dict, after: dict, events: int, wall: float) -> dict[str, float]:
-    """Microseconds of CPU per event by process and in total, the cores these processes
-    kept busy, and the cores busy with anything else on the machine meanwhile."""
+    """
+    Return the microseconds of CPU per event, by process and in total.
+
+    Also the cores these processes kept busy, and the cores busy with anything else on the
+    machine meanwhile.
+    """
     used = {name: after[name] - before[name] for name in before}
     machine = used.pop('_machine')
     out = {name: 1e6 * value / events for name, value in used.items()}
@@ -216,7 +226,6 @@ def echo_main(lifetime: float) -> int:
     from rclpy.experimental import EventsExecutor
     from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import JointState
-    from suspension_msgs_py import topics
     from suspension_msgs_py.ros import convert
 
     rclpy.init()
@@ -245,7 +254,6 @@ def measure_ceiling(procs: Processes, round_trips: int, warmup: int) -> tuple[fl
     """Round trips per second between this process and a fresh echo process, and CPU."""
     from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import JointState
-    from suspension_msgs_py import topics
     from suspension_msgs_py.ros import convert
     from suspension_sim.plant import PlantSample
 
@@ -300,7 +308,8 @@ def measure_closed_loop(procs: Processes, law: str, scenario: str, duration: flo
                         modules: dict[str, str], timeout: float,
                         prefixes: dict[str, list[str]],
                         observer: str = 'plant') -> tuple[float, dict, dict | None]:
-    """Steps per second of the lockstep graph, its 'finished' event and CPU per step.
+    """
+    Measure the lockstep graph: steps per second, its 'finished' event, CPU per step.
 
     ``observer='plant'``: the rate is the plant's own (steps over the wall time from
     sample 0 to the last step, from its 'finished' event) and nothing else subscribes to
@@ -371,7 +380,7 @@ def measure_closed_loop(procs: Processes, law: str, scenario: str, duration: flo
 def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
                      modules: dict[str, str], timeout: float,
                      prefixes: dict[str, list[str]]) -> tuple[float, dict, dict | None]:
-    """The closed loop timed by the plant itself; this process only reads events."""
+    """Return the closed loop timed by the plant itself; this process only reads events."""
     from diagnostic_msgs.msg import DiagnosticArray
     from suspension_msgs_py import topics
     from suspension_msgs_py.ros import convert

@@ -1,4 +1,5 @@
-"""Plant steps per second on a 10 s scenario, and the ratio to scipy's solve_ivp.
+"""
+Plant steps per second on a 10 s scenario, and the ratio to scipy's solve_ivp.
 
 Run: ``.venv/bin/python benchmarks/bench_plant.py [--scenario sine] [--repeat 5]``.
 Prints figures measured side by side in this one run; nothing is asserted.
@@ -13,11 +14,10 @@ import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
-
-from suspension_sim.params import load_plant
-from suspension_sim.plant import REST, QuarterCar, accelerations
-from suspension_sim.scenario import load_scenario
 from suspension_sim.evaluation.simulate import run
+from suspension_sim.params import load_plant
+from suspension_sim.plant import accelerations, QuarterCar, REST
+from suspension_sim.scenario import load_scenario
 
 
 def plant_only(car, road, steps, step):
@@ -65,8 +65,8 @@ def main() -> None:
     print(f'scenario {scenario.name}: {scenario.duration:g} s at {1 / params.step:g} Hz '
           f'({steps} steps, {params.substeps} RK4 sub-step(s)), best of {args.repeat}')
 
-    plant_s, states = best_of(args.repeat, lambda: plant_only(car, scenario.road, steps,
-                                                                params.step))
+    plant_s, states = best_of(args.repeat,
+                              lambda: plant_only(car, scenario.road, steps, params.step))
     loop_s, loop = best_of(args.repeat, lambda: run(scenario, 'passive', plant=params))
     tight_s, tight = best_of(1, lambda: ivp(params, scenario.road, car.mass, scenario.duration,
                                             t, method='DOP853', rtol=1e-12, atol=1e-14,

@@ -1,4 +1,5 @@
-"""Real-time plant across processes: late and missed steps, step jitter, end-to-end lag.
+"""
+Real-time plant across processes: late and missed steps, step jitter, end-to-end lag.
 
 Run: ``.venv/bin/python benchmarks/bench_realtime.py [--duration 30] [--controller passive]``.
 
@@ -15,19 +16,19 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import signal
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_lockstep import (NODE_MODULES, STEP_NS, Processes, Session,  # noqa: E402
-                            controller_available, cpu_seconds, print_header,
-                            set_environment, spin_until)
-from suspension_msgs_py.ros import qos
+from bench_lockstep import (controller_available, cpu_seconds, NODE_MODULES,  # noqa: E402, I100
+                            print_header, Processes, Session, set_environment, spin_until,
+                            STEP_NS)
+from suspension_msgs_py.ros import qos  # noqa: E402
 
 EXPECTED = ('steps', 'late', 'missed', 'jitter_p50_ms', 'jitter_p99_ms', 'jitter_max_ms')
 

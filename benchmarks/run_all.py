@@ -1,4 +1,5 @@
-"""Run every benchmark script and write their figures to one markdown file.
+"""
+Run every benchmark script and write their figures to one markdown file.
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/run_all.py [--out docs/benchmarks.md]
 [--only plant,score] [--quick]``).
@@ -16,17 +17,17 @@ exits 1. Nothing is asserted about the figures.
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass, field
 import datetime
 import importlib.metadata
 import os
+from pathlib import Path
 import platform
 import re
 import shlex
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable
 
 REPO = Path(__file__).resolve().parents[1]
@@ -217,7 +218,7 @@ def summarize_realtime(out: str) -> Summary:
     s.notes.append('Late ticks: timer ticks that found more than one step due; missed steps: '
                    'the steps those ticks did late to catch up (none is dropped). Step jitter: '
                    '|tick interval - 1 ms|; lateness: how far behind its wall-clock deadline '
-                   'each step was integrated. All four from the plant\'s finished event.')
+                   "each step was integrated. All four from the plant's finished event.")
     return s
 
 
@@ -255,7 +256,7 @@ def summarize_score(out: str) -> Summary:
 
 BENCHMARKS = [
     Benchmark('plant', 'bench_plant.py',
-              'Plant steps per second on a 10 s scenario, against scipy\'s solve_ivp.',
+              "Plant steps per second on a 10 s scenario, against scipy's solve_ivp.",
               [], summarize_plant),
     Benchmark('lockstep', 'bench_lockstep.py',
               'The lockstep closed loop across processes (road, plant, controller), '
@@ -416,7 +417,7 @@ def render(results: list[Result], args, started: str, total_wall: float,
         f'- git revision: {revision}',
         '- code measured: bench_plant and bench_score import the package installed in the '
         'venv (`make bench` reinstalls it first when a source changed); bench_lockstep and '
-        'bench_realtime run the working tree\'s nodes directly',
+        "bench_realtime run the working tree's nodes directly",
     ]
     lines += [f'- {name}: {value}' for name, value in machine_rows]
     lines += ['', '## Headline figures', '']

@@ -23,12 +23,12 @@ CONTROLLERS: dict[str, type[Controller]] = {
 
 
 def controller_names() -> list[str]:
-    """The registered names, in the order the paper lists its comparators."""
+    """Return the registered names, in the order the paper lists its comparators."""
     return list(CONTROLLERS)
 
 
 def controller_class(name: str) -> type[Controller]:
-    """The class registered as ``name``; an unknown name lists the valid ones."""
+    """Return the class registered as ``name``; an unknown name lists the valid ones."""
     try:
         return CONTROLLERS[name]
     except KeyError:
@@ -47,7 +47,7 @@ def create_controller(name: str, gains: Mapping[str, Any],
 
 
 def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
-    """The gains of controller ``name`` from ``controllers.yaml`` (validated on configure)."""
+    """Return the gains of controller ``name`` in ``controllers.yaml`` (checked on configure)."""
     controller_class(name)
     path = Path(path) if path is not None else config_dir() / 'controllers.yaml'
     fields = load_yaml(path)

@@ -6,14 +6,15 @@ from dataclasses import dataclass, field, replace
 import os
 from pathlib import Path
 
-from suspension_msgs_py.config import ConfigError, Fields, config_dir, load_yaml
+from suspension_msgs_py.config import config_dir, ConfigError, Fields, load_yaml
 
 MASS_KINDS = ('constant', 'step', 'ramp')
 
 
 @dataclass(frozen=True)
 class MassSchedule:
-    """Sprung mass m_c(t) in kg: constant, a step at ``t_start``, or a linear ramp.
+    """
+    Sprung mass m_c(t) in kg: constant, a step at ``t_start``, or a linear ramp.
 
     For ``constant`` only ``mass_start`` is used. A ``step`` jumps from ``mass_start`` to
     ``mass_end`` at ``t_start``; a ``ramp`` moves linearly between them over
@@ -57,7 +58,8 @@ class MassSchedule:
 
 @dataclass(frozen=True)
 class PlantParams:
-    """Physical and numerical parameters of the quarter car (SI units).
+    """
+    Physical and numerical parameters of the quarter car (SI units).
 
     Field names follow the paper: ``sprung_mass`` is m_c, ``unsprung_mass`` m_w,
     ``spring_linear`` k_s, ``spring_cubic`` k_ns, ``damping_extension`` C_s1,
@@ -93,7 +95,7 @@ class PlantParams:
         return (self.sprung_mass + self.unsprung_mass) * self.gravity
 
     def mass_schedule(self, name: str | None = None) -> MassSchedule:
-        """The named schedule from the file, or the constant nominal mass for ``None``."""
+        """Return the named schedule from the file, or the constant nominal mass for ``None``."""
         if name is None:
             return MassSchedule('constant', self.sprung_mass, self.sprung_mass)
         if name not in self.mass_schedules:
@@ -142,21 +144,21 @@ def parse_plant(fields: Fields) -> PlantParams:
     if not mass_min <= nominal <= mass_max:
         raise fields.fail('sprung_mass', f'outside [sprung_mass_min, sprung_mass_max] = '
                                          f'[{mass_min:g}, {mass_max:g}] kg', nominal)
-    values = dict(
-        sprung_mass=nominal, sprung_mass_min=mass_min, sprung_mass_max=mass_max,
-        unsprung_mass=fields.number('unsprung_mass', positive=True),
-        spring_linear=fields.number('spring_linear', positive=True),
-        spring_cubic=fields.number('spring_cubic', nonnegative=True),
-        damping_extension=fields.number('damping_extension', nonnegative=True),
-        damping_compression=fields.number('damping_compression', nonnegative=True),
-        tire_stiffness=fields.number('tire_stiffness', positive=True),
-        tire_damping=fields.number('tire_damping', nonnegative=True),
-        actuator_force_limit=fields.number('actuator_force_limit', positive=True),
-        travel_limit=fields.number('travel_limit', positive=True),
-        gravity=fields.number('gravity', positive=True),
-        step=fields.number('step', positive=True, maximum=0.1),
-        substeps=fields.integer('substeps', minimum=1, maximum=1000),
-    )
+    values = {
+        'sprung_mass': nominal, 'sprung_mass_min': mass_min, 'sprung_mass_max': mass_max,
+        'unsprung_mass': fields.number('unsprung_mass', positive=True),
+        'spring_linear': fields.number('spring_linear', positive=True),
+        'spring_cubic': fields.number('spring_cubic', nonnegative=True),
+        'damping_extension': fields.number('damping_extension', nonnegative=True),
+        'damping_compression': fields.number('damping_compression', nonnegative=True),
+        'tire_stiffness': fields.number('tire_stiffness', positive=True),
+        'tire_damping': fields.number('tire_damping', nonnegative=True),
+        'actuator_force_limit': fields.number('actuator_force_limit', positive=True),
+        'travel_limit': fields.number('travel_limit', positive=True),
+        'gravity': fields.number('gravity', positive=True),
+        'step': fields.number('step', positive=True, maximum=0.1),
+        'substeps': fields.integer('substeps', minimum=1, maximum=1000),
+    }
     for term in ('suspension', 'body'):
         friction = fields.section(f'friction_{term}')
         enabled = friction.boolean('enabled')

@@ -5,6 +5,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 #: Every directory (and loose file) of Python source the linters check.
-LINTED = [ROOT / name for name in ('suspension_msgs_py', 'suspension_sim', 'suspension_control',
-                                    'tests', 'benchmarks', 'launch', 'examples', 'setup.py')
-          if (ROOT / name).exists()]
+NAMES = ('suspension_msgs_py', 'suspension_sim', 'suspension_control', 'tests', 'benchmarks',
+         'launch', 'examples', 'setup.py')
+LINTED = [ROOT / name for name in NAMES if (ROOT / name).exists()]

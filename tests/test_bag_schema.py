@@ -1,4 +1,5 @@
-"""Schemas as rosbag2 writes them: LocalMessageDefinitionSource's layout (Jazzy).
+"""
+Schemas as rosbag2 writes them: LocalMessageDefinitionSource's layout (Jazzy).
 
 The expected texts here come from rosbag2's rules and tests, not from the writer's code:
 rosbag2's own test case verbatim, a package of edge cases written out by hand, and, for
@@ -9,7 +10,6 @@ from pathlib import Path
 import sys
 
 import pytest
-
 from suspension_msgs_py import bag, topics
 
 SEPARATOR = '=' * 80

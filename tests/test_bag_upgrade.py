@@ -11,7 +11,6 @@ from mcap_ros2.decoder import DecoderFactory
 import pytest
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
-
 from suspension_msgs_py import bag
 from suspension_msgs_py.bag.upgrade import upgrade, upgraded_definition
 from suspension_sim.app import cli
@@ -28,7 +27,8 @@ def old_definition(type_name: str) -> str:
 
 
 def records(mcap_path: Path):
-    """Read a file record by record, in file order, with the mcap library.
+    """
+    Read a file record by record, in file order, with the mcap library.
 
     Returns (schemas by name, channels by topic, messages); a message is (topic, data, log
     time, publish time, sequence).

@@ -3,7 +3,6 @@
 import json
 
 import pytest
-
 from suspension_sim.app.cli import main
 
 

@@ -1,7 +1,6 @@
 """Message layouts of the contract: the road chunk carries its grid index once, in its stamp."""
 
 import pytest
-
 from suspension_msgs_py.ros import convert
 
 GRID_NS = 500_000   # half a 1 ms step: one RK4 sub-step

@@ -1,4 +1,5 @@
-"""Bags open in Foxglove: every message decoded with Foxglove's own libraries, run by node.
+"""
+Bags open in Foxglove: every message decoded with Foxglove's own libraries, run by node.
 
 ``tests/foxglove/decode.mjs`` reads an MCAP file with ``@mcap/core`` and ``@mcap/support``
 and decodes every message with ``@foxglove/rosmsg`` and ``@foxglove/rosmsg2-serialization``,
@@ -17,13 +18,10 @@ import subprocess
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
-
 from suspension_msgs_py import bag, topics
 from suspension_msgs_py.ros import convert
-from suspension_sim.app.graph import run_graph
-
 from suspension_sim.app import cli
-
+from suspension_sim.app.graph import run_graph
 from test_bag_upgrade import old_style_copy
 
 FOXGLOVE = Path(__file__).resolve().parent / 'foxglove'

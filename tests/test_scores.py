@@ -6,12 +6,11 @@ import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 from scipy import signal as sps
-
-from suspension_sim.params import PlantParams
-from suspension_sim.evaluation.scores import (
-    BASIC_SCORES, SCORES, acceleration_spectrum, basic_scores, constraint_checks, full_scores,
-    performance_gains, rms, sampling_rate, window_mask)
+from suspension_sim.evaluation.scores import (acceleration_spectrum, BASIC_SCORES, basic_scores,
+                                              constraint_checks, full_scores, performance_gains,
+                                              rms, sampling_rate, SCORES, window_mask)
 from suspension_sim.evaluation.weighting import wk_gain, wk_rms, wk_weighted
+from suspension_sim.params import PlantParams
 
 FS = 1000.0
 
@@ -24,7 +23,7 @@ def sine(amplitude, frequency, duration=10.0, fs=FS, offset=0.0):
 def wk_reference(f):
     """|Wk| from ISO 2631-1 Annex A written as s-polynomials and evaluated by scipy."""
     w = {k: 2 * math.pi * v for k, v in
-         dict(w1=0.4, w2=100.0, w3=12.5, w4=12.5, w5=2.37, w6=3.35).items()}
+         {'w1': 0.4, 'w2': 100.0, 'w3': 12.5, 'w4': 12.5, 'w5': 2.37, 'w6': 3.35}.items()}
     q4, q5, q6 = 0.63, 0.91, 0.91
     r2 = math.sqrt(2)
     num = [np.array([1.0, 0, 0]), np.array([w['w2'] ** 2]),
@@ -91,8 +90,8 @@ def test_wk_weighting_removes_a_constant_and_keeps_the_shape():
     assert wk_rms(np.full(1000, 3.0), FS) == pytest.approx(0.0, abs=1e-12)
 
 
-@pytest.mark.parametrize('bad', [dict(signal=[], fs=FS), dict(signal=[1.0, 2.0], fs=0.0),
-                                 dict(signal=[1.0, 2.0], fs=math.nan)])
+@pytest.mark.parametrize('bad', [{'signal': [], 'fs': FS}, {'signal': [1.0, 2.0], 'fs': 0.0},
+                                 {'signal': [1.0, 2.0], 'fs': math.nan}])
 def test_wk_refuses_empty_signals_and_bad_rates(bad):
     with pytest.raises(ValueError):
         wk_rms(**bad)
@@ -182,7 +181,7 @@ def test_performance_gains_use_magnitudes_and_are_nan_safe():
 
 
 # m_c + m_w = 100 kg, g = 10 m/s^2: static wheel load 1000 N; travel limit 0.05 m.
-CHECK = dict(sprung_mass=80.0, unsprung_mass=20.0, gravity=10.0, travel_limit=0.05)
+CHECK = {'sprung_mass': 80.0, 'unsprung_mass': 20.0, 'gravity': 10.0, 'travel_limit': 0.05}
 
 
 @pytest.mark.parametrize('defl_peak, fdyn_amp, travel_ok, rms_ok, peak_ok', [

@@ -1,4 +1,5 @@
-"""Message definitions and type hashes of installed interfaces, as rosbag2 records them.
+"""
+Message definitions and type hashes of installed interfaces, as rosbag2 records them.
 
 A bag's schemas are the ``ros2msg`` text of each type (its ``.msg`` file followed by its
 dependencies) and its channels carry the type's RIHS01 hash; both are read from the
@@ -29,7 +30,8 @@ _TYPE_NAME = re.compile(r'^([A-Za-z0-9_]+)/(?:msg/)?([A-Za-z0-9_]+)$')
 
 
 def share_directories() -> list[Path]:
-    """Where installed interfaces are looked for.
+    """
+    Where installed interfaces are looked for.
 
     ``sys.prefix/share``, then each ``AMENT_PREFIX_PATH`` entry's ``share``.
     """
@@ -67,7 +69,8 @@ def _interface_file(type_name: str, suffix: str) -> Path:
 
 
 def _field_types(text: str, package: str) -> list[str]:
-    """List the message types a .msg text uses, as rosbag2 finds them, sorted, each once.
+    """
+    List the message types a .msg text uses, as rosbag2 finds them, sorted, each once.
 
     A type is named as the field writes it, ``pkg/Type`` (``Type`` alone is of ``package``),
     never ``pkg/msg/Type``; sorted as rosbag2's ``std::set`` orders them (byte order).
@@ -81,7 +84,8 @@ def _field_types(text: str, package: str) -> list[str]:
 
 
 def compose_definition(type_name: str, msg_text) -> str:
-    """Compose the ``ros2msg`` text of ``type_name``, reading ``.msg`` texts with ``msg_text``.
+    """
+    Compose the ``ros2msg`` text of ``type_name``, reading ``.msg`` texts with ``msg_text``.
 
     ``msg_text(name)`` gives the ``.msg`` text of a type; the layout is rosbag2's
     ``LocalMessageDefinitionSource::get_full_text`` (Jazzy): the type's ``.msg``
@@ -108,7 +112,8 @@ def compose_definition(type_name: str, msg_text) -> str:
 
 @lru_cache(maxsize=None)
 def message_definition(type_name: str) -> str:
-    """The ``ros2msg`` schema text of ``type_name`` (``pkg/msg/Type``), as rosbag2 writes it.
+    """
+    Return the ``ros2msg`` schema text of ``type_name`` (``pkg/msg/Type``), as rosbag2 writes it.
 
     Composed from the installed ``.msg`` files by :func:`compose_definition`.
 
@@ -116,6 +121,7 @@ def message_definition(type_name: str) -> str:
     ------
     BagError
         If a ``.msg`` file is not installed in any share directory.
+
     """
     return compose_definition(normalize_type(type_name), lambda name: _interface_file(
         name, '.msg').read_text(encoding='utf-8'))
@@ -123,7 +129,8 @@ def message_definition(type_name: str) -> str:
 
 @lru_cache(maxsize=None)
 def type_hash(type_name: str) -> str:
-    """The RIHS01 type hash of ``type_name`` from its installed ``.json`` type description.
+    """
+    Return the RIHS01 type hash of ``type_name`` from its installed ``.json`` type description.
 
     Returns '' when the description is missing (pre-Jazzy installs), as rosbag2 does.
     """

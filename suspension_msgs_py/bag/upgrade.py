@@ -1,4 +1,5 @@
-"""Upgrade the schemas of a recorded bag to the text rosbag2 writes; messages stay as they are.
+"""
+Upgrade the schemas of a recorded bag to the text rosbag2 writes; messages stay as they are.
 
 Bags written before the writer followed rosbag2's ``LocalMessageDefinitionSource`` name each
 dependency of a schema ``MSG: pkg/msg/Type``; rosbag2 writes ``MSG: pkg/Type``, and
@@ -22,8 +23,7 @@ import os
 from pathlib import Path
 
 from suspension_msgs_py.bag.layout import BagError, SCHEMA_ENCODING
-from suspension_msgs_py.bag.msgdefs import (_split_type, compose_definition,
-                                            DEFINITION_SEPARATOR)
+from suspension_msgs_py.bag.msgdefs import _split_type, compose_definition, DEFINITION_SEPARATOR
 from suspension_msgs_py.bag.reader import files_to_rewrite, McapFile
 from suspension_msgs_py.bag.scan import scan_file
 from suspension_msgs_py.bag.writer import bag_metadata, BagWriter
@@ -39,7 +39,8 @@ def _key(type_name: str) -> tuple[str, str]:
 
 
 def definition_sections(type_name: str, text: str) -> dict[tuple[str, str], str]:
-    """Split a ``ros2msg`` schema into the ``.msg`` text of each type, by (package, type).
+    """
+    Split a ``ros2msg`` schema into the ``.msg`` text of each type, by (package, type).
 
     ``text`` is the root type's text, then sections of a line of 80 ``=``, ``MSG: name``
     (``pkg/Type`` or ``pkg/msg/Type``) and the text of that type. A section with another
@@ -60,12 +61,14 @@ def definition_sections(type_name: str, text: str) -> dict[tuple[str, str], str]
 
 
 def upgraded_definition(type_name: str, text: str) -> str:
-    """``text`` (a ``ros2msg`` schema of ``type_name``) recomposed as rosbag2 writes it.
+    """
+    ``text`` (a ``ros2msg`` schema of ``type_name``) recomposed as rosbag2 writes it.
 
     Raises
     ------
     BagError
         If the schema lacks the definition of a type its fields use.
+
     """
     sections = definition_sections(type_name, text)
 
@@ -80,7 +83,8 @@ def upgraded_definition(type_name: str, text: str) -> str:
 
 @dataclass
 class UpgradeReport:
-    """What :func:`upgrade` did.
+    """
+    What :func:`upgrade` did.
 
     ``upgraded`` holds the (file, backup) pairs rewritten, ``types`` the types whose schema
     text changed, ``message_count`` the messages of the bag (copied unchanged).
@@ -103,7 +107,8 @@ class UpgradeReport:
 
 
 def upgrade(path: str | os.PathLike) -> UpgradeReport:
-    """Rewrite the schemas of the bag directory ``path`` in place as rosbag2 writes them.
+    """
+    Rewrite the schemas of the bag directory ``path`` in place as rosbag2 writes them.
 
     A file whose schemas are right already is left alone (no backup): upgrading twice
     changes nothing the second time.
@@ -113,6 +118,7 @@ def upgrade(path: str | os.PathLike) -> UpgradeReport:
     BagError
         If ``path`` is not a bag directory, a file is truncated (repair it first) or not a
         rosbag2 MCAP file, a schema cannot be recomposed, or a backup exists already.
+
     """
     directory, files, _ = files_to_rewrite(path, UPGRADE_BACKUP_SUFFIX, 'upgrade')
     report = UpgradeReport(directory)

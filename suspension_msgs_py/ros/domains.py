@@ -1,4 +1,5 @@
-"""ROS domain ids that no other run of the project's tests or benchmarks here holds.
+"""
+ROS domain ids that no other run of the project's tests or benchmarks here holds.
 
 Each claim takes an exclusive lock on a file per domain and keeps it for the life of the
 process, so two test sessions, or a test session and a benchmark, never share a domain

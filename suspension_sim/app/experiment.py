@@ -1,4 +1,5 @@
-"""The paper's experiment: every road and controller on the ROS node graph, scored and reported.
+"""
+The paper's experiment: every road and controller on the ROS node graph, scored and reported.
 
 ``suspension experiment [--out DIR] [--quick]`` (what ``make run`` calls) runs, for each
 paper road (bump, +25 % bump, sine, ISO 8608 class D) and each registered controller, the
@@ -55,7 +56,7 @@ class PlannedRun:
 
 
 def plan(quick: bool = False) -> list[PlannedRun]:
-    """The runs of the experiment, in order (the mass study reuses the nominal bump runs)."""
+    """Return the runs of the experiment in order (the mass study reuses the nominal bump runs)."""
     roads = QUICK_ROADS if quick else ROADS
     runs = [PlannedRun(road, law, duration=QUICK_DURATION.get(road) if quick else None)
             for road in roads for law in controller_names()]
@@ -176,7 +177,7 @@ REPORT_NOTES = (
     'The passive row agrees with the paper within a few per cent; the controlled rows do '
     'not follow its ranking. With the same gains, TDC is an almost ideal body-isolating '
     'law (the time-delay estimate cancels the suspension forces one sample late): it lowers '
-    'the body acceleration far more than the paper\'s TDC row and pays in suspension travel.',
+    "the body acceleration far more than the paper's TDC row and pays in suspension travel.",
     'TDANNC (Gamma = 100 I, Lyapunov-consistent sign, weight bound 2: see README) lowers '
     'the bump peak against TDC but not the rms, and keeps a small oscillation near the '
     'wheel-hop frequency; on the random road it beats passive but not TDC.',
@@ -184,4 +185,3 @@ REPORT_NOTES = (
     'dynamic tire load exceeds the static wheel load, and the time-delay laws saturate the '
     'actuator and exceed the travel limit there.',
 )
-

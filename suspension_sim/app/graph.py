@@ -1,4 +1,5 @@
-"""The node graph as separate processes: road, plant and controller, watched by a monitor.
+"""
+The node graph as separate processes: road, plant and controller, watched by a monitor.
 
 :func:`run_graph` starts each node as its own process (own session, so it can be stopped by
 signalling its process group, and a terminal's Ctrl-C reaches only this process), and spins
@@ -27,7 +28,6 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-
 from suspension_control.registry import controller_class
 from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.bag import BagError, BagReader
@@ -37,9 +37,9 @@ from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes, StopRequests
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import score_result
-from suspension_sim.supervisor import MODES
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
+from suspension_sim.supervisor import MODES
 
 NODES = ('road', 'plant', 'controller')
 MODULES = {'road': 'suspension_sim.nodes.road', 'plant': 'suspension_sim.nodes.plant',
@@ -66,7 +66,8 @@ class GraphInterrupted(KeyboardInterrupt):
 # -- result ------------------------------------------------------------------------------
 @dataclass
 class GraphResult:
-    """What a graph run produced: the run's record and how its processes went.
+    """
+    What a graph run produced: the run's record and how its processes went.
 
     ``record`` holds the plant's states (one sample per step), the events and the scores
     over the scoring window; ``finished`` the details of the plant's ``finished`` event
@@ -99,12 +100,12 @@ class GraphResult:
 
     @property
     def ok(self) -> bool:
-        """The plant finished, every node exited with status 0, no timeout."""
+        """Return the plant finished, every node exited with status 0, no timeout."""
         return (self.finished is not None and not self.timed_out and not self.interrupted
                 and not self.failed_nodes)
 
     def report(self) -> dict[str, Any]:
-        """A JSON-ready summary."""
+        """Return a JSON-ready summary."""
         record = self.record
         return {
             'scenario': record.scenario, 'controller': record.controller, 'mode': self.mode,
@@ -148,7 +149,7 @@ class GraphPlan:
 
     @property
     def nodes(self) -> tuple[str, ...]:
-        """The node processes of this run, in start order."""
+        """Return the node processes of this run, in start order."""
         road = 'player' if self.road_from else 'road'
         return (('recorder',) if self.bag else ()) + (road, 'plant', 'controller')
 
@@ -211,7 +212,7 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
 def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 2,
                     extra_params: Mapping[str, Mapping[str, Any]] | None = None
                     ) -> dict[str, dict[str, Any]]:
-    """The parameters each node is started with; ``extra_params`` (by node) win."""
+    """Return the parameters each node is started with; ``extra_params`` (by node) win."""
     params = {
         'road': {'scenario': scenario, 'duration': plan.duration},
         'plant': {'scenario': scenario, 'mode': plan.mode, 'duration': plan.duration,
@@ -249,7 +250,8 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
               on_monitor: Callable[[Node], None] | None = None,
               log_dir: str | os.PathLike | None = None, bag: str | None = None,
               road_from: str | None = None) -> GraphResult:
-    """Run road, plant and controller as processes until the plant finishes; score it.
+    """
+    Run road, plant and controller as processes until the plant finishes; score it.
 
     Parameters
     ----------
@@ -277,6 +279,7 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
+
     """
     plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from)
     params = node_parameters(plan, scenario, extra_params=extra_params)
@@ -329,7 +332,8 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
 def _supervise(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,
                executor, run_dir: Path, deadline: float, progress: bool,
                on_progress: ProgressHook | None) -> tuple[bool, bool, list[str]]:
-    """Start the nodes, watch them until the plant ends, stop them all.
+    """
+    Start the nodes, watch them until the plant ends, stop them all.
 
     Ctrl-C and SIGTERM (a supervisor, a test timeout) must stop the nodes: they are in
     their own sessions and would outlive this process. Returns ``(timed_out, interrupted,
@@ -428,7 +432,8 @@ def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monit
 
 def _drain(monitor: Monitor, executor, plan: GraphPlan,
            processes: Mapping[str, NodeProcess], stop: Callable[[], bool]) -> None:
-    """After a good end: take the states still queued, let the self-ending nodes end.
+    """
+    After a good end: take the states still queued, let the self-ending nodes end.
 
     The road ends by itself on 'finished'; a SIGINT landing in its clean-up would end it
     with status -2 instead.
