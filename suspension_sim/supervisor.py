@@ -12,6 +12,22 @@ the step period integrate the steps due by the wall clock, the latest command he
 :class:`RealtimeStats` times them. In both, a watchdog applies the passive force when no
 valid command arrives in time, and the car goes on over a flat road at the last height
 when the road stops arriving.
+
+Start-up in lockstep: sample 0 is offered again every :data:`RESEND_PERIOD` until the first
+valid command (discovery may lag behind the match count); these re-offers never restart a
+timeout. A controller that has not answered sample 0 ``startup_timeout`` s after its first
+offer, silent or answering with stamps of no sample of this run (``now()`` instead of the
+state's stamp, the usual mistake), ends the run: one ``controller_no_answer`` error naming
+the topic, the stamp expected and what arrived, no ``finished`` event, and the plant exits
+with a failure status. A run without any controller matched at the start-up timeout runs
+passive instead (``startup_timeout`` then ``controller_timeout``).
+
+Commands that are not used are told apart: a duplicate answer to the sample just passed
+(harmless: the answer to a re-offer) is ``duplicate_commands``; an answer to an older
+sample is ``stale_commands``; a stamp of no sample this plant has offered (off the grid,
+ahead of the plant, before 0 or after the end) is ``foreign_commands``. More than one
+publisher on the command or road topic is reported once per topic (``extra_publishers``)
+and counted (``command_publishers``, ``road_publishers``: the most seen).
 """
 
 from __future__ import annotations
@@ -21,6 +37,7 @@ from typing import Callable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
+from suspension_msgs_py import topics
 from suspension_msgs_py.topics import PASSIVE_FORCE
 from suspension_sim.plant import PlantSample
 from suspension_sim.stepper import PlantStepper
@@ -182,7 +199,11 @@ class PlantSupervisor:
         self.pending_command: float | None = None   # lockstep: the command for step k
         self.latest_command = PASSIVE_FORCE          # real time: held between commands
         self.tally = dict.fromkeys(('saturated', 'rejected', 'timeouts', 'stale_commands',
-                                    'passive_steps', 'road_held_steps'), 0)
+                                    'duplicate_commands', 'foreign_commands',
+                                    'passive_steps', 'road_held_steps', 'command_publishers',
+                                    'road_publishers'), 0)
+        self.last_foreign_ns: int | None = None
+        self.aborted = False        # the run was ended by an error: the node exits failing
         self.recorders_ready = 0
         self.created_at = self.sent_at = self.last_command_at = now
         self.started_at = now       # wall time of sample 0: set again at the start
@@ -199,6 +220,10 @@ class PlantSupervisor:
         return {'steps': self.stepper.k, 'saturated': tally['saturated'],
                 'rejected': tally['rejected'], 'timeouts': tally['timeouts'],
                 'stale_commands': tally['stale_commands'],
+                'duplicate_commands': tally['duplicate_commands'],
+                'foreign_commands': tally['foreign_commands'],
+                'command_publishers': tally['command_publishers'],
+                'road_publishers': tally['road_publishers'],
                 'passive_steps': tally['passive_steps'], 'late': stats.late,
                 'missed': stats.missed, 'road_held_steps': tally['road_held_steps']}
 
@@ -233,7 +258,28 @@ class PlantSupervisor:
                 self.pending_command = force
                 self._step_while_ready(now)
             else:
-                self.tally['stale_commands'] += 1
+                self._count_unused(k, stamp_ns)
+        return self._take()
+
+    def _count_unused(self, k: int | None, stamp_ns: int) -> None:
+        """Count a lockstep command not used, by how it relates to the samples offered."""
+        if k is None or k < 0 or k > self.stepper.k:
+            self.tally['foreign_commands'] += 1
+            self.last_foreign_ns = stamp_ns
+        elif k >= self.stepper.k - 1 and not self.failsafe:
+            self.tally['duplicate_commands'] += 1
+        else:
+            self.tally['stale_commands'] += 1
+
+    def on_publishers(self, command_publishers: int, road_publishers: int) -> list:
+        """Take the publishers matched now on the command and road topics; report extras."""
+        for name, topic, count in (('command_publishers', topics.FORCE, command_publishers),
+                                   ('road_publishers', topics.ROAD, road_publishers)):
+            if count > 1 and self.tally[name] <= 1:
+                self._emit('extra_publishers', 'error', topic=topic, publishers=count,
+                           reason='another node publishes on an input of this plant; the '
+                           'run is not trusted')
+            self.tally[name] = max(self.tally[name], count)
         return self._take()
 
     def on_recorder_ready(self, count: int = 1) -> None:
@@ -288,24 +334,31 @@ class PlantSupervisor:
 
     # -- the watchdogs ---------------------------------------------------------------------
     def _watch_commands(self, now: float) -> None:
-        """Lockstep, no command pending: re-offer sample 0, or go passive after the timeout.
-
-        Known issue, kept as it is for now: a re-offer restarts the command timeout (it is
-        measured from the last sample sent), so a matched controller that never answers
-        gets sample 0 again every RESEND_PERIOD and, with a command timeout longer than
-        that, the plant waits at sample 0 without going passive.
-        """
-        since_sent = now - self.sent_at
-        if since_sent > self.settings.command_timeout:
-            if (not self.first_command_seen
-                    and now - self.created_at < self.settings.startup_timeout):
-                # Discovery may lag behind the match count: offer sample 0 again.
-                if since_sent > RESEND_PERIOD:
-                    self._offer_sample(now)
-                return
-            self._enter_failsafe(f'no command for {self.settings.command_timeout:g} s')
-        elif not self.first_command_seen and since_sent > RESEND_PERIOD:
+        """Lockstep, no command pending: re-offer sample 0, end the run, or go passive."""
+        if self.first_command_seen:
+            # Measured from the last sample sent: only a new step restarts it.
+            if now - self.sent_at > self.settings.command_timeout:
+                self._enter_failsafe(f'no command for {self.settings.command_timeout:g} s')
+        elif now - self.started_at > self.settings.startup_timeout:
+            self._end_without_answer()
+        elif now - self.sent_at > RESEND_PERIOD:
+            # Discovery may lag behind the match count: offer sample 0 again.
             self._offer_sample(now)
+
+    def _end_without_answer(self) -> None:
+        """End the run: the controller never answered sample 0 with its stamp."""
+        foreign = self.tally['foreign_commands']
+        if foreign:
+            arrived = (f'{foreign} commands stamped for no sample of this run, the last '
+                       f'{self.last_foreign_ns} ns; stamp each command with the stamp of '
+                       'the state it answers')
+        else:
+            arrived = 'no command at all'
+        self._emit('controller_no_answer', 'error', topic=topics.FORCE,
+                   expected_stamp_ns=self.stepper.time_ns(), arrived=arrived,
+                   waited_s=f'{self.settings.startup_timeout:g}', action='run ended')
+        self.aborted = True
+        self.done = True
 
     def _enter_failsafe(self, reason: str) -> None:
         self.failsafe = True

@@ -145,22 +145,63 @@ def test_sample_0_is_offered_again_until_the_first_command():
     assert sup.on_tick(T0 + 1.3) == []                # answered: no more offers
 
 
-def test_reoffers_restart_the_command_timeout_known_issue():
-    # Pins the present behaviour, to be changed by its own issue: each re-offer restarts the
-    # command timeout, so a controller that is matched but never answers keeps the plant
-    # at sample 0, past the start-up timeout, when the timeout exceeds the re-offer period.
+@pytest.mark.faults
+def test_reoffers_never_restart_a_timeout_a_silent_controller_ends_the_run():
+    # Re-offers of sample 0 come every RESEND_PERIOD, more often than the command timeout:
+    # they used to restart it, and a matched controller that never answered kept the plant
+    # at sample 0 forever.
     assert SupervisorSettings().command_timeout > RESEND_PERIOD
     sup = started(startup_timeout=2.0)
     events = []
-    for i in range(1, 100):                           # 5 s of 50 ms ticks
-        events += kinds(sup.on_tick(T0 + i * 0.05))
-    assert events == [] and sup.stepper.k == 0 and not sup.failsafe
-    # A timeout shorter than the re-offer period fires once start-up is over.
-    sup = started(startup_timeout=2.0, command_timeout=0.1)
-    events = []
-    for i in range(1, 50):
-        events += kinds(sup.on_tick(T0 + i * 0.05))
-    assert events == ['controller_timeout'] and sup.failsafe
+    for i in range(1, 39):                            # 1.9 s of 50 ms ticks: re-offers only
+        events += sup.on_tick(T0 + i * 0.05)
+    assert kinds(events) == [] and len(samples(events)) > 5 and not sup.done
+    out = sup.on_tick(T0 + 2.05)
+    assert kinds(out) == ['controller_no_answer'] and sup.done and sup.aborted
+    assert out[0].details == {'topic': '/suspension/force', 'expected_stamp_ns': 0,
+                              'arrived': 'no command at all', 'waited_s': '2',
+                              'action': 'run ended'}
+    assert sup.on_tick(T0 + 3.0) == [] and sup.stepper.k == 0
+
+
+@pytest.mark.faults
+def test_a_controller_that_answers_with_wrong_stamps_ends_the_run_naming_them():
+    sup = started(startup_timeout=1.0)
+    wall_stamp = 1_765_000_000_123_456_789             # now() instead of the state's stamp
+    for i in range(1, 20):
+        sup.on_command(wall_stamp + i, 5.0, T0 + i * 0.05)
+        assert kinds(sup.on_tick(T0 + i * 0.05)) == []
+    out = sup.on_tick(T0 + 1.05)
+    assert kinds(out) == ['controller_no_answer'] and sup.aborted
+    arrived = out[0].details['arrived']
+    assert arrived.startswith('19 commands stamped for no sample of this run, the last '
+                              f'{wall_stamp + 19} ns')
+    assert sup.counts['foreign_commands'] == 19 and sup.counts['steps'] == 0
+
+
+def test_an_answer_after_reoffers_starts_the_run_and_the_duplicate_is_harmless():
+    sup = started(startup_timeout=1.0)
+    for i in range(1, 10):
+        sup.on_tick(T0 + i * 0.1)                     # three re-offers of sample 0
+    answer(sup, 1.0, T0 + 0.95)
+    assert sup.on_command(0, 1.0, T0 + 0.96) == []    # the answer to a re-offer
+    assert sup.stepper.k == 1 and not sup.aborted
+    assert sup.counts['duplicate_commands'] == 1 and sup.counts['stale_commands'] == 0
+    # From now on the command timeout runs from the last sample sent; no more re-offers.
+    assert sup.on_tick(T0 + 1.4) == []
+    assert kinds(sup.on_tick(T0 + 1.5)) == ['controller_timeout'] and not sup.done
+
+
+@pytest.mark.faults
+def test_extra_publishers_on_the_inputs_are_reported_once_per_topic_and_counted():
+    sup = started()
+    assert sup.on_publishers(1, 1) == []
+    out = sup.on_publishers(2, 1)
+    assert kinds(out) == ['extra_publishers']
+    assert out[0].details['topic'] == '/suspension/force' and out[0].details['publishers'] == 2
+    assert sup.on_publishers(3, 1) == []
+    assert kinds(sup.on_publishers(1, 2)) == ['extra_publishers']
+    assert sup.counts['command_publishers'] == 3 and sup.counts['road_publishers'] == 2
 
 
 # -- lockstep stepping and the command watchdog --------------------------------------------
@@ -185,9 +226,14 @@ def test_each_command_integrates_its_step_like_the_stepper_alone():
 def test_stale_and_off_step_commands_are_counted_and_ignored():
     sup = started()
     answer(sup, 1.0, T0)
-    for stamp in (0, 5 * sup.stepper.step_ns, sup.stepper.step_ns + 1):
+    answer(sup, 1.0, T0)
+    for stamp in (0, sup.stepper.step_ns, 5 * sup.stepper.step_ns, sup.stepper.step_ns + 1,
+                  -sup.stepper.step_ns):
         assert sup.on_command(stamp, 2.0, T0 + 0.01) == []
-    assert sup.stepper.k == 1 and sup.counts['stale_commands'] == 3
+    assert sup.stepper.k == 2
+    counts = sup.counts
+    assert (counts['stale_commands'], counts['duplicate_commands'],
+            counts['foreign_commands']) == (1, 1, 3)
 
 
 def test_watchdog_goes_passive_after_the_command_timeout_and_recovers():

@@ -3,7 +3,8 @@
 The EventsExecutor is several times faster than the single-threaded one for a lockstep
 loop, but it hangs when spun without a timeout; it is always spun with
 ``spin_once(timeout_sec=...)`` in a loop here. SIGINT and SIGTERM end the loop and the
-process exits with status 0; a bad parameter at start exits with status 2 and one line.
+process exits with status 0; a bad parameter at start exits with status 2 and one line; a
+node whose ``exit_status`` says an error ended its work exits with that (1).
 
 rclpy's own signal handler shuts the context down under a running callback, which then
 fails at random; instead, the handlers here only raise a flag that the spin loop checks
@@ -25,6 +26,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 EXIT_OK = 0
+EXIT_FAILED = 1
 EXIT_USAGE = 2
 SPIN_TIMEOUT = 0.1  # s
 
@@ -70,6 +72,7 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     extra spinning answer any late request before the process exits.
     """
     stop = []
+    status = EXIT_OK
 
     def request_stop(signum, frame) -> None:
         stop.append(signum)
@@ -91,10 +94,11 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
             if getattr(node, 'FLUSH_ON_EXIT', False):
                 flush(node)
             spin_until(executor, lambda: bool(stop), time.monotonic() + linger)
+        status = getattr(node, 'exit_status', EXIT_OK)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return EXIT_OK
+    return status

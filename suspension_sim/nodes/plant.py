@@ -26,13 +26,14 @@ from suspension_msgs_py import topics
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.ros.events import publish_event
-from suspension_msgs_py.ros.runner import run_node, StartupError
+from suspension_msgs_py.ros.runner import EXIT_FAILED, EXIT_OK, run_node, StartupError
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
 from suspension_sim.stepper import PlantStepper
 from suspension_sim.supervisor import Applied, Event, PlantSupervisor, Sample, SupervisorSettings
 
 WATCHDOG_PERIOD = 0.005     # s wall: how often the lockstep watchdog looks
+PUBLISHERS_PERIOD = 0.5     # s wall: how often the publishers on the inputs are counted
 DEFAULTS = SupervisorSettings()
 
 
@@ -76,7 +77,8 @@ class PlantNode(Node):
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK_QOS)
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
                                                 qos.EVENTS_QOS)
-        self.create_subscription(JointState, topics.ROAD, self._on_road, qos.ROAD_QOS)
+        self.road_sub = self.create_subscription(JointState, topics.ROAD, self._on_road,
+                                                 qos.ROAD_QOS)
         self.force_sub = self.create_subscription(WrenchStamped, topics.FORCE, self._on_force,
                                                   qos.DATA_QOS)
         if settings.wait_for_recorders:
@@ -88,6 +90,7 @@ class PlantNode(Node):
             {'scenario': scenario.name, 'mass': get('mass').value or scenario.mass or 'nominal'})
         self.timer = self.create_timer(
             params.step if self.supervisor.realtime else WATCHDOG_PERIOD, self._on_timer)
+        self.publishers_timer = self.create_timer(PUBLISHERS_PERIOD, self._count_publishers)
         self.get_logger().info(
             f'{settings.mode} plant: scenario {scenario.name}, {self.stepper.steps} steps of '
             f'{params.step * 1e3:g} ms, mass {mass.describe()}')
@@ -132,6 +135,11 @@ class PlantNode(Node):
         """Return True after the last step: :func:`run_node` then flushes and exits."""
         return self.supervisor.done
 
+    @property
+    def exit_status(self) -> int:
+        """Return the process status :func:`run_node` exits with: 1 if an error ended the run."""
+        return EXIT_FAILED if self.supervisor.aborted else EXIT_OK
+
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         for parameter in parameters:
             if parameter.name == 'command_timeout':
@@ -166,6 +174,11 @@ class PlantNode(Node):
     def _on_timer(self) -> None:
         self._publish(self.supervisor.on_tick(time.monotonic()))
 
+    def _count_publishers(self) -> None:
+        if not self.supervisor.done:
+            self._publish(self.supervisor.on_publishers(self.force_sub.get_publisher_count(),
+                                                        self.road_sub.get_publisher_count()))
+
     # -- outputs ---------------------------------------------------------------------------
     def _publish(self, outputs: list[Sample | Applied | Event]) -> None:
         for out in outputs:
@@ -186,6 +199,7 @@ class PlantNode(Node):
                               source='plant')
         if self.supervisor.done:
             self.timer.cancel()
+            self.publishers_timer.cancel()
 
 
 def main(args=None) -> int:
