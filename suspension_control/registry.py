@@ -47,7 +47,11 @@ def create_controller(name: str, gains: Mapping[str, Any],
 
 
 def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
-    """The gains of controller ``name`` from ``controllers.yaml`` (validated on configure)."""
+    """The gains of controller ``name`` from ``controllers.yaml``, each of its type and range.
+
+    A refused gain raises a ConfigError naming the file, the law and the gain; the checks
+    across gains (stability) are the law's, on configure.
+    """
     controller_class(name)
     path = Path(path) if path is not None else config_dir() / 'controllers.yaml'
     fields = load_yaml(path)
@@ -60,4 +64,13 @@ def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, An
         return {}
     if not isinstance(section, Mapping):
         raise ConfigError(f'{path}: {name}: expected a mapping of gains (got {section!r})')
+    specs = {spec.name: spec for spec in controller_class(name).GAINS}
+    for gain, value in section.items():
+        if gain not in specs:
+            raise ConfigError(f'{path}: {name}.{gain}: unknown gain for controller {name!r} '
+                              f'(known: {", ".join(specs) or "none"})')
+        try:
+            specs[gain].check(value)
+        except GainError as exc:
+            raise ConfigError(f'{path}: {name}.{exc}') from None
     return dict(section)

@@ -400,10 +400,13 @@ def bad_bags(tmp_path_factory):
     ('cut', 'run suspension bag repair'),
 ])
 @pytest.mark.faults
-def test_a_bad_bag_is_one_line_and_status_2(bad_bags, capsys, name, words):
-    assert cli.main(['score', str(BUMP_PASSIVE), str(bad_bags / name)]) == 2
+def test_a_bad_bag_is_one_line_the_others_are_scored_and_status_2(bad_bags, capsys, name,
+                                                                  words):
+    # A bad bag used to abort the whole batch: now each readable bag is scored.
+    assert cli.main(['score', str(BUMP_PASSIVE), str(bad_bags / name), str(BUMP_TDANNC)]) == 2
     captured = capsys.readouterr()
-    assert captured.out == ''
+    assert captured.out.startswith(f'{BUMP_PASSIVE}: bump / passive')
+    assert f'\n{BUMP_TDANNC}: bump / tdannc' in captured.out
     (line,) = captured.err.strip().splitlines()
     assert line.startswith('suspension score: error: ') and words in line
     assert str(bad_bags / name) in line
@@ -444,3 +447,42 @@ def test_a_re_offered_sample_is_kept_once_a_conflicting_one_is_refused(tmp_path,
         'sensor_msgs/msg/JointState', [(0, datas[0]), (1, exact_cdr(other))])})
     with pytest.raises(analysis.AnalysisError, match='with other values'):
         analysis.load_run(tmp_path / 'two_runs')
+
+
+@pytest.mark.faults
+def test_a_repaired_bag_says_which_samples_it_lacks_in_score_and_bag_info(tmp_path, capsys):
+    # A cut and repaired bag used to score as '<n> of <n> states': the missing end unsaid.
+    cut = tmp_path / 'cut'
+    cut.mkdir()
+    data = (BUMP_TDANNC / 'bump_tdannc_0.mcap').read_bytes()
+    (cut / 'cut_0.mcap').write_bytes(data[:len(data) // 4])
+    bag.repair(cut)
+    run = analysis.load_run(cut)
+    covered = run.meta['coverage']
+    assert covered.expected == 3001 and 0 < covered.present < 3001 and covered.gaps == 1
+    assert run.counts['missing_samples'] == 3001 - covered.present
+    assert cli.main(['score', str(cut)]) == 0
+    out = capsys.readouterr().out
+    assert (f'recording: {covered.present} of 3001 samples, covering 0..{covered.covered[1]:g}'
+            f' s; INCOMPLETE: {3001 - covered.present} missing in 1 gaps') in out
+    assert covered.covered[1] < 1.0                     # the scoring window is 0..1 s
+    assert f'scored over 0..1 s, samples at 0..{covered.covered[1]:g} s' in out
+    cli.main(['score', '--json', str(cut)])
+    (document,) = json.loads(capsys.readouterr().out)
+    assert document['coverage']['missing_samples'] == 3001 - covered.present
+    assert not document['coverage']['complete']
+    cli.main(['bag', 'info', str(cut)])
+    assert 'INCOMPLETE' in capsys.readouterr().out
+    cli.main(['bag', 'info', str(BUMP_TDANNC)])
+    assert '/suspension/state: 3001 of 3001 samples, covering 0..3 s, complete' in \
+        capsys.readouterr().out
+
+
+def test_coverage_counts_gaps_at_the_start_inside_and_at_the_end():
+    from suspension_sim.evaluation.coverage import coverage
+    step = 1_000_000
+    covered = coverage([2 * step, 3 * step, 6 * step], step, steps=9)
+    assert (covered.expected, covered.present, covered.missing, covered.gaps) == (10, 3, 7, 3)
+    assert covered.covered == (0.002, 0.006) and not covered.complete
+    alone = coverage([2 * step, 3 * step], step)
+    assert alone.complete and not alone.known_length and alone.expected == 2

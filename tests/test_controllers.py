@@ -17,6 +17,7 @@ from suspension_control.measurement import Measurement
 from suspension_control.nnc import nn_design
 from suspension_control.registry import (controller_class, controller_names, create_controller,
                                          load_gains)
+from suspension_msgs_py.config import ConfigError
 from suspension_sim.evaluation.scores import score_result
 from suspension_msgs_py import topics
 from suspension_sim.evaluation.simulate import run, Switch
@@ -141,6 +142,18 @@ def test_printed_gamma_is_accepted_by_name(name):
     design = nn_design(typed)
     assert_allclose(design.gamma, [[0.0, 1000.0], [1000.0, 0.0]])
     assert_allclose(design.pb, [0.0, 0.0], atol=1e-12)
+
+
+@pytest.mark.faults
+def test_a_bad_gain_in_the_file_names_the_file_the_law_and_the_gain(tmp_path):
+    path = tmp_path / 'controllers.yaml'
+    path.write_text('tdc:\n  lp: abc\n  ld: 8.0\n  mass_estimate: 94.38\n')
+    with pytest.raises(ConfigError) as error:
+        load_gains('tdc', path)
+    assert str(error.value) == f"{path}: tdc.lp: expected a number (got 'abc')"
+    path.write_text('tdc:\n  lpp: 1.0\n')
+    with pytest.raises(ConfigError, match=rf"^{re.escape(str(path))}: tdc.lpp: unknown gain"):
+        load_gains('tdc', path)
 
 
 def test_unknown_gain_missing_gain_and_bad_choices_are_refused():

@@ -31,7 +31,6 @@ from suspension_sim.scenario import load_scenario
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run
 
-from suspension_msgs_py.ros.domains import claim_domain
 from ros_harness import private_context, spin_until, Tap
 from suspension_msgs_py.ros import qos
 
@@ -118,27 +117,35 @@ def test_nan_inf_and_absurd_forces_never_reach_the_integrator():
 
 
 @pytest.mark.e2e
-def test_two_graphs_on_different_domains_do_not_talk_to_each_other():
+def test_two_graphs_started_together_in_the_default_environment_do_not_talk():
+    # No ROS_DOMAIN_ID, no discovery range: what a user's shell has. Each graph claims a
+    # domain of its own and localhost-only discovery (they used to share domain 0 and
+    # corrupt each other, both reporting ok).
+    env = {k: v for k, v in os.environ.items()
+           if k not in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')}
     runs = []
     for controller in ('passive', 'tdc'):
-        env = dict(os.environ, ROS_DOMAIN_ID=str(claim_domain()))
         runs.append((controller, subprocess.Popen(
             [sys.executable, '-m', 'suspension_sim.app.cli', 'graph', '--scenario', 'bump',
              '--controller', controller, '--duration', '1.5', '--json', '--timeout', '120'],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)))
+    domains = []
     for controller, proc in runs:
         out, err = proc.communicate(timeout=300)
         assert proc.returncode == 0, err[-3000:]
+        domains.append(err.split('ROS domain ', 1)[1].split(' ', 1)[0])
         report = json.loads(out)
         finished = report['finished']
-        # Cross talk would show as stale commands, a second controller's answers, or
+        # Cross talk would show as stale or foreign commands, a second controller, or
         # states that differ from the run's own in-process reference.
-        assert int(finished['stale_commands']) == 0 and int(finished['steps']) == 1500
+        assert report['ok'] and report['untrusted'] == []
+        assert int(finished['foreign_commands']) == int(finished['stale_commands']) == 0
+        assert int(finished['command_publishers']) == 1 and int(finished['steps']) == 1500
         assert report['exit_codes'] == {'road': 0, 'plant': 0, 'controller': 0}
         scenario = replace(load_scenario('bump'), duration=1.5)
         expected = score_result(run(scenario, controller))
-        for name, value in expected.items():
-            assert_allclose(report['scores'][name], value, rtol=1e-12, err_msg=name)
+        assert report['scores'] == expected     # exactly the run alone, bit for bit
+    assert domains[0] != domains[1]
 
 
 @pytest.mark.ros

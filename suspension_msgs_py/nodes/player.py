@@ -6,6 +6,14 @@ lockstep`` follows a live plant instead: a message goes out once its stamp is at
 ``lead`` seconds of sim time ahead of the plant's /clock, as fast as the plant consumes;
 with ``topics: ['/road']`` a recorded road drives a live plant and a different controller,
 so two controllers meet exactly the same road. The bag is only read, never modified.
+
+Flow control: in lockstep the replay pauses every ``FLOW_BATCH`` messages until the
+subscribers have acknowledged them (the plant paces the run anyway). A timed replay never
+waits for acknowledgements: across processes they come only with the writer's periodic
+heartbeats (seconds apart), and waiting for them held a 1 kHz replay to about 70
+messages/s. The rate is its promise; the topics' reliable history (``DATA_QOS``: 5000
+messages) is the slack a slow subscriber has, and a recorder that still falls behind shows
+the missing samples in ``bag info`` and ``score``.
 """
 
 from __future__ import annotations
@@ -28,10 +36,8 @@ from suspension_msgs_py import timebase
 
 MODES = ('timed', 'lockstep')
 TICK = 0.002           # s wall between publishing rounds
-FLOW_BATCH = 200       # messages out before checking that the subscribers have caught up
+FLOW_BATCH = 200       # lockstep: messages out before checking the subscribers caught up
 CLOCK_PERIOD_NS = 10_000_000   # /clock every 10 ms of replayed sim time (timed mode)
-
-
 
 
 class PlayerNode(Node):
@@ -153,11 +159,12 @@ class PlayerNode(Node):
         return all(p.wait_for_all_acked(now) for p in self.publishers_by_topic.values())
 
     def _publish_until(self, horizon_ns: int) -> None:
-        # Flow control: the history is keep-last, so a replay that outran a slow subscriber
-        # by more than its depth would drop messages; pause until it has caught up instead.
+        # Lockstep flow control: the history is keep-last, so a replay that outran a slow
+        # subscriber by more than its depth would drop messages; pause until it caught up.
         queue = self.queue
+        paced = self.mode == 'lockstep'
         while self.next < len(queue) and queue[self.next][0] <= horizon_ns:
-            if self.unchecked >= FLOW_BATCH:
+            if paced and self.unchecked >= FLOW_BATCH:
                 if not self._caught_up():
                     return
                 self.unchecked = 0

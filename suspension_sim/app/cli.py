@@ -96,6 +96,11 @@ def format_graph_report(result) -> str:
                      f"{done.get('missed')}")
     else:
         lines.append('plant: did not finish')
+    if 'coverage' in record.meta:
+        lines.append(f"states: {record.meta['coverage'].describe()}")
+    if result.untrusted:
+        lines.append('not ok: the plant got inputs from outside this run: '
+                     + ', '.join(result.untrusted))
     seen = ', '.join(f"{e['kind']} ({e['node']}, {e['t']:.3f} s)" for e in record.events)
     lines.append(f'events: {seen or "none"}')
     lines.append('exit codes: ' + ', '.join(f'{name} {code}'
@@ -146,6 +151,20 @@ def format_bag_info(reader) -> str:
     return '\n'.join(lines)
 
 
+def states_coverage_line(path: str, reader) -> str:
+    """``suspension bag info``'s line on the run's states: expected, present, gaps, time."""
+    from suspension_msgs_py.bag import BagError
+    from suspension_msgs_py.topics import STATE
+    from suspension_sim.evaluation.analysis import load_run
+
+    if STATE not in reader.topics():
+        return f'{STATE}: none (not a recorded run)'
+    try:
+        return f"{STATE}: {load_run(path).meta['coverage'].describe()}"
+    except BagError as exc:
+        return f'{STATE}: cannot count the samples ({exc})'
+
+
 def cmd_bag(args: argparse.Namespace) -> int:
     # Imported here: reading a bag needs neither rclpy nor the simulation.
     from suspension_msgs_py.bag import BagError, BagReader, repair
@@ -154,6 +173,7 @@ def cmd_bag(args: argparse.Namespace) -> int:
         if args.bag_command == 'info':
             reader = BagReader(args.path, allow_truncated=True)
             print(format_bag_info(reader))
+            print(states_coverage_line(args.path, reader))
             return 1 if reader.truncation else 0
         print('\n'.join(repair(args.path).lines()))
         return 0
@@ -169,12 +189,15 @@ def cmd_score(args: argparse.Namespace) -> int:
     from suspension_sim.evaluation.score_output import (format_scores, scores_document,
                                                         write_scores)
 
+    failures: list[tuple[str, str]] = []
     try:
-        runs = score_bags(args.bags)
-        written = write_scores(runs, args.out) if args.out else []
+        runs = score_bags(args.bags, failures=failures)
+        written = write_scores(runs, args.out) if args.out and runs else []
     except BagError as exc:
         print(f'suspension score: error: {exc}', file=sys.stderr)
         return EXIT_USAGE
+    for _, reason in failures:      # each unreadable bag in one line; the others scored
+        print(f'suspension score: error: {reason}', file=sys.stderr)
     if args.json:
         print(json.dumps(scores_document(runs), indent=2))
     else:
@@ -182,7 +205,7 @@ def cmd_score(args: argparse.Namespace) -> int:
     if written:
         print(f"wrote {', '.join(str(p) for p in written)}",
               file=sys.stderr if args.json else sys.stdout)
-    return 0
+    return EXIT_USAGE if failures else 0
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -216,8 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
     graph = commands.add_parser(
         'graph', help='run road, plant and controller as separate ROS processes and score '
                       'the run')
-    graph.add_argument('--scenario', default='bump',
-                       help='scenario name in config/scenarios or a YAML path (default: bump)')
+    graph.add_argument('--scenario', default=None,
+                       help='scenario name in config/scenarios or a YAML path (default: '
+                       "the --road-from bag's, else bump)")
     graph.add_argument('--controller', default='passive',
                        help=f'one of {", ".join(controller_names())} (default: passive)')
     graph.add_argument('--mass', default=None,

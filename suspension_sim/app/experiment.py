@@ -24,6 +24,7 @@ import sys
 import time
 
 from suspension_control.registry import controller_names
+from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.analysis import load_run
 from suspension_sim.evaluation.bag_scores import score_bags
@@ -112,6 +113,7 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         shutil.rmtree(bags)      # a previous experiment's bags: this run records anew
     bags.mkdir(parents=True)
     runs = plan(quick)
+    _say(isolate_run())     # every run of the experiment in one domain of its own
     started = time.monotonic()
     deviations: dict[str, float] = {}
     failed: list[str] = []
@@ -124,7 +126,8 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         if not result.ok:
             failed.append(planned.label)
             _say(f'[{i:2d}/{len(runs)}] {planned.label}: FAILED (exit codes '
-                 f'{result.exit_codes}; logs in {result.log_dir})')
+                 f'{result.exit_codes}; {", ".join(result.untrusted) or "inputs its own"}; '
+                 f'logs in {result.log_dir})')
             continue
         deviations[planned.label] = reference_deviation(planned, result.record.scores)
         _say(f'[{i:2d}/{len(runs)}] {planned.label:<24} {time.monotonic() - tic:5.1f} s, '

@@ -6,7 +6,9 @@ a small monitor node here that collects the plant's states and events. It waits 
 plant exits by itself (after its ``finished`` event) or a timeout, stops the other nodes
 (SIGINT, then SIGTERM, then SIGKILL) and scores the collected states like
 ``suspension simulate``. Children inherit the environment (ROS_DOMAIN_ID,
-ROS_AUTOMATIC_DISCOVERY_RANGE, PYTHONPATH).
+ROS_AUTOMATIC_DISCOVERY_RANGE, PYTHONPATH); unless the user set them, a run claims a free
+ROS domain and localhost-only discovery first (:func:`isolate_run`), so two runs on one
+machine, or a run and another ROS 2 system on the network, never talk to each other.
 """
 
 from __future__ import annotations
@@ -25,15 +27,14 @@ import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
 
-from suspension_control.registry import controller_class
 from suspension_msgs_py import timebase, topics
-from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.config import ConfigError
+from suspension_msgs_py.ros.domains import isolate_run
+from suspension_sim.app.inputs import check_gains, check_road_bag, resolve_scenario
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes, StopRequests
+from suspension_sim.evaluation.coverage import coverage
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.supervisor import MODES
@@ -49,7 +50,9 @@ SPIN_TIMEOUT = 0.1      # s: the EventsExecutor hangs when spun without a timeou
 POLL_PERIOD = 0.1       # s wall between two looks at the node processes
 STAMP_EVERY = 10        # states between two looks at the sim time (a deserialization)
 DRAIN_TIME = 20.0       # s wall at most for the last states and the self-ending nodes
-SELF_ENDING = ('road', 'player', 'recorder')  # they end by themselves after 'finished'
+# They end by themselves after 'finished'. Not the player: a road bag longer than the run
+# would be replayed to its end for nothing; it is stopped at once instead.
+SELF_ENDING = ('road', 'recorder')
 
 ProgressHook = Callable[[float, Mapping[str, 'NodeProcess']], None]
 
@@ -98,9 +101,14 @@ class GraphResult:
 
     @property
     def ok(self) -> bool:
-        """The plant finished, every node exited with status 0, no timeout."""
+        """The plant finished, every node exited with status 0, no timeout, nothing foreign."""
         return (self.finished is not None and not self.timed_out and not self.interrupted
-                and not self.failed_nodes)
+                and not self.failed_nodes and not self.untrusted)
+
+    @property
+    def untrusted(self) -> list[str]:
+        """Why the plant's inputs were not the run's own: stale or foreign commands, extras."""
+        return untrusted_inputs(self.finished or {})
 
     def report(self) -> dict[str, Any]:
         """A JSON-ready summary."""
@@ -115,9 +123,20 @@ class GraphResult:
             'startup_seconds': (None if self.startup_seconds is None
                                 else round(self.startup_seconds, 3)),
             'loop_seconds': round(self.loop_seconds, 3),
-            'timed_out': self.timed_out, 'ok': self.ok,
+            'timed_out': self.timed_out, 'untrusted': self.untrusted, 'ok': self.ok,
+            'states': (record.meta['coverage'].describe() if 'coverage' in record.meta
+                       else None), 'counts': record.counts,
             'log_dir': str(self.log_dir) if self.log_dir else None,
         }
+
+
+def untrusted_inputs(finished: Mapping[str, Any]) -> list[str]:
+    """The counts of a ``finished`` event that show inputs from outside the run, as text."""
+    reasons = [f'{key} {finished[key]}' for key in ('stale_commands', 'foreign_commands')
+               if int(finished.get(key, 0))]
+    reasons += [f'{key} {finished[key]}' for key in ('command_publishers', 'road_publishers')
+                if int(finished.get(key, 0)) > 1]
+    return reasons
 
 
 def _typed(value: str) -> Any:
@@ -152,41 +171,16 @@ class GraphPlan:
         return (('recorder',) if self.bag else ()) + (road, 'plant', 'controller')
 
 
-def check_road_bag(path: str, duration: float, step: float, substeps: int) -> None:
-    """Refuse a road bag that cannot drive ``duration`` s of plant steps (one line)."""
-    try:
-        reader = BagReader(path)
-        if topics.ROAD not in reader.topics():
-            raise ConfigError(f'{path}: the bag has no {topics.ROAD} topic to replay')
-        last = 0
-        for message in reader.messages(topics=[topics.ROAD]):
-            first_index, count = road_extent(message.data)
-            last = max(last, first_index + count - 1)
-    except BagError as exc:
-        raise ConfigError(str(exc)) from None
-    needed = int(round(duration / step)) * 2 * substeps
-    if last < needed:
-        covered = last / (2 * substeps) * step
-        raise ConfigError(f'{path}: the recorded road covers {covered:g} s, the run needs '
-                          f'{duration:g} s')
-
-
-def road_extent(data: bytes) -> tuple[int, int]:
-    """``(first_grid_index, samples)`` of a serialized /road chunk."""
-    msg = deserialize_message(data, JointState)
-    return int(msg.effort[1]), len(msg.position)
-
-
 def plan_graph(scenario: str, controller: str, mass: str | None = None,
                mode: str = 'lockstep', duration: float | None = None,
                timeout: float = 600.0, bag: str | None = None,
                road_from: str | None = None) -> GraphPlan:
     """Check every user input before any process starts (ConfigError / GainError)."""
     loaded = load_scenario(scenario)
-    controller_class(controller)
     if mode not in MODES:
         raise ConfigError(f"mode: must be one of {', '.join(MODES)} (got {mode!r})")
     plant = load_plant()
+    check_gains(controller, plant)
     mass_name = mass or loaded.mass
     mass_text = plant.mass_schedule(mass_name).describe()
     duration = loaded.duration if duration is None else float(duration)
@@ -241,7 +235,7 @@ def _say(text: str) -> None:
     print(f'graph: {text}', file=sys.stderr, flush=True)
 
 
-def run_graph(scenario: str, controller: str, mass: str | None = None,
+def run_graph(scenario: str | None, controller: str, mass: str | None = None,
               mode: str = 'lockstep', duration: float | None = None, timeout: float = 600.0,
               extra_params: Mapping[str, Mapping[str, Any]] | None = None,
               progress: bool = True, on_progress: ProgressHook | None = None,
@@ -253,7 +247,8 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
     Parameters
     ----------
     scenario, controller, mass, mode, duration
-        As for ``suspension graph``; ``duration`` None runs the scenario's.
+        As for ``suspension graph``; ``duration`` None runs the scenario's; ``scenario``
+        None runs the road bag's (``road_from``), or bump.
     timeout : float
         s of wall time after which the nodes are stopped and the run counts as failed.
     extra_params : mapping, optional
@@ -277,8 +272,12 @@ def run_graph(scenario: str, controller: str, mass: str | None = None,
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
     """
+    scenario = resolve_scenario(scenario, road_from)
     plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from)
     params = node_parameters(plan, scenario, extra_params=extra_params)
+    isolation = isolate_run()
+    if progress:
+        _say(isolation)
     temporary = log_dir is None
     run_dir = Path(tempfile.mkdtemp(prefix='suspension-graph-') if temporary else log_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -367,6 +366,9 @@ def _explain(result: GraphResult, processes: Mapping[str, NodeProcess]) -> None:
     if result.finished is None and processes['plant'].stopped_with is None \
             and 'plant' not in result.failed_nodes:
         _say('the plant exited without its finished event')
+    if result.untrusted:
+        _say('the plant got inputs from outside this run (' + ', '.join(result.untrusted)
+             + "): its scores are not this run's")
     for name in result.failed_nodes:
         process = processes[name]
         how = f' after {process.stopped_with}' if process.stopped_with else ''
@@ -452,6 +454,13 @@ def _result(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Moni
                        plan.window, 'graph', events=list(monitor.events))
     if record.window_mask().any():
         record.scores = score_result(record)
+    started = monitor.event('started')
+    covered = coverage(np.round(t * timebase.NS_PER_S).astype(np.int64),
+                       timebase.seconds_to_ns(plan.step),
+                       int(started['steps']) if started and 'steps' in started else None)
+    record.counts.update(expected_samples=covered.expected, missing_samples=covered.missing,
+                         gaps=covered.gaps)
+    record.meta['coverage'] = covered
     finished = monitor.event('finished')
     if finished is not None:
         finished = {k: _typed(v) if isinstance(v, str) else v for k, v in finished.items()

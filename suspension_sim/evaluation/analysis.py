@@ -19,9 +19,10 @@ import numpy as np
 from suspension_msgs_py import topics
 from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.cdr import decode_events, StateDecoder
-from suspension_msgs_py.timebase import NS_PER_S
+from suspension_msgs_py.timebase import NS_PER_S, seconds_to_ns
+from suspension_sim.evaluation.coverage import coverage
 from suspension_sim.evaluation.record import REQUIRED_CHANNELS, RunRecord
-from suspension_sim.params import MassSchedule
+from suspension_sim.params import load_plant, MassSchedule
 from suspension_sim.scenario import load_scenario, Scenario
 
 #: The scenario of a run whose bag has no ``started`` event of the plant.
@@ -187,7 +188,10 @@ def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
         text), ``switches`` (``controller_switch`` events: ``from``, ``to``, ``t`` in s),
         ``t_ns`` (the stamps, int64), ``topic_counts`` (messages per topic), ``started`` and
         ``finished`` (the plant's events, as dicts or None), ``vectorised`` and ``parsed``
-        (states decoded through the array view and one by one).
+        (states decoded through the array view and one by one), ``coverage`` (a
+        :class:`~suspension_sim.evaluation.coverage.Coverage`: samples expected from the
+        ``started`` event against those present, gaps, time covered); ``counts`` has
+        ``expected_samples``, ``missing_samples`` and ``gaps`` from it.
 
     Raises
     ------
@@ -207,12 +211,18 @@ def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
     finished = _first(events, 'finished', 'plant')
     scenario = _details(started).get('scenario')
     t = t_ns / NS_PER_S
+    steps = _details(started).get('steps')
+    covered = coverage(t_ns, seconds_to_ns(load_plant().step),
+                       None if steps is None else int(steps))
     return RunRecord(
         scenario=UNKNOWN_SCENARIO if scenario is None else scenario,
         controller=_controller_label(law, switches),
         mass=describe_mass(t, channels['sprung_mass']), t=t, channels=channels,
         window=_window(scenario, t), source=str(path), events=events,
-        meta={'path': path, 'law': law, 'controller_gains': gains, 'switches': switches,
+        counts={'expected_samples': covered.expected, 'missing_samples': covered.missing,
+                'gaps': covered.gaps},
+        meta={'coverage': covered, 'path': path, 'law': law, 'controller_gains': gains,
+              'switches': switches,
               't_ns': t_ns, 'topic_counts': reader.counts(), 'started': started,
               'finished': None if finished is None else _details(finished),
               'vectorised': decoder.vectorised, 'parsed': decoder.parsed})

@@ -19,6 +19,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from suspension_sim.evaluation.analysis import AnalysisError, load_run, scenario_of
+from suspension_sim.evaluation.coverage import Coverage
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import (acceleration_spectrum, full_scores,
                                               performance_gains, sampling_rate, window_mask)
@@ -50,8 +51,10 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
         :data:`~suspension_sim.evaluation.scores.SCORES`, SI units); ``fft``: ``frequency``
         (Hz) and ``magnitude`` (m/s^2) arrays, the body acceleration's spectrum over 0-10 Hz
         (:func:`~suspension_sim.evaluation.scores.acceleration_spectrum` of the windowed
-        samples); ``window`` (s, s); ``sampling_rate`` (Hz); ``samples`` scored; ``states``
-        in the bag; ``counts``: messages per topic.
+        samples); ``window`` (s, s); ``scored_span`` (s, s): the first and last sample
+        scored, narrower than the window when samples are missing; ``sampling_rate`` (Hz);
+        ``samples`` scored; ``states`` in the bag; ``counts``: messages per topic;
+        ``coverage``: the run's :class:`~suspension_sim.evaluation.coverage.Coverage`.
 
     Raises
     ------
@@ -70,9 +73,11 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
     except ValueError as exc:
         raise AnalysisError(f'{run.source}: cannot score over {window[0]:g}..{window[1]:g} '
                             f's: {exc}') from None
+    scored = run.t[mask]
     return {'scores': scores, 'fft': {'frequency': frequency, 'magnitude': magnitude},
-            'window': window, 'sampling_rate': fs, 'samples': int(mask.sum()),
-            'states': int(run.t.size), 'counts': dict(run.meta['topic_counts'])}
+            'window': window, 'scored_span': (float(scored[0]), float(scored[-1])),
+            'sampling_rate': fs, 'samples': int(mask.sum()), 'states': int(run.t.size),
+            'counts': dict(run.meta['topic_counts']), 'coverage': run.meta.get('coverage')}
 
 
 @dataclass
@@ -102,6 +107,8 @@ class RunScore:
     finished: dict | None = None
     controller_text: str = '?'
     controller_gains: dict[str, str] = field(default_factory=dict)
+    scored_span: tuple[float, float] = (0.0, 0.0)
+    coverage: Coverage | None = None
 
 
 def _is_passive(run: RunRecord) -> bool:
@@ -126,11 +133,13 @@ def _run_score(run: RunRecord, scenario: Scenario, scored: dict, gains: dict | N
         run.meta['path'], scenario.name, run.meta['law'], run.mass, scored['scores'], gains,
         (scored['fft']['frequency'], scored['fft']['magnitude']), reference,
         scored['window'], scored['sampling_rate'], scored['samples'], scored['states'],
-        scored['counts'], run.meta['finished'], run.controller, run.meta['controller_gains'])
+        scored['counts'], run.meta['finished'], run.controller, run.meta['controller_gains'],
+        scored['scored_span'], scored['coverage'])
 
 
 def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = None,
-               *, indexed: bool = True) -> list[RunScore]:
+               *, indexed: bool = True,
+               failures: list[tuple[str, str]] | None = None) -> list[RunScore]:
     """Score every bag of ``paths``, with gains against a passive partner among them.
 
     A run's partner is a passive run (``controller_active`` says ``passive``, no switch)
@@ -139,20 +148,29 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
     gains are :func:`~suspension_sim.evaluation.scores.performance_gains` of the two score
     sets.
 
+    ``failures``, if given, collects ``(path, one-line reason)`` of each bag that cannot
+    be read or scored, and the others are scored; otherwise the first such bag raises.
+
     Raises
     ------
     AnalysisError
-        On the first bag that cannot be read or scored (one line naming it).
+        On the first bag that cannot be read or scored (one line naming it), unless
+        ``failures`` collects them.
     """
     plant = plant or load_plant()
     runs: list[tuple[RunRecord, Scenario, dict]] = []
     scenarios: dict[str, Scenario] = {}
     for path in paths:
-        run = load_run(path, indexed=indexed)
-        if run.scenario not in scenarios:
-            scenarios[run.scenario] = scenario_of(run)
-        scenario = scenarios[run.scenario]
-        runs.append((run, scenario, score_run(run, plant, scenario)))
+        try:
+            run = load_run(path, indexed=indexed)
+            if run.scenario not in scenarios:
+                scenarios[run.scenario] = scenario_of(run)
+            scenario = scenarios[run.scenario]
+            runs.append((run, scenario, score_run(run, plant, scenario)))
+        except AnalysisError as exc:
+            if failures is None:
+                raise
+            failures.append((str(path), str(exc)))
     results = []
     for run, scenario, scored in runs:
         gains = reference = None

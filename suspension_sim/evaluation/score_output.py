@@ -48,7 +48,11 @@ def run_document(run: RunScore) -> dict:
         'units': {name: SCORES[name][0] for name in run.scores if name in SCORES},
         'spectrum': {'frequency': frequency, 'magnitude': magnitude,
                      'units': ['Hz', 'm/s^2']},
-        'counts': run.counts, 'finished': run.finished})
+        'counts': run.counts, 'finished': run.finished, 'scored_span': list(run.scored_span),
+        'coverage': None if run.coverage is None else {
+            'expected_samples': run.coverage.expected, 'present_samples': run.coverage.present,
+            'missing_samples': run.coverage.missing, 'gaps': run.coverage.gaps,
+            'covered': list(run.coverage.covered), 'complete': run.coverage.complete}})
 
 
 def scores_document(runs: Sequence[RunScore]) -> list[dict]:
@@ -65,10 +69,13 @@ def _format_value(value) -> str:
 def format_run(run: RunScore) -> str:
     """The text table of one run: scores with units, constraint verdicts, gains."""
     lo, hi = run.window
+    first, last = run.scored_span
     title = (f'{run.path}: {run.scenario} / {run.controller_text} (mass {run.mass}, scored '
-             f'over {lo:g}..{hi:g} s, {run.samples} of {run.states} states at '
-             f'{run.sampling_rate:.6g} Hz)')
+             f'over {lo:g}..{hi:g} s, samples at {first:g}..{last:g} s, {run.samples} of '
+             f'{run.states} states at {run.sampling_rate:.6g} Hz)')
     lines = [title, '-' * len(title)]
+    if run.coverage is not None:
+        lines.append(f'recording: {run.coverage.describe()}')
     gains = run.gains or {}
     lines.append(f'{"score":<22} {"value":>12} {"unit":<6} {"gain":>8}  description')
     for name, value in run.scores.items():
@@ -115,7 +122,8 @@ def scores_csv(runs: Sequence[RunScore]) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator='\n')
     writer.writerow(['path', 'scenario', 'controller', 'mass', 'window_start', 'window_end',
-                     'samples', *names, 'gains_against', *(f'gain_{n}' for n in GAIN_NAMES)])
+                     'samples', 'expected_samples', 'missing_samples', *names, 'gains_against',
+                     *(f'gain_{n}' for n in GAIN_NAMES)])
     for run in runs:
         values = []
         for name in names:
@@ -126,7 +134,9 @@ def scores_csv(runs: Sequence[RunScore]) -> str:
         gain_values = ['' if gains.get(n) is None or not math.isfinite(gains[n])
                        else repr(float(gains[n])) for n in GAIN_NAMES]
         writer.writerow([str(run.path), run.scenario, run.controller_text, run.mass,
-                         repr(run.window[0]), repr(run.window[1]), run.samples, *values,
+                         repr(run.window[0]), repr(run.window[1]), run.samples,
+                         '' if run.coverage is None else run.coverage.expected,
+                         '' if run.coverage is None else run.coverage.missing, *values,
                          '' if run.reference is None else str(run.reference), *gain_values])
     return buffer.getvalue()
 

@@ -1,0 +1,84 @@
+"""
+Checks of a graph run's inputs, before any node starts: gains, road bags, the scenario.
+
+Each refusal is one line (a ConfigError or GainError) naming the file and what is wrong,
+so that ``suspension graph`` never starts nodes it would have to stop with a long report.
+"""
+
+from __future__ import annotations
+
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from suspension_control.base import GainError, PlantContext
+from suspension_control.registry import controller_class, load_gains
+from suspension_msgs_py import topics
+from suspension_msgs_py.bag import BagError, BagReader
+from suspension_msgs_py.cdr import decode_events
+from suspension_msgs_py.config import config_dir, ConfigError
+from suspension_sim.scenario import load_scenario
+
+
+def check_road_bag(path: str, duration: float, step: float, substeps: int) -> None:
+    """Refuse a road bag that cannot drive ``duration`` s of plant steps (one line)."""
+    try:
+        reader = BagReader(path)
+        if topics.ROAD not in reader.topics():
+            raise ConfigError(f'{path}: the bag has no {topics.ROAD} topic to replay')
+        last = 0
+        for message in reader.messages(topics=[topics.ROAD]):
+            first_index, count = road_extent(message.data)
+            last = max(last, first_index + count - 1)
+    except BagError as exc:
+        raise ConfigError(str(exc)) from None
+    needed = int(round(duration / step)) * 2 * substeps
+    if last < needed:
+        covered = last / (2 * substeps) * step
+        raise ConfigError(f'{path}: the recorded road covers {covered:g} s, the run needs '
+                          f'{duration:g} s')
+
+
+def resolve_scenario(scenario: str | None, road_from: str | None) -> str:
+    """
+    Return the scenario to run: ``scenario``, or the road bag's when left out (else bump).
+
+    A road bag recorded under another scenario than ``scenario`` is refused: its road is
+    not the scenario's, and the run would be labelled and scored as what it is not.
+    """
+    recorded = None if road_from is None else road_bag_scenario(road_from)
+    if scenario is None:
+        return recorded or 'bump'
+    if recorded is not None and load_scenario(scenario).name != recorded:
+        raise ConfigError(f'{road_from}: the road was recorded for scenario {recorded!r}, '
+                          f'not {scenario!r}; leave --scenario out to run {recorded!r}')
+    return scenario
+
+
+def road_bag_scenario(path: str) -> str | None:
+    """Return the scenario the plant's ``started`` event in a bag names (None: no event)."""
+    try:
+        reader = BagReader(path)
+        if topics.EVENTS not in reader.topics():
+            return None
+        for message in reader.messages(topics=[topics.EVENTS]):
+            for event in decode_events(message.data):
+                if event['kind'] == 'started' and event['node'] == 'plant':
+                    return event.get('scenario')
+    except (BagError, ValueError) as exc:
+        raise ConfigError(f'{path}: {exc}') from None
+    return None
+
+
+def check_gains(controller: str, plant) -> None:
+    """Refuse the controller's gains in ``controllers.yaml`` as its node would, in one line."""
+    law = controller_class(controller)
+    try:
+        law.validate(load_gains(controller), PlantContext.of(plant))
+    except GainError as exc:
+        raise GainError(f"{config_dir() / 'controllers.yaml'}: {controller}.{exc}") from None
+
+
+def road_extent(data: bytes) -> tuple[int, int]:
+    """Return ``(first_grid_index, samples)`` of a serialized /road chunk."""
+    msg = deserialize_message(data, JointState)
+    return int(msg.effort[1]), len(msg.position)
