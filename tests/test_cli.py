@@ -1,10 +1,15 @@
 """The ``suspension simulate`` command."""
 
 import json
+from pathlib import Path
+import shutil
+import tempfile
 
 import pytest
 
+from suspension_msgs_py.config import config_dir
 from suspension_sim.app.cli import main
+from suspension_sim.app.inputs import resolve_scenario
 
 
 def test_simulate_json_prints_the_scores(capsys):
@@ -33,3 +38,40 @@ def test_user_errors_are_one_line(capsys, argv, word):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and word in err
+
+
+BAGS = Path(__file__).resolve().parent.parent / 'bags'
+
+
+def _graph_folders():
+    return set(Path(tempfile.gettempdir()).glob('suspension-graph-*'))
+
+
+@pytest.mark.faults
+def test_graph_refuses_a_road_bag_of_another_scenario_before_starting_nodes(capsys):
+    # It used to drive the random road and label and score the run as 'sine'.
+    before = _graph_folders()
+    road = str(BAGS / 'random_d_tdannc')
+    assert main(['graph', '--scenario', 'sine', '--road-from', road]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "recorded for scenario 'random_d', not 'sine'" in line and road in line
+    assert _graph_folders() == before           # no node was started
+    assert resolve_scenario(None, road) == 'random_d'
+    assert resolve_scenario('random_d', road) == 'random_d'
+    assert resolve_scenario(None, None) == 'bump'
+
+
+@pytest.mark.faults
+def test_graph_refuses_a_bad_gain_in_one_line_before_starting_nodes(tmp_path, monkeypatch,
+                                                                     capsys):
+    shutil.copytree(config_dir(), tmp_path / 'config')
+    gains = tmp_path / 'config' / 'controllers.yaml'
+    gains.write_text(gains.read_text().replace('lp: 10.1409', 'lp: abc', 1))
+    monkeypatch.setenv('SUSPENSION_CONFIG_DIR', str(tmp_path / 'config'))
+    before = _graph_folders()
+    assert main(['graph', '--controller', 'tdc']) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert f"{gains}: tdc.lp: expected a number (got 'abc')" in line
+    assert _graph_folders() == before
+    assert main(['simulate', '--controller', 'tdc']) == 2
+    assert f"{gains}: tdc.lp: expected a number" in capsys.readouterr().err

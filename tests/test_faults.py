@@ -86,6 +86,50 @@ class BadController:
         self.pub.publish(convert.force_msg(force, ns))
 
 
+class ForeignController:
+    """A controller node that makes the usual mistakes: stamps with now(), or never answers."""
+
+    def __init__(self, context, silent):
+        self.node = rclpy.create_node('foreign_controller', context=context)
+        self.pub = self.node.create_publisher(WrenchStamped, topics.FORCE, qos.DATA_QOS)
+        self.silent = silent
+        self.node.create_subscription(JointState, topics.STATE, self.answer, qos.DATA_QOS)
+
+    def answer(self, msg):
+        if not self.silent:
+            wall = self.node.get_clock().now().nanoseconds     # not the state's stamp
+            self.pub.publish(convert.force_msg(10.0, wall))
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('silent', [True, False], ids=['silent', 'wrong_stamps'])
+def test_a_controller_that_never_answers_sample_0_ends_the_run_with_one_error(silent):
+    # It used to keep the plant at sample 0 forever: each re-offer restarted the watchdog.
+    with private_context() as (context, executor):
+        road = RoadNode(context=context)
+        plant = PlantNode(context=context, parameter_overrides=[
+            Parameter('duration', value=0.5), Parameter('wait_for_subscribers', value=2),
+            Parameter('startup_timeout', value=2.0)])
+        law = ForeignController(context, silent)
+        tap = Tap(context)
+        for node in (road, plant, law.node, tap.node):
+            executor.add_node(node)
+        assert spin_until(executor, lambda: plant.done, 60)
+        assert spin_until(executor, lambda: 'controller_no_answer' in tap.kinds(), 10)
+        (error,) = [e for e in tap.events if e['kind'] == 'controller_no_answer']
+        status, counts = plant.exit_status, dict(plant.counts)
+        for node in (road, plant, law.node, tap.node):
+            node.destroy_node()
+    assert status == 1 and counts['steps'] == 0 and 'finished' not in tap.kinds()
+    assert error['level'] == 'error' and error['topic'] == topics.FORCE
+    assert error['expected_stamp_ns'] == '0' and error['action'] == 'run ended'
+    if silent:
+        assert error['arrived'] == 'no command at all'
+    else:
+        assert 'commands stamped for no sample of this run' in error['arrived']
+        assert counts['foreign_commands'] > 0
+
+
 @pytest.mark.ros
 def test_nan_inf_and_absurd_forces_never_reach_the_integrator():
     bad = set(range(200, 260))

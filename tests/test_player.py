@@ -2,6 +2,9 @@
 
 import os
 import shutil
+import signal
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -15,6 +18,7 @@ from sensor_msgs.msg import JointState
 from suspension_msgs_py import topics
 from suspension_msgs_py.ros import convert
 from suspension_msgs_py.bag import BagReader
+from suspension_sim.app import graph
 from suspension_sim.app.graph import run_graph
 from suspension_msgs_py.nodes.player import PlayerNode
 from suspension_msgs_py.ros.runner import StartupError
@@ -62,10 +66,14 @@ def test_recorded_road_reproduces_the_recorded_tdannc_run():
 
 
 @pytest.mark.e2e
-def test_two_controllers_meet_exactly_the_same_recorded_road():
-    result = run_graph('random_d', 'passive', road_from=RANDOM_TDANNC, duration=2.0,
+def test_two_controllers_meet_exactly_the_same_recorded_road(monkeypatch):
+    # The run ends when the plant finishes: the player of a longer road bag is not waited
+    # for (it used to idle until the drain time ran out).
+    monkeypatch.setattr(graph, 'DRAIN_TIME', 600.0)
+    result = run_graph(None, 'passive', road_from=RANDOM_TDANNC, duration=2.0,
                        timeout=120, progress=False)
     assert result.ok, (result.exit_codes, result.notes)
+    assert result.wall_seconds < 300 and result.record.scenario == 'random_d'
     recorded = recorded_states(RANDOM_TDANNC)
     n = result.record.t.size
     assert n == 2001
@@ -130,3 +138,64 @@ def test_bad_bags_are_refused_in_one_line(tmp_path, case):
         assert mcap.read_bytes() == before        # never modified by the player
     if case == 'no_such_topic':
         assert '/nowhere' in message
+
+
+SUBSCRIBER = '''
+import sys, time
+import rclpy
+from rclpy.experimental import EventsExecutor
+from sensor_msgs.msg import JointState
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert, qos
+rclpy.init()
+node = rclpy.create_node('plain_subscriber')
+stamps = set()
+node.create_subscription(JointState, topics.STATE,
+                         lambda m: stamps.add(convert.stamp_ns(m.header.stamp)), qos.DATA_QOS)
+executor = EventsExecutor()
+executor.add_node(node)
+deadline = time.monotonic() + float(sys.argv[1])
+while len(stamps) < int(sys.argv[2]) and time.monotonic() < deadline:
+    executor.spin_once(timeout_sec=0.1)
+print(len(stamps), flush=True)
+'''
+
+
+def _node(module, *params):
+    args = [a for p in params for a in ('-p', p)]
+    return subprocess.Popen([sys.executable, '-m', module, '--ros-args', *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+
+
+@pytest.mark.e2e
+def test_timed_replay_holds_its_rate_with_a_recorder_and_a_subscriber_in_other_processes(
+        tmp_path):
+    # Across processes the player used to wait for acknowledgements every 200 messages and
+    # managed about 70 states/s: 10 s of states at rate 2 took minutes, not 5 s.
+    states = 10001
+    deadline = 90.0         # s wall: many times the 5 s the replay takes
+    recorded = tmp_path / 'replayed'
+    recorder = _node('suspension_msgs_py.nodes.recorder', f'bag:={recorded}',
+                     f"topics:=['{topics.STATE}']")
+    subscriber = subprocess.Popen([sys.executable, '-c', SUBSCRIBER, str(deadline),
+                                   str(states)], stdout=subprocess.PIPE, text=True)
+    player = _node('suspension_msgs_py.nodes.player', f'bag:={RANDOM_TDANNC}', 'rate:=2.0',
+                   f"topics:=['{topics.STATE}']", 'wait_for_subscribers:=2',
+                   'startup_timeout:=60.0')
+    try:
+        out, _ = subscriber.communicate(timeout=deadline + 30)
+        player_log, _ = player.communicate(timeout=30)
+    finally:
+        for process in (player, recorder):
+            if process.poll() is None:
+                os.killpg(process.pid, signal.SIGINT)
+        recorder_log, _ = recorder.communicate(timeout=30)
+        for process in (player, subscriber):
+            if process.poll() is None:
+                process.kill()
+    assert int(out) == states, player_log
+    assert player.returncode == 0, player_log
+    assert recorder.returncode == 0, recorder_log
+    times = BagReader(str(recorded)).messages(topics=[topics.STATE])
+    assert len({m.publish_time_ns for m in times}) == states

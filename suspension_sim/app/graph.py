@@ -53,6 +53,7 @@ DRAIN_TIME = 20.0       # s wall at most for the last states and the self-ending
 # They end by themselves after 'finished'. Not the player: a road bag longer than the run
 # would be replayed to its end for nothing; it is stopped at once instead.
 SELF_ENDING = ('road', 'recorder')
+LOGS_PARENT: str | None = None  # where temporary log folders go (None: the system's temp)
 
 ProgressHook = Callable[[float, Mapping[str, 'NodeProcess']], None]
 
@@ -279,7 +280,7 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     if progress:
         _say(isolation)
     temporary = log_dir is None
-    run_dir = Path(tempfile.mkdtemp(prefix='suspension-graph-') if temporary else log_dir)
+    run_dir = Path(tempfile.mkdtemp(prefix='suspension-graph-', dir=LOGS_PARENT) if temporary else log_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     processes = {
         name: NodeProcess(name, [sys.executable, '-m', MODULES[name], '--ros-args',
