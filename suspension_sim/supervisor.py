@@ -203,6 +203,7 @@ class PlantSupervisor:
                                     'passive_steps', 'road_held_steps', 'command_publishers',
                                     'road_publishers'), 0)
         self.last_foreign_ns: int | None = None
+        self.zero_offers = 0        # times sample 0 was offered (re-offers until answered)
         self.aborted = False        # the run was ended by an error: the node exits failing
         self.recorders_ready = 0
         self.created_at = self.sent_at = self.last_command_at = now
@@ -266,7 +267,9 @@ class PlantSupervisor:
         if k is None or k < 0 or k > self.stepper.k:
             self.tally['foreign_commands'] += 1
             self.last_foreign_ns = stamp_ns
-        elif k >= self.stepper.k - 1 and not self.failsafe:
+        elif not self.failsafe and (k >= self.stepper.k - 1 or (
+                k == 0 and self.tally['duplicate_commands'] < self.zero_offers - 1)):
+            # The answer to a re-offer of sample 0 may come steps later: as harmless.
             self.tally['duplicate_commands'] += 1
         else:
             self.tally['stale_commands'] += 1
@@ -447,6 +450,7 @@ class PlantSupervisor:
         clock = stepper.k % self.settings.clock_every == 0 or stepper.finished
         self._out.append(Sample(stepper.time_ns(), stepper.sample(), clock))
         self.sent_at = now
+        self.zero_offers += stepper.k == 0
 
     # -- outputs ---------------------------------------------------------------------------
     def _emit(self, kind: str, level: str, at_ns: int | None = None, **details) -> None:

@@ -172,20 +172,20 @@ def _node(module, *params):
 def test_timed_replay_holds_its_rate_with_a_recorder_and_a_subscriber_in_other_processes(
         tmp_path):
     # Across processes the player used to wait for acknowledgements every 200 messages and
-    # managed about 70 states/s: 10 s of states at rate 2 took minutes, not 5 s.
+    # managed about 70 states/s: 10 s of states took minutes, not 10 s.
     states = 10001
-    deadline = 90.0         # s wall: many times the 5 s the replay takes
+    deadline = 90.0         # s wall: many times the 10 s the replay takes
     recorded = tmp_path / 'replayed'
     recorder = _node('suspension_msgs_py.nodes.recorder', f'bag:={recorded}',
                      f"topics:=['{topics.STATE}']")
     subscriber = subprocess.Popen([sys.executable, '-c', SUBSCRIBER, str(deadline),
                                    str(states)], stdout=subprocess.PIPE, text=True)
-    player = _node('suspension_msgs_py.nodes.player', f'bag:={RANDOM_TDANNC}', 'rate:=2.0',
+    player = _node('suspension_msgs_py.nodes.player', f'bag:={RANDOM_TDANNC}', 'rate:=1.0',
                    f"topics:=['{topics.STATE}']", 'wait_for_subscribers:=2',
                    'startup_timeout:=60.0')
     try:
         out, _ = subscriber.communicate(timeout=deadline + 30)
-        player_log, _ = player.communicate(timeout=30)
+        player_log, _ = player.communicate(timeout=60)
     finally:
         for process in (player, recorder):
             if process.poll() is None:

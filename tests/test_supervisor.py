@@ -187,6 +187,12 @@ def test_an_answer_after_reoffers_starts_the_run_and_the_duplicate_is_harmless()
     assert sup.on_command(0, 1.0, T0 + 0.96) == []    # the answer to a re-offer
     assert sup.stepper.k == 1 and not sup.aborted
     assert sup.counts['duplicate_commands'] == 1 and sup.counts['stale_commands'] == 0
+    for _ in range(5):
+        answer(sup, 1.0, T0 + 0.97)
+    # Answers to the other re-offers, steps later: harmless too, but no more than offered.
+    for _ in range(3):
+        sup.on_command(0, 1.0, T0 + 0.98)
+    assert sup.counts['duplicate_commands'] == 3 and sup.counts['stale_commands'] == 1
     # From now on the command timeout runs from the last sample sent; no more re-offers.
     assert sup.on_tick(T0 + 1.4) == []
     assert kinds(sup.on_tick(T0 + 1.5)) == ['controller_timeout'] and not sup.done

@@ -44,6 +44,9 @@ class PlayerNode(Node):
     """Replays a bag; ends when everything selected has been published."""
 
     FLUSH_ON_EXIT = True    # the road's last chunks must reach the plant
+    # s: a timed replay does not wait for its subscribers while it plays, so at the end
+    # they may be thousands of messages behind; they get them before the player exits.
+    FLUSH_TIMEOUT = 30.0
 
     def __init__(self, **kwargs) -> None:
         super().__init__('player', **kwargs)

@@ -68,7 +68,8 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     """Create the node, spin it until it says it is done or a signal arrives, clean up.
 
     After the node is done, the publishers of a node with ``FLUSH_ON_EXIT`` (one whose last
-    messages others still need) are flushed (:func:`flush`), and ``linger`` seconds of
+    messages others still need) are flushed (:func:`flush`, for at most the node's
+    ``FLUSH_TIMEOUT`` s, default 3), and ``linger`` seconds of
     extra spinning answer any late request before the process exits.
     """
     stop = []
@@ -92,7 +93,7 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
         spin_until(executor, lambda: bool(stop) or getattr(node, 'done', False))
         if not stop:
             if getattr(node, 'FLUSH_ON_EXIT', False):
-                flush(node)
+                flush(node, getattr(node, 'FLUSH_TIMEOUT', 3.0))
             spin_until(executor, lambda: bool(stop), time.monotonic() + linger)
         status = getattr(node, 'exit_status', EXIT_OK)
     except (KeyboardInterrupt, ExternalShutdownException):
