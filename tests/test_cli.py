@@ -62,8 +62,8 @@ def test_graph_refuses_a_road_bag_of_another_scenario_before_starting_nodes(caps
 
 
 @pytest.mark.faults
-def test_graph_refuses_a_bad_gain_in_one_line_before_starting_nodes(tmp_path, monkeypatch,
-                                                                     capsys):
+def test_graph_refuses_a_bad_gain_in_one_line_before_starting_nodes(
+        tmp_path, monkeypatch, capsys):
     shutil.copytree(config_dir(), tmp_path / 'config')
     gains = tmp_path / 'config' / 'controllers.yaml'
     gains.write_text(gains.read_text().replace('lp: 10.1409', 'lp: abc', 1))
@@ -74,4 +74,4 @@ def test_graph_refuses_a_bad_gain_in_one_line_before_starting_nodes(tmp_path, mo
     assert f"{gains}: tdc.lp: expected a number (got 'abc')" in line
     assert _graph_folders() == before
     assert main(['simulate', '--controller', 'tdc']) == 2
-    assert f"{gains}: tdc.lp: expected a number" in capsys.readouterr().err
+    assert f'{gains}: tdc.lp: expected a number' in capsys.readouterr().err

@@ -152,7 +152,7 @@ def test_a_bad_gain_in_the_file_names_the_file_the_law_and_the_gain(tmp_path):
         load_gains('tdc', path)
     assert str(error.value) == f"{path}: tdc.lp: expected a number (got 'abc')"
     path.write_text('tdc:\n  lpp: 1.0\n')
-    with pytest.raises(ConfigError, match=rf"^{re.escape(str(path))}: tdc.lpp: unknown gain"):
+    with pytest.raises(ConfigError, match=rf'^{re.escape(str(path))}: tdc.lpp: unknown gain'):
         load_gains('tdc', path)
 
 

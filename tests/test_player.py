@@ -140,7 +140,7 @@ def test_bad_bags_are_refused_in_one_line(tmp_path, case):
         assert '/nowhere' in message
 
 
-SUBSCRIBER = '''
+SUBSCRIBER = """
 import sys, time
 import rclpy
 from rclpy.experimental import EventsExecutor
@@ -158,7 +158,7 @@ deadline = time.monotonic() + float(sys.argv[1])
 while len(stamps) < int(sys.argv[2]) and time.monotonic() < deadline:
     executor.spin_once(timeout_sec=0.1)
 print(len(stamps), flush=True)
-'''
+"""
 
 
 def _node(module, *params):
