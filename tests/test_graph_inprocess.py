@@ -45,7 +45,10 @@ def run_graph_in_process(controller, scenario='bump', plant_overrides=(), kill_a
 
 @pytest.mark.parametrize('controller', controller_names())
 def test_lockstep_graph_reproduces_simulate(controller):
-    tap, plant = run_graph_in_process(controller)
+    # A watchdog of 0.5 s wall fires when the loaded machine stalls this process that long;
+    # the comparison with simulate needs every step answered, so it gets a generous one.
+    tap, plant = run_graph_in_process(
+        controller, plant_overrides=[Parameter('command_timeout', value=30.0)])
     reference = run('bump', controller)
     states = tap.state_arrays()
     assert_allclose(states['t_ns'], np.round(reference.t * 1e9))
