@@ -3,11 +3,11 @@
 import json
 from pathlib import Path
 import shutil
-import tempfile
 
 import pytest
 
 from suspension_msgs_py.config import config_dir
+from suspension_sim.app import graph
 from suspension_sim.app.cli import main
 from suspension_sim.app.inputs import resolve_scenario
 
@@ -44,7 +44,8 @@ BAGS = Path(__file__).resolve().parent.parent / 'bags'
 
 
 def _graph_folders():
-    return set(Path(tempfile.gettempdir()).glob('suspension-graph-*'))
+    """The log folders of graph runs of this session (conftest sends them there)."""
+    return set(Path(graph.LOGS_PARENT).iterdir())
 
 
 @pytest.mark.faults
