@@ -1,4 +1,5 @@
-"""Lockstep closed loop across processes, against the bare round trip of its transport.
+"""
+Lockstep closed loop across processes, against the bare round trip of its transport.
 
 Run: ``.venv/bin/python benchmarks/bench_lockstep.py [--duration 3] [--repeat 3]``.
 
@@ -32,6 +33,7 @@ import argparse
 import datetime
 import importlib.util
 import os
+from pathlib import Path
 import platform
 import shlex
 import signal
@@ -40,7 +42,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
+
 from suspension_msgs_py.ros import qos
 
 REPO = Path(__file__).resolve().parents[1]
@@ -71,7 +73,7 @@ def set_environment(domain: int | None) -> int:
 
 
 def print_header(domain: int) -> None:
-    """The machine, date, command and ROS environment a benchmark's figures belong to."""
+    """Return the machine, date, command and ROS environment a benchmark's figures belong to."""
     print(f'machine: {platform.machine()}, {os.cpu_count()} cores, '
           f'Python {platform.python_version()}, {platform.platform()}')
     print(f'date: {datetime.datetime.now().astimezone().isoformat(timespec="seconds")}, '
@@ -142,8 +144,10 @@ CLK_TCK = os.sysconf('SC_CLK_TCK')
 
 
 def cpu_seconds(pids: dict[str, int]) -> dict[str, float]:
-    """User + system CPU time of each process (this one by process_time), seconds; and the
-    whole machine's busy time under the key ``'_machine'``."""
+    """
+    User + system CPU time of each process (this one by process_time), seconds; and the
+    whole machine's busy time under the key ``'_machine'``.
+    """
     out = {}
     for name, pid in pids.items():
         if pid == os.getpid():
@@ -163,8 +167,10 @@ def cpu_seconds(pids: dict[str, int]) -> dict[str, float]:
 
 
 def cpu_per_event(before: dict, after: dict, events: int, wall: float) -> dict[str, float]:
-    """Microseconds of CPU per event by process and in total, the cores these processes
-    kept busy, and the cores busy with anything else on the machine meanwhile."""
+    """
+    Microseconds of CPU per event by process and in total, the cores these processes
+    kept busy, and the cores busy with anything else on the machine meanwhile.
+    """
     used = {name: after[name] - before[name] for name in before}
     machine = used.pop('_machine')
     out = {name: 1e6 * value / events for name, value in used.items()}
@@ -300,7 +306,8 @@ def measure_closed_loop(procs: Processes, law: str, scenario: str, duration: flo
                         modules: dict[str, str], timeout: float,
                         prefixes: dict[str, list[str]],
                         observer: str = 'plant') -> tuple[float, dict, dict | None]:
-    """Steps per second of the lockstep graph, its 'finished' event and CPU per step.
+    """
+    Steps per second of the lockstep graph, its 'finished' event and CPU per step.
 
     ``observer='plant'``: the rate is the plant's own (steps over the wall time from
     sample 0 to the last step, from its 'finished' event) and nothing else subscribes to
@@ -371,7 +378,7 @@ def measure_closed_loop(procs: Processes, law: str, scenario: str, duration: flo
 def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
                      modules: dict[str, str], timeout: float,
                      prefixes: dict[str, list[str]]) -> tuple[float, dict, dict | None]:
-    """The closed loop timed by the plant itself; this process only reads events."""
+    """Return the closed loop timed by the plant itself; this process only reads events."""
     from diagnostic_msgs.msg import DiagnosticArray
     from suspension_msgs_py import topics
     from suspension_msgs_py.ros import convert

@@ -1,4 +1,5 @@
-"""Plant steps per second on a 10 s scenario, and the ratio to scipy's solve_ivp.
+"""
+Plant steps per second on a 10 s scenario, and the ratio to scipy's solve_ivp.
 
 Run: ``.venv/bin/python benchmarks/bench_plant.py [--scenario sine] [--repeat 5]``.
 Prints figures measured side by side in this one run; nothing is asserted.
@@ -13,11 +14,10 @@ import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
-
-from suspension_sim.params import load_plant
-from suspension_sim.plant import REST, QuarterCar, accelerations
-from suspension_sim.scenario import load_scenario
 from suspension_sim.evaluation.simulate import run
+from suspension_sim.params import load_plant
+from suspension_sim.plant import accelerations, QuarterCar, REST
+from suspension_sim.scenario import load_scenario
 
 
 def plant_only(car, road, steps, step):

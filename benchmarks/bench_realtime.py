@@ -1,4 +1,5 @@
-"""Real-time plant across processes: late and missed steps, step jitter, end-to-end lag.
+"""
+Real-time plant across processes: late and missed steps, step jitter, end-to-end lag.
 
 Run: ``.venv/bin/python benchmarks/bench_realtime.py [--duration 30] [--controller passive]``.
 
@@ -15,11 +16,11 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import signal
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 

@@ -1,4 +1,5 @@
-"""Scoring throughput on a 10-minute 1 kHz bag, beside independent readers decoding it.
+"""
+Scoring throughput on a 10-minute 1 kHz bag, beside independent readers decoding it.
 
 Run: ``.venv/bin/python benchmarks/bench_score.py [--minutes 10] [--keep DIR]``.
 
@@ -39,7 +40,6 @@ import time
 
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
-
 from suspension_msgs_py import bag, cdr, timebase, topics
 from suspension_msgs_py.ros import convert
 from suspension_sim.evaluation import analysis, bag_scores
@@ -55,8 +55,10 @@ REFERENCE_BAG = Path(__file__).resolve().parent.parent / 'bags' / 'bump_tdannc'
 
 
 def stamped(template: np.ndarray, stamps_ns: np.ndarray) -> np.ndarray:
-    """Copies of a CDR message (uint8) with each stamp (int32 sec, uint32 nanosec after
-    the 4-byte encapsulation header, as every stamped message and Clock start)."""
+    """
+    Copies of a CDR message (uint8) with each stamp (int32 sec, uint32 nanosec after
+    the 4-byte encapsulation header, as every stamped message and Clock start).
+    """
     rows = np.repeat(template[None, :], stamps_ns.size, axis=0)
     stamps = np.empty((stamps_ns.size, 2), '<u4')
     stamps[:, 0] = stamps_ns // timebase.NS_PER_S
@@ -174,7 +176,8 @@ def build_bag(path: Path, steps: int) -> tuple[int, float]:
 
 
 def check_templates(states, imus, commands, signals, ns) -> None:
-    """Patched messages must deserialize (rclpy) to the messages ``convert`` builds.
+    """
+    Patched messages must deserialize (rclpy) to the messages ``convert`` builds.
 
     Bytes are not compared: rclpy leaves the alignment padding uninitialised.
     """

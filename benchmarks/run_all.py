@@ -1,4 +1,5 @@
-"""Run every benchmark script and write their figures to one markdown file.
+"""
+Run every benchmark script and write their figures to one markdown file.
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/run_all.py [--out docs/benchmarks.md]
 [--only plant,score] [--quick]``).
@@ -16,17 +17,17 @@ exits 1. Nothing is asserted about the figures.
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass, field
 import datetime
 import importlib.metadata
 import os
+from pathlib import Path
 import platform
 import re
 import shlex
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable
 
 REPO = Path(__file__).resolve().parents[1]

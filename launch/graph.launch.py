@@ -1,4 +1,5 @@
-"""``ros2 launch active_suspension graph.launch.py``: road, plant and controller nodes.
+"""
+``ros2 launch active_suspension graph.launch.py``: road, plant and controller nodes.
 
 The launch counterpart of ``suspension graph`` (which also scores the run): the same three
 nodes with the same parameters, the run over when the plant exits after its ``finished``
@@ -17,7 +18,6 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
-
 from suspension_control.registry import controller_names
 
 PACKAGE = 'active_suspension'

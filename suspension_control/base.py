@@ -1,4 +1,5 @@
-"""The controller interface, modelled on ros2_control's ``controller_interface``.
+"""
+The controller interface, modelled on ros2_control's ``controller_interface``.
 
 A controller is configured once with validated gains, activated with the force acting at
 that moment (so that a switch mid-run is bumpless), then updated once per sample with
@@ -28,7 +29,8 @@ class GainError(ValueError):
 
 @dataclass(frozen=True)
 class GainSpec:
-    """Type, description and admissible range of one gain.
+    """
+    Type, description and admissible range of one gain.
 
     ``kind`` is ``float``, ``int``, ``bool``, ``str`` or ``float_list``; ``minimum`` and
     ``maximum`` bound numbers (and every element of a list); ``choices`` bounds strings;
@@ -70,7 +72,8 @@ class GainSpec:
 
 @dataclass(frozen=True)
 class PlantContext:
-    """What a controller may know of the plant without a model: for stability checks.
+    """
+    What a controller may know of the plant without a model: for stability checks.
 
     ``mass_nominal``, ``mass_min`` and ``mass_max`` bound the sprung mass (kg);
     ``force_limit`` is the actuator saturation (N); ``step`` the sample period (s).
@@ -84,7 +87,8 @@ class PlantContext:
 
     @classmethod
     def of(cls, params) -> 'PlantContext':
-        """The context of validated plant parameters (a ``suspension_sim.params.PlantParams``).
+        """
+        Return the context of validated plant parameters (a ``suspension_sim.params.PlantParams``).
 
         Read by attribute, so the laws need not import the physics.
         """
@@ -93,7 +97,8 @@ class PlantContext:
 
 
 class Controller(abc.ABC):
-    """Base class of every controller.
+    """
+    Base class of every controller.
 
     Subclasses set ``NAME`` and ``GAINS`` and implement :meth:`_configure`, :meth:`_reset`
     and :meth:`_compute`. The base class validates gains against ``GAINS``, guards against
@@ -196,7 +201,7 @@ class Controller(abc.ABC):
         return PASSIVE_FORCE
 
     def diagnostics(self) -> dict[str, float]:
-        """Internal state as named numbers: what ``simulate`` records when asked and tests read."""
+        """Return the internal state as named numbers: what ``simulate`` records when asked and tests read."""
         values = {'faults': float(self.faults)}
         values.update(self._diagnostics())
         return values
@@ -211,7 +216,7 @@ class Controller(abc.ABC):
 
     @abc.abstractmethod
     def _compute(self, t: float, dt: float, m: Measurement) -> float:
-        """The control law: force (N) from a finite measurement."""
+        """Return the control law: force (N) from a finite measurement."""
 
     def _diagnostics(self) -> dict[str, float]:
         return {}

@@ -1,4 +1,5 @@
-"""The continuous Lyapunov equation of the TDANNC design (paper eq. 34), in plain numpy.
+"""
+The continuous Lyapunov equation of the TDANNC design (paper eq. 34), in plain numpy.
 
 ``Psi^T P + P Psi = -Gamma`` is linear in ``P``. With column-major stacking ``vec`` and
 ``vec(A X B) = (B^T kron A) vec(X)`` it becomes::
@@ -30,7 +31,8 @@ def _square(name: str, matrix) -> np.ndarray:
 
 
 def solve_lyapunov(psi, gamma) -> np.ndarray:
-    """Solve ``Psi^T P + P Psi = -Gamma`` for ``P`` (paper eq. 34).
+    """
+    Solve ``Psi^T P + P Psi = -Gamma`` for ``P`` (paper eq. 34).
 
     Parameters
     ----------
@@ -50,6 +52,7 @@ def solve_lyapunov(psi, gamma) -> np.ndarray:
     LyapunovError
         When the shapes disagree, an entry is not finite, or the equation has no unique
         solution (two eigenvalues of ``Psi`` sum to zero).
+
     """
     psi = _square('Psi', psi)
     gamma = _square('Gamma', gamma)
@@ -83,7 +86,8 @@ def lyapunov_residual(psi, gamma, p) -> float:
 
 
 def is_symmetric_positive_definite(matrix, rtol: float = 1e-10) -> bool:
-    """True when ``matrix`` is symmetric (to ``rtol`` of its size) and positive definite.
+    """
+    Return True when ``matrix`` is symmetric (to ``rtol`` of its size) and positive definite.
 
     Definiteness is decided by a Cholesky factorisation of the symmetric part, which
     succeeds exactly for positive-definite matrices.

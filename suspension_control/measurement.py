@@ -8,7 +8,8 @@ import math
 
 @dataclass(frozen=True)
 class Measurement:
-    """One sample of the sensor set, SI units (m, m/s, m/s^2, N).
+    """
+    One sample of the sensor set, SI units (m, m/s, m/s^2, N).
 
     Displacements are deviations from static equilibrium. Accelerations are those acting at
     the sample instant under ``applied_force``, the force the actuator applied over the
@@ -28,7 +29,7 @@ class Measurement:
 
     @classmethod
     def from_sample(cls, sample) -> 'Measurement':
-        """The controller's view of a plant sample (any object with the plant's fields)."""
+        """Return the controller's view of a plant sample (any object with the plant's fields)."""
         return cls(
             body_position=sample.body_position, body_velocity=sample.body_velocity,
             body_acceleration=sample.body_acceleration, wheel_position=sample.wheel_position,
@@ -38,7 +39,8 @@ class Measurement:
             applied_force=sample.applied_force)
 
     def is_finite(self) -> bool:
-        """True when every field is a finite number.
+        """
+        Return True when every field is a finite number.
 
         A sum is NaN or infinite as soon as one term is, and this runs at every sample:
         one sum is much cheaper than a loop over the fields. (Finite values whose sum

@@ -1,4 +1,5 @@
-"""Adaptive neural-network control (NNC): the error-dynamics term plus the RBF compensator.
+"""
+Adaptive neural-network control (NNC): the error-dynamics term plus the RBF compensator.
 
 This is the TDANNC law (paper eqs. 22, 25-29) without the time-delay estimate::
 
@@ -34,7 +35,6 @@ import math
 from typing import Any
 
 import numpy as np
-
 from suspension_control.base import Controller, GainError, GainSpec, PlantContext
 from suspension_control.lyapunov import (definiteness_problem, error_dynamics, LyapunovError,
                                          solve_lyapunov)
@@ -69,7 +69,8 @@ NN_GAINS = (
 
 @dataclass(frozen=True)
 class NNDesign:
-    """The matrices of eqs. 31 and 34 for one set of gains.
+    """
+    The matrices of eqs. 31 and 34 for one set of gains.
 
     ``psi`` and ``b`` (eq. 31), ``gamma`` as used, ``p`` solving eq. 34, ``pb = P B`` and
     the signed adaptation ``rate`` (+xi or -xi).
@@ -84,7 +85,7 @@ class NNDesign:
 
 
 def gamma_matrix(gains: dict[str, Any]) -> np.ndarray:
-    """The Gamma a set of gains selects (2 x 2)."""
+    """Return the Gamma a set of gains selects (2 x 2)."""
     if gains['gamma_preset'] == 'paper':
         return np.array(PAPER_GAMMA, dtype=float)
     return np.array(gains['gamma'], dtype=float).reshape(2, 2)
@@ -155,7 +156,8 @@ def all_finite(*values: float) -> bool:
 
 
 class NNCController(Controller):
-    """Adaptive RBF control without time-delay estimate: ``F = M_bar (u0 + W^T h(E))``.
+    """
+    Adaptive RBF control without time-delay estimate: ``F = M_bar (u0 + W^T h(E))``.
 
     ``u0 = Lambda_d e' + Lambda_p e`` (eq. 17) and ``W^T h = -u_NN`` (eq. 28), see the module
     docstring. Reads the sensors ``body_position`` (x_c, m) and ``body_velocity`` (x_c', m/s).
@@ -182,6 +184,7 @@ class NNCController(Controller):
     The weights start at zero at every activation, and the base class fades the difference
     to the previous force out over ``TRANSFER_TIME``. The output uses the weights of this
     sample; the forward-Euler update takes effect at the next one.
+
     """
 
     NAME = 'nnc'

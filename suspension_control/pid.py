@@ -1,4 +1,5 @@
-"""PID control of the body heave, read at acceleration level like the TDC law.
+"""
+PID control of the body heave, read at acceleration level like the TDC law.
 
 The paper gives ``k_p = 5.4068``, ``k_i = 3.2513``, ``k_d = 0.0056`` (PSO) but not the error
 they act on nor its units. The project reads them as an acceleration-level input
@@ -33,7 +34,8 @@ def _clamp(value: float, limit: float) -> float:
 
 
 class PIDController(Controller):
-    """PID on the body heave error, ``F = M_bar (k_p e + k_i int(e) dt + k_d e')``.
+    """
+    PID on the body heave error, ``F = M_bar (k_p e + k_i int(e) dt + k_d e')``.
 
     Reads, with ``error_signal: velocity``: ``body_velocity`` (P and I, m/s) and
     ``body_acceleration`` (D, m/s^2); with ``error_signal: displacement``: ``body_position``
@@ -56,6 +58,7 @@ class PIDController(Controller):
     -----
     Bumpless: on the first update after activation the integral term is set so that the
     output equals the force acting at activation (then it integrates normally).
+
     """
 
     NAME = 'pid'

@@ -1,4 +1,5 @@
-"""Gaussian radial-basis-function hidden layer (paper eq. 25).
+"""
+Gaussian radial-basis-function hidden layer (paper eq. 25).
 
 Node ``j`` has centre ``c_j`` (one value per input dimension) and the common width ``b``::
 
@@ -17,7 +18,8 @@ import numpy as np
 
 
 class GaussianRBF:
-    """A Gaussian RBF layer ``h(z)``, one output per node, each in ``(0, 1]``.
+    """
+    A Gaussian RBF layer ``h(z)``, one output per node, each in ``(0, 1]``.
 
     Parameters
     ----------
@@ -25,6 +27,7 @@ class GaussianRBF:
         Centre of every node, in the units of the input ``z``.
     width : float
         The common width ``b`` (> 0), in the units of ``z``.
+
     """
 
     def __init__(self, centres, width: float) -> None:
@@ -60,11 +63,12 @@ class GaussianRBF:
         return self.centres.shape[1]
 
     def __call__(self, z) -> np.ndarray:
-        """The node outputs ``h(z)``, shape ``(nodes,)``."""
+        """Return the node outputs ``h(z)``, shape ``(nodes,)``."""
         return np.array(self.evaluate(z))
 
     def evaluate(self, z: Sequence[float]) -> list[float]:
-        """``h(z)`` as a list of floats (the allocation-light form the controllers use).
+        """
+        ``h(z)`` as a list of floats (the allocation-light form the controllers use).
 
         A non-finite input gives non-finite or zero outputs; callers check before use.
         """
@@ -81,7 +85,8 @@ class GaussianRBF:
 
 
 class AdaptiveRBF:
-    """RBF weights ``W`` adapted online by ``dW/dt = rate * s * h(z)`` (paper eq. 29).
+    """
+    RBF weights ``W`` adapted online by ``dW/dt = rate * s * h(z)`` (paper eq. 29).
 
     ``s`` is the scalar ``E^T P B`` of the caller; ``rate`` is ``+xi`` for the
     Lyapunov-consistent law, ``-xi`` for eq. 29 as printed. The integration is
@@ -102,6 +107,7 @@ class AdaptiveRBF:
         The signed adaptation rate (1/s per unit of ``s`` and ``h``).
     limit : float
         Bound on ``|W|`` (units of ``W``), or 0 for none.
+
     """
 
     def __init__(self, layer: GaussianRBF, rate: float, limit: float = 0.0) -> None:
@@ -123,7 +129,7 @@ class AdaptiveRBF:
         return math.fsum(w * hj for w, hj in zip(self.weights, h))
 
     def propose(self, h: Sequence[float], s: float, dt: float) -> list[float]:
-        """The weights one forward-Euler step of ``dt`` (s) later, projected; not stored."""
+        """Return the weights one forward-Euler step of ``dt`` (s) later, projected; not stored."""
         gain = self.rate * s * dt
         weights = [w + gain * hj for w, hj in zip(self.weights, h)]
         if self.limit > 0.0:

@@ -23,12 +23,12 @@ CONTROLLERS: dict[str, type[Controller]] = {
 
 
 def controller_names() -> list[str]:
-    """The registered names, in the order the paper lists its comparators."""
+    """Return the registered names, in the order the paper lists its comparators."""
     return list(CONTROLLERS)
 
 
 def controller_class(name: str) -> type[Controller]:
-    """The class registered as ``name``; an unknown name lists the valid ones."""
+    """Return the class registered as ``name``; an unknown name lists the valid ones."""
     try:
         return CONTROLLERS[name]
     except KeyError:
@@ -47,7 +47,8 @@ def create_controller(name: str, gains: Mapping[str, Any],
 
 
 def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
-    """The gains of controller ``name`` from ``controllers.yaml``, each of its type and range.
+    """
+    Return the gains of controller ``name`` from ``controllers.yaml``, each of its type and range.
 
     A refused gain raises a ConfigError naming the file, the law and the gain; the checks
     across gains (stability) are the law's, on configure.

@@ -9,7 +9,8 @@ from suspension_control.measurement import Measurement
 
 
 class SkyhookController(Controller):
-    """``F = -c_sky x_c'``: damps the absolute body velocity.
+    """
+    ``F = -c_sky x_c'``: damps the absolute body velocity.
 
     Reads the sensor ``body_velocity`` (x_c', m/s). Stateless; on activation the base class
     fades the difference to the previous force out over ``TRANSFER_TIME``.

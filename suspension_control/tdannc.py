@@ -1,4 +1,5 @@
-"""Time-delay adaptive neural-network control (TDANNC), paper eqs. 22, 28, 29 and 34.
+"""
+Time-delay adaptive neural-network control (TDANNC), paper eqs. 22, 28, 29 and 34.
 
 TDC (eq. 20) plus the adaptive RBF compensator of the TDE error::
 
@@ -24,7 +25,8 @@ from suspension_control.tdc import check_mass_estimate, TDCController, tracking_
 
 
 class TDANNCController(TDCController):
-    """TDC plus an adaptive RBF term: ``F = M_bar (u_TDC + W^T h(E))``.
+    """
+    TDC plus an adaptive RBF term: ``F = M_bar (u_TDC + W^T h(E))``.
 
     Reads the sensors ``body_position`` (x_c, m), ``body_velocity`` (x_c', m/s),
     ``body_acceleration`` (a_k, m/s^2, acting under the previously applied force) and
@@ -58,6 +60,7 @@ class TDANNCController(TDCController):
     -----
     Activation is bumpless as for TDC; the weights restart at zero. The output uses the
     weights of this sample; the forward-Euler update takes effect at the next one.
+
     """
 
     NAME = 'tdannc'

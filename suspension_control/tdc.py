@@ -1,4 +1,5 @@
-"""Time-delay control (TDC), paper eq. 20, discrete at the sample period.
+"""
+Time-delay control (TDC), paper eq. 20, discrete at the sample period.
 
 The body heave is written as ``x_c'' = Phi + u`` (eq. 13) with the acceleration-level input
 ``u = F / M_bar``; ``Phi`` lumps everything else (springs, dampers, friction, road, mass
@@ -51,7 +52,8 @@ def check_mass_estimate(gains: dict[str, Any], context: PlantContext) -> None:
 
 
 class TDCController(Controller):
-    """Time-delay control, paper eq. 20: ``F = M_bar u`` with ``u`` the discrete law above.
+    """
+    Time-delay control, paper eq. 20: ``F = M_bar u`` with ``u`` the discrete law above.
 
     Reads the sensors ``body_position`` (x_c, m), ``body_velocity`` (x_c', m/s),
     ``body_acceleration`` (a_k, m/s^2, acting under the previously applied force) and
@@ -73,6 +75,7 @@ class TDCController(Controller):
     mismatch between the acceleration measured then and the law's target ``u0`` is added to
     the target and faded out linearly over :attr:`TRANSFER_TIME`. At rest (t = 0) the
     mismatch is zero and the law is exactly eq. 20.
+
     """
 
     NAME = 'tdc'
@@ -108,7 +111,8 @@ class TDCController(Controller):
         return u0, m.body_acceleration - u_prev, u_prev
 
     def _transfer(self, dt: float, u0: float, tde: float, extra: float) -> tuple[float, float]:
-        """``(offset, remaining)`` of the bumpless transfer at this sample.
+        """
+        ``(offset, remaining)`` of the bumpless transfer at this sample.
 
         On the first update after activation the offset is chosen so that the output equals
         the seeded force; afterwards it decays linearly to zero.

@@ -1,4 +1,5 @@
-"""Plain CDR (XCDR1) as rmw serializes the graph's messages, decoded without ROS.
+"""
+Plain CDR (XCDR1) as rmw serializes the graph's messages, decoded without ROS.
 
 One decoder for everything that reads CDR bytes outside rclpy: the stamp at the start of
 any stamped message (:func:`cdr_stamp_ns`, the recorder's send time), a JointState
@@ -22,7 +23,6 @@ import struct
 from typing import Sequence
 
 import numpy as np
-
 from suspension_msgs_py.timebase import NS_PER_S
 from suspension_msgs_py.topics import LEVEL_NAMES
 
@@ -33,7 +33,8 @@ _ROWS_PER_CHECK = 1 << 16        # rows compared at once in the layout check (me
 
 
 def cdr_stamp_ns(data: bytes) -> int:
-    """The ``builtin_interfaces/Time`` at the start of a CDR message, in nanoseconds.
+    """
+    Return the ``builtin_interfaces/Time`` at the start of a CDR message, in nanoseconds.
 
     Every stamped message (``std_msgs/Header`` first) and ``rosgraph_msgs/Clock`` start
     with that Time right after the 4-byte encapsulation header; byte 1 of the header says
@@ -43,6 +44,7 @@ def cdr_stamp_ns(data: bytes) -> int:
     ------
     ValueError
         If ``data`` is too short to hold a stamp.
+
     """
     if len(data) < _STAMP_END:
         raise ValueError(f'CDR message of {len(data)} bytes has no stamp')
@@ -52,7 +54,8 @@ def cdr_stamp_ns(data: bytes) -> int:
 
 
 class _Cdr:
-    """A minimal reader of plain CDR (XCDR1) as rmw serializes ROS 2 messages.
+    """
+    A minimal reader of plain CDR (XCDR1) as rmw serializes ROS 2 messages.
 
     Alignment is relative to the end of the 4-byte encapsulation header; primitives align
     to their size, strings and sequences to their uint32 length.
@@ -107,7 +110,7 @@ class _Cdr:
         return [self.string() for _ in range(self.uint32())]
 
     def float64s(self) -> tuple[int, int]:
-        """A float64 sequence: ``(offset of its first element, count)``; skipped over."""
+        """Return a float64 sequence: ``(offset of its first element, count)``; skipped over."""
         count = self.uint32()
         if count:
             self.align(8)
@@ -143,12 +146,14 @@ class JointStateFields:
 
 
 def parse_joint_state(data: bytes) -> JointStateFields:
-    """Parse one CDR-serialized sensor_msgs/JointState.
+    """
+    Parse one CDR-serialized sensor_msgs/JointState.
 
     Raises
     ------
     ValueError
         If ``data`` is not plain CDR or ends inside a field.
+
     """
     cdr = _Cdr(data)
     stamp = cdr.stamp_ns()
@@ -161,7 +166,8 @@ def parse_joint_state(data: bytes) -> JointStateFields:
 
 
 def decode_events(data: bytes) -> list[dict]:
-    """The events of one CDR-serialized diagnostic_msgs/DiagnosticArray.
+    """
+    Return the events of one CDR-serialized diagnostic_msgs/DiagnosticArray.
 
     Returns
     -------
@@ -174,6 +180,7 @@ def decode_events(data: bytes) -> list[dict]:
     ------
     ValueError
         If ``data`` is not plain CDR or ends inside a field.
+
     """
     cdr = _Cdr(data)
     t = cdr.stamp_ns() / NS_PER_S
@@ -193,7 +200,8 @@ def decode_events(data: bytes) -> list[dict]:
 
 
 class StateDecoder:
-    """Decodes JointState states in blocks, vectorised where they share one layout.
+    """
+    Decodes JointState states in blocks, vectorised where they share one layout.
 
     The layout is the first message's: a message has it when it has the same length and
     the same bytes outside the stamp and the position values (encapsulation, frame, names,
@@ -246,7 +254,8 @@ class StateDecoder:
         return positions
 
     def add_rows(self, rows: np.ndarray, positions: np.ndarray | None = None) -> None:
-        """Add equal-length messages given as a C-contiguous uint8 array (messages, bytes).
+        """
+        Add equal-length messages given as a C-contiguous uint8 array (messages, bytes).
 
         ``positions`` says where each message stands among all those added (default: after
         the ones added so far); :meth:`result` returns the messages in that order.
@@ -336,7 +345,8 @@ class StateDecoder:
 
 
 def decode_states(datas: Sequence[bytes]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Decode many CDR-serialized JointState state messages at once.
+    """
+    Decode many CDR-serialized JointState state messages at once.
 
     Parameters
     ----------
@@ -359,6 +369,7 @@ def decode_states(datas: Sequence[bytes]) -> tuple[np.ndarray, dict[str, np.ndar
     ValueError
         If a message is not plain CDR, is cut, has a value count that differs from its name
         count, or names other channels than the first message.
+
     """
     decoder = StateDecoder()
     decoder.add_messages(list(datas))

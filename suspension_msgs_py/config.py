@@ -1,4 +1,5 @@
-"""Validated configuration files, and the typed checks every validator of the project uses.
+"""
+Validated configuration files, and the typed checks every validator of the project uses.
 
 Every parameter of the project lives in a YAML file under ``config/``. This module loads such
 a file and reads its fields through :class:`Fields`, which refuses a missing field, a wrong
@@ -11,9 +12,9 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 import re
 import sys
-from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import yaml
@@ -93,7 +94,8 @@ def check_string(value: Any, choices: Iterable[str] | None = None) -> str:
 
 
 def config_dir(explicit: str | os.PathLike | None = None) -> Path:
-    """Return the directory holding ``plant.yaml``, ``controllers.yaml`` and ``scenarios/``.
+    """
+    Return the directory holding ``plant.yaml``, ``controllers.yaml`` and ``scenarios/``.
 
     Looked up in order: the explicit argument, ``$SUSPENSION_CONFIG_DIR``, the source tree
     beside the Python packages (a checkout), then ``share/active_suspension/config`` under
@@ -142,7 +144,8 @@ def load_yaml(path: str | os.PathLike) -> 'Fields':
 
 
 class Fields:
-    """Typed, validated access to one mapping of a configuration file.
+    """
+    Typed, validated access to one mapping of a configuration file.
 
     Parameters
     ----------
@@ -152,6 +155,7 @@ class Fields:
         The file name, used in error messages.
     prefix : str
         Dotted path of this mapping inside the file ('' at top level).
+
     """
 
     def __init__(self, data: Mapping[str, Any], source: str, prefix: str = '') -> None:
@@ -189,11 +193,11 @@ class Fields:
             raise self.fail(name, exc.problem, exc.value) from None
 
     def number(self, name: str, default: Any = _MISSING, **bounds) -> float:
-        """A finite real number; ``bounds`` as for :func:`check_number`."""
+        """Return a finite real number; ``bounds`` as for :func:`check_number`."""
         return self._checked(name, default, check_number, **bounds)
 
     def integer(self, name: str, default: Any = _MISSING, **bounds) -> int:
-        """An integer; ``bounds`` as for :func:`check_integer`."""
+        """Return an integer; ``bounds`` as for :func:`check_integer`."""
         return self._checked(name, default, check_integer, **bounds)
 
     def boolean(self, name: str, default: Any = _MISSING) -> bool:
@@ -204,7 +208,7 @@ class Fields:
         return self._checked(name, default, check_string, choices=choices)
 
     def section(self, name: str, default: Any = _MISSING) -> 'Fields':
-        """A nested mapping, wrapped for the same checks."""
+        """Return a nested mapping, wrapped for the same checks."""
         value = self.raw(name, default)
         if not isinstance(value, Mapping):
             raise self.fail(name, 'expected a mapping', value)

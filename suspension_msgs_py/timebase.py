@@ -1,4 +1,5 @@
-"""The time base: integer nanoseconds of sim time, the step and the road grid.
+"""
+The time base: integer nanoseconds of sim time, the step and the road grid.
 
 Every stamp is an integer number of nanoseconds of sim time, so a stamp maps back to its
 step index exactly. Step ``k`` starts at ``k * step``; the road is sampled on a grid of half
@@ -21,7 +22,8 @@ def grid_interval(step: float, substeps: int) -> float:
 
 
 def step_grid(k: int, substeps: int) -> range:
-    """Road-grid indices step ``k`` needs: its ``2 * substeps + 1`` RK4 stage instants.
+    """
+    Road-grid indices step ``k`` needs: its ``2 * substeps + 1`` RK4 stage instants.
 
     Sub-step ``j`` of length ``h = step / substeps`` evaluates the road at its start, middle
     and end; consecutive sub-steps, and consecutive steps, share an end point. Grid index

@@ -1,4 +1,5 @@
-"""Topic names, message types, the state channel order and QoS of the node graph.
+"""
+Topic names, message types, the state channel order and QoS of the node graph.
 
 The one place they are defined. Nothing here imports ROS: the bag format, the scoring and
 the tools read the same names without rclpy. :mod:`suspension_msgs_py.ros.qos` turns the
@@ -47,7 +48,8 @@ PASSIVE_FORCE = 0.0
 
 
 class QosSpec(NamedTuple):
-    """A topic's QoS: always reliable and keep-last; ``depth`` messages kept.
+    """
+    A topic's QoS: always reliable and keep-last; ``depth`` messages kept.
 
     ``transient_local`` keeps the last ``depth`` messages for subscribers that join late.
     """

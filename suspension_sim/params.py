@@ -6,14 +6,15 @@ from dataclasses import dataclass, field, replace
 import os
 from pathlib import Path
 
-from suspension_msgs_py.config import ConfigError, Fields, config_dir, load_yaml
+from suspension_msgs_py.config import config_dir, ConfigError, Fields, load_yaml
 
 MASS_KINDS = ('constant', 'step', 'ramp')
 
 
 @dataclass(frozen=True)
 class MassSchedule:
-    """Sprung mass m_c(t) in kg: constant, a step at ``t_start``, or a linear ramp.
+    """
+    Sprung mass m_c(t) in kg: constant, a step at ``t_start``, or a linear ramp.
 
     For ``constant`` only ``mass_start`` is used. A ``step`` jumps from ``mass_start`` to
     ``mass_end`` at ``t_start``; a ``ramp`` moves linearly between them over
@@ -57,7 +58,8 @@ class MassSchedule:
 
 @dataclass(frozen=True)
 class PlantParams:
-    """Physical and numerical parameters of the quarter car (SI units).
+    """
+    Physical and numerical parameters of the quarter car (SI units).
 
     Field names follow the paper: ``sprung_mass`` is m_c, ``unsprung_mass`` m_w,
     ``spring_linear`` k_s, ``spring_cubic`` k_ns, ``damping_extension`` C_s1,
@@ -93,7 +95,7 @@ class PlantParams:
         return (self.sprung_mass + self.unsprung_mass) * self.gravity
 
     def mass_schedule(self, name: str | None = None) -> MassSchedule:
-        """The named schedule from the file, or the constant nominal mass for ``None``."""
+        """Return the named schedule from the file, or the constant nominal mass for ``None``."""
         if name is None:
             return MassSchedule('constant', self.sprung_mass, self.sprung_mass)
         if name not in self.mass_schedules:

@@ -1,4 +1,5 @@
-"""The nonlinear quarter car of the paper (eqs. 1-6), integrated with fixed-step RK4.
+"""
+The nonlinear quarter car of the paper (eqs. 1-6), integrated with fixed-step RK4.
 
 State ``x = (x_c, x_c', x_w, x_w')``: body and wheel displacement (m) and velocity (m/s),
 deviations from static equilibrium (gravity cancels). Inputs: the actuator force ``F`` (N,
@@ -26,10 +27,10 @@ from dataclasses import dataclass, fields
 import math
 from typing import Callable, Sequence
 
-from suspension_sim.params import MassSchedule, PlantParams
-from suspension_sim.roads import road_on_grid
 from suspension_msgs_py.timebase import grid_interval, step_grid
 from suspension_msgs_py.topics import PASSIVE_FORCE, STATE_CHANNELS
+from suspension_sim.params import MassSchedule, PlantParams
+from suspension_sim.roads import road_on_grid
 
 State = tuple[float, float, float, float]
 REST: State = (0.0, 0.0, 0.0, 0.0)
@@ -38,7 +39,8 @@ REST: State = (0.0, 0.0, 0.0, 0.0)
 def accelerations(state: Sequence[float], force: float, road_height: float,
                   road_velocity: float, sprung_mass: float,
                   p: PlantParams) -> tuple[float, float]:
-    """Body and wheel accelerations ``(x_c'', x_w'')`` in m/s^2 (eq. 1).
+    """
+    Body and wheel accelerations ``(x_c'', x_w'')`` in m/s^2 (eq. 1).
 
     Parameters
     ----------
@@ -52,6 +54,7 @@ def accelerations(state: Sequence[float], force: float, road_height: float,
         m_c at this instant (kg).
     p : PlantParams
         Plant parameters.
+
     """
     x_c, v_c, x_w, v_w = state
     defl = x_c - x_w
@@ -73,7 +76,7 @@ def tire_load(state: Sequence[float], road_height: float, road_velocity: float,
 
 
 def stage_times(k: int, step: float, substeps: int) -> list[float]:
-    """The instants (s) at which step ``k`` needs the road, on the road grid."""
+    """Return the instants (s) at which step ``k`` needs the road, on the road grid."""
     interval = grid_interval(step, substeps)
     return [i * interval for i in step_grid(k, substeps)]
 
@@ -81,7 +84,8 @@ def stage_times(k: int, step: float, substeps: int) -> list[float]:
 def rk4_step(state: Sequence[float], t: float, step: float, substeps: int, force: float,
              road_heights: Sequence[float], road_velocities: Sequence[float],
              mass: MassSchedule, p: PlantParams) -> State:
-    """Advance the state by one fixed step with ``substeps`` classical RK4 sub-steps.
+    """
+    Advance the state by one fixed step with ``substeps`` classical RK4 sub-steps.
 
     ``road_heights`` and ``road_velocities`` are the road at the step's :func:`stage_times`;
     the force is held constant over the step (zero-order hold).
@@ -113,7 +117,8 @@ def rk4_step(state: Sequence[float], t: float, step: float, substeps: int, force
 
 @dataclass(frozen=True)
 class ForceCommand:
-    """What the actuator did with a commanded force.
+    """
+    What the actuator did with a commanded force.
 
     ``applied`` is the force used over the step (N); ``saturated`` says it was clipped to the
     limit; ``rejected`` says the command was not finite and the passive force (0 N) was used.
@@ -126,7 +131,8 @@ class ForceCommand:
 
 
 def actuate(command: float, limit: float) -> ForceCommand:
-    """Saturate a commanded force to ``+/- limit``; a non-finite command becomes passive.
+    """
+    Saturate a commanded force to ``+/- limit``; a non-finite command becomes passive.
 
     This is the only way a force reaches :func:`rk4_step` in the project's runners, so a NaN
     or infinite command never reaches the integrator.
@@ -143,7 +149,8 @@ def actuate(command: float, limit: float) -> ForceCommand:
 
 @dataclass(frozen=True)
 class PlantSample:
-    """Everything measured at one sim instant ``t`` (s), SI units.
+    """
+    Everything measured at one sim instant ``t`` (s), SI units.
 
     Accelerations are those acting at ``t`` under ``applied_force``, the force held over the
     step that ended at ``t`` (what an accelerometer reads just before the next command).
@@ -172,7 +179,8 @@ if tuple(f.name for f in fields(PlantSample) if f.name != 't') != STATE_CHANNELS
 
 
 class QuarterCar:
-    """The quarter car with its fixed step, mass schedule and actuator.
+    """
+    The quarter car with its fixed step, mass schedule and actuator.
 
     Parameters
     ----------
@@ -180,6 +188,7 @@ class QuarterCar:
         Validated plant parameters (step and sub-steps included).
     mass : MassSchedule, optional
         Sprung mass over time; default the constant nominal mass.
+
     """
 
     def __init__(self, params: PlantParams, mass: MassSchedule | None = None) -> None:

@@ -1,4 +1,5 @@
-"""Road profiles: height ``x_g`` (m) and vertical velocity ``x_g'`` (m/s) at any sim time.
+"""
+Road profiles: height ``x_g`` (m) and vertical velocity ``x_g'`` (m/s) at any sim time.
 
 Every road is a callable ``road(t) -> (height, velocity)`` with ``t`` in seconds, plus
 :meth:`Road.evaluate` for arrays. The tire damper needs the velocity, so both are given.
@@ -14,7 +15,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from suspension_msgs_py.config import ConfigError, Fields
 
 ISO_CLASSES = 'ABCDEFGH'
@@ -23,7 +23,8 @@ NOISE_CONVENTIONS = ('one_sided', 'two_sided')
 
 
 def iso_class_gq(road_class: str) -> float:
-    """Geometric-mean displacement PSD ``Gq(n0)`` of an ISO 8608 class, in m^3.
+    """
+    Geometric-mean displacement PSD ``Gq(n0)`` of an ISO 8608 class, in m^3.
 
     A = 16e-6 m^3, and each class is four times the previous one up to H = 262144e-6 m^3.
     """
@@ -53,7 +54,8 @@ class ZeroRoad(Road):
 
 
 class BumpRoad(Road):
-    """A single cosine bump (paper eq. 42).
+    """
+    A single cosine bump (paper eq. 42).
 
     Parameters
     ----------
@@ -65,6 +67,7 @@ class BumpRoad(Road):
         v, the vehicle speed (m/s); the bump lasts ``L / v`` s.
     start : float
         Sim time at which the tire reaches the bump (s).
+
     """
 
     def __init__(self, half_height: float, length: float, speed: float,
@@ -100,7 +103,8 @@ class SineRoad(Road):
 
 
 class IsoRandomRoad(Road):
-    """ISO 8608 random road as first-order filtered white noise (paper eq. 44, corrected).
+    """
+    ISO 8608 random road as first-order filtered white noise (paper eq. 44, corrected).
 
     ``x_g' = -2 pi n00 v x_g + 2 pi n0 sqrt(Gq(n0) v) w(t)``. The process is discretised
     exactly on a grid of spacing ``sample_interval`` (an AR(1) recursion, exact for any
@@ -129,6 +133,7 @@ class IsoRandomRoad(Road):
         Grid spacing in time (s).
     noise_convention : str
         ``one_sided`` or ``two_sided``.
+
     """
 
     BLOCK = 4096  # normals drawn per block: the road does not depend on how it is queried
@@ -151,7 +156,8 @@ class IsoRandomRoad(Road):
         self._grid = np.zeros(1)
 
     def target_psd(self, n) -> np.ndarray:
-        """One-sided spatial displacement PSD (m^3) the road is built to have at ``n`` (1/m).
+        """
+        One-sided spatial displacement PSD (m^3) the road is built to have at ``n`` (1/m).
 
         ``Gq(n0) n0^2 / (n^2 + n00^2)``, which is ISO 8608's ``Gq(n0) (n0/n)^2`` for n >> n00.
         """
@@ -190,7 +196,8 @@ class IsoRandomRoad(Road):
 
 def road_on_grid(road: Road, first_index: int, count: int,
                  interval: float) -> tuple[list[float], list[float]]:
-    """Road at grid instants ``i * interval`` for ``i = first_index .. first_index+count-1``.
+    """
+    Road at grid instants ``i * interval`` for ``i = first_index .. first_index+count-1``.
 
     The plant's runners and the road node all evaluate the road through this function, at
     the same floating-point instants (see :func:`suspension_sim.plant.step_grid`).

@@ -1,4 +1,5 @@
-"""Scenarios: a road, a duration, a scoring window and a sprung-mass schedule.
+"""
+Scenarios: a road, a duration, a scoring window and a sprung-mass schedule.
 
 One YAML file per paper scenario lives in ``config/scenarios/`` (``bump``, ``bump_plus25``,
 ``sine``, ``random_d``); :func:`load_scenario` takes a name or a path.
@@ -10,13 +11,14 @@ from dataclasses import dataclass
 import os
 from pathlib import Path
 
-from suspension_msgs_py.config import ConfigError, config_dir, load_yaml
-from suspension_sim.roads import Road, parse_road
+from suspension_msgs_py.config import config_dir, ConfigError, load_yaml
+from suspension_sim.roads import parse_road, Road
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A paper scenario.
+    """
+    A paper scenario.
 
     ``duration`` (s) is how long the plant runs; scores are taken over
     ``[score_start, score_end]`` (s). ``mass`` names a schedule of ``plant.yaml``

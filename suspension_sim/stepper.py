@@ -1,4 +1,5 @@
-"""The plant as a step-by-step process fed by asynchronous inputs (no ROS).
+"""
+The plant as a step-by-step process fed by asynchronous inputs (no ROS).
 
 :class:`PlantStepper` holds the quarter car, its state and step index, and a buffer of road
 samples indexed on the road grid (:func:`~suspension_msgs_py.timebase.step_grid`). A node
@@ -18,7 +19,8 @@ from suspension_sim.plant import actuate, ForceCommand, PlantSample, QuarterCar,
 
 
 class PlantStepper:
-    """Step-by-step quarter car.
+    """
+    Step-by-step quarter car.
 
     Parameters
     ----------
@@ -29,6 +31,7 @@ class PlantStepper:
         Sprung-mass schedule.
     duration : float
         Sim time (s) at which the run ends: the last sample is at ``steps * step``.
+
     """
 
     def __init__(self, params: PlantParams, mass: MassSchedule, duration: float) -> None:
@@ -86,7 +89,8 @@ class PlantStepper:
         return step_grid(self.k, self.params.substeps)[0] in self._heights
 
     def hold_road(self) -> int:
-        """Fill the current step's missing road samples: the last height, zero velocity.
+        """
+        Fill the current step's missing road samples: the last height, zero velocity.
 
         The fail-safe when the road stops arriving: the car goes on over a flat road at the
         height it was at. Returns the number of samples filled in.

@@ -1,4 +1,5 @@
-"""The plant's supervision: start-up gating, watchdogs, fail-safe and real-time pacing (no ROS).
+"""
+The plant's supervision: start-up gating, watchdogs, fail-safe and real-time pacing (no ROS).
 
 :class:`PlantSupervisor` wraps a :class:`~suspension_sim.stepper.PlantStepper` and decides,
 from what the plant node hands it (road chunks, force commands, timer ticks), when a step
@@ -36,7 +37,6 @@ from dataclasses import dataclass
 from typing import Callable, Mapping, NamedTuple, Sequence
 
 import numpy as np
-
 from suspension_msgs_py import topics
 from suspension_msgs_py.topics import PASSIVE_FORCE
 from suspension_sim.plant import PlantSample
@@ -76,7 +76,8 @@ class Event(NamedTuple):
 
 @dataclass
 class SupervisorSettings:
-    """The supervision parameters; wall-clock times in s. Refused with a ValueError.
+    """
+    The supervision parameters; wall-clock times in s. Refused with a ValueError.
 
     Attributes
     ----------
@@ -94,6 +95,7 @@ class SupervisorSettings:
         ``recorder_ready`` events needed before step 0.
     clock_every : int
         Publish /clock every this many steps (>= 1).
+
     """
 
     mode: str = 'lockstep'
@@ -125,12 +127,14 @@ def _percentiles(name: str, values: Sequence[float]) -> dict[str, str]:
 
 
 class RealtimeStats:
-    """Timing of the real-time loop: late ticks, missed steps, tick jitter, step lateness.
+    """
+    Timing of the real-time loop: late ticks, missed steps, tick jitter, step lateness.
 
     Parameters
     ----------
     period : float
         The step period (s of wall time) the ticks should keep.
+
     """
 
     def __init__(self, period: float) -> None:
@@ -168,7 +172,8 @@ class RealtimeStats:
 
 
 class PlantSupervisor:
-    """Decides when the plant steps, with which force, and what it reports.
+    """
+    Decides when the plant steps, with which force, and what it reports.
 
     Parameters
     ----------
@@ -182,6 +187,7 @@ class PlantSupervisor:
         Wall time (s) of the plant's creation: the start-up timeout runs from it.
     run_details : mapping, optional
         Details of the run for the ``started`` event (scenario, mass, ...).
+
     """
 
     def __init__(self, stepper: PlantStepper, settings: SupervisorSettings,

@@ -1,4 +1,5 @@
-"""Test-wide isolation: every test run gets its own ROS domain, discovery on localhost only.
+"""
+Test-wide isolation: every test run gets its own ROS domain, discovery on localhost only.
 
 Set before anything imports rclpy, so parallel runs on one machine never see each other:
 the domain is one that no other test run or benchmark on this machine holds
@@ -11,7 +12,6 @@ not in the system's temp folder.
 import os
 
 import pytest
-
 from suspension_msgs_py.ros.domains import claim_domain
 
 if 'ROS_DOMAIN_ID' not in os.environ:

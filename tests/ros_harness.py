@@ -6,22 +6,21 @@ import contextlib
 import os
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
 import numpy as np
 import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
-
+from sensor_msgs.msg import JointState
 from suspension_msgs_py import topics
 from suspension_msgs_py.ros import convert
-from sensor_msgs.msg import JointState
-from geometry_msgs.msg import WrenchStamped
-from diagnostic_msgs.msg import DiagnosticArray
 from suspension_msgs_py.ros import qos
 
 
 @contextlib.contextmanager
 def private_context():
-    """An rclpy context of the test's own, on the run's domain, shut down afterwards."""
+    """Return an rclpy context of the test's own, on the run's domain, shut down afterwards."""
     context = Context()
     rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
     executor = EventsExecutor(context=context)
@@ -62,7 +61,7 @@ class Tap:
             lambda m: self.events.extend(convert.event_from_msg(m)), qos.EVENTS_QOS)
 
     def kinds(self, node: str = 'plant') -> list[str]:
-        """The event kinds ``node`` published, in its order (nodes' events may interleave)."""
+        """Return the event kinds ``node`` published, in its order (nodes' events may interleave)."""
         return [e['kind'] for e in self.events if e['node'] == node]
 
     def state_arrays(self) -> dict[str, np.ndarray]:

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
-
 from suspension_msgs_py import bag, cdr, timebase, topics
 from suspension_msgs_py.ros import convert
 from suspension_sim.app import cli
@@ -29,7 +28,8 @@ BUMP_PASSIVE = BAGS / 'bump_passive'
 
 
 def exact_cdr(msg) -> bytes:
-    """The CDR bytes a publisher sends: rclpy's buffer without its trailing padding.
+    """
+    Return the CDR bytes a publisher sends: rclpy's buffer without its trailing padding.
 
     ``serialize_message`` returns a buffer of the estimated size, for JointState 8 bytes
     longer than the fields (uninitialised); the fields end where the parser stops, and
@@ -62,7 +62,7 @@ def bits(values) -> np.ndarray:
 
 
 def assert_decoded_equal(t_ns, channels, messages):
-    """The decoded arrays hold exactly what rclpy deserializes from each message."""
+    """Return the decoded arrays hold exactly what rclpy deserializes from each message."""
     assert t_ns.dtype == np.int64 and list(channels) == list(SAMPLE_CHANNELS)
     assert t_ns.tolist() == [convert.stamp_ns(m.header.stamp) for m in messages]
     for i, name in enumerate(SAMPLE_CHANNELS):
@@ -333,7 +333,7 @@ def test_score_json_and_out_directory(tmp_path, capsys, in_process):
 
 
 def write_bag(path, by_topic):
-    """A small bag: ``by_topic`` maps a topic to (type, list of (stamp_ns, CDR bytes))."""
+    """Return a small bag: ``by_topic`` maps a topic to (type, list of (stamp_ns, CDR bytes))."""
     with bag.BagWriter(path) as writer:
         for name, (type_name, messages) in by_topic.items():
             writer.add_topic(name, type_name)

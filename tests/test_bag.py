@@ -15,13 +15,12 @@ import pytest
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
-import yaml
-
 from suspension_msgs_py import bag, topics
 from suspension_msgs_py.cdr import cdr_stamp_ns
 from suspension_msgs_py.ros import convert, qos
 from suspension_sim.app import cli
 from suspension_sim.plant import PlantSample
+import yaml
 
 STEP_NS = 1_000_000
 STEPS = 400
@@ -274,8 +273,10 @@ def test_missing_foreign_and_empty_bags_are_refused_in_one_line(tmp_path):
 
 
 def chunk_spans(data: bytes) -> list[tuple[int, int, int]]:
-    """(start, end, messages) of each chunk record of a complete MCAP file, found with the
-    mcap library's own record classes."""
+    """
+    (start, end, messages) of each chunk record of a complete MCAP file, found with the
+    mcap library's own record classes.
+    """
     spans, position = [], 8
     while position < len(data) - 8:
         opcode, length = struct.unpack_from('<BQ', data, position)
@@ -316,7 +317,7 @@ def kept_before(spans, offset):
 
 
 def killed_copy(source, target, offset, keep_metadata=False):
-    """The bag as a recorder killed at byte ``offset`` leaves it (no metadata.yaml)."""
+    """Return the bag as a recorder killed at byte ``offset`` leaves it (no metadata.yaml)."""
     target.mkdir()
     data = (source / 'graph_0.mcap').read_bytes()[:offset]
     (target / 'graph_0.mcap').write_bytes(data)

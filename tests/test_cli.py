@@ -5,7 +5,6 @@ from pathlib import Path
 import shutil
 
 import pytest
-
 from suspension_msgs_py.config import config_dir
 from suspension_sim.app import graph
 from suspension_sim.app.cli import main
@@ -44,7 +43,7 @@ BAGS = Path(__file__).resolve().parent.parent / 'bags'
 
 
 def _graph_folders():
-    """The log folders of graph runs of this session (conftest sends them there)."""
+    """Return the log folders of graph runs of this session (conftest sends them there)."""
     return set(Path(graph.LOGS_PARENT).iterdir())
 
 

@@ -5,11 +5,10 @@ import subprocess
 import sys
 
 import pytest
-import yaml
-
-from suspension_msgs_py.config import ConfigError, config_dir
+from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
+import yaml
 
 
 @pytest.fixture

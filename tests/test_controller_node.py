@@ -15,22 +15,20 @@ import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
+from ros_harness import spin_until as harness_spin_until
 from sensor_msgs.msg import JointState
-
-from suspension_control.nodes.controller import ControllerNode, ROS_TYPES
+from suspension_control.base import PlantContext
 from suspension_control.measurement import Measurement
-from suspension_control.registry import (controller_class, controller_names,
-                                         create_controller, load_gains)
+from suspension_control.nodes.controller import ControllerNode, ROS_TYPES
+from suspension_control.registry import (controller_class, controller_names, create_controller,
+                                         load_gains)
 from suspension_msgs_py import topics
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros.runner import StartupError
 from suspension_msgs_py.config import config_dir
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros.runner import StartupError
 from suspension_sim.params import load_plant
 from suspension_sim.plant import PlantSample
-from suspension_control.base import PlantContext
-
-from ros_harness import spin_until as harness_spin_until
-from suspension_msgs_py.ros import qos
 
 pytestmark = pytest.mark.ros
 
@@ -45,7 +43,7 @@ def needs(*names):
 
 
 def sample(k, applied_force=0.0, **changes):
-    """A plausible plant sample at step ``k``, different at every step."""
+    """Return a plausible plant sample at step ``k``, different at every step."""
     values = dict(t=k * 1e-3, body_position=0.01 + 1e-3 * k, body_velocity=0.2 - 0.01 * k,
                   body_acceleration=-1.5 + 0.1 * k, wheel_position=0.004 * k,
                   wheel_velocity=0.05, wheel_acceleration=3.0, deflection=0.01 - 0.004 * k,
@@ -57,7 +55,7 @@ def sample(k, applied_force=0.0, **changes):
 
 @pytest.fixture
 def ros():
-    """A private context and executor; every node added is destroyed afterwards."""
+    """Return a private context and executor; every node added is destroyed afterwards."""
     context = Context()
     rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
     executor = EventsExecutor(context=context)
@@ -72,7 +70,7 @@ def ros():
         return harness_spin_until(executor, done, timeout)
 
     def controller(**overrides):
-        """A ControllerNode; dotted names pass as ``**{'tdc.lp': 12.0}``."""
+        """Return a ControllerNode; dotted names pass as ``**{'tdc.lp': 12.0}``."""
         return add(ControllerNode(context=context, parameter_overrides=[
             Parameter(k, value=v) for k, v in overrides.items()]))
 

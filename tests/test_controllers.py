@@ -1,4 +1,5 @@
-"""The controllers: their laws, refused gains, closed-loop behaviour and bumpless switching.
+"""
+The controllers: their laws, refused gains, closed-loop behaviour and bumpless switching.
 
 Closed-loop runs use the in-process runner on the pinned scenarios (SPEC sections 1-3); the
 reference values are those of the SPEC's independent implementation.
@@ -11,15 +12,14 @@ import re
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
-
 from suspension_control.base import Controller, GainError, PlantContext
 from suspension_control.measurement import Measurement
 from suspension_control.nnc import nn_design
 from suspension_control.registry import (controller_class, controller_names, create_controller,
                                          load_gains)
+from suspension_msgs_py import topics
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.evaluation.scores import score_result
-from suspension_msgs_py import topics
 from suspension_sim.evaluation.simulate import run, Switch
 
 ACTIVE = ['pid', 'tdc', 'nnc', 'tdannc', 'skyhook']
@@ -29,7 +29,7 @@ FIELDS = [f.name for f in fields(Measurement)]
 
 
 def gains(name, **overrides):
-    """The yaml defaults of ``name`` with ``overrides``."""
+    """Return the yaml defaults of ``name`` with ``overrides``."""
     values = load_gains(name)
     for key in overrides:
         assert key in values, f'{key} is not a gain of {name}'
@@ -363,7 +363,7 @@ def documented_fields(cls):
 
 
 def fields_read(name, **overrides):
-    """The Measurement fields whose value changes the force (one perturbation each)."""
+    """Return the Measurement fields whose value changes the force (one perturbation each)."""
     base = sample(body_position=0.01, body_velocity=-0.2, body_acceleration=1.5,
                   wheel_position=0.003, wheel_velocity=0.4, wheel_acceleration=-3.0,
                   deflection=0.007, deflection_rate=-0.6, applied_force=50.0)

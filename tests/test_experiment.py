@@ -5,9 +5,8 @@ import subprocess
 import sys
 
 import pytest
-
-from suspension_sim.evaluation.bag_scores import score_bags
 from suspension_sim.app.experiment import plan
+from suspension_sim.evaluation.bag_scores import score_bags
 from suspension_sim.evaluation.report import format_score
 
 pytestmark = pytest.mark.e2e

@@ -1,4 +1,5 @@
-"""Fault injection: each fault, the documented behaviour, asserted (docs/reliability.md).
+"""
+Fault injection: each fault, the documented behaviour, asserted (docs/reliability.md).
 
 Run alone with ``pytest -m faults``. Faults covered in other files carry the same mark:
 a killed controller (test_graph_faults.py), a killed recorder and its repair
@@ -14,25 +15,23 @@ import signal
 import subprocess
 import sys
 
+from geometry_msgs.msg import WrenchStamped
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 import rclpy
-from geometry_msgs.msg import WrenchStamped
 from rclpy.parameter import Parameter
+from ros_harness import private_context, spin_until, Tap
 from sensor_msgs.msg import JointState
-
 from suspension_msgs_py import topics
 from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros import qos
 from suspension_sim.app.graph import run_graph
+from suspension_sim.evaluation.scores import score_result
+from suspension_sim.evaluation.simulate import run
 from suspension_sim.nodes.plant import PlantNode
 from suspension_sim.nodes.road import RoadNode
 from suspension_sim.scenario import load_scenario
-from suspension_sim.evaluation.scores import score_result
-from suspension_sim.evaluation.simulate import run
-
-from ros_harness import private_context, spin_until, Tap
-from suspension_msgs_py.ros import qos
 
 pytestmark = pytest.mark.faults
 

@@ -1,12 +1,12 @@
-"""ament_flake8 over the package, its tests, benchmarks and launch file, as ROS 2 packages do.
+"""
+ament_flake8 over the package, its tests, benchmarks and launch file, as ROS 2 packages do.
 
 ament_flake8 brings its own configuration: 99 columns, single quotes, Google import order.
 """
 
 from ament_flake8.main import main_with_errors
-import pytest
-
 from layout import LINTED
+import pytest
 
 
 @pytest.mark.flake8

@@ -8,15 +8,14 @@ import sys
 
 from numpy.testing import assert_allclose
 import pytest
-
 from suspension_control.registry import controller_names
-from suspension_msgs_py.ros import convert
-from suspension_sim.scenario import load_scenario
-from suspension_sim.evaluation.scores import score_result
-from suspension_sim.evaluation.simulate import run
 from suspension_msgs_py import topics
+from suspension_msgs_py.ros import convert
 from suspension_sim.app import processes
 from suspension_sim.app.cli import main
+from suspension_sim.evaluation.scores import score_result
+from suspension_sim.evaluation.simulate import run
+from suspension_sim.scenario import load_scenario
 
 pytestmark = pytest.mark.e2e
 
@@ -25,7 +24,7 @@ DURATION = 1.0
 
 
 def suspension(*args, env=None, timeout=120):
-    """The command line in a subprocess (it inherits the test run's ROS domain)."""
+    """Return the command line in a subprocess (it inherits the test run's ROS domain)."""
     return subprocess.run([sys.executable, '-m', 'suspension_sim.app.cli', *args],
                           capture_output=True, text=True, timeout=timeout, env=env)
 

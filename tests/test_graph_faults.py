@@ -6,14 +6,12 @@ import time
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
-
+from ros_harness import private_context, spin_until, Tap
 from suspension_control.nodes.controller import ControllerNode
 from suspension_sim.app.graph import run_graph
+from suspension_sim.evaluation.simulate import run, Switch
 from suspension_sim.nodes.plant import PlantNode
 from suspension_sim.nodes.road import RoadNode
-from suspension_sim.evaluation.simulate import run, Switch
-
-from ros_harness import private_context, spin_until, Tap
 
 
 @pytest.mark.e2e

@@ -4,15 +4,13 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 from rclpy.parameter import Parameter
-
+from ros_harness import private_context, spin_until, Tap
 from suspension_control.nodes.controller import ControllerNode
 from suspension_control.registry import controller_names
 from suspension_msgs_py.ros import convert
+from suspension_sim.evaluation.simulate import run
 from suspension_sim.nodes.plant import PlantNode
 from suspension_sim.nodes.road import RoadNode
-from suspension_sim.evaluation.simulate import run
-
-from ros_harness import private_context, spin_until, Tap
 
 pytestmark = pytest.mark.ros
 

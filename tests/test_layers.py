@@ -1,4 +1,5 @@
-"""The package's layers: imports run one way, and no core module reaches rclpy.
+"""
+The package's layers: imports run one way, and no core module reaches rclpy.
 
 Parsed with ``ast`` from the source, so the test sees every import, deferred ones included:
 
@@ -78,7 +79,7 @@ def imports_of(path: Path) -> list[tuple[str, bool, int]]:
 
 
 def imports_heavy(module: str) -> bool:
-    """True if ``module`` imports an optional heavy dependency at its top level."""
+    """Return True if ``module`` imports an optional heavy dependency at its top level."""
     return any(not deferred and name.split('.')[0] in HEAVY
                for name, deferred, _ in imports_of(MODULES[module]))
 
@@ -119,7 +120,7 @@ def test_no_import_is_deferred_to_dodge_a_cycle(module):
 
 
 def reaches_rclpy(module: str, seen: set[str] | None = None) -> list[str] | None:
-    """The import chain from ``module`` to rclpy, or None."""
+    """Return the import chain from ``module`` to rclpy, or None."""
     seen = set() if seen is None else seen
     seen.add(module)
     for name, _, _ in imports_of(MODULES[module]):

@@ -4,7 +4,6 @@ import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 from scipy.linalg import solve_continuous_lyapunov
-
 from suspension_control.lyapunov import (definiteness_problem, error_dynamics,
                                          is_symmetric_positive_definite, lyapunov_residual,
                                          LyapunovError, solve_lyapunov)

@@ -1,9 +1,8 @@
 """ament_pep257 (docstring conventions) over the package, tests and benchmarks."""
 
 from ament_pep257.main import main
-import pytest
-
 from layout import LINTED
+import pytest
 
 
 @pytest.mark.linter

@@ -7,16 +7,15 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 from scipy.integrate import solve_ivp
-
-from suspension_sim.params import MassSchedule, load_plant
-from suspension_sim.plant import QuarterCar, REST, accelerations, actuate, stage_times
-from suspension_sim.roads import BumpRoad, ZeroRoad
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run
+from suspension_sim.params import load_plant, MassSchedule
+from suspension_sim.plant import accelerations, actuate, QuarterCar, REST, stage_times
+from suspension_sim.roads import BumpRoad, ZeroRoad
 
 
 def reference_rhs(p, road, mass):
-    """The paper's eqs. 1-6 written out again, independently of suspension_sim.plant."""
+    """Return the paper's eqs. 1-6 written out again, independently of suspension_sim.plant."""
 
     def rhs(t, x):
         xc, vc, xw, vw = x

@@ -12,21 +12,19 @@ from numpy.testing import assert_allclose
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
+from ros_harness import private_context, spin_until, Tap
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-
 from suspension_msgs_py import topics
-from suspension_msgs_py.ros import convert
 from suspension_msgs_py.bag import BagReader
+from suspension_msgs_py.nodes.player import PlayerNode
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros.runner import StartupError
 from suspension_sim.app import graph
 from suspension_sim.app.graph import run_graph
-from suspension_msgs_py.nodes.player import PlayerNode
-from suspension_msgs_py.ros.runner import StartupError
-from suspension_sim.scenario import load_scenario
 from suspension_sim.evaluation.scores import basic_scores
-
-from ros_harness import private_context, spin_until, Tap
-from suspension_msgs_py.ros import qos
+from suspension_sim.scenario import load_scenario
 
 BAGS = os.path.join(os.path.dirname(__file__), os.pardir, 'bags')
 RANDOM_TDANNC = os.path.join(BAGS, 'random_d_tdannc')

@@ -16,22 +16,20 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
+from ros_harness import private_context, spin_until
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
-
 from suspension_control.nodes.controller import ControllerNode
 from suspension_msgs_py import bag, topics
-from suspension_msgs_py.ros import convert
-from suspension_sim.app.graph import run_graph
 from suspension_msgs_py.nodes.recorder import RecorderNode
-from suspension_sim.plant import PlantSample
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros import qos
+from suspension_sim.app.graph import run_graph
+from suspension_sim.evaluation.simulate import run
 from suspension_sim.nodes.plant import PlantNode
 from suspension_sim.nodes.road import RoadNode
-from suspension_sim.evaluation.simulate import run
-
-from ros_harness import private_context, spin_until
-from suspension_msgs_py.ros import qos
+from suspension_sim.plant import PlantSample
 
 STEP_NS = 1_000_000
 PLANT_WAIT = {'wait_for_subscribers': 3, 'wait_for_recorders': 1}
@@ -178,7 +176,7 @@ def test_recorder_refuses_an_existing_bag_and_unknown_topics(tmp_path):
 
 # -- the recorder as its own process -----------------------------------------------------
 def start_recorder(path, log_path, chunk_size):
-    """The recorder in its own session, as `suspension graph` starts nodes."""
+    """Return the recorder in its own session, as `suspension graph` starts nodes."""
     with open(log_path, 'wb') as log:
         return subprocess.Popen(
             [sys.executable, '-m', 'suspension_msgs_py.nodes.recorder', '--ros-args',
@@ -194,9 +192,11 @@ def stop(process, timeout=10.0):
 
 
 def complete_chunks(data: bytes) -> tuple[list[list], dict[int, str]]:
-    """The messages of each complete chunk record of a (possibly cut) MCAP file and the
+    """
+    Return the messages of each complete chunk record of a (possibly cut) MCAP file and the
     topics by channel id, read with the mcap library's record classes, independently of
-    suspension_msgs_py.bag."""
+    suspension_msgs_py.bag.
+    """
     chunks, channels, position = [], {}, 8
     while position + 9 <= len(data):
         opcode, length = struct.unpack_from('<BQ', data, position)

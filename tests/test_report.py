@@ -6,7 +6,6 @@ import struct
 
 import numpy as np
 import pytest
-
 from suspension_sim.evaluation import paper
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.report import format_score, write_report
@@ -22,7 +21,7 @@ ROAD_FIGURES = ('fig_bump_time.png', 'fig_bump_plus25_time.png', 'fig_sine_time.
 
 
 def report_run(scenario, controller, mass='nominal'):
-    """An in-process run, scored with the project's own functions, its schedule named."""
+    """Return an in-process run, scored with the project's own functions, its schedule named."""
     plant = load_plant()
     record = run(scenario, controller, plant=plant, mass=mass)
     record.scores = full_score_result(record, plant)
@@ -52,14 +51,14 @@ def written(bump_runs, tmp_path_factory):
 
 
 def section(markdown, heading):
-    """The text of one ``## heading`` section."""
+    """Return the text of one ``## heading`` section."""
     start = markdown.index(f'## {heading}\n')
     end = markdown.find('\n## ', start + 1)
     return markdown[start:end if end >= 0 else None]
 
 
 def table_cell(text, row_label, header, occurrence=0):
-    """A cell of the ``occurrence``-th Markdown table in ``text`` with ``header``."""
+    """Return a cell of the ``occurrence``-th Markdown table in ``text`` with ``header``."""
     tables = [block for block in text.split('\n\n') if block.startswith('| ')]
     tables = [t for t in tables if header in t.splitlines()[0]]
     lines = tables[occurrence].splitlines()
@@ -155,7 +154,7 @@ def test_skipped_and_meta(written):
 
 
 def synthetic(scenario, controller, gains, **scores):
-    """A short made-up run: only the report's handling is under test."""
+    """Return a short made-up run: only the report's handling is under test."""
     t = np.arange(0, 2.0, 0.001)
     acc = np.sin(2 * math.pi * 1.5 * t)
     channels = {'body_acceleration': acc, 'deflection': 0.01 * acc, 'tire_load': 100 * acc,

@@ -6,8 +6,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 from scipy.signal import welch
-
-from suspension_sim.roads import BumpRoad, IsoRandomRoad, SineRoad, iso_class_gq
+from suspension_sim.roads import BumpRoad, iso_class_gq, IsoRandomRoad, SineRoad
 from suspension_sim.scenario import load_scenario, scenario_names
 
 SPEED = 20.0

@@ -6,12 +6,11 @@ import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 from scipy import signal as sps
-
-from suspension_sim.params import PlantParams
-from suspension_sim.evaluation.scores import (
-    BASIC_SCORES, SCORES, acceleration_spectrum, basic_scores, constraint_checks, full_scores,
-    performance_gains, rms, sampling_rate, window_mask)
+from suspension_sim.evaluation.scores import (acceleration_spectrum, BASIC_SCORES, basic_scores,
+                                              constraint_checks, full_scores, performance_gains,
+                                              rms, sampling_rate, SCORES, window_mask)
 from suspension_sim.evaluation.weighting import wk_gain, wk_rms, wk_weighted
+from suspension_sim.params import PlantParams
 
 FS = 1000.0
 

@@ -1,4 +1,5 @@
-"""The plant's supervision without ROS: start-up, watchdogs, road hold, real-time timing.
+"""
+The plant's supervision without ROS: start-up, watchdogs, road hold, real-time timing.
 
 Every call gets the wall time from the test: the clock here is synthetic.
 """
@@ -8,7 +9,6 @@ import subprocess
 import sys
 
 import pytest
-
 from suspension_msgs_py.timebase import step_grid
 from suspension_msgs_py.topics import PASSIVE_FORCE
 from suspension_sim.params import load_plant

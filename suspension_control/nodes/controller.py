@@ -1,4 +1,5 @@
-"""Controller node: a thin ROS shell over the pure control laws of ``suspension_control``.
+"""
+Controller node: a thin ROS shell over the pure control laws of ``suspension_control``.
 
 Every ``/suspension/state`` sample is answered with one ``/suspension/force`` command
 stamped like the sample. The ``controller`` parameter picks the law; every gain of every
@@ -21,20 +22,19 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-
 from suspension_control.base import GainError, GainSpec
-from suspension_control.registry import (controller_class, controller_names,
-                                         create_controller, load_gains)
+from suspension_control.base import PlantContext
+from suspension_control.registry import (controller_class, controller_names, create_controller,
+                                         load_gains)
+from suspension_msgs_py import timebase
 from suspension_msgs_py import topics
-from suspension_msgs_py.topics import PASSIVE_FORCE
+from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros import qos
 from suspension_msgs_py.ros.events import publish_event
 from suspension_msgs_py.ros.runner import run_node, StartupError
-from suspension_msgs_py.config import config_dir, ConfigError
+from suspension_msgs_py.topics import PASSIVE_FORCE
 from suspension_sim.params import load_plant
-from suspension_control.base import PlantContext
-from suspension_msgs_py.ros import qos
-from suspension_msgs_py import timebase
 
 #: The ROS parameter type each GainSpec kind is declared as.
 ROS_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER,
@@ -44,7 +44,7 @@ FAULT_REPORT_PERIOD = timebase.NS_PER_S  # ns of sim time between two fault even
 
 
 def gain_descriptor(controller: str, spec: GainSpec) -> ParameterDescriptor:
-    """The descriptor of parameter ``<controller>.<gain>``, built from the gain's spec."""
+    """Return the descriptor of parameter ``<controller>.<gain>``, built from the gain's spec."""
     bounds = []
     if spec.minimum is not None:
         bounds.append(f'{">" if spec.exclusive_minimum else ">="} {spec.minimum:g}')
@@ -74,7 +74,8 @@ def gain_descriptor(controller: str, spec: GainSpec) -> ParameterDescriptor:
 
 
 def as_declared(spec: GainSpec | None, param: Parameter) -> Parameter:
-    """``param`` with integers turned into the floats a float gain takes, else unchanged.
+    """
+    ``param`` with integers turned into the floats a float gain takes, else unchanged.
 
     ``ros2 param set`` and ``-p name:=150`` send a bare number as an integer.
     """
@@ -91,7 +92,8 @@ def as_declared(spec: GainSpec | None, param: Parameter) -> Parameter:
 
 
 class ControllerNode(Node):
-    """Answers each plant state with a force command; switches laws on a parameter change.
+    """
+    Answers each plant state with a force command; switches laws on a parameter change.
 
     ``controller`` is the active law's name, ``law`` the running instance and ``gains`` the
     validated gains of every registered law.
@@ -186,7 +188,8 @@ class ControllerNode(Node):
         return SetParametersResult(successful=True)
 
     def _candidate(self, parameters: list[Parameter]) -> tuple[str, dict[str, dict]]:
-        """The controller and the validated gains of each law ``parameters`` touch.
+        """
+        Return the controller and the validated gains of each law ``parameters`` touch.
 
         Raises :class:`GainError` naming the parameter when the change is refused.
         """
@@ -223,7 +226,8 @@ class ControllerNode(Node):
                            {'controller': controller, **changed[controller]})
 
     def _activate(self, controller: str, kind: str, details: Mapping[str, Any]) -> None:
-        """Replace the running law at the next sample (the gains are already validated).
+        """
+        Replace the running law at the next sample (the gains are already validated).
 
         The new law starts from the force acting at that sample, which the next state
         message reports; the force for the current sample has already been sent.

@@ -1,4 +1,5 @@
-"""rosbag2-compatible bags (MCAP storage, CDR messages), written and read without ROS.
+"""
+rosbag2-compatible bags (MCAP storage, CDR messages), written and read without ROS.
 
 A bag is a directory holding ``<name>_0.mcap`` and, once closed, ``metadata.yaml``, in the
 layout rosbag2 Jazzy writes (metadata version 9), so ``ros2 bag``, Foxglove, the ``mcap``

@@ -1,4 +1,5 @@
-"""Bulk reading of an indexed MCAP file, payloads gathered with array indexing.
+"""
+Bulk reading of an indexed MCAP file, payloads gathered with array indexing.
 
 Chunks are found through the summary's chunk index, records through each chunk's message
 index.
@@ -21,9 +22,8 @@ import lz4.frame
 from mcap.records import ChunkIndex
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
-import zstandard
-
 from suspension_msgs_py.bag.layout import BagMessage
+import zstandard
 
 # MCAP records inside a chunk (https://mcap.dev/spec): opcode, record length, then for a
 # Message channel id (u16), sequence (u32), log time and publish time (u64): 22 bytes.
@@ -37,7 +37,8 @@ _MESSAGE_TIMES = _RECORD_HEAD + 2 + 4       # where log time and publish time st
 
 @dataclass
 class TopicData:
-    """One topic's messages as read in bulk.
+    """
+    One topic's messages as read in bulk.
 
     ``rows`` holds blocks of payloads of one length each, as C-contiguous uint8 arrays
     (messages, bytes), in file order; ``messages`` the others as
@@ -60,7 +61,8 @@ class WantedChannel(NamedTuple):
 def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
                  channels: Mapping[int, WantedChannel],
                  counts: Mapping[int, int]) -> dict[str, TopicData] | None:
-    """The messages of ``channels`` (channel id -> what to read) of an indexed MCAP file.
+    """
+    Return the messages of ``channels`` (channel id -> what to read) of an indexed MCAP file.
 
     ``counts`` are the file's messages per channel (its statistics). None when the file
     does not allow bulk reading (no chunk index, messages outside chunks, an unknown
@@ -119,7 +121,7 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes | None:
 
 
 def _chunk_records(stream, chunk_index: ChunkIndex) -> np.ndarray | None:
-    """The decompressed records of the chunk ``chunk_index`` points to, as uint8."""
+    """Return the decompressed records of the chunk ``chunk_index`` points to, as uint8."""
     stream.seek(chunk_index.chunk_start_offset)
     raw = stream.read(chunk_index.chunk_length)
     if len(raw) != chunk_index.chunk_length or raw[0] != _OPCODE_CHUNK:
@@ -150,7 +152,8 @@ def _message_index(index_bytes: bytes, position: int, cid: int) -> np.ndarray | 
 
 def _gather(records: np.ndarray, entries: np.ndarray, cid: int, wanted: WantedChannel,
             into: TopicData, timed: list[tuple[int, int, BagMessage]], order: int) -> bool:
-    """Append the payloads of the Message records at ``entries``' offsets.
+    """
+    Append the payloads of the Message records at ``entries``' offsets.
 
     To ``into`` as rows, or to ``timed`` as (log time, order, message). False if a record
     is not what it should be.

@@ -1,4 +1,5 @@
-"""The rosbag2 MCAP layout every module of the bag package shares: names, limits, records.
+"""
+The rosbag2 MCAP layout every module of the bag package shares: names, limits, records.
 
 Only ``mcap`` is used here, never rclpy.
 """

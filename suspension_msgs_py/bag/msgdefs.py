@@ -1,4 +1,5 @@
-"""Message definitions and type hashes of installed interfaces, as rosbag2 records them.
+"""
+Message definitions and type hashes of installed interfaces, as rosbag2 records them.
 
 A bag's schemas are the ``ros2msg`` text of each type (its ``.msg`` file followed by its
 dependencies) and its channels carry the type's RIHS01 hash; both are read from the
@@ -25,7 +26,8 @@ _TYPE_NAME = re.compile(r'^([A-Za-z0-9_]+)/(?:msg/)?([A-Za-z0-9_]+)$')
 
 
 def share_directories() -> list[Path]:
-    """Where installed interfaces are looked for.
+    """
+    Where installed interfaces are looked for.
 
     ``sys.prefix/share``, then each ``AMENT_PREFIX_PATH`` entry's ``share``.
     """
@@ -63,7 +65,7 @@ def _interface_file(type_name: str, suffix: str) -> Path:
 
 
 def _field_types(text: str, package: str) -> list[str]:
-    """The message types a .msg text uses, as ``pkg/msg/Type``, sorted, each once."""
+    """Return the message types a .msg text uses, as ``pkg/msg/Type``, sorted, each once."""
     found = set()
     for line in text.splitlines():
         words = line.split('#', 1)[0].split()
@@ -79,7 +81,8 @@ def _field_types(text: str, package: str) -> list[str]:
 
 @lru_cache(maxsize=None)
 def message_definition(type_name: str) -> str:
-    """The ``ros2msg`` schema text of ``type_name`` (``pkg/msg/Type``), as rosbag2 builds it.
+    """
+    Return the ``ros2msg`` schema text of ``type_name`` (``pkg/msg/Type``), as rosbag2 builds it.
 
     The installed ``.msg`` text of the type comes first; then each message type it uses,
     recursively (depth first, each level in name order, each once), as a line of 80 ``=``,
@@ -91,6 +94,7 @@ def message_definition(type_name: str) -> str:
     ------
     BagError
         If a ``.msg`` file is not installed in any share directory.
+
     """
     seen = {normalize_type(type_name)}
 
@@ -108,7 +112,8 @@ def message_definition(type_name: str) -> str:
 
 @lru_cache(maxsize=None)
 def type_hash(type_name: str) -> str:
-    """The RIHS01 type hash of ``type_name`` from its installed ``.json`` type description.
+    """
+    Return the RIHS01 type hash of ``type_name`` from its installed ``.json`` type description.
 
     Returns '' when the description is missing (pre-Jazzy installs), as rosbag2 does.
     """

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
 
-import yaml
-
 from suspension_msgs_py.bag.layout import BagError
+import yaml
 
 #: RMW_DURATION_INFINITE as rosbag2 writes it in offered QoS profiles.
 INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
 
 
 def qos_profiles_yaml(profiles: Sequence[Mapping[str, Any]]) -> str:
-    """The ``offered_qos_profiles`` text of a channel: a YAML list of rosbag2 profiles.
+    """
+    Return the ``offered_qos_profiles`` text of a channel: a YAML list of rosbag2 profiles.
 
     Each profile has ``history``, ``depth``, ``reliability``, ``durability``, ``deadline``,
     ``lifespan``, ``liveliness``, ``liveliness_lease_duration`` (``{sec, nsec}``) and
@@ -24,7 +24,7 @@ def qos_profiles_yaml(profiles: Sequence[Mapping[str, Any]]) -> str:
 
 
 def parse_qos_profiles(text: str) -> list[dict]:
-    """The profiles of an ``offered_qos_profiles`` text ([] for an empty one)."""
+    """Return the profiles of an ``offered_qos_profiles`` text ([] for an empty one)."""
     if not text or not text.strip():
         return []
     try:
@@ -37,7 +37,8 @@ def parse_qos_profiles(text: str) -> list[dict]:
 
 
 class _PlainDumper(yaml.SafeDumper):
-    """Block-style YAML without anchors and aliases.
+    """
+    Block-style YAML without anchors and aliases.
 
     The three equal QoS durations would otherwise be written once and referenced, which
     some readers do not expect.

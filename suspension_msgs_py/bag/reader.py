@@ -1,4 +1,5 @@
-"""Reading a rosbag2 bag directory (or one ``.mcap`` file) written with MCAP storage.
+"""
+Reading a rosbag2 bag directory (or one ``.mcap`` file) written with MCAP storage.
 
 A file with its summary is read through it; a file without one (a recorder killed
 mid-write) through a record-by-record scan (:mod:`suspension_msgs_py.bag.scan`). Many
@@ -17,13 +18,11 @@ from typing import Iterable, Iterator
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import Channel, Header
-import yaml
-
 from suspension_msgs_py.bag.chunks import read_indexed, TopicData, WantedChannel
 from suspension_msgs_py.bag.layout import (BagError, BagMessage, MAGIC, MESSAGE_ENCODING,
-                                           METADATA_FILE, PROFILE, STORAGE_IDENTIFIER,
-                                           TopicInfo)
+                                           METADATA_FILE, PROFILE, STORAGE_IDENTIFIER, TopicInfo)
 from suspension_msgs_py.bag.scan import Scan, scan_file
+import yaml
 
 _FOOTER_SIZE = 1 + 8 + 20       # opcode, record length, summary start / offset start / crc
 
@@ -62,7 +61,8 @@ class McapFile:
         return self.scan is not None and not self.scan.complete
 
     def _read_summary(self):
-        """What the summary section holds, or None.
+        """
+        What the summary section holds, or None.
 
         (header, schemas, channels, statistics, chunk indexes).
         """
@@ -121,7 +121,8 @@ class McapFile:
                                  m.data)
 
     def read_indexed(self, topics: set[str], rows: set[str]) -> dict[str, TopicData] | None:
-        """This file's messages of ``topics`` through its chunk index, or None.
+        """
+        This file's messages of ``topics`` through its chunk index, or None.
 
         See :func:`~suspension_msgs_py.bag.chunks.read_indexed`.
         """
@@ -131,7 +132,8 @@ class McapFile:
 
 
 class BagReader:
-    """Read a rosbag2 bag directory (or one ``.mcap`` file) written with MCAP storage.
+    """
+    Read a rosbag2 bag directory (or one ``.mcap`` file) written with MCAP storage.
 
     Parameters
     ----------
@@ -161,6 +163,7 @@ class BagReader:
         rosbag2 (``ros2`` profile, ``cdr`` channels) bag, or a truncated file.
 
     A bag is never modified by reading it.
+
     """
 
     def __init__(self, path: str | os.PathLike, *, allow_truncated: bool = False) -> None:
@@ -229,7 +232,8 @@ class BagReader:
         return self.end_ns - self.start_ns
 
     def messages(self, topics: Iterable[str] | str | None = None) -> Iterator[BagMessage]:
-        """The messages, of ``topics`` only if given, as :class:`BagMessage`.
+        """
+        Return the messages, of ``topics`` only if given, as :class:`BagMessage`.
 
         In log-time order; messages with equal log times come in recording order.
         """
@@ -242,7 +246,8 @@ class BagReader:
 
     def read_topics(self, topics: Iterable[str], *, rows: Iterable[str] = (),
                     indexed: bool = True) -> dict[str, TopicData]:
-        """The messages of ``topics`` read in bulk, by topic, as :class:`TopicData`.
+        """
+        Return the messages of ``topics`` read in bulk, by topic, as :class:`TopicData`.
 
         Where every file has its summary and chunk index (what :class:`BagWriter` writes),
         each chunk holding one of the topics is decompressed once and the topics' records

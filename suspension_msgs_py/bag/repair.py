@@ -1,4 +1,5 @@
-"""Repairing a bag cut short by a killed recorder.
+"""
+Repairing a bag cut short by a killed recorder.
 
 Such a file has no summary and no footer; :func:`repair` rewrites a complete file from
 every message of its completed chunks, keeping the original as a backup.
@@ -12,14 +13,15 @@ from pathlib import Path
 
 from suspension_msgs_py.bag.layout import BACKUP_SUFFIX, BagError
 from suspension_msgs_py.bag.reader import locate, McapFile
-from suspension_msgs_py.bag.writer import (bag_metadata, BagWriter, FileSummary,
-                                           RecordedTopic, write_metadata_file)
+from suspension_msgs_py.bag.writer import (bag_metadata, BagWriter, FileSummary, RecordedTopic,
+                                           write_metadata_file)
 from suspension_msgs_py.timebase import NS_PER_S
 
 
 @dataclass
 class RepairReport:
-    """What :func:`repair` did.
+    """
+    What :func:`repair` did.
 
     ``kept`` holds the messages of the repaired bag by topic; ``repaired`` the
     (file, backup) pairs rewritten; ``dropped_bytes`` what followed the last complete
@@ -38,7 +40,7 @@ class RepairReport:
         return sum(self.kept.values())
 
     def lines(self) -> list[str]:
-        """The report in one or two lines."""
+        """Return the report in one or two lines."""
         per_topic = ', '.join(f'{name} {count}' for name, count in self.kept.items())
         if not self.repaired:
             what = 'wrote metadata.yaml' if self.wrote_metadata else 'nothing to repair'
@@ -52,7 +54,8 @@ class RepairReport:
 
 
 def repair(path: str | os.PathLike) -> RepairReport:
-    """Make a bag cut short by a killed recorder complete again.
+    """
+    Make a bag cut short by a killed recorder complete again.
 
     Every truncated MCAP file of the bag directory ``path`` is rewritten, complete with
     summary and footer, from every message of its completed chunks; the original is kept
@@ -64,6 +67,7 @@ def repair(path: str | os.PathLike) -> RepairReport:
     BagError
         If ``path`` is not a bag directory, a file is not a rosbag2 MCAP file, or a backup
         exists already (the bag was repaired before: move the backup away to repair again).
+
     """
     directory = Path(path)
     if not directory.is_dir():

@@ -1,4 +1,5 @@
-"""Reading an MCAP file record by record, up to its footer or its first damage.
+"""
+Reading an MCAP file record by record, up to its footer or its first damage.
 
 What a file cut short by a killed recorder still holds: every message of its completed
 chunks. :class:`~suspension_msgs_py.bag.reader.BagReader` reads such a file through this
@@ -16,7 +17,6 @@ from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, Footer, Header, Message, Schema
 from mcap.stream_reader import breakup_chunk
-
 from suspension_msgs_py.bag.layout import BagError, MAGIC
 
 _RECORD_HEAD = struct.Struct('<BQ')
@@ -37,13 +37,14 @@ class Scan:
     damage: str | None = None
 
     def truncation(self, directory: Path) -> str:
-        """The one line saying what the cut file holds and what to do."""
+        """Return the one line saying what the cut file holds and what to do."""
         return (f'{self.path}: {self.damage}: truncated after {len(self.messages)} '
                 f'messages; run suspension bag repair {directory}')
 
 
 def scan_file(path: Path) -> Scan:
-    """Read ``path`` record by record; stop at the footer or at the first damage.
+    """
+    Read ``path`` record by record; stop at the footer or at the first damage.
 
     Messages count only once their record (a chunk, for chunked files) is complete and
     decodes: a chunk cut by a kill is dropped whole.

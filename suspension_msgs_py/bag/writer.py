@@ -1,4 +1,5 @@
-"""Writing a rosbag2 bag directory: the MCAP file and ``metadata.yaml``.
+"""
+Writing a rosbag2 bag directory: the MCAP file and ``metadata.yaml``.
 
 Crash safety: each completed chunk goes to the operating system at once, so a process killed
 while recording loses only the chunk it was filling.
@@ -12,17 +13,17 @@ from pathlib import Path
 from typing import Sequence
 
 from mcap.writer import LIBRARY_IDENTIFIER, Writer
-
 from suspension_msgs_py.bag.layout import (BagError, COMPRESSIONS, DEFAULT_CHUNK_SIZE,
                                            MESSAGE_ENCODING, METADATA_FILE, METADATA_RECORD,
-                                           METADATA_VERSION, PROFILE, ROS_DISTRO,
-                                           SCHEMA_ENCODING, STORAGE_IDENTIFIER)
+                                           METADATA_VERSION, PROFILE, ROS_DISTRO, SCHEMA_ENCODING,
+                                           STORAGE_IDENTIFIER)
 from suspension_msgs_py.bag.msgdefs import message_definition, normalize_type, type_hash
 from suspension_msgs_py.bag.qos_yaml import dump_yaml, parse_qos_profiles
 
 
 class _FlushingStream:
-    """The file the MCAP writer writes into; every write reaches the OS at once.
+    """
+    The file the MCAP writer writes into; every write reaches the OS at once.
 
     In chunked mode the writer writes only when a chunk is complete (the chunk record, then
     its message indexes) and at start and finish, so flushing each write puts every
@@ -74,7 +75,8 @@ class FileSummary:
 
 
 class BagWriter:
-    """Write a rosbag2 bag directory (MCAP storage, CDR messages).
+    """
+    Write a rosbag2 bag directory (MCAP storage, CDR messages).
 
     Parameters
     ----------
@@ -92,6 +94,7 @@ class BagWriter:
     >>> with BagWriter('bags/run') as bag:                      # doctest: +SKIP
     ...     bag.add_topic('/clock', 'rosgraph_msgs/msg/Clock', qos_yaml)
     ...     bag.write('/clock', cdr_bytes, log_time_ns=0, publish_time_ns=0)
+
     """
 
     def __init__(self, path: str | os.PathLike, *, chunk_size: int = DEFAULT_CHUNK_SIZE,
@@ -111,7 +114,7 @@ class BagWriter:
     @classmethod
     def _into_file(cls, directory: Path, mcap_path: Path, chunk_size: int = DEFAULT_CHUNK_SIZE,
                    compression: str = 'zstd') -> 'BagWriter':
-        """A writer of one MCAP file inside an existing bag directory (for :func:`repair`)."""
+        """Return a writer of one MCAP file inside an existing bag directory (for :func:`repair`)."""
         writer = cls.__new__(cls)
         writer._open(directory, mcap_path, chunk_size, compression)
         return writer
@@ -169,7 +172,8 @@ class BagWriter:
     def add_topic(self, name: str, type_name: str, qos_profiles_yaml: str = '', *,
                   type_description_hash: str | None = None,
                   definition: str | None = None) -> None:
-        """Register a topic: its schema (once per type) and its channel.
+        """
+        Register a topic: its schema (once per type) and its channel.
 
         Parameters
         ----------
@@ -186,6 +190,7 @@ class BagWriter:
 
         Re-adding a topic with the same type and QoS does nothing; anything else raises
         :class:`BagError`.
+
         """
         self._check_open()
         type_name = normalize_type(type_name)
@@ -233,7 +238,8 @@ class BagWriter:
         return self._in_memory
 
     def flush(self) -> None:
-        """End the chunk being filled now and put it on disk.
+        """
+        End the chunk being filled now and put it on disk.
 
         For slow topics, whose chunks would otherwise hold a long time of recording in
         memory.
@@ -271,7 +277,7 @@ class BagWriter:
 
 
 def bag_metadata(files: Sequence[FileSummary]) -> dict:
-    """The ``metadata.yaml`` document (rosbag2 Jazzy, version 9) of a bag's files."""
+    """Return the ``metadata.yaml`` document (rosbag2 Jazzy, version 9) of a bag's files."""
     topics: dict[str, RecordedTopic] = {}
     counts: dict[str, int] = {}
     for summary in files:
@@ -308,7 +314,8 @@ def bag_metadata(files: Sequence[FileSummary]) -> dict:
 
 
 def write_metadata_file(directory: Path, metadata: dict) -> None:
-    """Write ``metadata.yaml`` into ``directory``.
+    """
+    Write ``metadata.yaml`` into ``directory``.
 
     Through a temporary file: a kill never leaves a half-written metadata.yaml.
     """

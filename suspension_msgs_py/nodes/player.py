@@ -1,4 +1,5 @@
-"""Player node: replays a bag's topics, timed by their stamps or in lockstep with a live plant.
+"""
+Player node: replays a bag's topics, timed by their stamps or in lockstep with a live plant.
 
 ``mode: timed`` publishes each message when the replayed sim time reaches its publish
 stamp, the sim time running at ``rate`` times the wall clock, and publishes /clock. ``mode:
@@ -26,13 +27,12 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-
-from suspension_msgs_py import topics
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.bag import BagError, BagReader
-from suspension_msgs_py.ros.runner import StartupError, run_node
-from suspension_msgs_py.ros import qos
 from suspension_msgs_py import timebase
+from suspension_msgs_py import topics
+from suspension_msgs_py.bag import BagError, BagReader
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros.runner import run_node, StartupError
 
 MODES = ('timed', 'lockstep')
 TICK = 0.002           # s wall between publishing rounds
@@ -124,8 +124,10 @@ class PlayerNode(Node):
                                f'{", ".join(selected)} from {path}')
 
     def _ready(self) -> bool:
-        """Start once every replayed topic has its subscribers: a volatile topic would lose
-        what is published before they are matched."""
+        """
+        Start once every replayed topic has its subscribers: a volatile topic would lose
+        what is published before they are matched.
+        """
         if not self.started:
             counts = {t: p.get_subscription_count() for t, p in self.publishers_by_topic.items()}
             if all(n >= self.wait_for_subscribers for n in counts.values()):
@@ -157,7 +159,7 @@ class PlayerNode(Node):
         self._publish_until(horizon)
 
     def _caught_up(self) -> bool:
-        """True when every subscriber has acknowledged everything published so far."""
+        """Return True when every subscriber has acknowledged everything published so far."""
         now = Duration(nanoseconds=0)
         return all(p.wait_for_all_acked(now) for p in self.publishers_by_topic.values())
 

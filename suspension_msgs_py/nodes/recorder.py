@@ -1,4 +1,5 @@
-"""Recorder node: the graph's topics, as received (CDR bytes), into a rosbag2 MCAP bag.
+"""
+Recorder node: the graph's topics, as received (CDR bytes), into a rosbag2 MCAP bag.
 
 Every topic is subscribed raw with the QoS its publishers offer (``qos.TOPIC_QOS``:
 reliable, deep queues), so nothing is lost in lockstep, and nothing is deserialized but
@@ -12,24 +13,23 @@ SIGTERM close the bag properly; a SIGKILL loses at most the chunk being filled.
 
 from __future__ import annotations
 
+from functools import partial
 import shutil
 import sys
 import time
-from functools import partial
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-
 from suspension_msgs_py import bag, topics
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros.runner import StartupError, run_node
-from suspension_msgs_py.config import ConfigError, config_dir
-from suspension_sim.params import load_plant
-from suspension_msgs_py.ros import qos
 from suspension_msgs_py import timebase
+from suspension_msgs_py.config import config_dir, ConfigError
+from suspension_msgs_py.ros import convert
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros.runner import run_node, StartupError
+from suspension_sim.params import load_plant
 
 #: Topics stamped once per plant step: consecutive stamps must be exactly one step apart
 #: (/clock: evenly, see ``_check_step``).

@@ -1,4 +1,5 @@
-"""Conversions between the core's records and standard ROS messages.
+"""
+Conversions between the core's records and standard ROS messages.
 
 Every message carries a header stamped with sim time (integer nanoseconds, so a stamp maps
 back to its step index exactly). Layouts:
@@ -30,7 +31,6 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-
 from suspension_control.measurement import Measurement
 from suspension_msgs_py.timebase import NS_PER_S
 from suspension_msgs_py.topics import FRAME, LEVEL_NAMES, LEVELS, STATE_CHANNELS
@@ -38,7 +38,7 @@ from suspension_sim.plant import PlantSample
 
 
 def message_class(type_name: str):
-    """The Python class of ``pkg/msg/Type`` (or ``pkg/Type``); ValueError if not installed."""
+    """Return the Python class of ``pkg/msg/Type`` (or ``pkg/Type``); ValueError if not installed."""
     package, _, name = type_name.replace('/msg/', '/').partition('/')
     try:
         return getattr(importlib.import_module(f'{package}.msg'), name)
@@ -48,7 +48,8 @@ def message_class(type_name: str):
 
 # -- serialization ------------------------------------------------------------------------
 def serialize_exact(msg) -> bytes:
-    """``msg``'s CDR bytes exactly as a publisher sends them.
+    """
+    ``msg``'s CDR bytes exactly as a publisher sends them.
 
     ``rclpy.serialization.serialize_message`` returns a buffer of the estimated size, for
     JointState up to 8 bytes longer than the fields (uninitialised), which strict readers
@@ -67,7 +68,7 @@ def serialize_exact(msg) -> bytes:
 
 # -- sim time ----------------------------------------------------------------------------
 def stamp(ns: int) -> Time:
-    """A ``builtin_interfaces/Time`` for ``ns`` nanoseconds of sim time."""
+    """Return a ``builtin_interfaces/Time`` for ``ns`` nanoseconds of sim time."""
     return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
 
 
@@ -90,7 +91,7 @@ def state_msg(sample: PlantSample, ns: int) -> JointState:
 
 
 def _state_values(msg: JointState):
-    """A state message's values, in :data:`STATE_CHANNELS` order; refuses a foreign layout."""
+    """Return a state message's values, in :data:`STATE_CHANNELS` order; refuses a foreign layout."""
     if tuple(msg.name) != STATE_CHANNELS or len(msg.position) != len(STATE_CHANNELS):
         raise ValueError(f'state message has channels {list(msg.name)!r}, expected '
                          f'{list(STATE_CHANNELS)!r}')
@@ -98,7 +99,7 @@ def _state_values(msg: JointState):
 
 
 def measurement_from_state(msg: JointState) -> Measurement:
-    """The controller's view of a state message (as ``Measurement.from_sample`` of it)."""
+    """Return the controller's view of a state message (as ``Measurement.from_sample`` of it)."""
     (x_c, v_c, a_c, x_w, v_w, a_w, deflection, _tire, _road, _road_v, applied,
      _mass) = _state_values(msg)
     return Measurement(x_c, v_c, a_c, x_w, v_w, a_w, deflection, v_c - v_w, applied)

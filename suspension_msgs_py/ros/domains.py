@@ -1,4 +1,5 @@
-"""ROS domain ids that no other run of the project (tests, benchmarks, runs) here holds.
+"""
+ROS domain ids that no other run of the project (tests, benchmarks, runs) here holds.
 
 Each claim takes an exclusive lock on a file per domain and keeps it for the life of the
 process, so two test sessions, or a test session and a benchmark, never share a domain
@@ -38,7 +39,8 @@ _isolated = {}
 
 
 def isolate_run(environ=os.environ) -> str:
-    """Keep this process's runs to themselves, unless the user chose where they go.
+    """
+    Keep this process's runs to themselves, unless the user chose where they go.
 
     Sets, in ``environ`` (inherited by the node processes, read by ``rclpy.init``),
     ``ROS_DOMAIN_ID`` to a claimed free domain unless the user set it, and

@@ -6,14 +6,14 @@ from typing import Any, Mapping
 
 from rclpy.node import Node
 from rclpy.publisher import Publisher
-
 from suspension_msgs_py.ros import convert
 from suspension_msgs_py.timebase import NS_PER_S
 
 
 def publish_event(node: Node, publisher: Publisher, ns: int, kind: str, level: str,
                   details: Mapping[str, Any], source: str | None = None) -> None:
-    """Publish an event on ``publisher`` (the events topic) and log it on ``node``'s logger.
+    """
+    Publish an event on ``publisher`` (the events topic) and log it on ``node``'s logger.
 
     Parameters
     ----------
@@ -31,6 +31,7 @@ def publish_event(node: Node, publisher: Publisher, ns: int, kind: str, level: s
         Named details, sent as text.
     source : str, optional
         The node the event names (default: ``node``'s name).
+
     """
     publisher.publish(convert.event_msg(ns, source or node.get_name(), kind, level, details))
     text = f'{kind} at t={ns / NS_PER_S:.3f} s'

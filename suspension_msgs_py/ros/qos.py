@@ -4,14 +4,13 @@ from __future__ import annotations
 
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
-
 from suspension_msgs_py import topics
 from suspension_msgs_py.bag import INFINITE_DURATION
 from suspension_msgs_py.timebase import NS_PER_S
 
 
 def profile(spec: topics.QosSpec) -> QoSProfile:
-    """The rclpy profile of ``spec``: reliable, keep-last ``depth``, volatile or transient."""
+    """Return the rclpy profile of ``spec``: reliable, keep-last ``depth``, volatile or transient."""
     durability = (DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local
                   else DurabilityPolicy.VOLATILE)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=spec.depth,
@@ -38,7 +37,8 @@ def _duration(duration) -> dict:
 
 
 def offered_qos(qos: QoSProfile) -> dict:
-    """``qos`` as one entry of rosbag2's ``offered_qos_profiles`` (metadata version 9).
+    """
+    ``qos`` as one entry of rosbag2's ``offered_qos_profiles`` (metadata version 9).
 
     History and depth are the profile's own (discovery does not carry them, so rosbag2
     itself writes ``unknown`` / 0); the system-default liveliness is written as the

@@ -1,4 +1,5 @@
-"""Spinning a node: the ``main()`` every executable shares.
+"""
+Spinning a node: the ``main()`` every executable shares.
 
 The EventsExecutor is several times faster than the single-threaded one for a lockstep
 loop, but it hangs when spun without a timeout; it is always spun with
@@ -45,7 +46,8 @@ def spin_until(executor, done: Callable[[], bool], deadline: float | None = None
 
 
 def flush(node: Node, timeout: float = 3.0) -> bool:
-    """Wait until every subscriber acknowledged what the node published (reliable QoS).
+    """
+    Wait until every subscriber acknowledged what the node published (reliable QoS).
 
     A node that ends by itself (the plant after its last step) must not exit while its
     last messages, 'finished' above all, are still unacknowledged: a lost datagram is only
@@ -65,7 +67,8 @@ def make_executor(context=None):
 
 def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
              linger: float = 0.2) -> int:
-    """Create the node, spin it until it says it is done or a signal arrives, clean up.
+    """
+    Create the node, spin it until it says it is done or a signal arrives, clean up.
 
     After the node is done, the publishers of a node with ``FLUSH_ON_EXIT`` (one whose last
     messages others still need) are flushed (:func:`flush`, for at most the node's

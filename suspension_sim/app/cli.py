@@ -1,4 +1,5 @@
-"""``suspension``: the project's command line, one console script with subcommands.
+"""
+``suspension``: the project's command line, one console script with subcommands.
 
 ``suspension simulate --scenario bump --controller tdannc [--mass heavy] [--json]`` runs a
 scenario in-process (no ROS) and prints its scores; ``suspension graph`` runs the same as
@@ -16,10 +17,9 @@ import json
 import sys
 from typing import Any, Sequence
 
-import yaml
-
 from suspension_control.base import GainError
 from suspension_msgs_py.config import ConfigError
+import yaml
 
 EXIT_USAGE = 2
 
@@ -82,7 +82,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def format_graph_report(result) -> str:
-    """The text report of a graph run: scores, the plant's summary, events, exit codes."""
+    """Return the text report of a graph run: scores, the plant's summary, events, exit codes."""
     record = result.record
     lo, hi = record.window
     title = (f'{record.scenario} / {record.controller} ({result.mode} graph, mass '

@@ -1,4 +1,5 @@
-"""The paper's experiment: every road and controller on the ROS node graph, scored and reported.
+"""
+The paper's experiment: every road and controller on the ROS node graph, scored and reported.
 
 ``suspension experiment [--out DIR] [--quick]`` (what ``make run`` calls) runs, for each
 paper road (bump, +25 % bump, sine, ISO 8608 class D) and each registered controller, the
@@ -56,7 +57,7 @@ class PlannedRun:
 
 
 def plan(quick: bool = False) -> list[PlannedRun]:
-    """The runs of the experiment, in order (the mass study reuses the nominal bump runs)."""
+    """Return the runs of the experiment, in order (the mass study reuses the nominal bump runs)."""
     roads = QUICK_ROADS if quick else ROADS
     runs = [PlannedRun(road, law, duration=QUICK_DURATION.get(road) if quick else None)
             for road in roads for law in controller_names()]

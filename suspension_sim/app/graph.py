@@ -1,4 +1,5 @@
-"""The node graph as separate processes: road, plant and controller, watched by a monitor.
+"""
+The node graph as separate processes: road, plant and controller, watched by a monitor.
 
 :func:`run_graph` starts each node as its own process (own session, so it can be stopped by
 signalling its process group, and a terminal's Ctrl-C reaches only this process), and spins
@@ -27,7 +28,6 @@ import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-
 from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.config import ConfigError
 from suspension_msgs_py.ros.domains import isolate_run
@@ -37,9 +37,9 @@ from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes,
 from suspension_sim.evaluation.coverage import coverage
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import score_result
-from suspension_sim.supervisor import MODES
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
+from suspension_sim.supervisor import MODES
 
 NODES = ('road', 'plant', 'controller')
 MODULES = {'road': 'suspension_sim.nodes.road', 'plant': 'suspension_sim.nodes.plant',
@@ -69,7 +69,8 @@ class GraphInterrupted(KeyboardInterrupt):
 # -- result ------------------------------------------------------------------------------
 @dataclass
 class GraphResult:
-    """What a graph run produced: the run's record and how its processes went.
+    """
+    What a graph run produced: the run's record and how its processes went.
 
     ``record`` holds the plant's states (one sample per step), the events and the scores
     over the scoring window; ``finished`` the details of the plant's ``finished`` event
@@ -102,7 +103,7 @@ class GraphResult:
 
     @property
     def ok(self) -> bool:
-        """The plant finished, every node exited with status 0, no timeout, nothing foreign."""
+        """Return the plant finished, every node exited with status 0, no timeout, nothing foreign."""
         return (self.finished is not None and not self.timed_out and not self.interrupted
                 and not self.failed_nodes and not self.untrusted)
 
@@ -112,7 +113,7 @@ class GraphResult:
         return untrusted_inputs(self.finished or {})
 
     def report(self) -> dict[str, Any]:
-        """A JSON-ready summary."""
+        """Return a JSON-ready summary."""
         record = self.record
         return {
             'scenario': record.scenario, 'controller': record.controller, 'mode': self.mode,
@@ -132,7 +133,7 @@ class GraphResult:
 
 
 def untrusted_inputs(finished: Mapping[str, Any]) -> list[str]:
-    """The counts of a ``finished`` event that show inputs from outside the run, as text."""
+    """Return the counts of a ``finished`` event that show inputs from outside the run, as text."""
     reasons = [f'{key} {finished[key]}' for key in ('stale_commands', 'foreign_commands')
                if int(finished.get(key, 0))]
     reasons += [f'{key} {finished[key]}' for key in ('command_publishers', 'road_publishers')
@@ -167,7 +168,7 @@ class GraphPlan:
 
     @property
     def nodes(self) -> tuple[str, ...]:
-        """The node processes of this run, in start order."""
+        """Return the node processes of this run, in start order."""
         road = 'player' if self.road_from else 'road'
         return (('recorder',) if self.bag else ()) + (road, 'plant', 'controller')
 
@@ -205,7 +206,7 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
 def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 2,
                     extra_params: Mapping[str, Mapping[str, Any]] | None = None
                     ) -> dict[str, dict[str, Any]]:
-    """The parameters each node is started with; ``extra_params`` (by node) win."""
+    """Return the parameters each node is started with; ``extra_params`` (by node) win."""
     params = {
         'road': {'scenario': scenario, 'duration': plan.duration},
         'plant': {'scenario': scenario, 'mode': plan.mode, 'duration': plan.duration,
@@ -243,7 +244,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
               on_monitor: Callable[[Node], None] | None = None,
               log_dir: str | os.PathLike | None = None, bag: str | None = None,
               road_from: str | None = None) -> GraphResult:
-    """Run road, plant and controller as processes until the plant finishes; score it.
+    """
+    Run road, plant and controller as processes until the plant finishes; score it.
 
     Parameters
     ----------
@@ -272,6 +274,7 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
+
     """
     scenario = resolve_scenario(scenario, road_from)
     plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from)
@@ -328,7 +331,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
 def _supervise(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,
                executor, run_dir: Path, deadline: float, progress: bool,
                on_progress: ProgressHook | None) -> tuple[bool, bool, list[str]]:
-    """Start the nodes, watch them until the plant ends, stop them all.
+    """
+    Start the nodes, watch them until the plant ends, stop them all.
 
     Ctrl-C and SIGTERM (a supervisor, a test timeout) must stop the nodes: they are in
     their own sessions and would outlive this process. Returns ``(timed_out, interrupted,
@@ -430,7 +434,8 @@ def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monit
 
 def _drain(monitor: Monitor, executor, plan: GraphPlan,
            processes: Mapping[str, NodeProcess], stop: Callable[[], bool]) -> None:
-    """After a good end: take the states still queued, let the self-ending nodes end.
+    """
+    After a good end: take the states still queued, let the self-ending nodes end.
 
     The road ends by itself on 'finished'; a SIGINT landing in its clean-up would end it
     with status -2 instead.

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-
 from suspension_control.base import GainError, PlantContext
 from suspension_control.registry import controller_class, load_gains
 from suspension_msgs_py import topics

@@ -10,7 +10,6 @@ import rclpy
 from rclpy.context import Context
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-
 from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.cdr import decode_states
 from suspension_msgs_py.ros import convert, qos

@@ -1,4 +1,5 @@
-"""Node processes of a graph run: start each in its own session, watch it, stop it.
+"""
+Node processes of a graph run: start each in its own session, watch it, stop it.
 
 Each node runs as its own process in its own session, so it can be stopped by signalling
 its process group, and a terminal's Ctrl-C reaches only the supervisor.
@@ -6,8 +7,8 @@ its process group, and a terminal's Ctrl-C reaches only the supervisor.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
+import os
 from pathlib import Path
 import signal
 import subprocess
@@ -86,7 +87,8 @@ class NodeProcess:
 
 
 class StopRequests:
-    """Ctrl-C and SIGTERM as a count, not an exception.
+    """
+    Ctrl-C and SIGTERM as a count, not an exception.
 
     A KeyboardInterrupt raised while the executor converts a message for a callback comes
     out of rclpy as a RuntimeError; a handler that only counts keeps the executor intact.
@@ -116,7 +118,8 @@ class StopRequests:
 def stop_processes(processes: Mapping[str, NodeProcess],
                    impatient: Callable[[], bool] = lambda: False,
                    first: tuple[str, ...] = ('plant',)) -> None:
-    """SIGINT every running node's group, then SIGTERM, then SIGKILL; reap them all.
+    """
+    SIGINT every running node's group, then SIGTERM, then SIGKILL; reap them all.
 
     The ``first`` nodes get their SIGINT first: once the plant is gone no more states flow
     and the others are interrupted idle (a signal landing while rclpy's EventsExecutor

@@ -1,4 +1,5 @@
-"""A recorded run loaded from its bag: states and events decoded into a :class:`RunRecord`.
+"""
+A recorded run loaded from its bag: states and events decoded into a :class:`RunRecord`.
 
 A bag is read without ROS (:mod:`suspension_msgs_py.bag`, no rclpy anywhere here): the
 ``/suspension/state`` topic (sensor_msgs/JointState, ``name`` = the channels of
@@ -15,7 +16,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-
 from suspension_msgs_py import topics
 from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.cdr import decode_events, StateDecoder
@@ -34,7 +34,8 @@ class AnalysisError(BagError):
 
 
 def describe_mass(t, mass) -> str:
-    """The sprung-mass schedule that sampled ``mass`` (kg) at ``t`` (s), as text.
+    """
+    Return the sprung-mass schedule that sampled ``mass`` (kg) at ``t`` (s), as text.
 
     A constant, a single step or a linear ramp is described as
     :meth:`~suspension_sim.params.MassSchedule.describe` does (times on the sample grid);
@@ -60,12 +61,14 @@ def describe_mass(t, mass) -> str:
 
 
 def scenario_of(run: RunRecord) -> Scenario:
-    """The scenario a recorded run names, loaded from the configuration.
+    """
+    Return the scenario a recorded run names, loaded from the configuration.
 
     Raises
     ------
     AnalysisError
         If the bag names no scenario or the configuration has no valid one of that name.
+
     """
     if run.scenario == UNKNOWN_SCENARIO:
         raise AnalysisError(f'{run.source}: no started event of the plant: the scenario (and '
@@ -88,7 +91,7 @@ def _details(event: dict | None) -> dict[str, str]:
 
 
 def _open(path: Path) -> BagReader:
-    """The bag, refused unless it holds the state topic (and both topics have their types)."""
+    """Return the bag, refused unless it holds the state topic (and both topics have their types)."""
     try:
         reader = BagReader(path)
     except BagError as exc:
@@ -129,7 +132,7 @@ def _decode(path: Path, reader: BagReader,
 
 def _one_per_stamp(path: Path, t_ns: np.ndarray, channels: dict[str, np.ndarray]
                    ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """The states in stamp order, each stamp once."""
+    """Return the states in stamp order, each stamp once."""
     if t_ns.size < 2 or np.all(np.diff(t_ns) > 0):
         return t_ns, channels
     order = np.argsort(t_ns, kind='stable')
@@ -148,7 +151,7 @@ def _one_per_stamp(path: Path, t_ns: np.ndarray, channels: dict[str, np.ndarray]
 
 
 def _window(scenario: str | None, t: np.ndarray) -> tuple[float, float]:
-    """The scenario's scoring window; the whole run when the scenario is unknown."""
+    """Return the scenario's scoring window; the whole run when the scenario is unknown."""
     if scenario is not None:
         try:
             loaded = load_scenario(scenario)
@@ -159,7 +162,7 @@ def _window(scenario: str | None, t: np.ndarray) -> tuple[float, float]:
 
 
 def _controller_label(law: str | None, switches: list[dict]) -> str:
-    """The law, with its switches (``'passive -> tdannc at 1.5 s'``); '?' if unknown."""
+    """Return the law, with its switches (``'passive -> tdannc at 1.5 s'``); '?' if unknown."""
     text = law or '?'
     for switch in switches:
         text += f" -> {switch.get('to', '?')} at {switch['t']:g} s"
@@ -167,7 +170,8 @@ def _controller_label(law: str | None, switches: list[dict]) -> str:
 
 
 def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
-    """Read and decode a recorded run.
+    """
+    Read and decode a recorded run.
 
     Parameters
     ----------
@@ -199,6 +203,7 @@ def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
         One line naming the bag: not a bag, truncated (run ``suspension bag repair``),
         no ``/suspension/state`` or no message on it, a foreign state layout or type, or
         repeated stamps. (A :class:`~suspension_msgs_py.bag.BagError`.)
+
     """
     path = Path(path)
     reader = _open(path)

@@ -1,4 +1,5 @@
-"""Scores of recorded runs: every score of SPEC section 4 per bag, gains against passive.
+"""
+Scores of recorded runs: every score of SPEC section 4 per bag, gains against passive.
 
 ``suspension score BAG...`` is this module on the command line (its output is
 :mod:`suspension_sim.evaluation.score_output`). Each bag is loaded
@@ -17,7 +18,6 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-
 from suspension_sim.evaluation.analysis import AnalysisError, load_run, scenario_of
 from suspension_sim.evaluation.coverage import Coverage
 from suspension_sim.evaluation.record import RunRecord
@@ -32,7 +32,8 @@ SPECTRUM_MAX_HZ = 10.0
 
 def score_run(run: RunRecord, plant: PlantParams | None = None,
               scenario: Scenario | None = None) -> dict[str, Any]:
-    """Every score of SPEC section 4 of one run, over its scenario's scoring window.
+    """
+    Every score of SPEC section 4 of one run, over its scenario's scoring window.
 
     Parameters
     ----------
@@ -60,6 +61,7 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
     ------
     AnalysisError
         If the scenario is unknown or the window holds no uniformly spaced samples.
+
     """
     plant = plant or load_plant()
     scenario = scenario if scenario is not None else scenario_of(run)
@@ -82,7 +84,8 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
 
 @dataclass
 class RunScore:
-    """The scores of one bag, and its gains against its passive partner.
+    """
+    The scores of one bag, and its gains against its passive partner.
 
     ``gains`` are eq. 11's ``1 - |obj| / |obj_passive|`` (unitless) for
     :data:`~suspension_sim.evaluation.scores.BASIC_SCORES` and ``acc_wk_rms``, against
@@ -116,7 +119,8 @@ def _is_passive(run: RunRecord) -> bool:
 
 
 def _same_road_and_mass(run: RunRecord, other: RunRecord, window: tuple[float, float]) -> bool:
-    """Whether both runs saw the same road and sprung mass in the scoring window.
+    """
+    Whether both runs saw the same road and sprung mass in the scoring window.
 
     The same road heights and sprung masses at the same stamps.
     """
@@ -140,7 +144,8 @@ def _run_score(run: RunRecord, scenario: Scenario, scored: dict, gains: dict | N
 def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = None,
                *, indexed: bool = True,
                failures: list[tuple[str, str]] | None = None) -> list[RunScore]:
-    """Score every bag of ``paths``, with gains against a passive partner among them.
+    """
+    Score every bag of ``paths``, with gains against a passive partner among them.
 
     A run's partner is a passive run (``controller_active`` says ``passive``, no switch)
     of the same scenario whose road height and sprung mass equal the run's, sample for
@@ -156,6 +161,7 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
     AnalysisError
         On the first bag that cannot be read or scored (one line naming it), unless
         ``failures`` collects them.
+
     """
     plant = plant or load_plant()
     runs: list[tuple[RunRecord, Scenario, dict]] = []

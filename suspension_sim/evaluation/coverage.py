@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from suspension_msgs_py.timebase import NS_PER_S
 
 

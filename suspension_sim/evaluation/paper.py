@@ -1,4 +1,5 @@
-"""The paper's published numbers (SPEC section 5, paper sections 4.1-4.4) as data.
+"""
+The paper's published numbers (SPEC section 5, paper sections 4.1-4.4) as data.
 
 Only what the paper prints: the bump-road table of section 4.1, the rms reductions it
 states for TDANNC on the bump and the random road, and the +25 % bump claim of section 4.4.
@@ -80,6 +81,6 @@ CLAIMS = {
 
 
 def tdannc_reduction(scenario: str) -> dict[str, float] | None:
-    """The paper's rms reductions (%) of TDANNC against each controller, None if not given."""
+    """Return the paper's rms reductions (%) of TDANNC against each controller, None if not given."""
     return {'bump': BUMP_TDANNC_RMS_REDUCTION,
             'random_d': RANDOM_TDANNC_RMS_REDUCTION}.get(scenario)

@@ -1,4 +1,5 @@
-"""The one record of a closed-loop run, whatever produced it: simulate, the graph or a bag.
+"""
+The one record of a closed-loop run, whatever produced it: simulate, the graph or a bag.
 
 A :class:`RunRecord` holds the time base, the channels, what the run was (scenario,
 controller, mass, scoring window, source), its scores and its counts. ``simulate`` returns
@@ -21,7 +22,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-
 from suspension_msgs_py.topics import STATE_CHANNELS
 from suspension_sim.evaluation.scores import window_mask
 
@@ -32,7 +32,8 @@ REQUIRED_CHANNELS = ('body_acceleration', 'deflection', 'tire_load', 'road_heigh
 
 @dataclass(eq=False)
 class RunRecord:
-    """One run: time, channels, what it was, its scores and counts.
+    """
+    One run: time, channels, what it was, its scores and counts.
 
     Compared by identity: its arrays make value equality ambiguous.
 
@@ -63,6 +64,7 @@ class RunRecord:
         The controller's diagnostics at every sample, when asked for (simulate).
     meta : dict
         Whatever else the producer knows (gains, switches, bag counts, exit codes).
+
     """
 
     scenario: str
@@ -90,7 +92,7 @@ class RunRecord:
         self.window = (float(self.window[0]), float(self.window[1]))
 
     def __getitem__(self, channel: str) -> np.ndarray:
-        """The values of ``channel`` at ``t``."""
+        """Return the values of ``channel`` at ``t``."""
         try:
             return self.channels[channel]
         except KeyError:
@@ -111,5 +113,5 @@ class RunRecord:
         return window_mask(self.t, self.window if window is None else window)
 
     def state_channels(self) -> dict[str, np.ndarray]:
-        """The contract's state channels this record has, in the contract's order."""
+        """Return the contract's state channels this record has, in the contract's order."""
         return {name: self.channels[name] for name in STATE_CHANNELS if name in self.channels}

@@ -11,14 +11,13 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
-
 from suspension_sim.evaluation.analysis import AnalysisError
 from suspension_sim.evaluation.bag_scores import RunScore
 from suspension_sim.evaluation.scores import BASIC_SCORES, EXTRA_OBJECTIVES, SCORES
 
 
 def _plain(value):
-    """A JSON-ready copy: arrays to lists, non-finite floats to None, paths to text."""
+    """Return a JSON-ready copy: arrays to lists, non-finite floats to None, paths to text."""
     if isinstance(value, dict):
         return {str(k): _plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -56,7 +55,7 @@ def run_document(run: RunScore) -> dict:
 
 
 def scores_document(runs: Sequence[RunScore]) -> list[dict]:
-    """The JSON document of ``suspension score --json``: one dict per run."""
+    """Return the JSON document of ``suspension score --json``: one dict per run."""
     return [run_document(run) for run in runs]
 
 
@@ -67,7 +66,7 @@ def _format_value(value) -> str:
 
 
 def format_run(run: RunScore) -> str:
-    """The text table of one run: scores with units, constraint verdicts, gains."""
+    """Return the text table of one run: scores with units, constraint verdicts, gains."""
     lo, hi = run.window
     first, last = run.scored_span
     title = (f'{run.path}: {run.scenario} / {run.controller_text} (mass {run.mass}, scored '
@@ -108,7 +107,7 @@ def format_run(run: RunScore) -> str:
 
 
 def format_scores(runs: Sequence[RunScore]) -> str:
-    """The text report of ``suspension score``: one table per run."""
+    """Return the text report of ``suspension score``: one table per run."""
     return '\n\n'.join(format_run(run) for run in runs)
 
 
@@ -142,7 +141,8 @@ def scores_csv(runs: Sequence[RunScore]) -> str:
 
 
 def write_scores(runs: Sequence[RunScore], directory: str | os.PathLike) -> list[Path]:
-    """Write ``scores.json`` (as ``--json`` prints) and ``scores.csv`` into ``directory``.
+    """
+    Write ``scores.json`` (as ``--json`` prints) and ``scores.csv`` into ``directory``.
 
     Returns the two paths. Raises :class:`AnalysisError` when they cannot be written.
     """

@@ -1,4 +1,5 @@
-"""Scores of a run (SPEC section 4, paper section 2.2): plain numpy on sampled signals.
+"""
+Scores of a run (SPEC section 4, paper section 2.2): plain numpy on sampled signals.
 
 - :func:`basic_scores`: the paper's seven time-domain objectives (max, min and rms body
   acceleration; max |deflection| and its standard deviation; max |F_dyn| and rms F_dyn).
@@ -17,7 +18,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from suspension_sim.evaluation.weighting import wk_rms
 
 #: The names :func:`basic_scores` returns, in report order.
@@ -65,7 +65,8 @@ def rms(x) -> float:
 
 
 def basic_scores(body_acceleration, deflection, tire_load) -> dict[str, float]:
-    """The seven time-domain scores of :data:`BASIC_SCORES` from equally sampled signals.
+    """
+    Return the seven time-domain scores of :data:`BASIC_SCORES` from equally sampled signals.
 
     Parameters
     ----------
@@ -80,6 +81,7 @@ def basic_scores(body_acceleration, deflection, tire_load) -> dict[str, float]:
     -------
     dict of str to float
         Exactly the keys of :data:`BASIC_SCORES`, in SI units (see :data:`SCORES`).
+
     """
     acc = np.asarray(body_acceleration, dtype=float)
     defl = np.asarray(deflection, dtype=float)
@@ -98,7 +100,7 @@ def basic_scores(body_acceleration, deflection, tire_load) -> dict[str, float]:
 
 
 def score_result(record) -> dict[str, float]:
-    """Basic scores of a :class:`~suspension_sim.evaluation.record.RunRecord` over its window."""
+    """Return the basic scores of a :class:`~suspension_sim.evaluation.record.RunRecord` over its window."""
     mask = record.window_mask()
     return basic_scores(record['body_acceleration'][mask], record['deflection'][mask],
                         record['tire_load'][mask])
@@ -106,7 +108,8 @@ def score_result(record) -> dict[str, float]:
 
 def constraint_checks(deflection, tire_load, sprung_mass: float, unsprung_mass: float,
                       gravity: float, travel_limit: float) -> dict[str, float | bool]:
-    """The paper's constraints (eqs. 9 and 10) on a run, with their values and margins.
+    """
+    Return the paper's constraints (eqs. 9 and 10) on a run, with their values and margins.
 
     Parameters
     ----------
@@ -132,6 +135,7 @@ def constraint_checks(deflection, tire_load, sprung_mass: float, unsprung_mass: 
         ``travel_limit`` (m) and ``static_wheel_load`` (N); and the margins limit - value
         ``travel_margin`` (m), ``tire_load_margin`` and ``tire_load_peak_margin`` (N),
         negative when violated. A NaN in a signal fails its checks.
+
     """
     defl = np.asarray(deflection, dtype=float)
     fdyn = np.asarray(tire_load, dtype=float)
@@ -158,7 +162,8 @@ def constraint_checks(deflection, tire_load, sprung_mass: float, unsprung_mass: 
 
 
 def performance_gain(value: float, reference: float) -> float:
-    """``P_g = 1 - |value| / |reference|`` (eq. 11): positive when ``|value|`` is smaller.
+    """
+    ``P_g = 1 - |value| / |reference|`` (eq. 11): positive when ``|value|`` is smaller.
 
     NaN when the reference is zero or either value is not finite.
     """
@@ -169,7 +174,8 @@ def performance_gain(value: float, reference: float) -> float:
 
 
 def performance_gains(scores, passive_scores) -> dict[str, float]:
-    """Performance gains of eq. 11 of a run against a reference run on the same road.
+    """
+    Performance gains of eq. 11 of a run against a reference run on the same road.
 
     Parameters
     ----------
@@ -184,6 +190,7 @@ def performance_gains(scores, passive_scores) -> dict[str, float]:
         ``1 - |obj_cont| / |obj_ref|`` (unitless) for each of :data:`BASIC_SCORES`, and for
         ``acc_wk_rms`` when both runs have it. Magnitudes are compared, so ``acc_min``
         (negative) gains when it moves towards zero. NaN when the reference is zero.
+
     """
     missing = [name for name in BASIC_SCORES
                if name not in scores or name not in passive_scores]
@@ -195,7 +202,8 @@ def performance_gains(scores, passive_scores) -> dict[str, float]:
 
 
 def acceleration_spectrum(acc, fs: float, f_max: float | None = 10.0):
-    """Single-sided FFT magnitude of the body acceleration (paper Figs. 9-10).
+    """
+    Single-sided FFT magnitude of the body acceleration (paper Figs. 9-10).
 
     Parameters
     ----------
@@ -218,6 +226,7 @@ def acceleration_spectrum(acc, fs: float, f_max: float | None = 10.0):
         ``A sin(2 pi f t)`` with ``f`` on a bin gives ``A`` at ``f``, and a constant ``c``
         gives ``|c|`` at 0 Hz. No window is applied (rectangular), and the mean is not
         removed; a sine between bins leaks into its neighbours.
+
     """
     x = np.asarray(acc, dtype=float)
     if x.ndim != 1 or x.size == 0:
@@ -262,7 +271,8 @@ def sampling_rate(t) -> float:
 
 
 def full_scores(t, body_acceleration, deflection, tire_load, window, params):
-    """Every scalar score of a run over a scoring window.
+    """
+    Every scalar score of a run over a scoring window.
 
     Parameters
     ----------
@@ -283,6 +293,7 @@ def full_scores(t, body_acceleration, deflection, tire_load, window, params):
         The keys of :data:`SCORES` in its order: :func:`basic_scores`, ``acc_wk_rms``
         (m/s^2, :func:`~suspension_sim.evaluation.weighting.wk_rms` of the windowed acceleration,
         filtered circularly over the window) and :func:`constraint_checks`.
+
     """
     t = np.asarray(t, dtype=float)
     signals = [np.asarray(x, dtype=float)
@@ -301,7 +312,8 @@ def full_scores(t, body_acceleration, deflection, tire_load, window, params):
 
 
 def full_score_result(record, params):
-    """:func:`full_scores` of a :class:`~suspension_sim.evaluation.record.RunRecord` over its window.
+    """
+    :func:`full_scores` of a :class:`~suspension_sim.evaluation.record.RunRecord` over its window.
 
     ``params`` is the run's :class:`~suspension_sim.params.PlantParams`.
     """

@@ -1,4 +1,5 @@
-"""In-process closed loop: the reference the ROS node graph must reproduce.
+"""
+In-process closed loop: the reference the ROS node graph must reproduce.
 
 At each sample ``t_k = k * step`` the plant is measured, the controller computes a force from
 that measurement, the actuator saturates it, and the plant integrates over
@@ -12,7 +13,6 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-
 from suspension_control.base import Controller, PlantContext
 from suspension_control.measurement import Measurement
 from suspension_control.registry import create_controller, load_gains
@@ -38,7 +38,8 @@ def run(scenario: Scenario | str, controller: str = 'passive',
         mass: MassSchedule | str | None = None, switches: Sequence[Switch] = (),
         record_diagnostics: bool = False,
         progress: Callable[[float], None] | None = None) -> RunRecord:
-    """Run ``scenario`` in closed loop with ``controller``: the sampled trajectory as a record.
+    """
+    Run ``scenario`` in closed loop with ``controller``: the sampled trajectory as a record.
 
     The record has every state channel of the contract plus ``command`` and ``force`` (see
     :mod:`suspension_sim.evaluation.record`), its counts (``saturated_steps``,
@@ -63,6 +64,7 @@ def run(scenario: Scenario | str, controller: str = 'passive',
         Keep the controller's diagnostics at every sample.
     progress : callable, optional
         Called with the fraction done, about every 10 % of the run.
+
     """
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)

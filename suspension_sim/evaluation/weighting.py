@@ -1,4 +1,5 @@
-"""ISO 2631-1:1997 frequency weighting Wk (vertical whole-body vibration), plain numpy.
+"""
+ISO 2631-1:1997 frequency weighting Wk (vertical whole-body vibration), plain numpy.
 
 The weighting is the analogue filter of ISO 2631-1 Annex A, the product of
 
@@ -35,7 +36,8 @@ WK = {
 
 
 def wk_response(f) -> np.ndarray:
-    """Complex frequency response ``H(j 2 pi f)`` of the Wk weighting.
+    """
+    Complex frequency response ``H(j 2 pi f)`` of the Wk weighting.
 
     Parameters
     ----------
@@ -46,6 +48,7 @@ def wk_response(f) -> np.ndarray:
     -------
     numpy.ndarray
         Complex, unitless, same shape as ``f``. ``H(0) = 0``.
+
     """
     s = 2j * math.pi * np.asarray(f, dtype=float)
     w1, w2, w3, w4, w5, w6 = (2 * math.pi * WK[k] for k in ('f1', 'f2', 'f3', 'f4', 'f5', 'f6'))
@@ -60,7 +63,8 @@ def wk_response(f) -> np.ndarray:
 
 
 def wk_gain(f) -> np.ndarray:
-    """Magnitude ``|H(j 2 pi f)|`` of the Wk weighting (unitless) at frequencies ``f`` (Hz).
+    """
+    Magnitude ``|H(j 2 pi f)|`` of the Wk weighting (unitless) at frequencies ``f`` (Hz).
 
     Parameters
     ----------
@@ -72,6 +76,7 @@ def wk_gain(f) -> np.ndarray:
     numpy.ndarray or float
         The gain, same shape as ``f`` (a float for a scalar ``f``). About 0.482 at 1 Hz,
         1.04 at 5-8 Hz, 0 at 0 Hz.
+
     """
     gain = np.abs(wk_response(f))
     return float(gain) if gain.ndim == 0 else gain
@@ -87,7 +92,8 @@ def _check_signal(signal, fs: float) -> np.ndarray:
 
 
 def wk_weighted(signal, fs: float) -> np.ndarray:
-    """The signal filtered by Wk, applied in the frequency domain.
+    """
+    Return the signal filtered by Wk, applied in the frequency domain.
 
     Parameters
     ----------
@@ -103,6 +109,7 @@ def wk_weighted(signal, fs: float) -> np.ndarray:
     numpy.ndarray
         The weighted signal, same shape and unit as ``signal``. The record is treated as one
         period of a periodic signal (circular filtering).
+
     """
     x = _check_signal(signal, fs)
     n = x.shape[-1]
@@ -112,7 +119,8 @@ def wk_weighted(signal, fs: float) -> np.ndarray:
 
 
 def wk_rms(signal, fs: float):
-    """Frequency-weighted rms ``a_w`` of ISO 2631-1 (eq. 1) with the Wk weighting.
+    """
+    Frequency-weighted rms ``a_w`` of ISO 2631-1 (eq. 1) with the Wk weighting.
 
     Parameters
     ----------
@@ -126,6 +134,7 @@ def wk_rms(signal, fs: float):
     float or numpy.ndarray
         The rms of :func:`wk_weighted` in m/s^2 (an array for a multi-dimensional input). A
         sine of amplitude ``A`` at ``f`` gives ``A / sqrt(2) * wk_gain(f)``.
+
     """
     y = wk_weighted(signal, fs)
     value = np.sqrt(np.mean(y * y, axis=-1))

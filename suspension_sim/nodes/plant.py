@@ -1,4 +1,5 @@
-"""Plant node: the quarter car at a fixed 1 kHz step, publishing sim time and its state.
+"""
+Plant node: the quarter car at a fixed 1 kHz step, publishing sim time and its state.
 
 Lockstep (default): step k is integrated once the command answering sample k and the road
 samples of step k have arrived, as fast as the loop allows; the trajectory equals
@@ -21,7 +22,6 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-
 from suspension_msgs_py import topics
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos

@@ -1,4 +1,5 @@
-"""Road node: publishes the scenario's road, ahead of the plant, in chunks on its grid.
+"""
+Road node: publishes the scenario's road, ahead of the plant, in chunks on its grid.
 
 The plant needs the road at every RK4 stage instant of a step (its road grid). This node
 keeps ``lead_chunks`` chunks of ``chunk_steps`` steps published ahead of the plant's
@@ -15,7 +16,6 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-
 from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos

@@ -1,4 +1,5 @@
-"""Benchmark report: tables beside the paper's numbers and the paper's figures, as PNG.
+"""
+Benchmark report: tables beside the paper's numbers and the paper's figures, as PNG.
 
 :func:`write_report` takes scored :class:`~suspension_sim.evaluation.record.RunRecord`
 (however the runs were produced: in process, on the graph, from a bag) and writes

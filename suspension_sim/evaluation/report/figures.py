@@ -1,4 +1,5 @@
-"""The report's figures (the paper's Figs. 4-13 and a sprung-mass study), as PNG files.
+"""
+The report's figures (the paper's Figs. 4-13 and a sprung-mass study), as PNG files.
 
 - ``fig_bump_time.png``, ``fig_bump_plus25_time.png``: body acceleration, suspension
   deflection and dynamic tire load on the bump (Figs. 4-6), the +25 % bump with its limits;
@@ -65,7 +66,8 @@ _MASS = ('sprung_mass', 'sprung mass (kg)', 1.0, 0.5)
 
 @dataclass
 class Figures:
-    """The figures drawn (paths), where the report shows them and those skipped.
+    """
+    The figures drawn (paths), where the report shows them and those skipped.
 
     ``placed`` maps a scenario (``''`` for the mass study) to its (file name, caption)s;
     ``skipped`` maps a file name to the reason.
@@ -112,7 +114,7 @@ def _road(figures: Figures, filename: str, scenario: str,
 
 def _road_figures(figures: Figures, by_road: Mapping[str, Sequence[RunRecord]],
                   colours: Mapping[str, str]):
-    """The time responses and spectra of Figs. 4-10."""
+    """Return the time responses and spectra of Figs. 4-10."""
     _road(figures, 'fig_bump_time.png', 'bump', by_road,
           'Bump road: body acceleration, suspension deflection and dynamic tire load '
           '(paper Figs. 4-6).',
@@ -151,7 +153,7 @@ def _road_figures(figures: Figures, by_road: Mapping[str, Sequence[RunRecord]],
 
 def _gain_figures(figures: Figures, by_road: Mapping[str, Sequence[RunRecord]],
                   colours: Mapping[str, str]):
-    """A spider chart per road, of the runs with gains (Figs. 11-13)."""
+    """Return a spider chart per road, of the runs with gains (Figs. 11-13)."""
     for scenario in list(SCENARIO_ORDER) + [s for s in by_road if s not in SCENARIO_ORDER]:
         filename = f'fig_gains_{_safe(scenario)}.png'
         with_gains = [run for run in by_road.get(scenario, []) if gains_of(run)]
@@ -170,7 +172,7 @@ def _gain_figures(figures: Figures, by_road: Mapping[str, Sequence[RunRecord]],
 
 
 def _safe(name: str) -> str:
-    """A scenario label as a file-name part."""
+    """Return a scenario label as a file-name part."""
     return re.sub(r'[^A-Za-z0-9_.-]+', '_', name)
 
 
@@ -193,7 +195,7 @@ def _top_legend(ax, columns: int = 7):
 
 
 def _shade(colour: str, mass: str) -> str:
-    """The controller's colour, darker for the heavy and lighter for other masses."""
+    """Return the controller's colour, darker for the heavy and lighter for other masses."""
     rgb = np.array(to_rgb(colour))
     if mass == NOMINAL:
         return to_hex(rgb)
@@ -203,7 +205,8 @@ def _shade(colour: str, mass: str) -> str:
 
 
 def _spectrum(run: RunRecord) -> tuple[np.ndarray, np.ndarray]:
-    """FFT magnitude of the body acceleration over the scoring window, 0-10 Hz.
+    """
+    FFT magnitude of the body acceleration over the scoring window, 0-10 Hz.
 
     As the bag scoring computes it. Empty when the window is not uniformly sampled (a
     recorded run that lost states): the run still gets its tables and time figures.
@@ -220,7 +223,8 @@ def _time_figure(path: Path, runs: Sequence[RunRecord], panels, span, title: str
                  colours: Mapping[str, str],
                  limits: Mapping[str, tuple[float, str]] | None = None,
                  height: float = 2.6) -> str:
-    """Stacked panels sharing the time axis, one line per run.
+    """
+    Stacked panels sharing the time axis, one line per run.
 
     ``limits`` maps a channel to (value in SI, label): drawn dashed at +/- value.
     """

@@ -1,4 +1,5 @@
-"""The document model: one list of blocks, rendered as Markdown and as HTML.
+"""
+The document model: one list of blocks, rendered as Markdown and as HTML.
 
 Both renderings come from the same blocks, so the two documents carry the same headings,
 tables and figures. Backticks mark code in both; everything else is plain text.
@@ -46,7 +47,7 @@ class Document:
         self.blocks.append(('image', filename, caption))
 
     def markdown(self) -> str:
-        """The blocks as Markdown, separated by blank lines."""
+        """Return the blocks as Markdown, separated by blank lines."""
         render = {'heading': lambda level, text: '#' * level + ' ' + text,
                   'para': lambda text: text,
                   'bullets': lambda items: '\n'.join(f'- {item}' for item in items),
@@ -55,7 +56,7 @@ class Document:
         return '\n\n'.join(render[block[0]](*block[1:]) for block in self.blocks) + '\n'
 
     def html(self, title: str) -> str:
-        """The blocks as a standalone HTML page titled ``title``."""
+        """Return the blocks as a standalone HTML page titled ``title``."""
         render = {'heading': _html_heading,
                   'para': lambda text: f'<p>{_inline(text)}</p>',
                   'bullets': lambda items: '<ul>' + ''.join(

@@ -1,4 +1,5 @@
-"""Which runs the report shows, in which order and under which names and colours.
+"""
+Which runs the report shows, in which order and under which names and colours.
 
 The report takes :class:`~suspension_sim.evaluation.record.RunRecord` and reads two keys
 of its ``meta``: ``mass_schedule``, the name of the run's sprung-mass schedule in
@@ -35,7 +36,8 @@ MASS_ORDER = ('nominal', 'heavy', 'ramp')
 
 
 def mass_label(run: RunRecord) -> str:
-    """The run's sprung mass as the report names it.
+    """
+    Return the run's sprung mass as the report names it.
 
     The schedule's name (``meta['mass_schedule']``) when the producer knows it; else the
     schedule as described (``mass``), which is never :data:`NOMINAL`, so such a run joins
@@ -45,7 +47,7 @@ def mass_label(run: RunRecord) -> str:
 
 
 def gains_of(run: RunRecord) -> dict[str, float] | None:
-    """The run's performance gains against passive (``meta['performance_gains']``), if any."""
+    """Return the run's performance gains against passive (``meta['performance_gains']``), if any."""
     return run.meta.get('performance_gains')
 
 
@@ -55,7 +57,7 @@ def controller_label(controller: str) -> str:
 
 
 def controller_colours(controllers: Iterable[str]) -> dict[str, str]:
-    """A colour per controller: fixed for the known ones, the others in order of appearance."""
+    """Return a colour per controller: fixed for the known ones, the others in order of appearance."""
     colours = dict(CONTROLLER_COLOURS)
     extra = iter(EXTRA_COLOURS * 4)
     for name in controllers:
@@ -101,14 +103,14 @@ def run_labels(runs: Sequence[RunRecord], with_mass: bool = False) -> list[str]:
 
 
 def common_limit(runs: Sequence[RunRecord], name: str) -> float | None:
-    """A limit every run's scores agree on (travel limit, static wheel load), else None."""
+    """Return a limit every run's scores agree on (travel limit, static wheel load), else None."""
     values = {float(run.scores[name]) for run in runs
               if name in run.scores and math.isfinite(float(run.scores[name]))}
     return values.pop() if len(values) == 1 else None
 
 
 def nominal_of(run: RunRecord, nominal: Sequence[RunRecord]) -> RunRecord | None:
-    """The nominal-mass run of the same controller on the same road (label, else 'bump')."""
+    """Return the nominal-mass run of the same controller on the same road (label, else 'bump')."""
     for scenario in (run.scenario, 'bump'):
         for other in nominal:
             if other.controller == run.controller and other.scenario == scenario:
@@ -118,7 +120,7 @@ def nominal_of(run: RunRecord, nominal: Sequence[RunRecord]) -> RunRecord | None
 
 def with_nominal(study: Sequence[RunRecord],
                  nominal: Sequence[RunRecord]) -> list[RunRecord]:
-    """The study's runs and the nominal run of each of their controllers, in report order."""
+    """Return the study's runs and the nominal run of each of their controllers, in report order."""
     runs = []
     for run in study:
         base = nominal_of(run, nominal)

@@ -1,4 +1,5 @@
-"""The report's tables: scores, gains, constraints, the paper's numbers and its verdicts.
+"""
+The report's tables: scores, gains, constraints, the paper's numbers and its verdicts.
 
 Each function appends its paragraphs and table to a :class:`~.markup.Document`; the runs
 are those of one road (or of the mass study), in report order.
@@ -10,13 +11,12 @@ import math
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-
 from suspension_sim.evaluation import paper
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.report.markup import Document
-from suspension_sim.evaluation.report.runs import (
-    common_limit, controller_label, CONTROLLER_ORDER, gains_of, mass_label, NOMINAL,
-    nominal_of, run_labels, with_nominal)
+from suspension_sim.evaluation.report.runs import (common_limit, controller_label,
+                                                   CONTROLLER_ORDER, gains_of, mass_label, NOMINAL,
+                                                   nominal_of, run_labels, with_nominal)
 from suspension_sim.evaluation.scores import BASIC_SCORES, SCORES
 
 #: Scores of the per-road tables, in order (the constraint checks have their own table).
@@ -30,7 +30,7 @@ PRODUCERS = ('simulate', 'graph')
 
 
 def format_score(name: str, value: Any) -> str:
-    """A score as the tables print it: decimals by its unit in SCORES, checks as ok/VIOLATED."""
+    """Return a score as the tables print it: decimals by its unit in SCORES, checks as ok/VIOLATED."""
     if value is None:
         return 'n/a'
     if isinstance(value, (bool, np.bool_)):
@@ -54,7 +54,7 @@ def format_with_unit(name: str, value: Any) -> str:
 
 
 def format_percent(fraction: Any, sign: bool = True) -> str:
-    """A fraction (0.123) as a percentage (+12.3 %); n/a when missing or not finite."""
+    """Return a fraction (0.123) as a percentage (+12.3 %); n/a when missing or not finite."""
     if fraction is None or not math.isfinite(float(fraction)):
         return 'n/a'
     return f'{100 * float(fraction):{"+" if sign else ""}.1f} %'
@@ -90,7 +90,7 @@ def legend_table(doc: Document):
 
 
 def score_table(doc: Document, runs: Sequence[RunRecord]):
-    """The objectives of each run, and any score outside SCORES the runs carry."""
+    """Return the objectives of each run, and any score outside SCORES the runs carry."""
     extras = []
     for run in runs:
         extras += [k for k in run.scores
@@ -161,7 +161,7 @@ def _difference(measured: Any, published: float, name: str) -> str:
 
 
 def paper_bump_table(doc: Document, runs: Sequence[RunRecord]):
-    """The bump scores beside the paper's Table, and the paper's rows that were not run."""
+    """Return the bump scores beside the paper's Table, and the paper's rows that were not run."""
     columns = list(paper.BUMP_COLUMNS)
     doc.para(f"Beside the paper's numbers ({paper.SOURCE}). Difference = measured - paper "
              "(in % of the paper). The paper's peak is read as `acc_max`, its largest "
@@ -204,7 +204,7 @@ def _reduction(runs: Sequence[RunRecord], against: str) -> float | None:
 
 
 def reduction_table(doc: Document, scenario: str, runs: Sequence[RunRecord]):
-    """The rms reduction by TDANNC against each run the paper compares it with here."""
+    """Return the rms reduction by TDANNC against each run the paper compares it with here."""
     published = paper.tdannc_reduction(scenario)
     if published is None:
         return
@@ -231,7 +231,7 @@ def _limits_verdict(run: RunRecord) -> tuple[str, str, str]:
 
 
 def plus25_verdict(doc: Document, runs: Sequence[RunRecord]):
-    """The +25 % bump runs against the paper's section 4.4: limits, then comfort."""
+    """Return the +25 % bump runs against the paper's section 4.4: limits, then comfort."""
     doc.para(f'Paper (section 4.4): "{paper.PLUS25_CLAIM}"')
     rows = []
     for run, label in zip(runs, run_labels(runs)):
@@ -264,7 +264,7 @@ def _ratio(run: RunRecord, base: RunRecord, name: str) -> float:
 
 
 def mass_table(doc: Document, study: Sequence[RunRecord], nominal: Sequence[RunRecord]):
-    """The study's runs beside their nominal runs: mass range, scores, change, checks."""
+    """Return the study's runs beside their nominal runs: mass range, scores, change, checks."""
     names = ('acc_max', 'acc_min', 'acc_rms', 'defl_max', 'fdyn_max')
     headers = (['scenario', 'controller', 'mass', 'm_c (kg)']
                + [f'{n} ({SCORES[n][0]})' for n in names]

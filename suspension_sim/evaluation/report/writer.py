@@ -9,16 +9,17 @@ from suspension_sim.evaluation import paper
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.report import tables
 from suspension_sim.evaluation.report.markup import Document
-from suspension_sim.evaluation.report.runs import (
-    controller_colours, controller_label, mass_label, NOMINAL, SCENARIO_ORDER,
-    SCENARIO_TITLES, scenarios, sorted_runs)
+from suspension_sim.evaluation.report.runs import (controller_colours, controller_label,
+                                                   mass_label, NOMINAL, SCENARIO_ORDER,
+                                                   SCENARIO_TITLES, scenarios, sorted_runs)
 
 DEFAULT_TITLE = 'Active suspension benchmark: results beside the paper'
 
 
 def write_report(out_dir, runs: Sequence[RunRecord], title: str = DEFAULT_TITLE,
                  notes: Sequence[str] = (), meta: Mapping[str, Any] | None = None) -> dict:
-    """Write ``report.md``, ``report.html`` and the figures into ``out_dir``.
+    """
+    Write ``report.md``, ``report.html`` and the figures into ``out_dir``.
 
     Parameters
     ----------
@@ -42,6 +43,7 @@ def write_report(out_dir, runs: Sequence[RunRecord], title: str = DEFAULT_TITLE,
     dict
         ``out_dir``, ``markdown`` and ``html`` (paths), ``figures`` (paths of the PNGs
         written) and ``skipped`` (file name -> reason).
+
     """
     # matplotlib only when figures are drawn: the tables' helpers do without it.
     from suspension_sim.evaluation.report.figures import draw_figures
@@ -121,7 +123,7 @@ def _mass_section(doc: Document, study: Sequence[RunRecord], nominal: Sequence[R
 def _tail(doc: Document, by_road: Mapping[str, Sequence[RunRecord]],
           placed: Mapping[str, Sequence[tuple[str, str]]], skipped: Mapping[str, str],
           notes: Sequence[str]):
-    """The figures written and skipped, the roads without runs, the notes."""
+    """Return the figures written and skipped, the roads without runs, the notes."""
     doc.heading(2, 'Figures')
     written = [name for entries in placed.values() for name, _ in entries]
     doc.para(f'{len(written)} figures written: ' + (', '.join(f'`{n}`' for n in written)
