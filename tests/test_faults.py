@@ -26,7 +26,6 @@ from sensor_msgs.msg import JointState
 from suspension_msgs_py import topics
 from suspension_msgs_py.ros import convert
 from suspension_msgs_py.ros import qos
-from suspension_msgs_py.ros.domains import claim_domain
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run
@@ -86,6 +85,50 @@ class BadController:
         self.pub.publish(convert.force_msg(force, ns))
 
 
+class ForeignController:
+    """A controller node that makes the usual mistakes: stamps with now(), or never answers."""
+
+    def __init__(self, context, silent):
+        self.node = rclpy.create_node('foreign_controller', context=context)
+        self.pub = self.node.create_publisher(WrenchStamped, topics.FORCE, qos.DATA_QOS)
+        self.silent = silent
+        self.node.create_subscription(JointState, topics.STATE, self.answer, qos.DATA_QOS)
+
+    def answer(self, msg):
+        if not self.silent:
+            wall = self.node.get_clock().now().nanoseconds     # not the state's stamp
+            self.pub.publish(convert.force_msg(10.0, wall))
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('silent', [True, False], ids=['silent', 'wrong_stamps'])
+def test_a_controller_that_never_answers_sample_0_ends_the_run_with_one_error(silent):
+    # It used to keep the plant at sample 0 forever: each re-offer restarted the watchdog.
+    with private_context() as (context, executor):
+        road = RoadNode(context=context)
+        plant = PlantNode(context=context, parameter_overrides=[
+            Parameter('duration', value=0.5), Parameter('wait_for_subscribers', value=2),
+            Parameter('startup_timeout', value=2.0)])
+        law = ForeignController(context, silent)
+        tap = Tap(context)
+        for node in (road, plant, law.node, tap.node):
+            executor.add_node(node)
+        assert spin_until(executor, lambda: plant.done, 60)
+        assert spin_until(executor, lambda: 'controller_no_answer' in tap.kinds(), 10)
+        (error,) = [e for e in tap.events if e['kind'] == 'controller_no_answer']
+        status, counts = plant.exit_status, dict(plant.counts)
+        for node in (road, plant, law.node, tap.node):
+            node.destroy_node()
+    assert status == 1 and counts['steps'] == 0 and 'finished' not in tap.kinds()
+    assert error['level'] == 'error' and error['topic'] == topics.FORCE
+    assert error['expected_stamp_ns'] == '0' and error['action'] == 'run ended'
+    if silent:
+        assert error['arrived'] == 'no command at all'
+    else:
+        assert 'commands stamped for no sample of this run' in error['arrived']
+        assert counts['foreign_commands'] > 0
+
+
 @pytest.mark.ros
 def test_nan_inf_and_absurd_forces_never_reach_the_integrator():
     bad = set(range(200, 260))
@@ -117,27 +160,35 @@ def test_nan_inf_and_absurd_forces_never_reach_the_integrator():
 
 
 @pytest.mark.e2e
-def test_two_graphs_on_different_domains_do_not_talk_to_each_other():
+def test_two_graphs_started_together_in_the_default_environment_do_not_talk():
+    # No ROS_DOMAIN_ID, no discovery range: what a user's shell has. Each graph claims a
+    # domain of its own and localhost-only discovery (they used to share domain 0 and
+    # corrupt each other, both reporting ok).
+    env = {k: v for k, v in os.environ.items()
+           if k not in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')}
     runs = []
     for controller in ('passive', 'tdc'):
-        env = dict(os.environ, ROS_DOMAIN_ID=str(claim_domain()))
         runs.append((controller, subprocess.Popen(
             [sys.executable, '-m', 'suspension_sim.app.cli', 'graph', '--scenario', 'bump',
              '--controller', controller, '--duration', '1.5', '--json', '--timeout', '120'],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)))
+    domains = []
     for controller, proc in runs:
         out, err = proc.communicate(timeout=300)
         assert proc.returncode == 0, err[-3000:]
+        domains.append(err.split('ROS domain ', 1)[1].split(' ', 1)[0])
         report = json.loads(out)
         finished = report['finished']
-        # Cross talk would show as stale commands, a second controller's answers, or
+        # Cross talk would show as stale or foreign commands, a second controller, or
         # states that differ from the run's own in-process reference.
-        assert int(finished['stale_commands']) == 0 and int(finished['steps']) == 1500
+        assert report['ok'] and report['untrusted'] == []
+        assert int(finished['foreign_commands']) == int(finished['stale_commands']) == 0
+        assert int(finished['command_publishers']) == 1 and int(finished['steps']) == 1500
         assert report['exit_codes'] == {'road': 0, 'plant': 0, 'controller': 0}
         scenario = replace(load_scenario('bump'), duration=1.5)
         expected = score_result(run(scenario, controller))
-        for name, value in expected.items():
-            assert_allclose(report['scores'][name], value, rtol=1e-12, err_msg=name)
+        assert report['scores'] == expected     # exactly the run alone, bit for bit
+    assert domains[0] != domains[1]
 
 
 @pytest.mark.ros

@@ -4,7 +4,8 @@ Spinning a node: the ``main()`` every executable shares.
 The EventsExecutor is several times faster than the single-threaded one for a lockstep
 loop, but it hangs when spun without a timeout; it is always spun with
 ``spin_once(timeout_sec=...)`` in a loop here. SIGINT and SIGTERM end the loop and the
-process exits with status 0; a bad parameter at start exits with status 2 and one line.
+process exits with status 0; a bad parameter at start exits with status 2 and one line; a
+node whose ``exit_status`` says an error ended its work exits with that (1).
 
 rclpy's own signal handler shuts the context down under a running callback, which then
 fails at random; instead, the handlers here only raise a flag that the spin loop checks
@@ -26,6 +27,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 EXIT_OK = 0
+EXIT_FAILED = 1
 EXIT_USAGE = 2
 SPIN_TIMEOUT = 0.1  # s
 
@@ -69,10 +71,12 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     Create the node, spin it until it says it is done or a signal arrives, clean up.
 
     After the node is done, the publishers of a node with ``FLUSH_ON_EXIT`` (one whose last
-    messages others still need) are flushed (:func:`flush`), and ``linger`` seconds of
+    messages others still need) are flushed (:func:`flush`, for at most the node's
+    ``FLUSH_TIMEOUT`` s, default 3), and ``linger`` seconds of
     extra spinning answer any late request before the process exits.
     """
     stop = []
+    status = EXIT_OK
 
     def request_stop(signum, frame) -> None:
         stop.append(signum)
@@ -92,12 +96,13 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
         spin_until(executor, lambda: bool(stop) or getattr(node, 'done', False))
         if not stop:
             if getattr(node, 'FLUSH_ON_EXIT', False):
-                flush(node)
+                flush(node, getattr(node, 'FLUSH_TIMEOUT', 3.0))
             spin_until(executor, lambda: bool(stop), time.monotonic() + linger)
+        status = getattr(node, 'exit_status', EXIT_OK)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return EXIT_OK
+    return status
