@@ -13,7 +13,10 @@ Measures, side by side in this one run, on this machine:
 - the lockstep closed loop: road, plant and controller nodes, each its own process
   (``python -m suspension_sim.nodes.road`` ...), a monitor node in this process subscribed
   to the plant's state (the plant waits for it: ``wait_for_subscribers:=2``); steps per
-  second = state samples 1..N over the wall time between their first receipts.
+  second = state samples 1..N over the wall time between their first receipts;
+- the same loop composed (``LAW/composed``): road, plant and controller in one process on
+  one executor (``python -m suspension_sim.app.composed``), as a component container runs
+  them, timed by the plant.
 
 The runs are interleaved (ceiling, each law, repeated) so that a busy spell of a shared
 machine falls on all of them, and each prints the CPU time every process used per round
@@ -306,8 +309,8 @@ def controller_available(module: str) -> bool:
 
 def measure_closed_loop(procs: Processes, law: str, scenario: str, duration: float,
                         modules: dict[str, str], timeout: float,
-                        prefixes: dict[str, list[str]],
-                        observer: str = 'plant') -> tuple[float, dict, dict | None]:
+                        prefixes: dict[str, list[str]], observer: str = 'plant',
+                        composed: bool = False) -> tuple[float, dict, dict | None]:
     """
     Measure the lockstep graph: steps per second, its 'finished' event, CPU per step.
 
@@ -315,8 +318,9 @@ def measure_closed_loop(procs: Processes, law: str, scenario: str, duration: flo
     sample 0 to the last step, from its 'finished' event) and nothing else subscribes to
     the state, as in a plain run; ``'monitor'``: a state subscriber here times the samples.
     """
-    if observer == 'plant':
-        return measure_by_plant(procs, law, scenario, duration, modules, timeout, prefixes)
+    if observer == 'plant' or composed:
+        return measure_by_plant(procs, law, scenario, duration, modules, timeout, prefixes,
+                                composed)
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
     from suspension_msgs_py import topics
@@ -379,8 +383,14 @@ def measure_closed_loop(procs: Processes, law: str, scenario: str, duration: flo
 
 def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
                      modules: dict[str, str], timeout: float,
-                     prefixes: dict[str, list[str]]) -> tuple[float, dict, dict | None]:
-    """Return the closed loop timed by the plant itself; this process only reads events."""
+                     prefixes: dict[str, list[str]],
+                     composed: bool = False) -> tuple[float, dict, dict | None]:
+    """
+    Time the closed loop by the plant itself; this process only reads events.
+
+    ``composed``: road, plant and controller in one process on one executor
+    (``suspension_sim.app.composed``, under the plant's prefix) instead of three.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from suspension_msgs_py import topics
     from suspension_msgs_py.ros import convert
@@ -400,15 +410,24 @@ def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
                     cpu_at[event['kind']] = (cpu_seconds(pids), time.perf_counter())
 
         node.create_subscription(DiagnosticArray, topics.EVENTS, on_events, qos.EVENTS_QOS)
-        pids['road'] = procs.start('road', [
-            *prefixes.get('road', []), py, '-m', modules['road'], '--ros-args',
-            *common]).pid
-        pids['plant'] = procs.start('plant', [
-            *prefixes.get('plant', []), py, '-m', modules['plant'], '--ros-args',
-            *common, '-p', 'wait_for_subscribers:=1']).pid
-        pids['controller'] = procs.start(f'controller-{law}', [
-            *prefixes.get('controller', []), py, '-m', modules['controller'], '--ros-args',
-            '-p', f'controller:={law}']).pid
+        if composed:
+            from suspension_sim.app.composed import command
+            params = {'road': {'scenario': scenario, 'duration': duration},
+                      'plant': {'scenario': scenario, 'duration': duration,
+                                'wait_for_subscribers': 1},
+                      'controller': {'controller': law}}
+            pids['composed'] = procs.start(f'composed-{law}', [
+                *prefixes.get('plant', []), *command(params)]).pid
+        else:
+            pids['road'] = procs.start('road', [
+                *prefixes.get('road', []), py, '-m', modules['road'], '--ros-args',
+                *common]).pid
+            pids['plant'] = procs.start('plant', [
+                *prefixes.get('plant', []), py, '-m', modules['plant'], '--ros-args',
+                *common, '-p', 'wait_for_subscribers:=1']).pid
+            pids['controller'] = procs.start(f'controller-{law}', [
+                *prefixes.get('controller', []), py, '-m', modules['controller'],
+                '--ros-args', '-p', f'controller:={law}']).pid
         if not spin_until(session.executor, lambda: 'finished' in cpu_at, timeout):
             raise RuntimeError(f'no finished event within {timeout:g} s\n' + procs.tails())
     summary = next(e for e in events if e['node'] == 'plant' and e['kind'] == 'finished')
@@ -423,6 +442,11 @@ def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
 
 
 # -- report ------------------------------------------------------------------------------
+def variant_name(law: str, composed: bool) -> str:
+    """Name a closed-loop variant: the law, '/composed' for the one-process loop."""
+    return f'{law}/composed' if composed else law
+
+
 def us(rate: float) -> str:
     return f'{1e6 / rate:7.0f} us'
 
@@ -499,6 +523,8 @@ def main() -> int:
               f'3 processes + the monitor here, scenario {args.scenario}, {args.duration:g} s '
               f'= {round(args.duration * 1000)} steps; steps/s = state samples 1..N over the '
               f'wall time between their receipts by the monitor')
+    print('(c) LAW/composed: the same loop with road, plant and controller in one process on '
+          'one EventsExecutor (python -m suspension_sim.app.composed), timed by the plant')
     print('runs are interleaved (ceiling, then each law, repeated) so that a busy spell of '
           'the machine falls on all of them; "other processes" = cores busy with anything '
           'else meanwhile')
@@ -516,7 +542,9 @@ def main() -> int:
 
     log_dir = Path(tempfile.mkdtemp(prefix='bench_lockstep-'))
     procs = Processes(log_dir)
-    results: dict[str, list[float]] = {'ceiling': [], **{law: [] for law in laws}}
+    variants = [(law, False) for law in laws] + [(law, True) for law in laws]
+    results: dict[str, list[float]] = {'ceiling': []}
+    results.update((variant_name(*v), []) for v in variants)
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt
@@ -535,23 +563,24 @@ def main() -> int:
                 print(f'{"":<13}[{format_cpu(cpu)}]')
             finally:
                 procs.stop()
-            for law in laws:
+            for law, composed in variants:
+                name = variant_name(law, composed)
                 try:
                     rate, summary, cpu = measure_closed_loop(
                         procs, law, args.scenario, args.duration, modules, args.timeout,
-                        prefixes, args.observer)
+                        prefixes, args.observer, composed)
                 except RuntimeError as exc:
-                    print(f'  {law:<8} FAILED: {exc}')
+                    print(f'  {name:<8} FAILED: {exc}')
                     continue
                 finally:
                     procs.stop()
-                results[law].append(rate)
+                results[name].append(rate)
                 keys = ('steps', 'stale_commands', 'timeouts', 'passive_steps')
                 plant = ' '.join(f'{k}={summary.get(k, "?")}' for k in keys)
                 flag = '' if summary.get('timeouts', '0') == '0' and \
                     summary.get('passive_steps', '0') == '0' else \
                     '  FAILSAFE ENGAGED: not a pure lockstep run'
-                print(f'  {law:<8}: {rate:8.0f} steps/s       {us(rate)} per step  [plant '
+                print(f'  {name:<8}: {rate:8.0f} steps/s       {us(rate)} per step  [plant '
                       f'{plant}; monitor got {summary["received"]} states]{flag}')
                 if cpu is not None:
                     print(f'{"":<13}[{format_cpu(cpu)}]')
@@ -568,22 +597,22 @@ def main() -> int:
     median_ceiling = statistics.median(results['ceiling'])
     print(f'\nsummary ({args.repeat} runs each; per s = round trips/s for the ceiling, '
           f'steps/s for a closed loop):')
-    print(f'  {"measurement":<24}{"best/s":>8}{"us":>6}{"median/s":>10}{"best/best":>11}'
+    print(f'  {"measurement":<30}{"best/s":>8}{"us":>6}{"median/s":>10}{"best/best":>11}'
           f'{"med/med":>9}   each run')
     for name, rates in results.items():
         if not rates:
             continue
         best, median = max(rates), statistics.median(rates)
         label = 'ceiling (ping-pong)' if name == 'ceiling' else f'closed loop {name}'
-        print(f'  {label:<24}{best:>8.0f}{1e6 / best:>6.0f}{median:>10.0f}'
+        print(f'  {label:<30}{best:>8.0f}{1e6 / best:>6.0f}{median:>10.0f}'
               f'{best / best_ceiling:>11.1%}{median / median_ceiling:>9.1%}   '
               + ' '.join(f'{r:.0f}' for r in rates))
     for name, rates in results.items():
         if name != 'ceiling' and rates:
-            ratio = max(rates) / best_ceiling
-            verdict = 'meets' if ratio >= 0.70 else 'is BELOW'
-            print(f'  target (closed loop >= 70 % of the ceiling, best against best): {name} '
-                  f'{verdict} it at {ratio:.1%}')
+            ratio = statistics.median(rates) / median_ceiling
+            verdict = 'meets' if ratio >= 0.95 else 'is BELOW'
+            print(f'  target (closed loop >= 95 % of the ceiling, median against median): '
+                  f'{name} {verdict} it at {ratio:.1%}')
     print(f'  logs of the node processes: {log_dir}')
     return 0
 

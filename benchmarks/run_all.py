@@ -168,57 +168,55 @@ def summarize_lockstep(out: str) -> Summary:
 
 
 # -- bench_realtime.py --------------------------------------------------------------------
+RT_ROW = re.compile(r'^  (?P<label>bare timer|graph[^:]*): (?P<rest>.*)$', re.M)
+
+
 def summarize_realtime(out: str) -> Summary:
     s = Summary()
     setting = first(r'^real-time plant, (.*)$', out)
     if setting:
         s.notes.append(f'Setting: {setting.group(1)}.')
-    s.table += header_row('run', 'steps (of expected)', 'wall time (s)', 'late ticks',
-                          'missed steps', 'step jitter p50 / p99 / max (ms)',
-                          'lateness p50 / p99 / max (ms)')
-    blocks = re.split(r'^run (\d+):\s*$', out, flags=re.M)
-    runs = list(zip(blocks[1::2], blocks[2::2]))
-    for number, block in runs:
-        if re.search(r'^\s+FAILED:', block, re.M):
-            s.table.append(row(number, 'FAILED (see the raw output)', '-', '-', '-', '-', '-'))
+    head = first(r'^summary \(ms', out)
+    rows = list(RT_ROW.finditer(out[head.start():])) if head else []
+    s.table += header_row('run', 'steps', 'late ticks', 'missed steps',
+                          'step jitter p50 / p99 / p99.9 / max (ms)',
+                          'lateness p50 / p99 / max (ms)', 'p99 jitter / bare timer p99')
+    for m in rows:
+        if m['rest'].strip() == 'FAILED':
+            s.table.append(row(m['label'], 'FAILED (see the raw output)', '-', '-', '-', '-',
+                               '-'))
             continue
-        event = first(r'^\s+plant finished event.*\n\s+(.*)$', block)
-        details = dict(re.findall(r'(\w+)=([^,\s]+)', event.group(1))) if event else {}
-        expected = first(r'^\s+steps (\d+) of (\d+) expected', block)
-        wall = first(r'^\s+wall time started -> finished (\d+\.\d+) s', block)
+        d = dict(re.findall(r'(\w+)=(\S+)', m['rest']))
 
-        def triple(prefix: str) -> str | None:
-            values = [details.get(f'{prefix}_{p}_ms') for p in ('p50', 'p99', 'max')]
+        def joined(*keys: str) -> str | None:
+            values = [d.get(k) for k in keys]
             return None if None in values else ' / '.join(values)
 
-        steps = details.get('steps')
-        if steps is not None and expected:
-            steps = f'{steps} (of {expected.group(2)})'
-        s.table.append(row(number, steps, group(wall, 1), details.get('late'),
-                           details.get('missed'), triple('jitter'), triple('lateness')))
-        cpu = first(r'^\s+wall time started -> finished .*?; CPU \(cores\) (.*)$', block)
-        if cpu:
-            s.notes.append(f'Run {number}, cores busy from started to finished: '
-                           f'{cpu.group(1)}.')
-        monitor = first(r'^\s+monitor: lag behind the wall-clock schedule[^:]*: (.*)$', block)
-        if monitor:
-            s.notes.append(f'Run {number}, seen by the monitor process: lag behind the '
-                           f'wall-clock schedule {monitor.group(1)}.')
-        if len(s.headline) == 0:
+        s.table.append(row(m['label'], d.get('steps'), d.get('late'), d.get('missed'),
+                           joined('jitter_p50_ms', 'jitter_p99_ms', 'jitter_p999_ms',
+                                  'jitter_max_ms'),
+                           joined('lateness_p50_ms', 'lateness_p99_ms', 'lateness_max_ms'),
+                           d.get('ratio_p99')))
+        if m['label'] == 'graph, hygiene on':
             s.headline.append((
-                'real-time mode: steps done, late ticks, missed steps',
-                f'{cell(details.get("steps"))} of {cell(group(expected, 2))} steps, '
-                f'{cell(details.get("late"))} late ticks, '
-                f'{cell(details.get("missed"))} missed steps',
-                f'step jitter p50 / p99 / max {cell(triple("jitter"))} ms; lateness '
-                f'{cell(triple("lateness"))} ms'))
-    if not runs:
-        s.table.append(row('1', None, None, None, None, None, None))
-        s.headline.append(('real-time mode: steps, late, missed', NOT_PARSED, NOT_PARSED))
-    s.notes.append('Late ticks: timer ticks that found more than one step due; missed steps: '
-                   'the steps those ticks did late to catch up (none is dropped). Step jitter: '
+                'real time with a recorder, hygiene on: missed steps, late ticks',
+                f'{cell(d.get("missed"))} missed, {cell(d.get("late"))} late ticks',
+                f'p99 step jitter {cell(d.get("jitter_p99_ms"))} ms = '
+                f'{cell(d.get("ratio_p99"))}x the bare 1 kHz timer\'s p99'))
+    if not rows:
+        s.table.append(row(None, None, None, None, None, None, None))
+    if not s.headline:
+        s.headline.append(('real time with a recorder, hygiene on', NOT_PARSED, NOT_PARSED))
+    setup = first(r'^run \d+: graph, hygiene on\n(?:.*\n)*?  plant realtime_setup: (.*)$', out)
+    if setup:
+        s.notes.append(f"The plant's measures in the hygiene-on run: {setup.group(1)}.")
+    for target in re.finditer(r'^  target \((.*?)\): (.*)$', out, re.M):
+        s.notes.append(f'Target ({target.group(1)}): {target.group(2)}.')
+    s.notes.append('Late ticks: ticks that found more than one step due; missed steps: the '
+                   'steps those ticks did late to catch up (none is dropped). Step jitter: '
                    '|tick interval - 1 ms|; lateness: how far behind its wall-clock deadline '
-                   "each step was integrated. All four from the plant's finished event.")
+                   'each step was done. Bare timer and plant counted by the same '
+                   'RealtimeStats.')
     return s
 
 
@@ -259,13 +257,14 @@ BENCHMARKS = [
               "Plant steps per second on a 10 s scenario, against scipy's solve_ivp.",
               [], summarize_plant),
     Benchmark('lockstep', 'bench_lockstep.py',
-              'The lockstep closed loop across processes (road, plant, controller), '
-              'against the bare round trip of the same transport measured in the same run.',
+              'The lockstep closed loop across processes (road, plant, controller) and '
+              'composed in one process (LAW/composed), against the bare round trip of the '
+              'same transport measured in the same run.',
               ['--repeat', '1'], summarize_lockstep),
     Benchmark('realtime', 'bench_realtime.py',
-              'The plant in real-time mode: late ticks, missed steps, step jitter and '
-              'lateness behind the wall-clock schedule.',
-              ['--duration', '10'], summarize_realtime),
+              'Real time at 1 kHz: a bare rclpy timer in its own process, then the graph '
+              'with a recorder, its real-time hygiene on, off, and each measure off alone.',
+              ['--quick'], summarize_realtime),
     Benchmark('score', 'bench_score.py',
               'Scoring throughput on a 10-minute 1 kHz bag, against independent readers '
               'decoding the same bag.',
@@ -408,7 +407,7 @@ def render(results: list[Result], args, started: str, total_wall: float,
     ]
     if args.quick:
         lines += ['**Quick run** (`--quick`): shorter settings than the defaults '
-                  '(bench_lockstep `--repeat 1`, bench_realtime `--duration 10`), so the '
+                  '(bench_lockstep `--repeat 1`, bench_realtime `--quick`), so the '
                   'figures are noisier than a full `make bench`.', '']
     lines += [
         f'- date: {started}',
@@ -464,7 +463,7 @@ def main() -> int:
                         help='run only these: ' + ', '.join(b.name for b in BENCHMARKS))
     parser.add_argument('--quick', action='store_true',
                         help='shorter settings: bench_lockstep --repeat 1, bench_realtime '
-                             '--duration 10 (the others as by default)')
+                             '--quick (the others as by default)')
     parser.add_argument('--timeout', type=float, default=1800.0,
                         help='wall-time limit of one script, s (default 1800)')
     args = parser.parse_args()

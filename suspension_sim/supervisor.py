@@ -117,13 +117,13 @@ class SupervisorSettings:
 
 
 def _percentiles(name: str, values: Sequence[float]) -> dict[str, str]:
-    """p50, p99 and max of ``|values|`` (s) in ms, as event details; none for no values."""
+    """p50, p99, p99.9 and max of ``|values|`` (s) in ms, as event details; none for none."""
     if not values:
         return {}
     ms = np.abs(np.array(values)) * 1e3
-    p50, p99 = np.percentile(ms, [50, 99])
+    p50, p99, p999 = np.percentile(ms, [50, 99, 99.9])
     return {f'{name}_p50_ms': f'{p50:.4f}', f'{name}_p99_ms': f'{p99:.4f}',
-            f'{name}_max_ms': f'{ms.max():.4f}'}
+            f'{name}_p999_ms': f'{p999:.4f}', f'{name}_max_ms': f'{ms.max():.4f}'}
 
 
 class RealtimeStats:

@@ -14,8 +14,7 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 from suspension_msgs_py import topics
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros import convert, qos
 
 
 @contextlib.contextmanager

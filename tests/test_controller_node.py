@@ -24,8 +24,7 @@ from suspension_control.registry import (controller_class, controller_names, cre
                                          load_gains)
 from suspension_msgs_py import topics
 from suspension_msgs_py.config import config_dir
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.ros.runner import StartupError
 from suspension_sim.params import load_plant
 from suspension_sim.plant import PlantSample

@@ -24,8 +24,7 @@ from rclpy.parameter import Parameter
 from ros_harness import private_context, spin_until, Tap
 from sensor_msgs.msg import JointState
 from suspension_msgs_py import topics
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros import convert, qos
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run

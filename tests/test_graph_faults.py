@@ -90,3 +90,11 @@ def test_real_time_mode_follows_the_wall_clock_and_reports_its_timing():
     assert result.loop_seconds >= 1.9
     assert time.monotonic() - start >= 2.0
     assert float(finished['jitter_p50_ms']) < 1.0
+    # Both loop processes say which real-time measures they took, or why not: on by default
+    # but the CPU affinity, which needs a CPU named.
+    for node in ('plant', 'controller'):
+        setup, = (e for e in result.record.events
+                  if e['node'] == node and e['kind'] == 'realtime_setup')
+        for measure in ('gc', 'mlock', 'priority'):
+            assert setup[measure].split(':')[0] in ('applied', 'refused'), (node, setup)
+        assert setup['cpu'].startswith('off'), (node, setup)

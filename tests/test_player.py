@@ -18,8 +18,7 @@ from sensor_msgs.msg import JointState
 from suspension_msgs_py import topics
 from suspension_msgs_py.bag import BagReader
 from suspension_msgs_py.nodes.player import PlayerNode
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.ros.runner import StartupError
 from suspension_sim.app import graph
 from suspension_sim.app.graph import run_graph

@@ -23,8 +23,7 @@ from sensor_msgs.msg import JointState
 from suspension_control.nodes.controller import ControllerNode
 from suspension_msgs_py import bag, topics
 from suspension_msgs_py.nodes.recorder import RecorderNode
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros import convert, qos
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.simulate import run
 from suspension_sim.nodes.plant import PlantNode

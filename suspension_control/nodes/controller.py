@@ -22,15 +22,12 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from suspension_control.base import GainError, GainSpec
-from suspension_control.base import PlantContext
+from suspension_control.base import GainError, GainSpec, PlantContext
 from suspension_control.registry import (controller_class, controller_names, create_controller,
                                          load_gains)
-from suspension_msgs_py import timebase
-from suspension_msgs_py import topics
+from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.config import config_dir, ConfigError
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.events import publish_event
 from suspension_msgs_py.ros.runner import run_node, StartupError
 from suspension_msgs_py.topics import PASSIVE_FORCE
@@ -122,7 +119,9 @@ class ControllerNode(Node):
                 raise GainError(f'controller: {exc}') from None
             self.law = create_controller(self.controller, self.gains[self.controller],
                                          self.plant_context)
-        except (ConfigError, GainError, ParameterException) as exc:
+            realtime_node.declare(self, enabled=False)
+            hygiene = realtime_node.settings(self)
+        except (ConfigError, GainError, ParameterException, ValueError) as exc:
             self.destroy_node()
             raise StartupError(str(exc)) from None
 
@@ -140,11 +139,13 @@ class ControllerNode(Node):
         # before the other gains they are checked with exist.
         self.add_pre_set_parameters_callback(self._coerce)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._force_msg: WrenchStamped | None = None     # made once, then refilled
         self.add_post_set_parameters_callback(self._on_parameters_set)
         # Transient-local: a recorder started before the run keeps which law ran, and how.
         self._event('controller_active', 'ok', {
             'controller': self.controller,
             **{f'{self.controller}.{k}': v for k, v in self.gains[self.controller].items()}})
+        realtime_node.setup(self, self.events_pub, hygiene, 'controller')
 
     def _declare_gains(self, name: str, path) -> dict[str, Any]:
         """Declare ``<name>.<gain>`` for each gain; return the start values, validated."""
@@ -263,7 +264,8 @@ class ControllerNode(Node):
         ns = convert.stamp_ns(msg.header.stamp)
         if self.answered is not None and self.answered[0] == ns:
             # The plant re-offers a sample until it is answered: step the law only once.
-            self.force_pub.publish(convert.force_msg(self.answered[1], ns))
+            self._force_msg = convert.force_msg(self.answered[1], ns, self._force_msg)
+            self.force_pub.publish(self._force_msg)
             return
         self.stamp_ns, self.applied_force = ns, measurement.applied_force
         if self.pending_switch is not None:
@@ -271,7 +273,8 @@ class ControllerNode(Node):
         faults = self.law.faults
         force = self.law.update(ns / timebase.NS_PER_S, self.plant_context.step, measurement)
         self.answered = (ns, force)
-        self.force_pub.publish(convert.force_msg(force, ns))
+        self._force_msg = convert.force_msg(force, ns, self._force_msg)
+        self.force_pub.publish(self._force_msg)
         if self.law.faults > faults:
             # The first fault, then at most one per simulated second (or after a restart).
             if self.fault_ns is None or not 0 <= ns - self.fault_ns < FAULT_REPORT_PERIOD:

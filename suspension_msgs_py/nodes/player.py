@@ -27,11 +27,9 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from suspension_msgs_py import timebase
-from suspension_msgs_py import topics
+from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.bag import BagError, BagReader
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.ros.runner import run_node, StartupError
 
 MODES = ('timed', 'lockstep')

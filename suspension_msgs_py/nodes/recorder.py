@@ -23,11 +23,9 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from suspension_msgs_py import bag, topics
-from suspension_msgs_py import timebase
+from suspension_msgs_py import bag, timebase, topics
 from suspension_msgs_py.config import config_dir, ConfigError
-from suspension_msgs_py.ros import convert
-from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.ros.runner import run_node, StartupError
 from suspension_sim.params import load_plant
 

@@ -81,12 +81,29 @@ def clock_msg(ns: int) -> Clock:
 
 
 # -- plant state -------------------------------------------------------------------------
-def state_msg(sample: PlantSample, ns: int) -> JointState:
-    msg = JointState()
-    msg.header.stamp = stamp(ns)
-    msg.header.frame_id = FRAME
-    msg.name = list(STATE_CHANNELS)
-    msg.position = [float(getattr(sample, name)) for name in STATE_CHANNELS]
+def set_stamp(time_msg: Time, ns: int) -> None:
+    """Set ``time_msg`` (a message's stamp, in place) to ``ns`` nanoseconds of sim time."""
+    time_msg.sec, time_msg.nanosec = divmod(ns, NS_PER_S)
+
+
+def state_msg(sample: PlantSample, ns: int, reuse: JointState | None = None) -> JointState:
+    """
+    Return the state message of ``sample`` at ``ns``; refills ``reuse`` (one of these) if given.
+
+    Refilling one message in place spares the real-time loop a message and its arrays per
+    step: publishing serializes it at once, so the next step may overwrite it.
+    """
+    if reuse is None:
+        msg = JointState()
+        msg.header.frame_id = FRAME
+        msg.name = list(STATE_CHANNELS)
+        msg.position = [0.0] * len(STATE_CHANNELS)
+    else:
+        msg = reuse
+    set_stamp(msg.header.stamp, ns)
+    position = msg.position
+    for i, name in enumerate(STATE_CHANNELS):
+        position[i] = getattr(sample, name)
     return msg
 
 
@@ -115,10 +132,14 @@ def imu_msg(sample: PlantSample, ns: int) -> Imu:
 
 
 # -- forces ------------------------------------------------------------------------------
-def force_msg(force: float, ns: int) -> WrenchStamped:
-    msg = WrenchStamped()
-    msg.header.stamp = stamp(ns)
-    msg.header.frame_id = FRAME
+def force_msg(force: float, ns: int, reuse: WrenchStamped | None = None) -> WrenchStamped:
+    """Return the force message of ``force`` (N) at ``ns``; refills ``reuse`` if given."""
+    if reuse is None:
+        msg = WrenchStamped()
+        msg.header.frame_id = FRAME
+    else:
+        msg = reuse
+    set_stamp(msg.header.stamp, ns)
     msg.wrench.force.z = float(force)
     return msg
 

@@ -25,6 +25,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from suspension_msgs_py.ros.realtime import wait_until
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -43,6 +44,24 @@ def spin_until(executor, done: Callable[[], bool], deadline: float | None = None
             return False
         executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     return True
+
+
+def spin_deadlines(executor, node, stopped: Callable[[], bool]) -> None:
+    """
+    Spin ``executor`` and call ``node.on_deadline(now)`` at each ``node.next_deadline()``.
+
+    The real-time loop of a node with a spin wait (``node.spin_wait`` s > 0): callbacks
+    run while the next deadline is more than ``spin_wait`` away; the rest of the wait
+    spins on the clock, so the step starts within microseconds of its deadline instead of
+    a timer's wake-up latency after it.
+    """
+    while not stopped() and not node.done:
+        deadline = node.next_deadline()
+        remaining = deadline - node.spin_wait - time.monotonic()
+        if remaining > 0.0:
+            executor.spin_once(timeout_sec=min(remaining, SPIN_TIMEOUT))
+        else:
+            node.on_deadline(wait_until(deadline, 0.0))
 
 
 def flush(node: Node, timeout: float = 3.0) -> bool:
@@ -75,6 +94,18 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     ``FLUSH_TIMEOUT`` s, default 3), and ``linger`` seconds of
     extra spinning answer any late request before the process exits.
     """
+    return run_nodes([factory], args, linger)
+
+
+def run_nodes(factories: Sequence[Callable[..., Node]], args: Sequence[str] | None = None,
+              linger: float = 0.2) -> int:
+    """
+    Run several nodes in this process on one executor, as :func:`run_node` runs one.
+
+    The run ends when any node says it is done (the plant after its last step). Each node
+    reads its parameters from ``args`` as ``-p <node name>:<parameter>:=<value>``, as
+    nodes loaded into one ROS 2 component container do.
+    """
     stop = []
     status = EXIT_OK
 
@@ -84,25 +115,33 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
+    nodes: list[Node] = []
     try:
-        try:
-            node = factory()
-        except StartupError as exc:
-            print(f'{factory.__name__}: error: {exc}', file=sys.stderr)
-            return EXIT_USAGE
+        for factory in factories:
+            try:
+                nodes.append(factory())
+            except StartupError as exc:
+                print(f'{factory.__name__}: error: {exc}', file=sys.stderr)
+                return EXIT_USAGE
         executor = make_executor()
-        executor.add_node(node)
-        spin_until(executor, lambda: bool(stop) or getattr(node, 'done', False))
+        for node in nodes:
+            executor.add_node(node)
+        timed = [node for node in nodes if getattr(node, 'spin_wait', 0.0) > 0.0]
+        if timed:
+            spin_deadlines(executor, timed[0], lambda: bool(stop))
+        else:
+            spin_until(executor, lambda: bool(stop) or any(getattr(node, 'done', False)
+                                                           for node in nodes))
         if not stop:
-            if getattr(node, 'FLUSH_ON_EXIT', False):
-                flush(node, getattr(node, 'FLUSH_TIMEOUT', 3.0))
+            for node in nodes:
+                if getattr(node, 'FLUSH_ON_EXIT', False):
+                    flush(node, getattr(node, 'FLUSH_TIMEOUT', 3.0))
             spin_until(executor, lambda: bool(stop), time.monotonic() + linger)
-        status = getattr(node, 'exit_status', EXIT_OK)
+        status = max((getattr(node, 'exit_status', EXIT_OK) for node in nodes), default=EXIT_OK)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     return status

@@ -214,7 +214,8 @@ def cmd_score(args: argparse.Namespace) -> int:
 def cmd_experiment(args: argparse.Namespace) -> int:
     from suspension_sim.app.experiment import run_experiment
 
-    written = run_experiment(args.out, quick=args.quick, keep_bags=not args.no_bags)
+    written = run_experiment(args.out, quick=args.quick, keep_bags=not args.no_bags,
+                             composed=not args.separate)
     return 1 if written['failed'] else 0
 
 
@@ -299,6 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
                                  '(about a minute)')
     experiment.add_argument('--no-bags', action='store_true',
                             help='delete the recorded bags after scoring')
+    experiment.add_argument('--separate', action='store_true',
+                            help='road, plant and controller as separate processes (default: '
+                                 'composed in one process, on one executor)')
     experiment.set_defaults(handler=cmd_experiment)
     return parser
 

@@ -1,11 +1,12 @@
 """
 The paper's experiment: every road and controller on the ROS node graph, scored and reported.
 
-``suspension experiment [--out DIR] [--quick]`` (what ``make run`` calls) runs, for each
-paper road (bump, +25 % bump, sine, ISO 8608 class D) and each registered controller, the
-road, plant and controller nodes as separate processes in lockstep, recording a bag of each
-run; then the sprung-mass study (TDC and TDANNC on the bump at nominal, heavy and ramped
-mass). It scores every bag (:mod:`suspension_sim.evaluation.bag_scores`), checks each against the
+``suspension experiment [--out DIR] [--quick] [--separate]`` (what ``make run`` calls) runs,
+for each paper road (bump, +25 % bump, sine, ISO 8608 class D) and each registered
+controller, the road, plant and controller nodes in lockstep (composed in one process on
+one executor, or with ``--separate`` each its own process), recording a bag of each run;
+then the sprung-mass study (TDC and TDANNC on the bump at nominal, heavy and ramped mass).
+It scores every bag (:mod:`suspension_sim.evaluation.bag_scores`), checks each against the
 in-process reference run, and writes ``report.md``, ``report.html`` and the figures
 (:mod:`suspension_sim.evaluation.report`) into the output folder.
 """
@@ -106,8 +107,13 @@ def reference_deviation(run: PlannedRun, scores: dict) -> float:
 
 
 def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
-                   keep_bags: bool = True) -> dict:
-    """Run, score and report the experiment into ``out``; return what was written."""
+                   keep_bags: bool = True, composed: bool = True) -> dict:
+    """
+    Run, score and report the experiment into ``out``; return what was written.
+
+    ``composed``: road, plant and controller in one process on one executor (faster, and
+    bit-exact with ``simulate`` as the separate processes are); False: one process each.
+    """
     out = Path(out)
     bags = out / 'bags'
     if bags.exists():
@@ -123,7 +129,7 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         result = run_graph(planned.scenario, planned.controller,
                            mass=None if planned.mass == 'nominal' else planned.mass,
                            duration=planned.duration, progress=False,
-                           bag=str(bags / planned.label))
+                           bag=str(bags / planned.label), composed=composed)
         if not result.ok:
             failed.append(planned.label)
             _say(f'[{i:2d}/{len(runs)}] {planned.label}: FAILED (exit codes '
@@ -157,7 +163,10 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         'date': datetime.datetime.now().astimezone().isoformat(timespec='seconds'),
         'machine': f'{platform.machine()}, {os.cpu_count()} cores, Python '
                    f'{platform.python_version()}, {platform.platform()}',
-        'command': 'suspension experiment' + (' --quick' if quick else '') + f' --out {out}',
+        'command': 'suspension experiment' + (' --quick' if quick else '')
+                   + ('' if composed else ' --separate') + f' --out {out}',
+        'node processes': ('road, plant and controller composed in one process' if composed
+                           else 'road, plant and controller as separate processes'),
         'wall time': f'{wall:.0f} s for {len(runs)} graph runs',
         'git revision': _git_revision() or 'unknown',
         'graph vs in-process reference': f'largest score difference {worst:.1e}',
@@ -174,9 +183,10 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
 
 
 REPORT_NOTES = (
-    'Every run is the ROS 2 node graph (road, plant and controller as separate processes, '
-    'lockstep), recorded to an MCAP bag and scored from the bag; each score is checked '
-    'against the in-process reference run (`suspension simulate`).',
+    'Every run is the ROS 2 node graph in lockstep (road, plant and controller composed '
+    'in one process unless `--separate`: see "node processes" above), recorded to an MCAP '
+    'bag and scored from the bag; each score is checked against the in-process reference '
+    'run (`suspension simulate`).',
     'The passive row agrees with the paper within a few per cent; the controlled rows do '
     'not follow its ranking. With the same gains, TDC is an almost ideal body-isolating '
     'law (the time-delay estimate cancels the suspension forces one sample late): it lowers '

@@ -14,7 +14,7 @@ machine, or a run and another ROS 2 system on the network, never talk to each ot
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import os
 from pathlib import Path
 import shutil
@@ -31,6 +31,7 @@ from rclpy.node import Node
 from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.config import ConfigError
 from suspension_msgs_py.ros.domains import isolate_run
+from suspension_sim.app import composed as composed_loop
 from suspension_sim.app.inputs import check_gains, check_road_bag, resolve_scenario
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes, StopRequests
@@ -165,12 +166,16 @@ class GraphPlan:
     step: float
     bag: str | None = None
     road_from: str | None = None
+    composed: bool = False      # road, plant and controller in one process named 'plant'
 
     @property
     def nodes(self) -> tuple[str, ...]:
         """Return the node processes of this run, in start order."""
         road = 'player' if self.road_from else 'road'
-        return (('recorder',) if self.bag else ()) + (road, 'plant', 'controller')
+        loop = ('plant',) if self.composed else (road, 'plant', 'controller')
+        if self.composed and self.road_from:
+            loop = (road,) + loop
+        return (('recorder',) if self.bag else ()) + loop
 
 
 def plan_graph(scenario: str, controller: str, mass: str | None = None,
@@ -211,7 +216,10 @@ def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 
         'road': {'scenario': scenario, 'duration': plan.duration},
         'plant': {'scenario': scenario, 'mode': plan.mode, 'duration': plan.duration,
                   'wait_for_subscribers': wait_for_subscribers},
-        'controller': {'controller': plan.controller},
+        # The plant takes its real-time measures in real-time mode by default; the
+        # controller, which has no mode, is told.
+        'controller': {'controller': plan.controller,
+                       'realtime.enabled': plan.mode == 'realtime'},
     }
     if plan.road_from:
         # The recorded road, replayed in step with the live plant, instead of the road node.
@@ -243,7 +251,7 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
               progress: bool = True, on_progress: ProgressHook | None = None,
               on_monitor: Callable[[Node], None] | None = None,
               log_dir: str | os.PathLike | None = None, bag: str | None = None,
-              road_from: str | None = None) -> GraphResult:
+              road_from: str | None = None, composed: bool = False) -> GraphResult:
     """
     Run road, plant and controller as processes until the plant finishes; score it.
 
@@ -271,13 +279,17 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
         Record every topic of the run into this new bag directory (a recorder process).
     road_from : path, optional
         Replay the ``/road`` of this bag (a player process) instead of the road node.
+    composed : bool
+        Road, plant and controller in one process on one executor
+        (:mod:`suspension_sim.app.composed`), its process named 'plant'.
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
 
     """
     scenario = resolve_scenario(scenario, road_from)
-    plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from)
+    plan = replace(plan_graph(scenario, controller, mass, mode, duration, timeout, bag,
+                              road_from), composed=composed)
     params = node_parameters(plan, scenario, extra_params=extra_params)
     isolation = isolate_run()
     if progress:
@@ -292,6 +304,9 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
                                    for a in ('-p', param_arg(k, v))]],
                           run_dir / f'{name}.log')
         for name in plan.nodes}
+    if plan.composed:
+        processes['plant'] = NodeProcess('plant', composed_loop.command(params),
+                                         run_dir / 'plant.log')
     context = Context()
     rclpy.init(context=context)
     executor = EventsExecutor(context=context)

@@ -24,8 +24,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from suspension_msgs_py import topics
 from suspension_msgs_py.config import config_dir, ConfigError
-from suspension_msgs_py.ros import convert, qos
+from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.events import publish_event
+from suspension_msgs_py.ros.realtime import release_gc
 from suspension_msgs_py.ros.runner import EXIT_FAILED, EXIT_OK, run_node, StartupError
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
@@ -59,6 +60,7 @@ class PlantNode(Node):
                 wait_for_subscribers=int(get('wait_for_subscribers').value),
                 wait_for_recorders=int(get('wait_for_recorders').value),
                 clock_every=int(get('clock_every').value))
+            hygiene = realtime_node.settings(self)
             directory = config_dir(get('config_dir').value or None)
             params = load_plant(directory / 'plant.yaml')
             scenario = load_scenario(get('scenario').value, directory)
@@ -88,12 +90,20 @@ class PlantNode(Node):
         self.supervisor = PlantSupervisor(
             self.stepper, settings, self._peers, time.monotonic(),
             {'scenario': scenario.name, 'mass': get('mass').value or scenario.mass or 'nominal'})
-        self.timer = self.create_timer(
+        # Real time with a spin wait: run_node's deadline loop calls on_deadline, no timer.
+        self.spin_wait = hygiene.spin_wait if hygiene.enabled and self.supervisor.realtime \
+            else 0.0
+        self._last_tick = time.monotonic()
+        self.timer = None if self.spin_wait else self.create_timer(
             params.step if self.supervisor.realtime else WATCHDOG_PERIOD, self._on_timer)
         self.publishers_timer = self.create_timer(PUBLISHERS_PERIOD, self._count_publishers)
+        # Made at the first sample, then refilled: no message allocated per step.
+        self._state_msg: JointState | None = None
+        self._applied_msg: WrenchStamped | None = None
         self.get_logger().info(
             f'{settings.mode} plant: scenario {scenario.name}, {self.stepper.steps} steps of '
             f'{params.step * 1e3:g} ms, mass {mass.describe()}')
+        realtime_node.setup(self, self.events_pub, hygiene, 'plant')
 
     def _declare_parameters(self) -> None:
         declare = self.declare_parameter
@@ -118,6 +128,8 @@ class PlantNode(Node):
                        'stamp)'))
         declare('wait_for_recorders', DEFAULTS.wait_for_recorders,
                 _param("recorders whose 'recorder_ready' event is needed before step 0"))
+        realtime_node.declare(self, enabled=self.get_parameter('mode').value == 'realtime',
+                              spin_wait=True)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     @property
@@ -179,27 +191,51 @@ class PlantNode(Node):
             self._publish(self.supervisor.on_publishers(self.force_sub.get_publisher_count(),
                                                         self.road_sub.get_publisher_count()))
 
+    def next_deadline(self) -> float:
+        """
+        Return the wall time (s, monotonic) of the next tick of the real-time loop.
+
+        The deadline of the next step; but half a step after the last tick at the earliest,
+        so that a step that could not be done (its road samples missing) is tried again
+        without spinning on it, and a late tick does not delay the ones after it.
+        """
+        step = self.stepper.params.step
+        supervisor = self.supervisor
+        if not supervisor.started:
+            return self._last_tick + step
+        return max(supervisor.started_at + (self.stepper.k + 1) * step,
+                   self._last_tick + 0.5 * step)
+
+    def on_deadline(self, now: float) -> None:
+        """Tick the real-time loop at ``now`` (s), as the timer does without a spin wait."""
+        self._last_tick = now
+        self._publish(self.supervisor.on_tick(now))
+
     # -- outputs ---------------------------------------------------------------------------
     def _publish(self, outputs: list[Sample | Applied | Event]) -> None:
         for out in outputs:
             if isinstance(out, Sample):
                 # Each message costs tens of microseconds, so the IMU (a copy of the state's
                 # body acceleration) goes out only to a subscriber.
-                self.state_pub.publish(convert.state_msg(out.sample, out.ns))
+                self._state_msg = convert.state_msg(out.sample, out.ns, self._state_msg)
+                self.state_pub.publish(self._state_msg)
                 if self.imu_pub.get_subscription_count():
                     self.imu_pub.publish(convert.imu_msg(out.sample, out.ns))
                 if out.clock:
                     self.clock_pub.publish(convert.clock_msg(out.ns))
             elif isinstance(out, Applied):
                 if self.applied_pub.get_subscription_count():
-                    self.applied_pub.publish(convert.force_msg(out.force, out.ns))
+                    self._applied_msg = convert.force_msg(out.force, out.ns, self._applied_msg)
+                    self.applied_pub.publish(self._applied_msg)
             else:
                 # Named 'plant' whatever the node is called: the others look for that name.
                 publish_event(self, self.events_pub, out.ns, out.kind, out.level, out.details,
                               source='plant')
         if self.supervisor.done:
-            self.timer.cancel()
+            if self.timer is not None:
+                self.timer.cancel()
             self.publishers_timer.cancel()
+            release_gc()
 
 
 def main(args=None) -> int:

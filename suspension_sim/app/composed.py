@@ -1,0 +1,48 @@
+"""
+Road, plant and controller in one process, on one executor: the lockstep loop composed.
+
+``python -m suspension_sim.app.composed [road] plant controller --ros-args -p
+plant:scenario:=bump -p controller:controller:=tdc ...`` runs the named nodes as a ROS 2
+component container would: one process, one EventsExecutor, each node reading its own
+parameters (``<node>:<parameter>``). The nodes and their topics are the ones of the
+separate processes; only the messages between them no longer cross a process boundary,
+which spares the lockstep loop two context switches per step. Ends when the plant ends.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, Mapping
+
+from suspension_control.nodes.controller import ControllerNode
+from suspension_msgs_py.ros.runner import EXIT_USAGE, run_nodes
+from suspension_sim.app.processes import param_arg
+from suspension_sim.nodes.plant import PlantNode
+from suspension_sim.nodes.road import RoadNode
+
+MODULE = 'suspension_sim.app.composed'
+NODE_CLASSES = {'road': RoadNode, 'plant': PlantNode, 'controller': ControllerNode}
+
+
+def command(params: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """Return the command line composing the nodes of ``params`` (by node name) it runs."""
+    names = [name for name in NODE_CLASSES if name in params]
+    return [sys.executable, '-m', MODULE, *names, '--ros-args',
+            *[a for name in names for k, v in params[name].items()
+              for a in ('-p', param_arg(f'{name}:{k}', v))]]
+
+
+def main(args=None) -> int:
+    argv = list(sys.argv if args is None else args)
+    ros_at = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    names = argv[1:ros_at]
+    unknown = [name for name in names if name not in NODE_CLASSES]
+    if unknown or 'plant' not in names:
+        print(f'composed: error: expected node names among {", ".join(NODE_CLASSES)}, the '
+              f'plant included (got {names})', file=sys.stderr)
+        return EXIT_USAGE
+    return run_nodes([NODE_CLASSES[name] for name in names], argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,124 @@
+"""
+Real-time hygiene: each measure applied, or refused with its reason, never silently lost.
+
+No timing is asserted: what the measures buy is measured by benchmarks/bench_realtime.py.
+The measures change the whole process (its scheduler, its memory, its collector), so the
+ones on the real system run in a child process, never in the test's own.
+"""
+
+import gc
+import json
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+from suspension_msgs_py.ros import realtime
+from suspension_msgs_py.ros.realtime import MEASURES, RealtimeSettings
+
+
+class Refusing:
+    """An ``os`` whose scheduler calls are refused, as for a user without CAP_SYS_NICE."""
+
+    SCHED_FIFO = 1
+
+    @staticmethod
+    def sched_param(priority):
+        return priority
+
+    @staticmethod
+    def sched_setscheduler(pid, policy, param):
+        raise PermissionError(1, 'Operation not permitted')
+
+    @staticmethod
+    def sched_setaffinity(pid, cpus):
+        raise OSError(22, 'Invalid argument')
+
+
+class NoMlock:
+    """A libc whose ``mlockall`` fails."""
+
+    @staticmethod
+    def mlockall(flags):
+        return -1
+
+
+def test_refused_measures_are_reported_with_the_reason_and_the_rest_still_taken():
+    chosen = RealtimeSettings(enabled=True, priority=80, cpu=3, gc=False)
+    outcomes = realtime.apply(chosen, system=Refusing, libc=NoMlock)
+    assert [o.measure for o in outcomes] == list(MEASURES)
+    by = {o.measure: o for o in outcomes}
+    assert by['priority'].state == 'refused' and 'Operation not permitted' in by['priority'].detail
+    assert by['cpu'].state == 'refused' and 'CPU 3' in by['cpu'].detail
+    assert by['mlock'].state == 'refused' and 'mlockall refused' in by['mlock'].detail
+    assert by['gc'].state == 'off'
+    details = realtime.event_details(chosen, outcomes)
+    assert details['priority'].startswith('refused: SCHED_FIFO 80')
+    assert details['spin_wait_ms'] == '0.2'
+
+
+def test_nothing_is_taken_when_disabled_and_each_measure_switches_off_alone():
+    off = realtime.apply(RealtimeSettings(enabled=False), system=Refusing, libc=NoMlock)
+    assert [(o.measure, o.state) for o in off] == [(m, 'off') for m in MEASURES]
+    alone = realtime.apply(RealtimeSettings(enabled=True, gc=False, mlock=False, priority=0,
+                                            cpu=-1), system=Refusing, libc=NoMlock)
+    assert {o.state for o in alone} == {'off'}
+    assert gc.isenabled()
+
+
+@pytest.mark.parametrize('field, value, message', [
+    ('priority', 100, 'realtime.priority: must be 0 (off) to 99'),
+    ('cpu', -2, 'realtime.cpu: must be a CPU number or -1'),
+    ('spin_wait', 0.002, 'realtime.spin_wait: must be 0 to 0.001 s'),
+])
+def test_settings_out_of_range_are_refused_by_name(field, value, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        RealtimeSettings(**{field: value})
+
+
+def test_wait_sleeps_until_the_spin_window_then_polls_to_the_deadline():
+    now = [10.0]
+    slept = []
+
+    def clock():
+        now[0] += 1e-5      # each look at the clock takes 10 us
+        return now[0]
+
+    def sleep(seconds):
+        slept.append(seconds)
+        now[0] += seconds
+
+    woke = realtime.wait_until(10.001, 0.0002, clock, sleep)
+    assert len(slept) == 1 and slept[0] == pytest.approx(0.0008 - 1e-5)
+    assert 10.001 <= woke < 10.001 + 2e-5
+    # Already past the deadline: no sleep, no spin.
+    assert realtime.wait_until(0.0, 0.0002, clock, sleep) > 0.0 and len(slept) == 1
+
+
+CHILD = """
+import gc, json, os
+from suspension_msgs_py.ros import realtime
+cpu = sorted(os.sched_getaffinity(0))[0]
+chosen = realtime.RealtimeSettings(enabled=True, priority=10, cpu=cpu)
+outcomes = realtime.apply(chosen)
+print(json.dumps({'outcomes': [[o.measure, o.state, o.detail] for o in outcomes],
+                  'gc_enabled': gc.isenabled(), 'policy': os.sched_getscheduler(0),
+                  'cpus': sorted(os.sched_getaffinity(0))}))
+"""
+
+
+def test_on_this_system_every_measure_is_applied_or_refused_with_a_reason():
+    out = subprocess.run([sys.executable, '-c', CHILD], capture_output=True, text=True,
+                         timeout=60, check=True).stdout
+    report = json.loads(out)
+    states = {measure: (state, detail) for measure, state, detail in report['outcomes']}
+    assert set(states) == set(MEASURES)
+    for measure, (state, detail) in states.items():
+        assert state in ('applied', 'refused') and detail, (measure, state, detail)
+    # What was reported applied is what the process now has.
+    assert states['gc'][0] == 'applied' and not report['gc_enabled']
+    if states['priority'][0] == 'applied':
+        assert report['policy'] == os.SCHED_FIFO
+    if states['cpu'][0] == 'applied':
+        assert len(report['cpus']) == 1
