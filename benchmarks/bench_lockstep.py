@@ -163,12 +163,48 @@ def cpu_seconds(pids: dict[str, int]) -> dict[str, float]:
             out[name] = (int(fields[11]) + int(fields[12])) / CLK_TCK
         except (OSError, IndexError, ValueError):
             out[name] = float('nan')
+    out.update(machine_seconds())
+    return out
+
+
+def machine_seconds() -> dict[str, float]:
+    """
+    Read the machine's busy and stolen CPU time since boot (s) from ``/proc/stat``.
+
+    ``'_machine'``: user, nice, system, irq and softirq of every core: what the processes
+    of this machine ran (idle, iowait and steal left out). ``'_steal'``: time the hypervisor
+    gave to other guests while this one wanted to run, a disturbance no process here shows.
+    """
     try:
         ticks = [int(x) for x in Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:]]
-        out['_machine'] = (sum(ticks[:8]) - ticks[3] - ticks[4]) / CLK_TCK  # less idle, iowait
+        return {'_machine': (ticks[0] + ticks[1] + ticks[2] + ticks[5] + ticks[6]) / CLK_TCK,
+                '_steal': ticks[7] / CLK_TCK}
     except (OSError, ValueError, IndexError):
-        out['_machine'] = float('nan')
-    return out
+        return {'_machine': float('nan'), '_steal': float('nan')}
+
+
+#: Why a closed-loop run has no CPU figures: its started event came with the finished one.
+LATE_START = ('the plant started before this process saw it (the events of the loop '
+              'arrived together)')
+
+#: Cores of accounting noise: /proc counts in clock ticks (10 ms), so over about a second
+#: "others" can come out this far below zero without anything being wrong.
+CPU_NOISE = 0.05
+
+
+def others_and_steal(before: dict, after: dict, ours: float, wall: float) -> tuple[float, float]:
+    """
+    Measure the cores other processes kept busy and the hypervisor stole over ``wall`` s.
+
+    ``ours`` is the CPU time (s) of the measured processes. "Others" is NaN when the
+    accounting does not add up (the machine counted less than ours by more than the noise):
+    the figure is then unknown, not zero.
+    """
+    others = (after['_machine'] - before['_machine'] - ours) / wall
+    steal = (after['_steal'] - before['_steal']) / wall
+    if others < -CPU_NOISE:
+        others = float('nan')
+    return max(others, 0.0) if others == others else others, steal
 
 
 def cpu_per_event(before: dict, after: dict, events: int, wall: float) -> dict[str, float]:
@@ -178,20 +214,23 @@ def cpu_per_event(before: dict, after: dict, events: int, wall: float) -> dict[s
     Also the cores these processes kept busy, and the cores busy with anything else on the
     machine meanwhile.
     """
-    used = {name: after[name] - before[name] for name in before}
-    machine = used.pop('_machine')
+    used = {name: after[name] - before[name] for name in before
+            if not name.startswith('_')}
     out = {name: 1e6 * value / events for name, value in used.items()}
     out['total'] = sum(out.values())
     out['cores busy'] = sum(used.values()) / wall
-    out['others'] = max(machine - sum(used.values()), 0.0) / wall
+    out['others'], out['steal'] = others_and_steal(before, after, sum(used.values()), wall)
     return out
 
 
-def format_cpu(cpu: dict[str, float]) -> str:
+def format_cpu(cpu: dict[str, float] | None, why: str = '') -> str:
+    """Format the CPU figures of one run for the summary parser, or say why there are none."""
+    if cpu is None:
+        return f'CPU not measured: {why}'
     parts = [f'{name} {value:.0f}' for name, value in cpu.items()
-             if name not in ('cores busy', 'others')]
+             if name not in ('cores busy', 'others', 'steal')]
     return (f'CPU us each: {", ".join(parts)}; {cpu["cores busy"]:.2f} cores busy, '
-            f'other processes {cpu["others"]:.2f} cores')
+            f'other processes {cpu["others"]:.2f} cores, steal {cpu["steal"]:.2f} cores')
 
 
 class Session:
@@ -435,8 +474,10 @@ def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
     rate = steps / float(summary['loop_seconds'])
     summary = dict(summary, received=steps + 1, measured_steps=steps)
     cpu = None
-    if 'started' in cpu_at:
-        (before, t0), (after, t1) = cpu_at['started'], cpu_at['finished']
+    (before, t0), (after, t1) = cpu_at.get('started', (None, 0.0)), cpu_at['finished']
+    # The started event is transient-local: one that reached this process late, with the
+    # finished one, spans a sliver of the loop and would divide nothing by nothing.
+    if before is not None and t1 - t0 >= 0.5 * float(summary['loop_seconds']):
         cpu = cpu_per_event(before, after, steps, t1 - t0)
     return rate, summary, cpu
 
@@ -526,8 +567,10 @@ def main() -> int:
     print('(c) LAW/composed: the same loop with road, plant and controller in one process on '
           'one EventsExecutor (python -m suspension_sim.app.composed), timed by the plant')
     print('runs are interleaved (ceiling, then each law, repeated) so that a busy spell of '
-          'the machine falls on all of them; "other processes" = cores busy with anything '
-          'else meanwhile')
+          'the machine falls on all of them; "other processes" = cores the other processes '
+          'of the machine kept busy meanwhile (/proc/stat less ours), "steal" = cores the '
+          'hypervisor gave to other guests; the load average counts the processes of this '
+          'benchmark too')
 
     laws = []
     if not controller_available(modules['controller']):
@@ -582,8 +625,7 @@ def main() -> int:
                     '  FAILSAFE ENGAGED: not a pure lockstep run'
                 print(f'  {name:<8}: {rate:8.0f} steps/s       {us(rate)} per step  [plant '
                       f'{plant}; monitor got {summary["received"]} states]{flag}')
-                if cpu is not None:
-                    print(f'{"":<13}[{format_cpu(cpu)}]')
+                print(f'{"":<13}[{format_cpu(cpu, LATE_START)}]')
     except KeyboardInterrupt:
         print('interrupted')
         return 130

@@ -13,7 +13,7 @@ stamp and values patched in; a sample of them is checked against rclpy's own
 serialization). Then, in this one run:
 
 (a) ``suspension_sim.evaluation.analysis.load_run`` + ``bag_scores.score_run`` over the whole
-    bag (every score of SPEC section 4, spectrum included), through the MCAP message index
+    bag (every score, spectrum included), through the MCAP message index
     (default) and through ``BagReader.messages``;
 (b) independent readers decoding the same bag's state topic into arrays: ``rosbags``
     (``rosbags.rosbag2.Reader`` + the Jazzy typestore's ``deserialize_cdr``) and

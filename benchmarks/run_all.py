@@ -153,10 +153,7 @@ def summarize_lockstep(out: str) -> Summary:
     failed = re.findall(r'^\s+(\S+)\s+FAILED:', out, re.M)
     if failed:
         s.notes.append(f'Runs that failed (not in the figures): {", ".join(failed)}.')
-    others = [float(x) for x in re.findall(r'other processes (\d+\.\d+) cores', out)]
-    if others:
-        s.notes.append(f'Cores kept busy by other processes during the runs: up to '
-                       f'{max(others):.2f} (the raw output has it per run).')
+    s.notes += disturbance_notes(out)
     for m in laws:
         s.headline.append((
             f'lockstep closed loop, {m["law"]}: steps/s (best)', m['best'],
@@ -165,6 +162,55 @@ def summarize_lockstep(out: str) -> Summary:
     if not laws:
         s.headline.append(('lockstep closed loop: steps/s', NOT_PARSED, NOT_PARSED))
     return s
+
+
+#: A run is called disturbed when other processes kept this many cores busy, or the
+#: hypervisor stole this many, while it was measured.
+DISTURBED_OTHERS = 0.25
+DISTURBED_STEAL = 0.10
+_CPU = re.compile(r'other processes (\d+\.\d+|nan)(?: cores)?[,;] steal (\d+\.\d+|nan)')
+
+
+def disturbance_notes(out: str) -> list[str]:
+    """Say what else ran during each measured run, naming the disturbed ones."""
+    notes, disturbed, unknown = [], [], 0
+    blocks = re.split(r'^(repetition \d+|run \d+):?[^\n]*$', out, flags=re.M)
+    worst_others = worst_steal = 0.0
+    for name, block in zip(blocks[1::2], blocks[2::2]):
+        label = name
+        for line in block.splitlines():
+            measured = re.match(r'^\s+(\w+)\s*:\s+\d', line)
+            if measured:
+                label = f'{name}, {measured.group(1)}'
+            cpu = _CPU.search(line)
+            if not cpu:
+                continue
+            others, steal = float(cpu.group(1)), float(cpu.group(2))
+            if others != others:
+                unknown += 1
+                continue
+            worst_others, worst_steal = max(worst_others, others), max(worst_steal, steal)
+            if others > DISTURBED_OTHERS or steal > DISTURBED_STEAL:
+                disturbed.append(f'{label} (other processes {others:.2f} cores, steal '
+                                 f'{steal:.2f})')
+    not_measured = len(re.findall(r'CPU not measured', out))
+    if not _CPU.search(out):
+        return ['No CPU accounting in the output: what else ran is unknown.'] * bool(out)
+    notes.append(f"Other processes (the machine's busy time in /proc/stat less the "
+                 f"benchmark's own): up to {worst_others:.2f} cores; hypervisor steal up to "
+                 f'{worst_steal:.2f} cores. The load average is no measure of this: it counts '
+                 "the benchmark's own runnable processes too.")
+    if disturbed:
+        notes.append('DISTURBED (other processes over '
+                     f'{DISTURBED_OTHERS:g} cores or steal over {DISTURBED_STEAL:g}): '
+                     + '; '.join(dict.fromkeys(disturbed)) + '. Their figures are low.')
+    else:
+        notes.append('No run was disturbed by other processes or steal over the thresholds '
+                     f'({DISTURBED_OTHERS:g} and {DISTURBED_STEAL:g} cores).')
+    if unknown or not_measured:
+        notes.append(f'CPU accounting unknown in {unknown + not_measured} measurement(s) (see '
+                     'the raw output for why); they are left out, not counted as zero.')
+    return notes
 
 
 # -- bench_realtime.py --------------------------------------------------------------------
@@ -217,6 +263,7 @@ def summarize_realtime(out: str) -> Summary:
                    '|tick interval - 1 ms|; lateness: how far behind its wall-clock deadline '
                    'each step was done. Bare timer and plant counted by the same '
                    'RealtimeStats.')
+    s.notes += disturbance_notes(out)
     return s
 
 

@@ -1,5 +1,5 @@
 # Controller gains. The paper's printed values are the defaults where they work; where the
-# benchmark specification (SPEC section 3) shows a printed value cannot work, the project
+# model description (docs/model.md) shows a printed value cannot work, the project
 # default is used and the printed value stays selectable by name (see README, Controllers).
 # Each gain's meaning, type and admissible range is documented in the controller's module.
 
@@ -21,10 +21,10 @@ tdc:
 nnc:
   lp: 10.1409               # paper ("TDC and NNC parameters have the same values")
   ld: 8.1413                # paper
-  mass_estimate: 94.38      # M_bar, kg (nominal m_c, SPEC section 3)
+  mass_estimate: 94.38      # M_bar, kg (nominal m_c, docs/model.md)
   xi: 1200.0                # adaptation rate (paper)
   gamma_preset: project     # 'project': use gamma below; 'paper': [[0, 1000], [1000, 0]]
-  gamma: [1.0, 0.0, 0.0, 1.0]    # row-major 2x2; NNC default diag(1, 1) (SPEC section 3)
+  gamma: [1.0, 0.0, 0.0, 1.0]    # row-major 2x2; NNC default diag(1, 1) (docs/model.md)
   adaptation_sign: lyapunov # 'lyapunov': +xi E^T P B h; 'paper': eq. 29 as printed (-xi)
   centres: [-2.0, -1.0, 0.0, 1.0, 2.0]   # c_j, one per node, in every input dimension (paper)
   width: 1.0                # b (paper)
@@ -37,7 +37,7 @@ tdannc:
   mass_estimate: 94.38      # M_bar, kg; must lie in (0, 2 m_c) over the whole mass range
   xi: 1200.0                # adaptation rate (paper)
   gamma_preset: project     # 'paper' selects the printed [[0, 1000], [1000, 0]] (P B = 0)
-  gamma: [100.0, 0.0, 0.0, 100.0]  # diag(100, 100): the largest stable size (SPEC section 3)
+  gamma: [100.0, 0.0, 0.0, 100.0]  # diag(100, 100): the largest stable size (docs/model.md)
   adaptation_sign: lyapunov # 'paper' selects eq. 29 as printed (-xi): the weights drift
   centres: [-2.0, -1.0, 0.0, 1.0, 2.0]   # c_j (paper)
   width: 1.0                # b (paper)

@@ -3,7 +3,7 @@ PID control of the body heave, read at acceleration level like the TDC law.
 
 The paper gives ``k_p = 5.4068``, ``k_i = 3.2513``, ``k_d = 0.0056`` (PSO) but not the error
 they act on nor its units. The project reads them as an acceleration-level input
-``u = k_p e + k_i int(e) + k_d e'`` with ``F = M_bar u`` (SPEC section 3), on one of two
+``u = k_p e + k_i int(e) + k_d e'`` with ``F = M_bar u`` (docs/model.md), on one of two
 errors (``y = x_c`` tracking ``y* = 0``):
 
 ``velocity`` (default)

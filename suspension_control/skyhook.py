@@ -18,7 +18,7 @@ class SkyhookController(Controller):
     Gains
     -----
     c_sky : float
-        Skyhook damping (N s/m), default 2000 (assumed, SPEC section 3).
+        Skyhook damping (N s/m), default 2000 (assumed, docs/model.md).
     """
 
     NAME = 'skyhook'

@@ -6,7 +6,7 @@ deviations from static equilibrium (gravity cancels). Inputs: the actuator force
 between body and wheel, positive pushing the body up), the road height ``x_g`` (m) and
 vertical velocity ``x_g'`` (m/s) under the tire, and the sprung mass ``m_c(t)`` (kg).
 
-Forces (paper eqs. 2-5, SPEC section 1)::
+Forces (paper eqs. 2-5, docs/model.md)::
 
     F_s  = k_s d + k_ns d^3                         d  = x_c - x_w     (spring)
     F_c  = C_s1 d'  if d' > 0  else  C_s2 d'        d' = x_c' - x_w'   (damper)

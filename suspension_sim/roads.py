@@ -6,7 +6,7 @@ Every road is a callable ``road(t) -> (height, velocity)`` with ``t`` in seconds
 
 - :class:`BumpRoad`: paper eq. 42, ``x_g = h (1 - cos(2 pi v t / L))`` on ``[0, L/v]``.
 - :class:`SineRoad`: paper eq. 43, ``x_g = A sin(2 pi f t)``.
-- :class:`IsoRandomRoad`: paper eq. 44 with its units corrected (SPEC section 2), an ISO 8608
+- :class:`IsoRandomRoad`: paper eq. 44 with its units corrected (docs/model.md), an ISO 8608
   class A-H road as filtered white noise, seeded and exactly discretised.
 """
 

@@ -1,8 +1,8 @@
 """
 The controllers: their laws, refused gains, closed-loop behaviour and bumpless switching.
 
-Closed-loop runs use the in-process runner on the pinned scenarios (SPEC sections 1-3); the
-reference values are those of the SPEC's independent implementation.
+Closed-loop runs use the in-process runner on the pinned scenarios (docs/model.md); the
+reference values are those of an independent implementation (docs/model.md).
 """
 
 from dataclasses import fields, replace
@@ -19,8 +19,10 @@ from suspension_control.registry import (controller_class, controller_names, cre
                                          load_gains)
 from suspension_msgs_py import topics
 from suspension_msgs_py.config import ConfigError
-from suspension_sim.evaluation.scores import score_result
+from suspension_sim.evaluation.report.verdicts import ranking, versus
+from suspension_sim.evaluation.scores import full_score_result, score_result
 from suspension_sim.evaluation.simulate import run, Switch
+from suspension_sim.params import load_plant
 
 ACTIVE = ['pid', 'tdc', 'nnc', 'tdannc', 'skyhook']
 DT = 0.001
@@ -397,9 +399,9 @@ def test_docstrings_name_the_sensors_each_law_reads(name, overrides, expected):
 
 # -- closed loop on the pinned scenarios ------------------------------------------------------
 
-# SPEC section 1 gives the passive "peak" as the largest positive acceleration (5.35; the
-# largest magnitude, at the rebound, is 6.9); for TDC both agree (2.37); the TDANNC value 2.05
-# is the largest magnitude (its positive maximum is 1.83).
+# The independent reference gives the passive "peak" as the largest positive acceleration
+# (5.35; the largest magnitude, at the rebound, is 6.9); for TDC both agree (2.37); the
+# TDANNC value 2.05 is the largest magnitude (its positive maximum is 1.83).
 @pytest.mark.parametrize('controller, overrides, rms, peaks', [
     ('passive', {}, 1.97, {'acc_max': 5.35, 'defl_max': 0.0211, 'fdyn_max': 846.0}),
     ('pid', {}, 1.83, {}),
@@ -410,7 +412,7 @@ def test_docstrings_name_the_sensors_each_law_reads(name, overrides, expected):
     ('tdc', {}, 0.294, {'acc_max': 2.37, 'peak': 2.37, 'defl_max': 0.033}),
     ('tdannc', {}, 0.33, {'peak': 2.05, 'defl_max': 0.034}),
 ])
-def test_bump_matches_the_spec_reference(controller, overrides, rms, peaks):
+def test_bump_matches_the_independent_reference(controller, overrides, rms, peaks):
     result = run('bump', controller, gains(controller, **overrides) if overrides else None)
     scores = score_result(result)
     scores['peak'] = peak(scores)
@@ -420,15 +422,79 @@ def test_bump_matches_the_spec_reference(controller, overrides, rms, peaks):
     assert result.counts['controller_faults'] == 0 and result.counts['saturated_steps'] == 0
 
 
-@pytest.mark.parametrize('scenario', ['bump', 'random_d'])
-@pytest.mark.parametrize('controller', ACTIVE)
-def test_every_active_controller_beats_passive(scenario, controller):
-    passive = score_result(cached_run(scenario))
-    active = cached_run(scenario, controller)
-    scores = score_result(active)
-    assert scores['acc_rms'] < passive['acc_rms']
-    assert active.counts['controller_faults'] == 0
-    assert np.all(np.isfinite(active['force']))
+#: The measured order, best (lowest) to worst, of every controller on every verdict score,
+#: per road: the report's ranking tables. Losing cases are findings too (TDANNC is the
+#: worst of all on the sine, on every score but the peak acceleration).
+RANKING = {
+    'bump': {
+        'acc_rms': 'tdc tdannc skyhook pid nnc passive',
+        'acc_peak': 'tdannc tdc skyhook pid nnc passive',
+        'acc_wk_rms': 'tdannc tdc skyhook pid passive nnc',
+        'defl_max': 'passive pid nnc skyhook tdc tdannc',
+        'fdyn_rms': 'passive pid skyhook nnc tdc tdannc',
+        'fdyn_max': 'tdc skyhook pid passive tdannc nnc',
+    },
+    'sine': {
+        'acc_rms': 'tdc skyhook nnc pid passive tdannc',
+        'acc_peak': 'tdc skyhook tdannc nnc pid passive',
+        'acc_wk_rms': 'tdc skyhook nnc pid passive tdannc',
+        'defl_max': 'passive pid nnc skyhook tdc tdannc',
+        'fdyn_rms': 'tdc skyhook nnc pid passive tdannc',
+        'fdyn_max': 'tdc skyhook nnc pid passive tdannc',
+    },
+    'random_d': {
+        'acc_rms': 'tdc tdannc skyhook pid nnc passive',
+        'acc_peak': 'skyhook pid nnc tdc tdannc passive',
+        'acc_wk_rms': 'tdc tdannc skyhook pid passive nnc',
+        'defl_max': 'pid skyhook passive nnc tdc tdannc',
+        'fdyn_rms': 'passive pid nnc skyhook tdc tdannc',
+        'fdyn_max': 'nnc pid passive skyhook tdc tdannc',
+    },
+}
+
+
+def road_scores(scenario):
+    plant = load_plant()
+    return {law: full_score_result(cached_run(scenario, law), plant)
+            for law in ['passive'] + ACTIVE}
+
+
+@pytest.mark.parametrize('scenario', sorted(RANKING))
+def test_measured_ranking_on_every_road(scenario):
+    scores = road_scores(scenario)
+    measured = {name: ' '.join(order) for name, order in ranking(scores).items()}
+    assert measured == RANKING[scenario]
+    for law in ACTIVE:
+        assert cached_run(scenario, law).counts['controller_faults'] == 0
+        assert np.all(np.isfinite(cached_run(scenario, law)['force']))
+
+
+def test_tdannc_is_worse_than_passive_on_the_sine():
+    scores = road_scores('sine')
+    verdict = versus(scores['tdannc'], scores['passive'])
+    assert verdict == {'acc_rms': 'worse', 'acc_peak': 'better', 'acc_wk_rms': 'worse',
+                       'defl_max': 'worse', 'fdyn_rms': 'worse', 'fdyn_max': 'worse'}
+    # Its rms tire load is more than four times passive's: wheel hop, not a small ripple.
+    assert scores['tdannc']['fdyn_rms'] > 4 * scores['passive']['fdyn_rms']
+
+
+def test_time_delay_laws_cost_tire_load_on_the_bump_and_random_road():
+    for scenario in ('bump', 'random_d'):
+        scores = road_scores(scenario)
+        for law in ('tdc', 'tdannc'):
+            assert versus(scores[law], scores['passive'])['fdyn_rms'] == 'worse', (scenario, law)
+    assert road_scores('random_d')['tdannc']['saturated_steps'] > 1000
+
+
+def test_heavy_mass_is_judged_against_its_own_static_load():
+    plant = load_plant()
+    scores = full_score_result(cached_run('bump', 'tdannc', 'heavy'), plant)
+    heavy = (154.3 + plant.unsprung_mass) * plant.gravity
+    assert scores['bound_mass'] == pytest.approx(154.3)
+    assert scores['static_wheel_load'] == pytest.approx(heavy)
+    # Above the nominal-mass load, inside the load of the mass it carries.
+    assert plant.static_wheel_load < scores['fdyn_max'] < heavy
+    assert scores['tire_load_peak_ok']
 
 
 def test_printed_gamma_makes_tdannc_exactly_tdc():

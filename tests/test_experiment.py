@@ -9,14 +9,15 @@ from suspension_sim.app.experiment import plan
 from suspension_sim.evaluation.bag_scores import score_bags
 from suspension_sim.evaluation.report import format_score
 
-pytestmark = pytest.mark.e2e
+# The quick experiment is 14 graph runs: minutes on a loaded 2-core machine.
+pytestmark = [pytest.mark.e2e, pytest.mark.timeout(900)]
 
 
 @pytest.fixture(scope='module')
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp('experiment')
     proc = subprocess.run([sys.executable, '-m', 'suspension_sim.app.cli', 'experiment', '--quick',
-                           '--out', str(out)], capture_output=True, text=True, timeout=600)
+                           '--out', str(out)], capture_output=True, text=True, timeout=840)
     assert proc.returncode == 0, proc.stderr[-4000:]
     return out, proc
 
@@ -41,6 +42,9 @@ def test_report_and_figures_exist(quick):
         assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 5000
         assert figure.name in report and figure.name in html
     assert 'paper' in report.lower()
+    # The report says which revision made it, and judges the heavy runs by their own bound.
+    assert '| git revision | ' in report and '| git revision | unknown |' not in report
+    assert 'N (m_c 154.30 kg)' in report
 
 
 def test_scores_are_those_of_the_bags(quick):

@@ -69,7 +69,7 @@ def test_passive_bump_matches_high_accuracy_integration(plant, mass_name):
 
 def test_passive_bump_scores_match_spec(plant):
     scores = score_result(run('bump', 'passive', plant=plant))
-    # SPEC section 1: independent high-accuracy integration, scored over 0..1 s.
+    # Independent high-accuracy integration (docs/model.md), scored over 0..1 s.
     expected = {'acc_max': 5.35, 'acc_rms': 1.97, 'defl_max': 0.0211, 'fdyn_max': 846.0}
     for name, value in expected.items():
         assert scores[name] == pytest.approx(value, rel=0.05), name

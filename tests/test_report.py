@@ -9,6 +9,7 @@ import pytest
 from suspension_sim.evaluation import paper
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.report import format_score, write_report
+from suspension_sim.evaluation.report.figures import spider_radius
 from suspension_sim.evaluation.scores import full_score_result, performance_gains
 from suspension_sim.evaluation.simulate import run
 from suspension_sim.params import load_plant
@@ -25,6 +26,7 @@ def report_run(scenario, controller, mass='nominal'):
     plant = load_plant()
     record = run(scenario, controller, plant=plant, mass=mass)
     record.scores = full_score_result(record, plant)
+    record.meta['full_run_scores'] = full_score_result(record, plant, None)
     record.meta['mass_schedule'] = mass
     return record
 
@@ -84,7 +86,8 @@ def test_files_written(written):
     assert result['markdown'] == str(out / 'report.md')
     assert result['html'] == str(out / 'report.html')
     names = sorted(p.rsplit('/', 1)[-1] for p in result['figures'])
-    assert names == ['fig_bump_time.png', 'fig_gains_bump.png', 'fig_mass_study.png']
+    assert names == ['fig_bump_actuator.png', 'fig_bump_time.png', 'fig_gains_bump.png',
+                     'fig_mass_study.png']
     assert sorted(p.name for p in out.glob('*.png')) == names
 
 
@@ -110,6 +113,43 @@ def test_tables_match_scores(written, bump_runs):
     heavy = bump_runs[3]
     assert '| bump | TDANNC | heavy | 154.30 |' in mass
     assert format_score('acc_rms', heavy.scores['acc_rms']) in mass
+
+
+def test_verdicts_state_costs_with_the_numbers(written, bump_runs):
+    bump = section((written[0] / 'report.md').read_text(), 'Bump road (eq. 42)')
+    passive, tdannc = bump_runs[0].scores, bump_runs[2].scores
+    line = next(line for line in bump.splitlines() if line.startswith('- **TDANNC**'))
+    # TDANNC's cost in tire load on the bump is stated, with both numbers.
+    worse = line[line.index('**Worse**'):]
+    assert (f'rms dynamic tire load {100 * (tdannc["fdyn_rms"] / passive["fdyn_rms"] - 1):+.0f} '
+            f'% ({tdannc["fdyn_rms"]:.1f} N against {passive["fdyn_rms"]:.1f} N)') in worse
+    assert 'peak suspension travel' in worse
+    assert table_cell(bump, 'rms dynamic tire load', 'worst') == 'TDANNC'
+    assert table_cell(bump, 'Passive', 'saturated_steps (-)') == '0'
+    assert table_cell(bump, 'TDANNC', 'force_rms (N)') == f'{tdannc["force_rms"]:.1f}'
+    full = bump_runs[2].meta['full_run_scores']
+    assert f'| {full["fdyn_rms"]:.1f} |' in bump and 'Over the full run (0-1.5 s)' in bump
+
+
+def test_each_run_is_judged_against_the_bound_of_its_own_mass(written, bump_runs):
+    markdown = (written[0] / 'report.md').read_text()
+    heavy = bump_runs[3].scores
+    assert heavy['static_wheel_load'] == pytest.approx((154.3 + 23.92) * 9.81)
+    mass = section(markdown, 'Sprung-mass study')
+    assert f'{heavy["static_wheel_load"]:.1f} N (m_c 154.30 kg)' in mass
+    bump = section(markdown, 'Bump road (eq. 42)')
+    assert table_cell(bump, 'Passive', 'tire-load bound') == '1160.5 N (m_c 94.38 kg)'
+
+
+def test_spider_axes_are_normalised_each_to_its_largest_change():
+    gains = np.array([[0.5, -9.0, math.nan], [-1.0, 0.9, 0.0]])
+    radii, factors = spider_radius(gains)
+    # Axis 0: factors 2 (better) and 2 (worse): the ends of the axis.
+    assert radii[:, 0] == pytest.approx([1.0, 0.0]) and factors[0] == pytest.approx(2.0)
+    # Axis 1: 10 times worse and 10 times better.
+    assert radii[:, 1] == pytest.approx([0.0, 1.0]) and factors[1] == pytest.approx(10.0)
+    # No change anywhere: passive's ring, factor 1; a missing gain stays missing.
+    assert math.isnan(radii[0, 2]) and radii[1, 2] == 0.5 and factors[2] == 1.0
 
 
 def test_paper_numbers_beside(written, bump_runs):

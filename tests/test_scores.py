@@ -6,9 +6,10 @@ import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 from scipy import signal as sps
-from suspension_sim.evaluation.scores import (acceleration_spectrum, BASIC_SCORES, basic_scores,
-                                              constraint_checks, full_scores, performance_gains,
-                                              rms, sampling_rate, SCORES, window_mask)
+from suspension_sim.evaluation.scores import (acceleration_spectrum, actuator_scores, BASIC_SCORES,
+                                              basic_scores, constraint_checks, full_scores,
+                                              performance_gains, rms, sampling_rate, SCORES,
+                                              welch_psd, window_mask)
 from suspension_sim.evaluation.weighting import wk_gain, wk_rms, wk_weighted
 from suspension_sim.params import PlantParams
 
@@ -203,6 +204,58 @@ def test_constraint_checks_on_crafted_signals(defl_peak, fdyn_amp, travel_ok, rm
                                                        rel=1e-9)
     assert checks['tire_load_peak_margin'] == pytest.approx(1000.0 - fdyn_amp, rel=1e-9)
     assert checks['defl_max'] == pytest.approx(defl_peak)
+
+
+def test_tire_load_bound_follows_the_sprung_mass_carried():
+    # 950 N peak: over the bound of 80 kg (1000 N at g = 10 with 20 kg unsprung)? No;
+    # 1100 N at t > 0.5 s: over the light bound, inside the heavy one (1400 N).
+    t = np.arange(1000) / FS
+    fdyn = np.where(t < 0.5, 950.0, 1100.0)
+    mass = np.where(t < 0.5, 80.0, 120.0)
+    light = constraint_checks(np.zeros_like(t), fdyn, **CHECK)
+    carried = constraint_checks(np.zeros_like(t), fdyn, **{**CHECK, 'sprung_mass': mass})
+    assert not light['tire_load_peak_ok'] and carried['tire_load_peak_ok']
+    assert carried['tire_load_peak_margin'] == pytest.approx(50.0)     # 1000 - 950 at t < 0.5
+    assert carried['static_wheel_load'] == pytest.approx(1000.0)      # lowest in the window
+    assert carried['bound_mass'] == 80.0
+    heavy = constraint_checks(np.zeros(3), np.full(3, 1100.0), **{**CHECK, 'sprung_mass': 120.0})
+    assert heavy['static_wheel_load'] == pytest.approx(1400.0) and heavy['tire_load_ok']
+
+
+def test_actuator_scores_on_known_signals():
+    t = np.arange(2000) / FS
+    force = 1000.0 * np.sin(2 * math.pi * 2.0 * t)
+    velocity = np.full_like(t, 0.1)
+    force[:10] = 2000.0                  # ten samples at the limit
+    scores = actuator_scores(force, velocity, 1.0 / FS, 2000.0)
+    assert scores['saturated_steps'] == 10
+    assert scores['force_max'] == 2000.0
+    assert scores['force_rms'] == pytest.approx(rms(force))
+    assert scores['power_rms'] == pytest.approx(0.1 * rms(force))
+    # Energy: |F v| summed times dt, so a force against the motion costs too.
+    assert scores['energy'] == pytest.approx(np.sum(np.abs(force)) * 0.1 / FS)
+    assert actuator_scores(-force, velocity, 1.0 / FS, 2000.0) == scores
+
+
+def test_full_scores_without_the_actuator_signals_say_nan():
+    t = np.arange(100) / FS
+    x = np.zeros_like(t)
+    scores = full_scores(t, x, x, x, None, PlantParams())
+    assert all(math.isnan(scores[name]) for name in ('force_rms', 'energy', 'saturated_steps'))
+    given = full_scores(t, x, x, x, None, PlantParams(), force=np.full_like(t, 2000.0),
+                        relative_velocity=x)
+    assert given['saturated_steps'] == 100 and given['power_rms'] == 0.0
+
+
+def test_welch_psd_integrates_to_the_variance_and_finds_the_peak():
+    t, x = sine(2.0, 13.0, duration=20.0)
+    x = x + np.random.default_rng(3).standard_normal(t.size) * 0.1
+    f, psd = welch_psd(x, FS)
+    assert f[np.argmax(psd)] == pytest.approx(13.0, abs=0.5)
+    assert np.sum(psd) * (f[1] - f[0]) == pytest.approx(np.var(x), rel=0.02)
+    reference_f, reference = sps.welch(x, FS, nperseg=2000)
+    assert_allclose(f, reference_f)
+    assert_allclose(psd, reference, rtol=1e-9, atol=1e-12)
 
 
 def test_constraint_checks_fail_on_nan():

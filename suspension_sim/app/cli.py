@@ -280,7 +280,8 @@ def build_parser() -> argparse.ArgumentParser:
     bag.set_defaults(handler=cmd_bag)
 
     score = commands.add_parser(
-        'score', help='score recorded runs (SPEC section 4), with gains against the passive '
+        'score', help='score recorded runs (every score of docs/model.md), with gains against '
+                      'the passive '
                       'run on the same road; no ROS needed')
     score.add_argument('bags', nargs='+', metavar='BAG',
                        help='bag directories (or .mcap files) recorded from the graph')

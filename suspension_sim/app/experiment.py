@@ -5,9 +5,10 @@ The paper's experiment: every road and controller on the ROS node graph, scored 
 for each paper road (bump, +25 % bump, sine, ISO 8608 class D) and each registered
 controller, the road, plant and controller nodes in lockstep (composed in one process on
 one executor, or with ``--separate`` each its own process), recording a bag of each run;
-then the sprung-mass study (TDC and TDANNC on the bump at nominal, heavy and ramped mass).
-It scores every bag (:mod:`suspension_sim.evaluation.bag_scores`), checks each against the
-in-process reference run, and writes ``report.md``, ``report.html`` and the figures
+then the sprung-mass study (every controller, passive included, on every road at heavy and
+ramped mass, beside the nominal runs). It scores every bag
+(:mod:`suspension_sim.evaluation.bag_scores`), checks each against the in-process reference
+run, and writes ``report.md``, ``report.html`` and the figures
 (:mod:`suspension_sim.evaluation.report`) into the output folder.
 """
 
@@ -36,9 +37,10 @@ from suspension_sim.evaluation.simulate import run as simulate
 from suspension_sim.scenario import load_scenario
 
 ROADS = ('bump', 'bump_plus25', 'sine', 'random_d')
-MASS_STUDY_CONTROLLERS = ('tdc', 'tdannc')
 MASS_SCHEDULES = ('nominal', 'heavy', 'ramp')
 QUICK_ROADS = ('bump', 'random_d')
+#: The quick mass study: heavy mass on the bump only, passive beside the network law.
+QUICK_MASS_CONTROLLERS = ('passive', 'tdannc')
 QUICK_DURATION = {'bump': 1.5, 'random_d': 3.0}
 
 
@@ -58,24 +60,33 @@ class PlannedRun:
 
 
 def plan(quick: bool = False) -> list[PlannedRun]:
-    """Return the runs of the experiment in order (the mass study reuses the nominal bump runs)."""
+    """List the runs of the experiment, in order (the mass study reuses the nominal runs)."""
     roads = QUICK_ROADS if quick else ROADS
     runs = [PlannedRun(road, law, duration=QUICK_DURATION.get(road) if quick else None)
             for road in roads for law in controller_names()]
-    masses = ('heavy',) if quick else MASS_SCHEDULES[1:]
-    duration = QUICK_DURATION['bump'] if quick else None
-    runs += [PlannedRun('bump', law, mass, duration)
-             for law in MASS_STUDY_CONTROLLERS if law in controller_names() for mass in masses]
-    return runs
+    if quick:
+        return runs + [PlannedRun('bump', law, 'heavy', QUICK_DURATION['bump'])
+                       for law in QUICK_MASS_CONTROLLERS if law in controller_names()]
+    return runs + [PlannedRun(road, law, mass) for road in roads for mass in MASS_SCHEDULES[1:]
+                   for law in controller_names()]
 
 
 def _git_revision() -> str | None:
-    try:
-        out = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True,
-                             text=True, timeout=5, cwd=Path(__file__).resolve().parent)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None
+    """
+    Name the checkout's commit, ``-dirty`` when it has uncommitted changes; None outside.
+
+    Asked in the working directory first (``make run`` runs in the checkout; the installed
+    package may live outside it), then beside this file.
+    """
+    for where in (Path.cwd(), Path(__file__).resolve().parent):
+        try:
+            out = subprocess.run(['git', 'describe', '--always', '--dirty', '--abbrev=10'],
+                                 capture_output=True, text=True, timeout=5, cwd=where)
+        except (OSError, subprocess.SubprocessError):
+            continue
+        if out.returncode == 0 and out.stdout.strip():
+            return out.stdout.strip()
+    return None
 
 
 def _plain(value):
@@ -144,17 +155,22 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     _say(f'scoring {len(runs) - len(failed)} bags ...')
     paths = [str(bags / r.label) for r in runs if r.label not in failed]   # plan order
     scored = score_bags(paths)
-    report_runs, saved = [], []
+    report_runs, saved, incomplete = [], [], []
     for score in scored:
         recorded = load_run(score.path)
         label = Path(score.path).name
+        expected = int((recorded.meta['finished'] or {}).get('steps', -1)) + 1
+        if recorded.samples < expected:
+            incomplete.append(f'{label} ({recorded.samples} of {expected} states)')
         mass = (recorded.meta['started'] or {}).get('mass', 'nominal')
         recorded.scores = score.scores
-        recorded.meta.update(mass_schedule=mass, performance_gains=score.gains)
+        recorded.meta.update(mass_schedule=mass, performance_gains=score.gains,
+                             full_run_scores=score.full_run)
         report_runs.append(recorded)
         saved.append({'label': label, 'scenario': score.scenario,
                       'controller': score.controller, 'mass': mass,
-                      'scores': score.scores, 'gains': score.gains,
+                      'scores': score.scores, 'full_run_scores': score.full_run,
+                      'gains': score.gains,
                       'reference_deviation': deviations.get(label)})
     (out / 'scores.json').write_text(json.dumps(_plain(saved), indent=1))
     wall = time.monotonic() - started
@@ -172,6 +188,11 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         'graph vs in-process reference': f'largest score difference {worst:.1e}',
     }
     notes = list(REPORT_NOTES)
+    if incomplete:
+        notes.insert(0, 'INCOMPLETE bags: the recorder kept fewer states than the plant '
+                     'stepped; these runs are scored over what it kept, and get no gains '
+                     'where their road no longer matches the passive run: '
+                     + ', '.join(incomplete))
     if failed:
         notes.insert(0, f'FAILED runs (not in the tables): {", ".join(failed)}')
     written = write_report(out, report_runs, title='TDANNC active suspension: the paper '
@@ -187,14 +208,9 @@ REPORT_NOTES = (
     'in one process unless `--separate`: see "node processes" above), recorded to an MCAP '
     'bag and scored from the bag; each score is checked against the in-process reference '
     'run (`suspension simulate`).',
-    'The passive row agrees with the paper within a few per cent; the controlled rows do '
-    'not follow its ranking. With the same gains, TDC is an almost ideal body-isolating '
-    'law (the time-delay estimate cancels the suspension forces one sample late): it lowers '
-    "the body acceleration far more than the paper's TDC row and pays in suspension travel.",
-    'TDANNC (Gamma = 100 I, Lyapunov-consistent sign, weight bound 2: see README) lowers '
-    'the bump peak against TDC but not the rms, and keeps a small oscillation near the '
-    'wheel-hop frequency; on the random road it beats passive but not TDC.',
-    'The ISO 8608 class D road at 20 m/s is rough for this quarter car: even passive, the rms '
-    'dynamic tire load exceeds the static wheel load, and the time-delay laws saturate the '
-    'actuator and exceed the travel limit there.',
+    'The verdicts of each road are written by the report code from the scores in the tables '
+    'beside them; no verdict is typed in by hand.',
+    'The model values, the roads, the control laws and gains, and how the project reads '
+    "the paper's defects (printed Gamma, adaptive-law sign, Gamma size, PID error, random-"
+    'road units and PSD convention) are in docs/model.md of the project.',
 )

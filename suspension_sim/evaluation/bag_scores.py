@@ -1,5 +1,5 @@
 """
-Scores of recorded runs: every score of SPEC section 4 per bag, gains against passive.
+Scores of recorded runs: every score per bag, gains against passive.
 
 ``suspension score BAG...`` is this module on the command line (its output is
 :mod:`suspension_sim.evaluation.score_output`). Each bag is loaded
@@ -22,18 +22,19 @@ from suspension_sim.evaluation.analysis import AnalysisError, load_run, scenario
 from suspension_sim.evaluation.coverage import Coverage
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import (acceleration_spectrum, full_scores,
-                                              performance_gains, sampling_rate, window_mask)
+                                              performance_gains, record_signals, sampling_rate,
+                                              window_mask)
 from suspension_sim.params import load_plant, PlantParams
 from suspension_sim.scenario import Scenario
 
 #: The upper end of the spectrum (Hz), as in the paper's Figs. 9-10.
-SPECTRUM_MAX_HZ = 10.0
+FFT_MAX_HZ = 10.0
 
 
 def score_run(run: RunRecord, plant: PlantParams | None = None,
               scenario: Scenario | None = None) -> dict[str, Any]:
     """
-    Every score of SPEC section 4 of one run, over its scenario's scoring window.
+    Every score of one run, over its scenario's scoring window.
 
     Parameters
     ----------
@@ -52,10 +53,12 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
         :data:`~suspension_sim.evaluation.scores.SCORES`, SI units); ``fft``: ``frequency``
         (Hz) and ``magnitude`` (m/s^2) arrays, the body acceleration's spectrum over 0-10 Hz
         (:func:`~suspension_sim.evaluation.scores.acceleration_spectrum` of the windowed
-        samples); ``window`` (s, s); ``scored_span`` (s, s): the first and last sample
-        scored, narrower than the window when samples are missing; ``sampling_rate`` (Hz);
-        ``samples`` scored; ``states`` in the bag; ``counts``: messages per topic;
-        ``coverage``: the run's :class:`~suspension_sim.evaluation.coverage.Coverage`.
+        samples); ``full_run``: the same scores over the whole run (so ringing after a
+        short scoring window shows); ``window`` (s, s); ``scored_span`` (s, s): the first
+        and last sample scored, narrower than the window when samples are missing;
+        ``sampling_rate`` (Hz); ``samples`` scored; ``states`` in the bag; ``counts``:
+        messages per topic; ``coverage``: the run's
+        :class:`~suspension_sim.evaluation.coverage.Coverage`.
 
     Raises
     ------
@@ -67,16 +70,19 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
     scenario = scenario if scenario is not None else scenario_of(run)
     window = (scenario.score_start, scenario.score_end)
     acc = run['body_acceleration']
+    signals = (run.t, acc, run['deflection'], run['tire_load'])
     try:
-        scores = full_scores(run.t, acc, run['deflection'], run['tire_load'], window, plant)
+        scores = full_scores(*signals, window, plant, **record_signals(run))
+        full_run = full_scores(*signals, None, plant, **record_signals(run))
         mask = window_mask(run.t, window)
         fs = sampling_rate(run.t[mask])
-        frequency, magnitude = acceleration_spectrum(acc[mask], fs, SPECTRUM_MAX_HZ)
+        frequency, magnitude = acceleration_spectrum(acc[mask], fs, FFT_MAX_HZ)
     except ValueError as exc:
         raise AnalysisError(f'{run.source}: cannot score over {window[0]:g}..{window[1]:g} '
                             f's: {exc}') from None
     scored = run.t[mask]
-    return {'scores': scores, 'fft': {'frequency': frequency, 'magnitude': magnitude},
+    return {'scores': scores, 'full_run': full_run,
+            'fft': {'frequency': frequency, 'magnitude': magnitude},
             'window': window, 'scored_span': (float(scored[0]), float(scored[-1])),
             'sampling_rate': fs, 'samples': int(mask.sum()), 'states': int(run.t.size),
             'counts': dict(run.meta['topic_counts']), 'coverage': run.meta.get('coverage')}
@@ -91,7 +97,8 @@ class RunScore:
     :data:`~suspension_sim.evaluation.scores.BASIC_SCORES` and ``acc_wk_rms``, against
     ``reference`` (the passive run of the same scenario, road and mass schedule among the
     bags scored together); None for a passive run and for a run without such a partner.
-    ``spectrum`` is (frequencies in Hz, magnitudes in m/s^2) over 0-10 Hz.
+    ``spectrum`` is (frequencies in Hz, magnitudes in m/s^2) over 0-10 Hz; ``full_run``
+    the scores over the whole run.
     """
 
     path: Path
@@ -112,6 +119,7 @@ class RunScore:
     controller_gains: dict[str, str] = field(default_factory=dict)
     scored_span: tuple[float, float] = (0.0, 0.0)
     coverage: Coverage | None = None
+    full_run: dict[str, Any] = field(default_factory=dict)
 
 
 def _is_passive(run: RunRecord) -> bool:
@@ -138,7 +146,7 @@ def _run_score(run: RunRecord, scenario: Scenario, scored: dict, gains: dict | N
         (scored['fft']['frequency'], scored['fft']['magnitude']), reference,
         scored['window'], scored['sampling_rate'], scored['samples'], scored['states'],
         scored['counts'], run.meta['finished'], run.controller, run.meta['controller_gains'],
-        scored['scored_span'], scored['coverage'])
+        scored['scored_span'], scored['coverage'], scored['full_run'])
 
 
 def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = None,

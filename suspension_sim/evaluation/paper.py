@@ -1,5 +1,5 @@
 """
-The paper's published numbers (SPEC section 5, paper sections 4.1-4.4) as data.
+The paper's published numbers (paper sections 4.1-4.4) as data.
 
 Only what the paper prints: the bump-road table of section 4.1, the rms reductions it
 states for TDANNC on the bump and the random road, and the +25 % bump claim of section 4.4.
@@ -10,7 +10,7 @@ Controller keys are the registry names (``passive``, ``pid``, ``tdc``, ``nnc``,
 from __future__ import annotations
 
 #: Short reference to the source, for report captions.
-SOURCE = 'paper sections 4.1-4.4 (SPEC section 5)'
+SOURCE = 'paper sections 4.1-4.4'
 
 #: Controllers the paper compares, in its order of presentation.
 PAPER_CONTROLLERS = ('passive', 'pid', 'tdc', 'nnc', 'tdannc')
@@ -25,7 +25,7 @@ BUMP_COLUMNS = {
     'fdyn_max': 'max dynamic wheel load',
 }
 
-#: Bump road (eq. 42), section 4.1 and SPEC section 5: controller -> score -> value (SI).
+#: Bump road (eq. 42), section 4.1: controller -> score -> value (SI).
 BUMP = {
     'passive': {'acc_max': 5.4958, 'acc_rms': 2.0695, 'defl_max': 0.0236, 'fdyn_max': 789.0074},
     'pid': {'acc_max': 3.0265, 'acc_rms': 0.8928, 'defl_max': 0.0115, 'fdyn_max': 707.5472},

@@ -1,5 +1,5 @@
 """
-Scores of a run (SPEC section 4, paper section 2.2): plain numpy on sampled signals.
+Scores of a run (paper section 2.2, docs/model.md): plain numpy on sampled signals.
 
 - :func:`basic_scores`: the paper's seven time-domain objectives (max, min and rms body
   acceleration; max |deflection| and its standard deviation; max |F_dyn| and rms F_dyn).
@@ -8,8 +8,11 @@ Scores of a run (SPEC section 4, paper section 2.2): plain numpy on sampled sign
 - :func:`performance_gains`: ``P_g = 1 - |obj_cont| / |obj_ref|`` (eq. 11).
 - :func:`acceleration_spectrum`: FFT magnitude of the body acceleration over 0-10 Hz
   (paper Figs. 9-10).
+- :func:`welch_psd`: Welch power spectral density (beyond the paper: up to wheel hop).
 - :func:`~suspension_sim.evaluation.weighting.wk_rms`: ISO 2631-1 Wk-weighted rms acceleration
   (beyond the paper).
+- :func:`actuator_scores`: the actuator's effort (rms and peak force, rms power, energy,
+  steps in saturation), beyond the paper.
 - :func:`full_scores`: all of the scalar ones over a scoring window.
 """
 
@@ -40,10 +43,23 @@ SCORES = {
     'travel_margin': ('m', 'travel limit - max |deflection|'),
     'tire_load_ok': ('-', 'rms F_dyn < static wheel load (eq. 9)'),
     'tire_load_peak_ok': ('-', 'max |F_dyn| < static wheel load'),
-    'static_wheel_load': ('N', '(m_c + m_w) g at nominal mass, the bound of eq. 9'),
+    'static_wheel_load': ('N', '(m_c(t) + m_w) g, lowest in the window: the bound of eq. 9'),
+    'bound_mass': ('kg', "sprung mass m_c of that bound (the run's own, not the nominal)"),
     'tire_load_margin': ('N', 'static wheel load - rms F_dyn'),
-    'tire_load_peak_margin': ('N', 'static wheel load - max |F_dyn|'),
+    'tire_load_peak_margin': ('N', 'smallest (m_c(t) + m_w) g - |F_dyn(t)| over the window'),
+    'force_rms': ('N', 'rms actuator force (after saturation)'),
+    'force_max': ('N', 'maximum |actuator force|'),
+    'power_rms': ('W', "rms actuator power |F (x_c' - x_w')|"),
+    'energy': ('J', "actuator energy over the window, sum of |F (x_c' - x_w')| dt"),
+    'saturated_steps': ('-', 'samples with the force at the actuator limit'),
 }
+
+#: The actuator's scores (:func:`actuator_scores`), in report order.
+ACTUATOR_SCORES = ('force_rms', 'force_max', 'power_rms', 'energy', 'saturated_steps')
+
+#: A force within this fraction of the limit counts as saturated (the plant clips exactly
+#: to the limit; the margin absorbs the float rounding of a recorded value).
+SATURATION_RTOL = 1e-9
 
 #: Objectives :func:`performance_gains` compares when both runs have them (besides the basic
 #: scores, which are required).
@@ -106,7 +122,7 @@ def score_result(record) -> dict[str, float]:
                         record['tire_load'][mask])
 
 
-def constraint_checks(deflection, tire_load, sprung_mass: float, unsprung_mass: float,
+def constraint_checks(deflection, tire_load, sprung_mass, unsprung_mass: float,
                       gravity: float, travel_limit: float) -> dict[str, float | bool]:
     """
     Return the paper's constraints (eqs. 9 and 10) on a run, with their values and margins.
@@ -117,8 +133,11 @@ def constraint_checks(deflection, tire_load, sprung_mass: float, unsprung_mass: 
         Suspension deflection x_c - x_w in m.
     tire_load : array_like
         Dynamic tire load F_dyn in N.
-    sprung_mass, unsprung_mass : float
-        m_c and m_w in kg; the bound of eq. 9 is the static wheel load ``(m_c + m_w) g``.
+    sprung_mass : float or array_like
+        m_c in kg: one value, or the run's m_c(t) at the samples of ``tire_load``. The bound
+        of eq. 9 is the static wheel load of the mass actually carried, ``(m_c(t) + m_w) g``.
+    unsprung_mass : float
+        m_w in kg.
     gravity : float
         g in m/s^2.
     travel_limit : float
@@ -130,11 +149,13 @@ def constraint_checks(deflection, tire_load, sprung_mass: float, unsprung_mass: 
         ``travel_ok`` (bool): ``max |x_c - x_w| <= travel_limit`` (eq. 10, on the magnitude);
         ``tire_load_ok`` (bool): ``rms F_dyn < (m_c + m_w) g`` (eq. 9, on the rms as the
         paper states it); ``tire_load_peak_ok`` (bool): the same on ``max |F_dyn|``, the
-        stricter check that the tire never leaves the road; the values ``defl_max`` (m),
-        ``fdyn_rms`` and ``fdyn_max`` (N) under their :data:`SCORES` names; the limits
-        ``travel_limit`` (m) and ``static_wheel_load`` (N); and the margins limit - value
-        ``travel_margin`` (m), ``tire_load_margin`` and ``tire_load_peak_margin`` (N),
-        negative when violated. A NaN in a signal fails its checks.
+        stricter check that the tire never leaves the road, sample by sample against
+        ``(m_c(t) + m_w) g``; the values ``defl_max`` (m), ``fdyn_rms`` and ``fdyn_max`` (N)
+        under their :data:`SCORES` names; the limits ``travel_limit`` (m),
+        ``static_wheel_load`` (N, the lowest static load in the window, so the rms check is
+        the conservative one for a varying mass) and ``bound_mass`` (kg, its m_c); and the
+        margins ``travel_margin`` (m), ``tire_load_margin`` and ``tire_load_peak_margin``
+        (N), negative when violated. A NaN in a signal fails its checks.
 
     """
     defl = np.asarray(deflection, dtype=float)
@@ -145,20 +166,60 @@ def constraint_checks(deflection, tire_load, sprung_mass: float, unsprung_mass: 
     fdyn_rms = rms(fdyn)
     fdyn_max = float(np.max(np.abs(fdyn)))
     travel_limit = float(travel_limit)
-    static = float((sprung_mass + unsprung_mass) * gravity)
+    mass = np.broadcast_to(np.asarray(sprung_mass, dtype=float), fdyn.shape)
+    loads = (mass + unsprung_mass) * gravity
+    static = float(np.min(loads))
+    peak_margin = float(np.min(loads - np.abs(fdyn)))
     return {
         'travel_ok': bool(defl_max <= travel_limit),
         'defl_max': defl_max,
         'travel_limit': travel_limit,
         'travel_margin': travel_limit - defl_max,
         'tire_load_ok': bool(fdyn_rms < static),
-        'tire_load_peak_ok': bool(fdyn_max < static),
+        'tire_load_peak_ok': bool(peak_margin > 0.0),
         'fdyn_rms': fdyn_rms,
         'fdyn_max': fdyn_max,
         'static_wheel_load': static,
+        'bound_mass': float(np.min(mass)),
         'tire_load_margin': static - fdyn_rms,
-        'tire_load_peak_margin': static - fdyn_max,
+        'tire_load_peak_margin': peak_margin,
     }
+
+
+def actuator_scores(force, relative_velocity, dt: float,
+                    force_limit: float) -> dict[str, float]:
+    """
+    Score the actuator's effort over equally sampled signals (:data:`ACTUATOR_SCORES`).
+
+    Parameters
+    ----------
+    force : array_like
+        Actuator force F after saturation in N, positive pushing body and wheel apart.
+    relative_velocity : array_like
+        Suspension velocity x_c' - x_w' in m/s at the same samples.
+    dt : float
+        Sample spacing in s.
+    force_limit : float
+        The actuator's saturation limit in N.
+
+    Returns
+    -------
+    dict of str to float
+        ``force_rms`` and ``force_max`` (N); ``power_rms`` (W), the rms of the mechanical
+        power ``|F (x_c' - x_w')|`` the actuator exchanges with the suspension (taken as a
+        magnitude: an actuator that cannot recover energy pays for both signs);
+        ``energy`` (J), that power summed over the samples times ``dt``; and
+        ``saturated_steps``, the samples with ``|F| >= force_limit`` (a count, as float).
+
+    """
+    force = np.asarray(force, dtype=float)
+    power = np.abs(force * np.asarray(relative_velocity, dtype=float))
+    if force.size == 0:
+        raise ValueError('no samples to score the actuator on')
+    saturated = np.abs(force) >= force_limit * (1.0 - SATURATION_RTOL)
+    return {'force_rms': rms(force), 'force_max': float(np.max(np.abs(force))),
+            'power_rms': rms(power), 'energy': float(np.sum(power) * dt),
+            'saturated_steps': float(np.count_nonzero(saturated))}
 
 
 def performance_gain(value: float, reference: float) -> float:
@@ -245,6 +306,47 @@ def acceleration_spectrum(acc, fs: float, f_max: float | None = 10.0):
     return f, magnitude
 
 
+def welch_psd(x, fs: float, segment: float = 2.0):
+    """
+    Estimate the one-sided Welch power spectral density of a sampled signal.
+
+    Parameters
+    ----------
+    x : array_like
+        Equally spaced samples (1-D), in some unit U.
+    fs : float
+        Sampling rate in Hz.
+    segment : float
+        Segment length in s (Hann window, half overlapping, mean removed per segment);
+        shortened to the signal's length. The resolution is ``1 / segment`` Hz.
+
+    Returns
+    -------
+    f : numpy.ndarray
+        Frequencies in Hz, 0 to ``fs / 2``.
+    psd : numpy.ndarray
+        Density in U^2/Hz, one-sided: its integral over ``f`` is the variance of ``x``
+        (within the window's leakage).
+
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 1 or x.size < 8:
+        raise ValueError('the spectrum needs a 1-D signal with at least 8 samples')
+    if not (math.isfinite(fs) and fs > 0):
+        raise ValueError(f'the sampling rate must be positive and finite, got {fs!r} Hz')
+    n = min(x.size, max(8, int(round(segment * fs))))
+    hop = n // 2
+    window = 0.5 - 0.5 * np.cos(2.0 * math.pi * np.arange(n) / n)   # periodic Hann
+    starts = range(0, x.size - n + 1, hop)
+    power = np.zeros(n // 2 + 1)
+    for start in starts:
+        piece = x[start:start + n]
+        power += np.abs(np.fft.rfft((piece - piece.mean()) * window)) ** 2
+    psd = power / (len(starts) * fs * np.sum(window ** 2))
+    psd[1:-1 if n % 2 == 0 else None] *= 2.0    # one-sided: fold the negative frequencies
+    return np.fft.rfftfreq(n, 1.0 / fs), psd
+
+
 def window_mask(t, window) -> np.ndarray:
     """
     Select samples with ``start <= t <= end`` (s), within :data:`WINDOW_TOLERANCE`.
@@ -278,7 +380,8 @@ def sampling_rate(t) -> float:
     return 1.0 / step
 
 
-def full_scores(t, body_acceleration, deflection, tire_load, window, params):
+def full_scores(t, body_acceleration, deflection, tire_load, window, params, *,
+                sprung_mass=None, force=None, relative_velocity=None):
     """
     Every scalar score of a run over a scoring window.
 
@@ -292,38 +395,65 @@ def full_scores(t, body_acceleration, deflection, tire_load, window, params):
         Scoring window ``(start, end)`` in s, both ends included with a 1e-9 s tolerance as
         in ``SimResult.window``; ``None`` for the whole run.
     params : suspension_sim.params.PlantParams
-        Gives the travel limit and the static wheel load at nominal mass
-        (``sprung_mass``, ``unsprung_mass``, ``gravity``).
+        Gives the travel limit, the actuator limit, m_w, g and, when ``sprung_mass`` is not
+        given, the nominal m_c.
+    sprung_mass : array_like, optional
+        The run's m_c(t) in kg at ``t``: the tire-load bound is that of the mass carried.
+    force, relative_velocity : array_like, optional
+        Actuator force (N) and x_c' - x_w' (m/s) at ``t``, for :func:`actuator_scores`;
+        without them those scores are NaN.
 
     Returns
     -------
     dict
         The keys of :data:`SCORES` in its order: :func:`basic_scores`, ``acc_wk_rms``
-        (m/s^2, :func:`~suspension_sim.evaluation.weighting.wk_rms` of the windowed acceleration,
-        filtered circularly over the window) and :func:`constraint_checks`.
+        (m/s^2, :func:`~suspension_sim.evaluation.weighting.wk_rms` of the windowed
+        acceleration, filtered circularly over the window), :func:`constraint_checks` and
+        :func:`actuator_scores`.
 
     """
     t = np.asarray(t, dtype=float)
-    signals = [np.asarray(x, dtype=float)
-               for x in (body_acceleration, deflection, tire_load)]
+    mass = params.sprung_mass if sprung_mass is None else sprung_mass
+    optional = [x for x in (force, relative_velocity) if x is not None]
+    signals = [np.asarray(x, dtype=float) for x in (
+        body_acceleration, deflection, tire_load,
+        np.broadcast_to(np.asarray(mass, dtype=float), t.shape), *optional)]
     if t.ndim != 1 or any(x.shape != t.shape for x in signals):
         raise ValueError('t and the signals must be 1-D arrays of the same length')
     mask = window_mask(t, window)
     if not mask.any():
         raise ValueError('no samples in the scoring window')
-    acc, defl, fdyn = (x[mask] for x in signals)
+    acc, defl, fdyn, mass, *optional = (x[mask] for x in signals)
     fs = sampling_rate(t[mask])
     scores = {**basic_scores(acc, defl, fdyn), 'acc_wk_rms': wk_rms(acc, fs)}
-    scores.update(constraint_checks(defl, fdyn, params.sprung_mass, params.unsprung_mass,
+    scores.update(constraint_checks(defl, fdyn, mass, params.unsprung_mass,
                                     params.gravity, params.travel_limit))
-    return {name: scores[name] for name in SCORES}
+    if len(optional) == 2:
+        scores.update(actuator_scores(*optional, 1.0 / fs, params.actuator_force_limit))
+    return {name: scores.get(name, math.nan) for name in SCORES}
 
 
-def full_score_result(record, params):
+#: Marks "the record's own scoring window" (None already means the whole run).
+_RECORD = object()
+
+
+def full_score_result(record, params, window=_RECORD):
     """
-    :func:`full_scores` of a :class:`~suspension_sim.evaluation.record.RunRecord` over its window.
+    Score a :class:`~suspension_sim.evaluation.record.RunRecord` with :func:`full_scores`.
 
-    ``params`` is the run's :class:`~suspension_sim.params.PlantParams`.
+    ``params`` is the run's :class:`~suspension_sim.params.PlantParams`; ``window``
+    (s, s) replaces the record's scoring window, None scores the whole run.
     """
     return full_scores(record.t, record['body_acceleration'], record['deflection'],
-                       record['tire_load'], record.window, params)
+                       record['tire_load'], record.window if window is _RECORD else window,
+                       params, **record_signals(record))
+
+
+def record_signals(record) -> dict:
+    """Collect the optional signals of :func:`full_scores` a record has."""
+    signals = {'sprung_mass': record['sprung_mass']}
+    if all(name in record.channels
+           for name in ('applied_force', 'body_velocity', 'wheel_velocity')):
+        signals['force'] = record['applied_force']
+        signals['relative_velocity'] = record['body_velocity'] - record['wheel_velocity']
+    return signals

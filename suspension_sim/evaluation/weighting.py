@@ -12,8 +12,8 @@ The weighting is the analogue filter of ISO 2631-1 Annex A, the product of
   ``H_s(s) = (1 + s / (Q5 w5) + s^2 / w5^2) / (1 + s / (Q6 w6) + s^2 / w6^2) * (w5 / w6)^2``,
 
 with ``w_i = 2 pi f_i`` and, for Wk, ``f1 = 0.4 Hz``, ``f2 = 100 Hz``, ``f3 = f4 = 12.5 Hz``,
-``Q4 = 0.63``, ``f5 = 2.37 Hz``, ``Q5 = 0.91``, ``f6 = 3.35 Hz``, ``Q6 = 0.91`` (SPEC
-section 4). The weighting goes beyond the paper, which only looks at the 4-10 Hz band.
+``Q4 = 0.63``, ``f5 = 2.37 Hz``, ``Q5 = 0.91``, ``f6 = 3.35 Hz``, ``Q6 = 0.91`` (the scores
+of docs/model.md). The weighting goes beyond the paper, which only looks at the 4-10 Hz band.
 
 Signals are weighted in the frequency domain: the record's discrete Fourier transform is
 multiplied by ``H(j 2 pi f)`` at each bin and transformed back. That treats the record as

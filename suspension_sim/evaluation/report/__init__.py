@@ -8,7 +8,10 @@ Benchmark report: tables beside the paper's numbers and the paper's figures, as 
 - :mod:`.runs`: which runs, in which order, under which names and colours;
 - :mod:`.markup`: the document model, one list of blocks rendered as Markdown and HTML;
 - :mod:`.tables`: the tables and the verdicts against the paper;
-- :mod:`.figures`: the figures (the only module that imports matplotlib);
+- :mod:`.verdicts`: who wins and who loses on every score, with the numbers; the actuator
+  and full-run tables;
+- :mod:`.figures`: the figures, with :mod:`.spectra` (road PSD, FFT beside Welch) and
+  :mod:`.actuator`; :mod:`.canvas` is what they share (only these import matplotlib);
 - :mod:`.writer`: the report's sections in reading order.
 """
 

@@ -130,25 +130,33 @@ def _check_cell(ok: Any, margin: Any, margin_name: str) -> str:
 def constraint_table(doc: Document, runs: Sequence[RunRecord]):
     """Travel and tire-load checks (eqs. 9-10) of each run, with their margins."""
     travel = common_limit(runs, 'travel_limit')
-    static = common_limit(runs, 'static_wheel_load')
     doc.para('Constraints: travel `max |x_c - x_w| <= '
              + (format_with_unit('travel_limit', travel) if travel is not None else 'limit')
-             + '` (eq. 10); tire load `rms F_dyn < (m_c + m_w) g = '
-             + (format_with_unit('static_wheel_load', static) if static is not None
-                else 'static wheel load')
-             + '` (eq. 9), and the same on `max |F_dyn|` (the tire never leaves the road). '
-             'The margin is limit - value: negative when violated.')
+             + '` (eq. 10); tire load `rms F_dyn < (m_c + m_w) g` (eq. 9), with m_c the '
+             'sprung mass the run carried (the lowest in the window for a varying mass), and '
+             '`|F_dyn(t)| < (m_c(t) + m_w) g` at every sample (the tire never leaves the '
+             'road). The bound column names the bound used. The margin is limit - value: '
+             'negative when violated.')
     rows = []
     for run, label in zip(runs, run_labels(runs)):
         s = run.scores
-        rows.append([label,
+        rows.append([label, bound_cell(s),
                      _check_cell(s.get('travel_ok'), s.get('travel_margin'), 'travel_margin'),
                      _check_cell(s.get('tire_load_ok'), s.get('tire_load_margin'),
                                  'tire_load_margin'),
                      _check_cell(s.get('tire_load_peak_ok'), s.get('tire_load_peak_margin'),
                                  'tire_load_peak_margin')])
-    doc.table(['controller', 'travel (eq. 10)', 'tire load, rms (eq. 9)', 'tire load, peak'],
-              rows, 'lrrr')
+    doc.table(['controller', 'tire-load bound', 'travel (eq. 10)', 'tire load, rms (eq. 9)',
+               'tire load, peak'], rows, 'lrrrr')
+
+
+def bound_cell(scores: Mapping[str, Any]) -> str:
+    """Return the tire-load bound a run was judged against, with the sprung mass it stands for."""
+    static, mass = scores.get('static_wheel_load'), scores.get('bound_mass')
+    if static is None:
+        return 'n/a'
+    text = format_with_unit('static_wheel_load', static)
+    return text if mass is None else f'{text} (m_c {float(mass):.2f} kg)'
 
 
 def _difference(measured: Any, published: float, name: str) -> str:
@@ -268,7 +276,8 @@ def mass_table(doc: Document, study: Sequence[RunRecord], nominal: Sequence[RunR
     names = ('acc_max', 'acc_min', 'acc_rms', 'defl_max', 'fdyn_max')
     headers = (['scenario', 'controller', 'mass', 'm_c (kg)']
                + [f'{n} ({SCORES[n][0]})' for n in names]
-               + ['acc_rms vs nominal', 'travel', 'tire load, rms', 'tire load, peak'])
+               + ['acc_rms vs nominal', 'tire-load bound', 'travel', 'tire load, rms',
+                  'tire load, peak'])
     rows = []
     for run in with_nominal(study, nominal):
         m = run['sprung_mass']
@@ -281,7 +290,7 @@ def mass_table(doc: Document, study: Sequence[RunRecord], nominal: Sequence[RunR
         s = run.scores
         rows.append([run.scenario, controller_label(run.controller), mass_label(run), span]
                     + [format_score(n, s.get(n)) for n in names]
-                    + [change, format_score('travel_ok', s.get('travel_ok')),
+                    + [change, bound_cell(s), format_score('travel_ok', s.get('travel_ok')),
                        format_score('tire_load_ok', s.get('tire_load_ok')),
                        format_score('tire_load_peak_ok', s.get('tire_load_peak_ok'))])
-    doc.table(headers, rows, 'lllr' + 'r' * len(names) + 'rrrr')
+    doc.table(headers, rows, 'lllr' + 'r' * len(names) + 'rrrrr')

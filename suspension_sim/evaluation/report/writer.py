@@ -7,7 +7,7 @@ from typing import Any, Mapping, Sequence
 
 from suspension_sim.evaluation import paper
 from suspension_sim.evaluation.record import RunRecord
-from suspension_sim.evaluation.report import tables
+from suspension_sim.evaluation.report import tables, verdicts
 from suspension_sim.evaluation.report.markup import Document
 from suspension_sim.evaluation.report.runs import (controller_colours, controller_label,
                                                    mass_label, NOMINAL, SCENARIO_ORDER,
@@ -92,6 +92,9 @@ def _road_section(doc: Document, scenario: str, runs: Sequence[RunRecord],
     if scenario in paper.CLAIMS:
         doc.para(f'Paper: {paper.CLAIMS[scenario]}')
     tables.score_table(doc, runs)
+    verdicts.verdict_section(doc, runs)
+    verdicts.actuator_table(doc, runs)
+    verdicts.full_run_table(doc, runs)
     if scenario == 'bump':
         tables.paper_bump_table(doc, runs)
     tables.reduction_table(doc, scenario, runs)
@@ -114,8 +117,16 @@ def _mass_section(doc: Document, study: Sequence[RunRecord], nominal: Sequence[R
         doc.para('No runs at other than nominal sprung mass: skipped.')
         return
     doc.para('Runs at other than nominal sprung mass, beside the nominal run of the same '
-             'controller on the same road.')
+             'controller on the same road; each judged against the tire-load bound of the '
+             'mass it carried.')
     tables.mass_table(doc, study, nominal)
+    for scenario in dict.fromkeys(run.scenario for run in study):
+        road = [run for run in study if run.scenario == scenario]
+        for mass in dict.fromkeys(mass_label(run) for run in road):
+            same = [run for run in road if mass_label(run) == mass]
+            if len(same) > 1 and any(run.controller == 'passive' for run in same):
+                doc.heading(3, f'{SCENARIO_TITLES.get(scenario, scenario)}, {mass} mass')
+                verdicts.verdict_section(doc, same)
     for filename, caption in placed:
         doc.image(filename, caption)
 
