@@ -16,6 +16,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/scenarios', glob('config/scenarios/*.yaml')),
+        (f'share/{PACKAGE}/config/sensors', glob('config/sensors/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.py')),
         # The node executables, where `ros2 run` looks, for pip and colcon installs alike
         # (pip ignores setup.cfg's install_scripts, so console scripts would miss lib/).

@@ -47,3 +47,18 @@ tdannc:
 
 skyhook:
   c_sky: 2000.0             # N s/m, F = -c_sky x_c' (beyond the paper; assumed)
+
+# The loop every controller runs in (beyond the paper; README, "Real sensors ..."). The
+# defaults are the paper's: every sample (1 kHz) and the plant's true position and velocity.
+loop:
+  rate: 1000.0              # Hz, controller updates (divides the plant rate; e.g. 500, 200,
+                            # 100); the force is held in between and TDE's delay L = 1/rate
+  crossover: 0.3            # Hz, complementary filter (body position/velocity estimate):
+                            # below the 1.5 Hz body mode (assumed)
+  measurement:              # per controller: ideal (the plant's x_c, x_c') or estimated
+    passive: ideal
+    pid: ideal
+    tdc: ideal
+    nnc: ideal
+    tdannc: ideal
+    skyhook: ideal

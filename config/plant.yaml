@@ -24,6 +24,21 @@ gravity: 9.81                 # m/s^2
 step: 0.001                   # fixed integration step, s (1 kHz)
 substeps: 1                   # RK4 sub-steps per step (1: error < 4e-7 m on the bump, see README)
 
+# Beyond the paper (README, "Real sensors, a real actuator and plant limits"): every option
+# below is off by default, the paper's ideal case, and every result is then unchanged.
+actuator:                     # command -> delay -> saturation -> rate limit -> lag -> force
+  bandwidth: 0.0              # Hz, first-order lag -3 dB (0 = none); e.g. 10-30 Hz for an
+                              # electro-hydraulic actuator (assumed)
+  rate_limit: 0.0             # N/s, slew limit of the applied force (0 = none)
+  delay: 0                    # samples of pure delay before the actuator acts (0 = none)
+bump_stop:                    # elastic stop beyond +/- travel_limit (jounce and rebound)
+  enabled: false
+  stiffness: 1.5e5            # k_bs, N/m, assumed: about 18 k_s, of the order of the tire
+                              # (an elastomer jounce bumper's mean rate); stable at 1 kHz RK4
+  damping: 500.0              # C_bs, N s/m, assumed (elastomer hysteresis); never pulls
+tire:
+  liftoff: false              # true: the tire pushes but cannot pull (F_dyn <= (m_c + m_w) g)
+
 # Sprung-mass schedules selectable with --mass (values validated against the bounds above).
 mass_schedules:
   nominal: {kind: constant, mass: 94.38}

@@ -14,11 +14,17 @@ CLOCK = '/clock'
 ROAD = '/road'
 STATE = '/suspension/state'
 BODY_IMU = '/suspension/body_imu'
+#: The sensors node's output: the state layout with the measured channels (body and wheel
+#: acceleration, deflection) as the sensors report them; the rest is the plant's.
+MEASURED_STATE = '/suspension/measured_state'
+#: The body accelerometer as the sensors node reports it.
+SENSOR_IMU = '/suspension/sensors/body_imu'
 FORCE = '/suspension/force'
 APPLIED_FORCE = '/suspension/applied_force'
 EVENTS = '/suspension/events'
 
-#: Every topic of the graph with its message type, for the recorder and the README table.
+#: Every topic of the base graph (road, plant, controller) with its message type: what the
+#: recorder records by default, and the README table.
 TOPIC_TYPES = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
     ROAD: 'sensor_msgs/msg/JointState',
@@ -28,6 +34,14 @@ TOPIC_TYPES = {
     APPLIED_FORCE: 'geometry_msgs/msg/WrenchStamped',
     EVENTS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
+
+#: The sensors node's topics: recorded when asked, not by default (a recorder waits for a
+#: publisher of every topic it records).
+SENSOR_TOPIC_TYPES = {
+    MEASURED_STATE: 'sensor_msgs/msg/JointState',
+    SENSOR_IMU: 'sensor_msgs/msg/Imu',
+}
+ALL_TOPIC_TYPES = {**TOPIC_TYPES, **SENSOR_TOPIC_TYPES}
 
 #: The channels of a ``/suspension/state`` message (its ``name`` field), in order; the
 #: values are in ``position``, SI units. ``applied_force`` is the force held over the step
@@ -73,7 +87,8 @@ CLOCK_QOS = DATA_QOS
 
 TOPIC_QOS = {
     CLOCK: CLOCK_QOS, ROAD: ROAD_QOS, STATE: DATA_QOS, BODY_IMU: DATA_QOS, FORCE: DATA_QOS,
-    APPLIED_FORCE: DATA_QOS, EVENTS: EVENTS_QOS,
+    APPLIED_FORCE: DATA_QOS, EVENTS: EVENTS_QOS, MEASURED_STATE: DATA_QOS,
+    SENSOR_IMU: DATA_QOS,
 }
 
 #: Event severities, as diagnostic_msgs/DiagnosticStatus levels.

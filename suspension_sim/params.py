@@ -66,6 +66,12 @@ class PlantParams:
     ``damping_compression`` C_s2, ``tire_stiffness`` k_t, ``tire_damping`` C_t,
     ``friction_suspension_force``/``_scaling`` F_f1/k_f1 and ``friction_body_force``/
     ``_scaling`` F_f2/k_f2. A disabled friction term has zero force.
+
+    The options beyond the paper default to its ideal case (see README, "Real sensors, a
+    real actuator and plant limits"): ``actuator_bandwidth`` (Hz, first-order lag; 0 = none),
+    ``actuator_rate_limit`` (N/s; 0 = none), ``actuator_delay`` (samples), the elastic stop
+    beyond ``travel_limit`` when ``bump_stop`` (``bump_stop_stiffness`` N/m and
+    ``bump_stop_damping`` N s/m) and ``tire_liftoff`` (the tire pushes but cannot pull).
     """
 
     sprung_mass: float = 94.38
@@ -87,6 +93,13 @@ class PlantParams:
     gravity: float = 9.81
     step: float = 0.001
     substeps: int = 1
+    actuator_bandwidth: float = 0.0
+    actuator_rate_limit: float = 0.0
+    actuator_delay: int = 0
+    bump_stop: bool = False
+    bump_stop_stiffness: float = 1.5e5
+    bump_stop_damping: float = 500.0
+    tire_liftoff: bool = False
     mass_schedules: dict = field(default_factory=dict, compare=False, hash=False)
 
     @property
@@ -133,6 +146,28 @@ def parse_mass_schedule(fields: Fields, mass_min: float, mass_max: float) -> Mas
     return MassSchedule(kind, start, end, t_start, t_end)
 
 
+def parse_limits(fields: Fields) -> dict:
+    """Read the optional ``actuator``, ``bump_stop`` and ``tire`` sections (default: off)."""
+    actuator = fields.section('actuator', {})
+    bump_stop = fields.section('bump_stop', {})
+    tire = fields.section('tire', {})
+    values = {
+        'actuator_bandwidth': actuator.number('bandwidth', 0.0, nonnegative=True,
+                                              maximum=1.0e4),
+        'actuator_rate_limit': actuator.number('rate_limit', 0.0, nonnegative=True),
+        'actuator_delay': actuator.integer('delay', 0, minimum=0, maximum=1000),
+        'tire_liftoff': tire.boolean('liftoff', False),
+    }
+    values['bump_stop'] = bump_stop.boolean('enabled', False)
+    values['bump_stop_stiffness'] = bump_stop.number('stiffness', PlantParams.bump_stop_stiffness,
+                                                     positive=True, maximum=1.0e7)
+    values['bump_stop_damping'] = bump_stop.number('damping', PlantParams.bump_stop_damping,
+                                                   nonnegative=True, maximum=1.0e5)
+    for section in (actuator, bump_stop, tire):
+        section.reject_unknown()
+    return values
+
+
 def parse_plant(fields: Fields) -> PlantParams:
     """Build :class:`PlantParams` from the fields of a plant file."""
     mass_min = fields.number('sprung_mass_min', positive=True)
@@ -167,6 +202,7 @@ def parse_plant(fields: Fields) -> PlantParams:
         friction.reject_unknown()
         values[f'friction_{term}_force'] = force if enabled else 0.0
         values[f'friction_{term}_scaling'] = scaling
+    values.update(parse_limits(fields))
     schedules = {}
     if fields.has('mass_schedules'):
         section = fields.section('mass_schedules')

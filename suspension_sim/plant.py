@@ -17,7 +17,13 @@ Forces (paper eqs. 2-5, docs/model.md)::
     m_c x_c'' = -F_s - F_c - F_f + F
     m_w x_w'' =  F_s + F_c - F_kt - F_ct - F
 
-The dynamic tire load is ``F_dyn = F_kt + F_ct``. The plain-float arithmetic (no numpy in the
+The dynamic tire load is ``F_dyn = F_kt + F_ct``. Two plant limits are options (off by
+default, the paper's case): an elastic stop beyond the travel limit ``d_max``, added to the
+spring, ``F_bs = sign(d) max(0, k_bs (|d| - d_max) + C_bs sign(d) d')`` when
+``|d| > d_max`` (it pushes back, never pulls); and tire lift-off, ``F_dyn <= (m_c(t) + m_w)
+g``, so that the total tire force, static load included, never pulls the wheel down. The
+actuator between command and force (:class:`Actuator`) is a pure delay, the saturation, a
+rate limit and a first-order lag. The plain-float arithmetic (no numpy in the
 inner loop) is deliberate: for four states it is several times faster than array code.
 """
 
@@ -60,20 +66,62 @@ def accelerations(state: Sequence[float], force: float, road_height: float,
     defl = x_c - x_w
     defl_rate = v_c - v_w
     spring = p.spring_linear * defl + p.spring_cubic * defl * defl * defl
+    if p.bump_stop:
+        spring += bump_stop_force(defl, defl_rate, p.travel_limit, p.bump_stop_stiffness,
+                                  p.bump_stop_damping)
     damping = (p.damping_extension if defl_rate > 0.0 else p.damping_compression) * defl_rate
     damping += p.friction_suspension_force * math.tanh(p.friction_suspension_scaling * defl_rate)
     guide = p.friction_body_force * math.tanh(p.friction_body_scaling * v_c)
     tire = p.tire_stiffness * (x_w - road_height) + p.tire_damping * (v_w - road_velocity)
+    if p.tire_liftoff:
+        tire = min(tire, (sprung_mass + p.unsprung_mass) * p.gravity)
     acc_c = (-spring - damping - guide + force) / sprung_mass
     acc_w = (spring + damping - tire - force) / p.unsprung_mass
     return acc_c, acc_w
 
 
+def bump_stop_force(deflection: float, deflection_rate: float, limit: float,
+                    stiffness: float, damping: float) -> float:
+    """
+    Force (N) of the elastic stop beyond ``+/- limit`` (m), in the spring's sign convention.
+
+    Parameters
+    ----------
+    deflection, deflection_rate : float
+        d = x_c - x_w (m) and d' (m/s).
+    limit : float
+        Travel d_max (m) at which the stop is touched, either way (bump or rebound).
+    stiffness, damping : float
+        k_bs (N/m) and C_bs (N s/m) of the stop while in contact.
+
+    Returns
+    -------
+    float
+        0 within the travel; beyond it, ``sign(d) max(0, k_bs (|d| - d_max) + C_bs sign(d)
+        d')``: the stop pushes the body back towards the travel and never pulls.
+
+    """
+    over = abs(deflection) - limit
+    if over <= 0.0:
+        return 0.0
+    sign = 1.0 if deflection > 0.0 else -1.0
+    return sign * max(0.0, stiffness * over + damping * sign * deflection_rate)
+
+
 def tire_load(state: Sequence[float], road_height: float, road_velocity: float,
-              p: PlantParams) -> float:
-    """Dynamic tire load ``F_dyn = k_t (x_w - x_g) + C_t (x_w' - x_g')`` in N (eq. 8)."""
-    return (p.tire_stiffness * (state[2] - road_height)
+              p: PlantParams, sprung_mass: float | None = None) -> float:
+    """
+    Dynamic tire load ``F_dyn = k_t (x_w - x_g) + C_t (x_w' - x_g')`` in N (eq. 8).
+
+    With ``p.tire_liftoff`` it is at most the static load ``(m_c + m_w) g`` at
+    ``sprung_mass`` (kg; default the nominal m_c): the tire is then off the road.
+    """
+    load = (p.tire_stiffness * (state[2] - road_height)
             + p.tire_damping * (state[3] - road_velocity))
+    if p.tire_liftoff:
+        mass = p.sprung_mass if sprung_mass is None else sprung_mass
+        load = min(load, (mass + p.unsprung_mass) * p.gravity)
+    return load
 
 
 def stage_times(k: int, step: float, substeps: int) -> list[float]:
@@ -148,6 +196,65 @@ def actuate(command: float, limit: float) -> ForceCommand:
     return ForceCommand(command, command, False, False)
 
 
+def actuator_response(previous: float, target: float, alpha: float, max_change: float) -> float:
+    """
+    Return the force (N) held over the next step, from the one held over the last.
+
+    A first-order lag ``y_k = y_{k-1} + alpha (u_k - y_{k-1})`` with ``alpha = 1 -
+    exp(-h / tau)`` (``alpha = 1``: no lag), exact for a step input, then a rate limit:
+    ``|y_k - y_{k-1}| <= max_change`` (N per step; ``inf``: none). Plain arithmetic on floats
+    or numpy arrays alike.
+    """
+    change = alpha * (target - previous)
+    return previous + min(max(change, -max_change), max_change)
+
+
+class Actuator:
+    """
+    The actuator between the commanded and the applied force.
+
+    A command passes a pure delay of ``actuator_delay`` samples (passive before the first
+    delayed command arrives), the saturation and non-finite guard of :func:`actuate`, then
+    :func:`actuator_response` (lag and rate limit). With every option off it is exactly
+    :func:`actuate`.
+    """
+
+    def __init__(self, params: PlantParams) -> None:
+        self.limit = params.actuator_force_limit
+        bandwidth = params.actuator_bandwidth
+        self.alpha = 1.0 - math.exp(-2.0 * math.pi * bandwidth * params.step) \
+            if bandwidth > 0.0 else 1.0
+        rate = params.actuator_rate_limit
+        self.max_change = rate * params.step if rate > 0.0 else math.inf
+        self.dynamic = self.alpha < 1.0 or rate > 0.0
+        self.queue = [PASSIVE_FORCE] * params.actuator_delay
+        self.held = PASSIVE_FORCE
+
+    def apply(self, command: float, commit: bool = True) -> ForceCommand:
+        """
+        Return what the actuator applies over the next step for ``command`` (N).
+
+        ``commanded`` is the command as received; ``commit=False`` leaves the state alone
+        (to report what would be applied at the end of a run).
+        """
+        delayed = command
+        if self.queue:
+            delayed = self.queue[0]
+            if commit:
+                self.queue = self.queue[1:] + [command]
+        saturated = actuate(delayed, self.limit)
+        if not self.dynamic:
+            out = saturated
+        else:
+            applied = actuator_response(self.held, saturated.applied, self.alpha,
+                                        self.max_change)
+            out = ForceCommand(saturated.commanded, applied, saturated.saturated,
+                               saturated.rejected)
+        if commit:
+            self.held = out.applied
+        return ForceCommand(float(command), out.applied, out.saturated, out.rejected)
+
+
 @dataclass(frozen=True)
 class PlantSample:
     """
@@ -213,7 +320,7 @@ class QuarterCar:
                                      self.params)
         return PlantSample(
             t, state[0], state[1], acc_c, state[2], state[3], acc_w, state[0] - state[2],
-            tire_load(state, road_height, road_velocity, self.params),
+            tire_load(state, road_height, road_velocity, self.params, m_c),
             road_height, road_velocity, applied_force, m_c)
 
     def step(self, state: Sequence[float], t: float, applied_force: float,

@@ -15,7 +15,7 @@ from typing import Sequence
 
 from suspension_msgs_py.timebase import NS_PER_S, step_grid
 from suspension_sim.params import MassSchedule, PlantParams
-from suspension_sim.plant import actuate, ForceCommand, PlantSample, QuarterCar, REST
+from suspension_sim.plant import Actuator, ForceCommand, PlantSample, QuarterCar, REST
 
 
 class PlantStepper:
@@ -47,6 +47,7 @@ class PlantStepper:
         self.k = 0
         self.state = REST
         self.held_force = 0.0
+        self.actuator = Actuator(params)
         self._heights: dict[int, float] = {}
         self._velocities: dict[int, float] = {}
 
@@ -113,10 +114,14 @@ class PlantStepper:
                                self._velocities[first])
 
     def advance(self, command: float) -> ForceCommand:
-        """Saturate ``command`` and integrate the current step; needs :meth:`road_ready`."""
+        """
+        Pass ``command`` through the actuator and integrate the current step.
+
+        Needs :meth:`road_ready`.
+        """
         if self.finished:
             raise RuntimeError('the run has finished')
-        actuator = actuate(command, self.params.actuator_force_limit)
+        actuator = self.actuator.apply(command)
         grid = step_grid(self.k, self.params.substeps)
         heights = [self._heights[i] for i in grid]
         velocities = [self._velocities[i] for i in grid]

@@ -5,7 +5,10 @@ Every ``/suspension/state`` sample is answered with one ``/suspension/force`` co
 stamped like the sample. The ``controller`` parameter picks the law; every gain of every
 registered law is a parameter ``<controller>.<gain>`` (defaults from ``controllers.yaml``).
 A change is checked by the law's own ``validate`` (its GainSpec table plus cross-gain
-checks against the plant's mass range) and, when accepted, applied bumplessly.
+checks against the plant's mass range) and, when accepted, applied bumplessly. The law runs
+in a :class:`~suspension_control.estimators.ControlLoop` (its rate and measurement mode,
+from the ``loop`` section of ``controllers.yaml``); with ``sensors:=true`` it reads the
+sensors node's measured state instead of the plant's.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from suspension_control.base import GainError, GainSpec, PlantContext
+from suspension_control.estimators import ControlLoop, load_loop, loop_settings, MODES
 from suspension_control.registry import (controller_class, controller_names, create_controller,
                                          load_gains)
 from suspension_msgs_py import timebase, topics
@@ -119,12 +123,15 @@ class ControllerNode(Node):
                 raise GainError(f'controller: {exc}') from None
             self.law = create_controller(self.controller, self.gains[self.controller],
                                          self.plant_context)
+            self.loop = ControlLoop(self.law, self._declare_loop(directory, names),
+                                    self.plant_context.step)
             realtime_node.declare(self, enabled=False)
             hygiene = realtime_node.settings(self)
         except (ConfigError, GainError, ParameterException, ValueError) as exc:
             self.destroy_node()
             raise StartupError(str(exc)) from None
 
+        self.step_ns = round(self.plant_context.step * timebase.NS_PER_S)
         self.stamp_ns = 0                 # sim time of the latest state: events are put there
         self.applied_force = PASSIVE_FORCE    # what the plant applied last: a new law starts there
         self.answered: tuple[int, float] | None = None    # (stamp, force) of the last answer
@@ -134,7 +141,9 @@ class ControllerNode(Node):
         self.force_pub = self.create_publisher(WrenchStamped, topics.FORCE, qos.DATA_QOS)
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
                                                 qos.EVENTS_QOS)
-        self.create_subscription(JointState, topics.STATE, self._on_state, qos.DATA_QOS)
+        self.create_subscription(
+            JointState, topics.MEASURED_STATE if self.get_parameter('sensors').value
+            else topics.STATE, self._on_state, qos.DATA_QOS)
         # Registered after the declarations: rclpy would call them once per declared gain,
         # before the other gains they are checked with exist.
         self.add_pre_set_parameters_callback(self._coerce)
@@ -146,6 +155,31 @@ class ControllerNode(Node):
             'controller': self.controller,
             **{f'{self.controller}.{k}': v for k, v in self.gains[self.controller].items()}})
         realtime_node.setup(self, self.events_pub, hygiene, 'controller')
+
+    def _declare_loop(self, directory, names):
+        """Declare ``sensors``, ``rate``, ``crossover`` and ``measurement.<law>`` (read-only)."""
+        step = self.plant_context.step
+        defaults = load_loop(step, directory / 'controllers.yaml')
+
+        def declare(name, value, description):
+            return self.declare_parameter(name, value, ParameterDescriptor(
+                description=description, read_only=True)).value
+
+        declare('sensors', False, 'read /suspension/measured_state (the sensors node) '
+                                  "instead of the plant's state")
+        rate = float(declare('rate', 1.0 / (defaults.divider * step),
+                             'updates per second (Hz); divides the plant rate; the force is '
+                             'held in between'))
+        divider = round(1.0 / (rate * step)) if rate > 0.0 else 0
+        if divider < 1 or abs(divider * rate * step - 1.0) > 1e-9:
+            raise ConfigError(f'rate: must divide the plant rate {1.0 / step:g} Hz '
+                              f'(got {rate!r})')
+        crossover = float(declare('crossover', defaults.crossover,
+                                  'complementary filter crossover (Hz)'))
+        modes = {name: declare(f'measurement.{name}', defaults.mode(name),
+                               f'{name} reads: one of {", ".join(MODES)}')
+                 for name in names}
+        return loop_settings(divider, crossover, modes)
 
     def _declare_gains(self, name: str, path) -> dict[str, Any]:
         """Declare ``<name>.<gain>`` for each gain; return the start values, validated."""
@@ -243,6 +277,7 @@ class ControllerNode(Node):
                                 previous_force=applied_force)
         self.law.deactivate()
         self.law = law
+        self.loop.switch(law)
         self._event(kind, 'ok', details)
 
     def destroy_node(self) -> None:
@@ -271,7 +306,7 @@ class ControllerNode(Node):
         if self.pending_switch is not None:
             self._switch_now(measurement.applied_force)
         faults = self.law.faults
-        force = self.law.update(ns / timebase.NS_PER_S, self.plant_context.step, measurement)
+        force = self.loop.update(ns // self.step_ns, ns / timebase.NS_PER_S, measurement)
         self.answered = (ns, force)
         self._force_msg = convert.force_msg(force, ns, self._force_msg)
         self.force_pub.publish(self._force_msg)

@@ -54,7 +54,8 @@ class RecorderNode(Node):
         declare = self.declare_parameter
         declare('bag', '', _param('output bag directory (required; must not exist yet)'))
         declare('topics', list(topics.TOPIC_TYPES),
-                _param('topics to record (default: every topic of the graph)'))
+                _param('topics to record (default: every topic of the graph but the '
+                       "sensors node's)"))
         declare('chunk_size', bag.DEFAULT_CHUNK_SIZE,
                 _param('uncompressed bytes per MCAP chunk: the most a kill can lose'))
         declare('config_dir', '', _param("configuration directory ('' = default lookup)"))
@@ -63,9 +64,9 @@ class RecorderNode(Node):
         if not path:
             raise StartupError('bag: required (a directory that does not exist yet)')
         names = list(dict.fromkeys(get('topics').value or []))
-        unknown = [name for name in names if name not in topics.TOPIC_TYPES]
+        unknown = [name for name in names if name not in topics.ALL_TOPIC_TYPES]
         if unknown or not names:
-            raise StartupError(f'topics: must be some of {", ".join(topics.TOPIC_TYPES)} '
+            raise StartupError(f'topics: must be some of {", ".join(topics.ALL_TOPIC_TYPES)} '
                                f'(got {unknown or names!r})')
         chunk_size = int(get('chunk_size').value)
         if chunk_size < 1:
@@ -92,7 +93,7 @@ class RecorderNode(Node):
         try:
             self.writer = bag.BagWriter(path, chunk_size=chunk_size)
             for name in names:
-                self.writer.add_topic(name, topics.TOPIC_TYPES[name],
+                self.writer.add_topic(name, topics.ALL_TOPIC_TYPES[name],
                                       bag.qos_profiles_yaml(
                                           [qos.offered_qos(qos.TOPIC_QOS[name])]))
         except bag.BagError as exc:
@@ -102,7 +103,8 @@ class RecorderNode(Node):
                 shutil.rmtree(self.writer.path, ignore_errors=True)
             raise StartupError(f'bag: {exc}') from None
         self.subscriptions_by_topic = {
-            name: self.create_subscription(convert.message_class(topics.TOPIC_TYPES[name]), name,
+            name: self.create_subscription(convert.message_class(topics.ALL_TOPIC_TYPES[name]),
+                                           name,
                                            partial(self._on_message, name),
                                            qos.TOPIC_QOS[name], raw=True)
             for name in names}

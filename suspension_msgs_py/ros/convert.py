@@ -122,6 +122,11 @@ def measurement_from_state(msg: JointState) -> Measurement:
     return Measurement(x_c, v_c, a_c, x_w, v_w, a_w, deflection, v_c - v_w, applied)
 
 
+def sample_from_state(msg: JointState) -> PlantSample:
+    """Return the plant sample a state message carries (``t`` from its stamp, in s)."""
+    return PlantSample(stamp_ns(msg.header.stamp) / NS_PER_S, *_state_values(msg))
+
+
 def imu_msg(sample: PlantSample, ns: int) -> Imu:
     msg = Imu()
     msg.header.stamp = stamp(ns)

@@ -14,6 +14,7 @@ one line and exits with status 2; it never shows a traceback.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 import json
 import sys
 from typing import Any, Sequence
@@ -47,6 +48,7 @@ def format_table(title: str, scores: dict[str, float]) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from suspension_control.estimators import load_loop
     from suspension_control.registry import load_gains
     from suspension_sim.params import load_plant
     from suspension_sim.scenario import load_scenario
@@ -59,7 +61,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     mass = plant.mass_schedule(mass_name)
     gains = load_gains(args.controller)
     gains.update(parse_assignment(item) for item in args.set)
-    result = run(scenario, args.controller, gains, plant=plant, mass=mass)
+    loop = load_loop(plant.step)
+    if args.estimated:
+        loop = replace(loop, measurement={**loop.measurement, args.controller: 'estimated'})
+    result = run(scenario, args.controller, gains, plant=plant, mass=mass,
+                 sensors=args.sensors, loop=loop)
     scores = score_result(result)
     report = {
         'scenario': scenario.name,
@@ -68,6 +74,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         'score_window': [scenario.score_start, scenario.score_end],
         'steps': int(result.t.size - 1),
         'saturated_steps': result.counts['saturated_steps'],
+        'stop_contacts': result.counts['stop_contacts'],
+        'airborne_samples': result.counts['airborne_samples'],
         'scores': scores,
     }
     if args.json:
@@ -120,7 +128,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
     try:
         result = run_graph(args.scenario, args.controller, mass=args.mass, mode=args.mode,
                            duration=args.duration, timeout=args.timeout, bag=args.bag,
-                           road_from=args.road_from)
+                           road_from=args.road_from, sensors=args.sensors)
         status = 0 if result.ok else 1
     except GraphInterrupted as exc:
         result, status = exc.result, 130
@@ -215,7 +223,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from suspension_sim.app.experiment import run_experiment
 
     written = run_experiment(args.out, quick=args.quick, keep_bags=not args.no_bags,
-                             composed=not args.separate)
+                             composed=not args.separate, realistic=args.realistic)
     return 1 if written['failed'] else 0
 
 
@@ -237,6 +245,12 @@ def build_parser() -> argparse.ArgumentParser:
                           help='sprung-mass schedule from plant.yaml: nominal, heavy, ramp')
     simulate.add_argument('--set', action='append', default=[], metavar='GAIN=VALUE',
                           help='override one controller gain (repeatable)')
+    simulate.add_argument('--sensors', default=None, metavar='CONFIG',
+                          help="sensor set of config/sensors ('ideal', 'realistic') between "
+                               'plant and controller (default: ideal)')
+    simulate.add_argument('--estimated', action='store_true',
+                          help="the controller reads the estimator's body position and "
+                               'velocity (measurement: estimated)')
     simulate.add_argument('--json', action='store_true', help='print the scores as JSON')
     simulate.set_defaults(handler=cmd_simulate)
 
@@ -261,6 +275,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help='record every topic of the run into this new bag directory')
     graph.add_argument('--road-from', default=None, metavar='BAG',
                        help="replay this bag's /road instead of the scenario's road node")
+    graph.add_argument('--sensors', default=None, metavar='CONFIG',
+                       help='run the sensors node with this sensor set of config/sensors '
+                            "('ideal', 'realistic') between plant and controller")
     graph.add_argument('--json', action='store_true', help='print the report as JSON')
     graph.set_defaults(handler=cmd_graph)
 
@@ -304,6 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument('--separate', action='store_true',
                             help='road, plant and controller as separate processes (default: '
                                  'composed in one process, on one executor)')
+    experiment.add_argument('--realistic', action='store_true',
+                            help='also run every road with the realistic sensors and '
+                                 'estimated body states (config/sensors/realistic.yaml)')
     experiment.set_defaults(handler=cmd_experiment)
     return parser
 

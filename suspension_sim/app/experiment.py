@@ -26,6 +26,7 @@ import subprocess
 import sys
 import time
 
+from suspension_control.estimators import loop_settings
 from suspension_control.registry import controller_names
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app.graph import run_graph
@@ -42,6 +43,8 @@ QUICK_ROADS = ('bump', 'random_d')
 #: The quick mass study: heavy mass on the bump only, passive beside the network law.
 QUICK_MASS_CONTROLLERS = ('passive', 'tdannc')
 QUICK_DURATION = {'bump': 1.5, 'random_d': 3.0}
+REALISTIC_SENSORS = 'realistic'
+REALISTIC_SUFFIX = ' (realistic)'
 
 
 @dataclass(frozen=True)
@@ -52,23 +55,36 @@ class PlannedRun:
     controller: str
     mass: str = 'nominal'
     duration: float | None = None
+    sensors: str | None = None
 
     @property
     def label(self) -> str:
         suffix = '' if self.mass == 'nominal' else f'_{self.mass}'
+        suffix += f'_{self.sensors}' if self.sensors else ''
         return f'{self.scenario}_{self.controller}{suffix}'
 
+    @property
+    def controller_params(self) -> dict:
+        """Return the controller node's extra parameters: estimated measurement behind sensors."""
+        return {f'measurement.{self.controller}': 'estimated'} if self.sensors else {}
 
-def plan(quick: bool = False) -> list[PlannedRun]:
+
+def plan(quick: bool = False, realistic: bool = False) -> list[PlannedRun]:
     """List the runs of the experiment, in order (the mass study reuses the nominal runs)."""
     roads = QUICK_ROADS if quick else ROADS
     runs = [PlannedRun(road, law, duration=QUICK_DURATION.get(road) if quick else None)
             for road in roads for law in controller_names()]
+    nominal = len(runs)
     if quick:
-        return runs + [PlannedRun('bump', law, 'heavy', QUICK_DURATION['bump'])
-                       for law in QUICK_MASS_CONTROLLERS if law in controller_names()]
-    return runs + [PlannedRun(road, law, mass) for road in roads for mass in MASS_SCHEDULES[1:]
-                   for law in controller_names()]
+        runs += [PlannedRun('bump', law, 'heavy', QUICK_DURATION['bump'])
+                 for law in QUICK_MASS_CONTROLLERS if law in controller_names()]
+    else:
+        runs += [PlannedRun(road, law, mass) for road in roads for mass in MASS_SCHEDULES[1:]
+                 for law in controller_names()]
+    if realistic:
+        runs += [replace(run, sensors=REALISTIC_SENSORS) for run in runs[:nominal]
+                 if run.controller != 'passive']
+    return runs
 
 
 def _git_revision() -> str | None:
@@ -112,13 +128,16 @@ def reference_deviation(run: PlannedRun, scores: dict) -> float:
     if run.duration is not None:
         scenario = replace(scenario, duration=run.duration,
                            score_end=min(scenario.score_end, run.duration))
+    loop = loop_settings(measurement={run.controller: 'estimated'}) if run.sensors else None
     reference = score_result(simulate(scenario, run.controller,
-                                      mass=None if run.mass == 'nominal' else run.mass))
+                                      mass=None if run.mass == 'nominal' else run.mass,
+                                      sensors=run.sensors, loop=loop))
     return max(abs(scores[name] - reference[name]) for name in BASIC_SCORES)
 
 
 def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
-                   keep_bags: bool = True, composed: bool = True) -> dict:
+                   keep_bags: bool = True, composed: bool = True,
+                   realistic: bool = False) -> dict:
     """
     Run, score and report the experiment into ``out``; return what was written.
 
@@ -130,7 +149,7 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     if bags.exists():
         shutil.rmtree(bags)      # a previous experiment's bags: this run records anew
     bags.mkdir(parents=True)
-    runs = plan(quick)
+    runs = plan(quick, realistic)
     _say(isolate_run())     # every run of the experiment in one domain of its own
     started = time.monotonic()
     deviations: dict[str, float] = {}
@@ -140,7 +159,9 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         result = run_graph(planned.scenario, planned.controller,
                            mass=None if planned.mass == 'nominal' else planned.mass,
                            duration=planned.duration, progress=False,
-                           bag=str(bags / planned.label), composed=composed)
+                           bag=str(bags / planned.label), sensors=planned.sensors,
+                           extra_params={'controller': planned.controller_params},
+                           composed=composed and planned.sensors is None)
         if not result.ok:
             failed.append(planned.label)
             _say(f'[{i:2d}/{len(runs)}] {planned.label}: FAILED (exit codes '
@@ -164,11 +185,13 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
             incomplete.append(f'{label} ({recorded.samples} of {expected} states)')
         mass = (recorded.meta['started'] or {}).get('mass', 'nominal')
         recorded.scores = score.scores
+        suffix = REALISTIC_SUFFIX if label.endswith(f'_{REALISTIC_SENSORS}') else ''
+        recorded.controller += suffix
         recorded.meta.update(mass_schedule=mass, performance_gains=score.gains,
                              full_run_scores=score.full_run)
         report_runs.append(recorded)
         saved.append({'label': label, 'scenario': score.scenario,
-                      'controller': score.controller, 'mass': mass,
+                      'controller': score.controller + suffix, 'mass': mass,
                       'scores': score.scores, 'full_run_scores': score.full_run,
                       'gains': score.gains,
                       'reference_deviation': deviations.get(label)})
@@ -180,7 +203,8 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         'machine': f'{platform.machine()}, {os.cpu_count()} cores, Python '
                    f'{platform.python_version()}, {platform.platform()}',
         'command': 'suspension experiment' + (' --quick' if quick else '')
-                   + ('' if composed else ' --separate') + f' --out {out}',
+                   + ('' if composed else ' --separate')
+                   + (' --realistic' if realistic else '') + f' --out {out}',
         'node processes': ('road, plant and controller composed in one process' if composed
                            else 'road, plant and controller as separate processes'),
         'wall time': f'{wall:.0f} s for {len(runs)} graph runs',

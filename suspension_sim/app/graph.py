@@ -40,10 +40,12 @@ from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
+from suspension_sim.sensors import load_sensors
 from suspension_sim.supervisor import MODES
 
 NODES = ('road', 'plant', 'controller')
 MODULES = {'road': 'suspension_sim.nodes.road', 'plant': 'suspension_sim.nodes.plant',
+           'sensors': 'suspension_sim.nodes.sensors',
            'controller': 'suspension_control.nodes.controller',
            'player': 'suspension_msgs_py.nodes.player',
            'recorder': 'suspension_msgs_py.nodes.recorder'}
@@ -167,12 +169,14 @@ class GraphPlan:
     bag: str | None = None
     road_from: str | None = None
     composed: bool = False      # road, plant and controller in one process named 'plant'
+    sensors: str | None = None
 
     @property
     def nodes(self) -> tuple[str, ...]:
         """Return the node processes of this run, in start order."""
         road = 'player' if self.road_from else 'road'
-        loop = ('plant',) if self.composed else (road, 'plant', 'controller')
+        loop = ('plant',) if self.composed else (
+            (road, 'plant') + (('sensors',) if self.sensors else ()) + ('controller',))
         if self.composed and self.road_from:
             loop = (road,) + loop
         return (('recorder',) if self.bag else ()) + loop
@@ -181,7 +185,7 @@ class GraphPlan:
 def plan_graph(scenario: str, controller: str, mass: str | None = None,
                mode: str = 'lockstep', duration: float | None = None,
                timeout: float = 600.0, bag: str | None = None,
-               road_from: str | None = None) -> GraphPlan:
+               road_from: str | None = None, sensors: str | None = None) -> GraphPlan:
     """Check every user input before any process starts (ConfigError / GainError)."""
     loaded = load_scenario(scenario)
     if mode not in MODES:
@@ -204,8 +208,10 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
         check_road_bag(road_from, duration, plant.step, plant.substeps)
     # A shorter run is scored up to its end.
     window = (loaded.score_start, min(loaded.score_end, duration))
+    if sensors is not None:
+        load_sensors(sensors)     # refused here, before any process starts
     return GraphPlan(loaded, controller, mode, mass, mass_text, duration, window, plant.step,
-                     bag, road_from)
+                     bag, road_from, sensors)
 
 
 def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 2,
@@ -231,6 +237,12 @@ def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 
         params['recorder'] = {'bag': str(plan.bag)}
         params['plant']['wait_for_subscribers'] = wait_for_subscribers + 1
         params['plant']['wait_for_recorders'] = 1
+    if plan.sensors:
+        # The sensors node reads the plant's state; the controller reads the sensors'.
+        params['sensors'] = {'config': plan.sensors}
+        params['controller']['sensors'] = True
+        if plan.bag:
+            params['recorder']['topics'] = list(topics.ALL_TOPIC_TYPES)
     if plan.mass_name:
         params['plant']['mass'] = plan.mass_name
     for node, values in (extra_params or {}).items():
@@ -251,7 +263,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
               progress: bool = True, on_progress: ProgressHook | None = None,
               on_monitor: Callable[[Node], None] | None = None,
               log_dir: str | os.PathLike | None = None, bag: str | None = None,
-              road_from: str | None = None, composed: bool = False) -> GraphResult:
+              road_from: str | None = None, composed: bool = False,
+              sensors: str | None = None) -> GraphResult:
     """
     Run road, plant and controller as processes until the plant finishes; score it.
 
@@ -282,14 +295,18 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     composed : bool
         Road, plant and controller in one process on one executor
         (:mod:`suspension_sim.app.composed`), its process named 'plant'.
+    sensors : str, optional
+        Start the sensors node with this sensor set (``config/sensors``) between plant and
+        controller.
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
 
     """
     scenario = resolve_scenario(scenario, road_from)
+    # The sensors node is a process of its own: a run with it is not composed.
     plan = replace(plan_graph(scenario, controller, mass, mode, duration, timeout, bag,
-                              road_from), composed=composed)
+                              road_from, sensors), composed=composed and sensors is None)
     params = node_parameters(plan, scenario, extra_params=extra_params)
     isolation = isolate_run()
     if progress:

@@ -14,6 +14,8 @@ Channels (SI units), one sample per plant step at ``t``:
 - ``command`` (simulate only): the force the controller asked for at ``t`` (N);
 - ``force`` (simulate only): the force the actuator applied over ``[t, t + step)`` after
   saturation (N), i.e. ``applied_force`` of the next sample.
+- ``estimated_position``, ``estimated_velocity`` (simulate only): the control loop's
+  complementary-filter estimates of x_c (m) and x_c' (m/s) after the sample at ``t``.
 """
 
 from __future__ import annotations

@@ -222,6 +222,36 @@ def actuator_scores(force, relative_velocity, dt: float,
             'saturated_steps': float(np.count_nonzero(saturated))}
 
 
+def limit_counts(deflection, tire_load, sprung_mass, unsprung_mass: float, gravity: float,
+                 travel_limit: float) -> dict[str, int]:
+    """
+    How often a run reached the plant's limits.
+
+    Parameters
+    ----------
+    deflection, tire_load : array_like
+        x_c - x_w (m) and F_dyn (N) at each sample.
+    sprung_mass : float or array_like
+        m_c (kg), per sample when it varies: the static load is ``(m_c + m_w) g``.
+    unsprung_mass, gravity, travel_limit : float
+        m_w (kg), g (m/s^2) and the travel at which the stop is touched (m).
+
+    Returns
+    -------
+    dict
+        ``stop_contacts``: the times ``|x_c - x_w|`` went beyond the travel limit (a
+        contact lasting several samples counts once); ``airborne_samples``: the samples
+        whose total tire force ``(m_c + m_w) g - F_dyn`` is zero or less (the tire off the
+        road; with lift-off modelled, F_dyn stops exactly at the static load).
+
+    """
+    beyond = np.abs(np.asarray(deflection, dtype=float)) > travel_limit
+    entries = int(beyond[0]) + int(np.count_nonzero(beyond[1:] & ~beyond[:-1]))
+    static = (np.asarray(sprung_mass, dtype=float) + unsprung_mass) * gravity
+    airborne = np.asarray(tire_load, dtype=float) >= static
+    return {'stop_contacts': entries, 'airborne_samples': int(np.count_nonzero(airborne))}
+
+
 def performance_gain(value: float, reference: float) -> float:
     """
     ``P_g = 1 - |value| / |reference|`` (eq. 11): positive when ``|value|`` is smaller.

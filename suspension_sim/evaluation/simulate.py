@@ -14,13 +14,16 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 from suspension_control.base import Controller, PlantContext
+from suspension_control.estimators import ControlLoop, load_loop, LoopSettings
 from suspension_control.measurement import Measurement
 from suspension_control.registry import create_controller, load_gains
 from suspension_msgs_py.timebase import step_grid
 from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.evaluation.scores import limit_counts
 from suspension_sim.params import load_plant, MassSchedule, PlantParams
-from suspension_sim.plant import actuate, SAMPLE_CHANNELS
+from suspension_sim.plant import SAMPLE_CHANNELS
 from suspension_sim.scenario import load_scenario, Scenario
+from suspension_sim.sensors import load_sensors, SensorConfig, SensorSet
 from suspension_sim.stepper import PlantStepper
 
 
@@ -37,7 +40,9 @@ def run(scenario: Scenario | str, controller: str = 'passive',
         gains: Mapping[str, Any] | None = None, plant: PlantParams | None = None,
         mass: MassSchedule | str | None = None, switches: Sequence[Switch] = (),
         record_diagnostics: bool = False,
-        progress: Callable[[float], None] | None = None) -> RunRecord:
+        progress: Callable[[float], None] | None = None,
+        sensors: SensorConfig | str | None = None,
+        loop: LoopSettings | None = None) -> RunRecord:
     """
     Run ``scenario`` in closed loop with ``controller``: the sampled trajectory as a record.
 
@@ -64,6 +69,13 @@ def run(scenario: Scenario | str, controller: str = 'passive',
         Keep the controller's diagnostics at every sample.
     progress : callable, optional
         Called with the fraction done, about every 10 % of the run.
+    sensors : SensorConfig or str, optional
+        The sensors between plant and controller, or a name in ``config/sensors``; default
+        ideal (the controller reads the plant's state). The record keeps the truth, and the
+        loop's estimates as ``estimated_position`` and ``estimated_velocity``.
+    loop : LoopSettings, optional
+        Controller rate, crossover and measurement modes; default the ``loop`` section of
+        ``controllers.yaml``.
 
     """
     if isinstance(scenario, str):
@@ -77,12 +89,18 @@ def run(scenario: Scenario | str, controller: str = 'passive',
     context = PlantContext.of(plant)
     law: Controller = create_controller(
         controller, load_gains(controller) if gains is None else gains, context)
+    control = ControlLoop(law, load_loop(plant.step) if loop is None else loop, plant.step)
+    if sensors is None or isinstance(sensors, str):
+        sensors = load_sensors(sensors or 'ideal')
+    readings = SensorSet(sensors, plant.step)
     pending = sorted(switches, key=lambda s: s.time)
 
     step = plant.step
     steps = stepper.steps
     t = np.arange(steps + 1) * step
-    columns = {name: np.empty(steps + 1) for name in (*SAMPLE_CHANNELS, 'command', 'force')}
+    columns = {name: np.empty(steps + 1) for name in (*SAMPLE_CHANNELS, 'command', 'force',
+                                                      'estimated_position',
+                                                      'estimated_velocity')}
     saturated = rejected = faults = 0
     diagnostics: list[dict[str, float]] = []
 
@@ -104,11 +122,14 @@ def run(scenario: Scenario | str, controller: str = 'passive',
                 change.controller,
                 load_gains(change.controller) if change.gains is None else change.gains,
                 context, previous_force=stepper.held_force)
-        force = law.update(sample.t, step, Measurement.from_sample(sample))
+            control.switch(law)
+        force = control.update(k, sample.t, Measurement.from_sample(readings.measured(sample)))
+        columns['estimated_position'][k] = control.filter.position
+        columns['estimated_velocity'][k] = control.filter.velocity
         if record_diagnostics:
             diagnostics.append(law.diagnostics())
         if k == steps:
-            actuator = actuate(force, plant.actuator_force_limit)
+            actuator = stepper.actuator.apply(force, commit=False)
         else:
             actuator = stepper.advance(force)
             feed_road(k + 1)
@@ -119,7 +140,10 @@ def run(scenario: Scenario | str, controller: str = 'passive',
         if progress is not None and k % report_every == 0:
             progress(k / steps)
     counts = {'saturated_steps': saturated, 'rejected_steps': rejected,
-              'controller_faults': faults + law.faults}
+              'controller_faults': faults + law.faults,
+              **limit_counts(columns['deflection'], columns['tire_load'],
+                             columns['sprung_mass'], plant.unsprung_mass, plant.gravity,
+                             plant.travel_limit)}
     return RunRecord(scenario.name, controller, mass.describe(), t, columns,
                      (scenario.score_start, scenario.score_end), 'simulate', counts=counts,
                      diagnostics=diagnostics)

@@ -12,6 +12,7 @@ declares the parameters, converts the messages and publishes what the supervisor
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import sys
 import time
@@ -23,12 +24,12 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from suspension_msgs_py import topics
-from suspension_msgs_py.config import config_dir, ConfigError
+from suspension_msgs_py.config import config_dir, ConfigError, Fields
 from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.events import publish_event
 from suspension_msgs_py.ros.realtime import release_gc
 from suspension_msgs_py.ros.runner import EXIT_FAILED, EXIT_OK, run_node, StartupError
-from suspension_sim.params import load_plant
+from suspension_sim.params import load_plant, parse_limits, PlantParams
 from suspension_sim.scenario import load_scenario
 from suspension_sim.stepper import PlantStepper
 from suspension_sim.supervisor import Applied, Event, PlantSupervisor, Sample, SupervisorSettings
@@ -62,7 +63,7 @@ class PlantNode(Node):
                 clock_every=int(get('clock_every').value))
             hygiene = realtime_node.settings(self)
             directory = config_dir(get('config_dir').value or None)
-            params = load_plant(directory / 'plant.yaml')
+            params = self._with_limits(load_plant(directory / 'plant.yaml'))
             scenario = load_scenario(get('scenario').value, directory)
             mass = params.mass_schedule(get('mass').value or scenario.mass)
             duration = float(get('duration').value) or scenario.duration
@@ -131,6 +132,28 @@ class PlantNode(Node):
         realtime_node.declare(self, enabled=self.get_parameter('mode').value == 'realtime',
                               spin_wait=True)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def _with_limits(self, params: PlantParams) -> PlantParams:
+        """
+        Return ``params`` with the actuator and limit options of the node's parameters.
+
+        Declared with the file's values as defaults, and checked as the file's fields are.
+        """
+        sections = {'actuator': {'bandwidth': params.actuator_bandwidth,
+                                 'rate_limit': params.actuator_rate_limit,
+                                 'delay': params.actuator_delay},
+                    'bump_stop': {'enabled': params.bump_stop,
+                                  'stiffness': params.bump_stop_stiffness,
+                                  'damping': params.bump_stop_damping},
+                    'tire': {'liftoff': params.tire_liftoff}}
+        for section, values in sections.items():
+            for name, default in values.items():
+                # Any type: the file's checks below name the parameter and the reason.
+                values[name] = self.declare_parameter(
+                    f'{section}.{name}', default, ParameterDescriptor(
+                        description=f'plant.yaml {section}.{name} (README, "Real sensors")',
+                        read_only=True, dynamic_typing=True)).value
+        return replace(params, **parse_limits(Fields(sections, 'plant node parameters')))
 
     @property
     def command_timeout(self) -> float:
