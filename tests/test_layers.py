@@ -25,7 +25,7 @@ RANKS = {'contract': 0, 'cores': 1, 'ros': 2, 'nodes': 3, 'evaluation': 4, 'tool
 #: Layers whose modules must not reach rclpy, directly or through another module.
 ROS_FREE = ('contract', 'cores', 'evaluation')
 #: Optional heavy dependencies: a module built on one may be imported lazily.
-HEAVY = ('matplotlib', 'dask', 'distributed', 'pymoo')
+HEAVY = ('matplotlib', 'dask', 'distributed', 'pymoo', 'foxglove')
 #: The one module that defers project imports: the command line imports each subcommand
 #: lazily, so that ``suspension simulate`` starts without rclpy. (Optional heavy
 #: dependencies such as matplotlib may be deferred anywhere; they are not checked.)

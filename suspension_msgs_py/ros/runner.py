@@ -25,6 +25,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from suspension_msgs_py.ros.node_help import print_help, wants_help
 from suspension_msgs_py.ros.realtime import wait_until
 
 EXIT_OK = 0
@@ -94,6 +95,8 @@ def run_node(factory: Callable[..., Node], args: Sequence[str] | None = None,
     ``FLUSH_TIMEOUT`` s, default 3), and ``linger`` seconds of
     extra spinning answer any late request before the process exits.
     """
+    if wants_help(args):
+        return print_help(factory)
     return run_nodes([factory], args, linger)
 
 

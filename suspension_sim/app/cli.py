@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
+from importlib import metadata
 import json
 import sys
 from typing import Any, Sequence
@@ -35,6 +36,14 @@ def parse_assignment(text: str) -> tuple[str, Any]:
         return name.strip(), yaml.safe_load(value)
     except yaml.YAMLError:
         raise ConfigError(f'--set {text!r}: value is not valid YAML') from None
+
+
+def version() -> str:
+    """Return the version of the installed package, or a note when it is not installed."""
+    try:
+        return metadata.version('active_suspension')
+    except metadata.PackageNotFoundError:
+        return 'unknown (not installed)'
 
 
 def format_table(title: str, scores: dict[str, float]) -> str:
@@ -126,9 +135,11 @@ def cmd_graph(args: argparse.Namespace) -> int:
     from suspension_sim.app.graph import GraphInterrupted, run_graph
 
     try:
-        result = run_graph(args.scenario, args.controller, mass=args.mass, mode=args.mode,
+        controller = args.controller or ('external' if args.controller_cmd else 'passive')
+        result = run_graph(args.scenario, controller, mass=args.mass, mode=args.mode,
                            duration=args.duration, timeout=args.timeout, bag=args.bag,
-                           road_from=args.road_from, sensors=args.sensors)
+                           road_from=args.road_from, sensors=args.sensors,
+                           controller_cmd=args.controller_cmd, foxglove_port=args.foxglove)
         status = 0 if result.ok else 1
     except GraphInterrupted as exc:
         result, status = exc.result, 130
@@ -196,13 +207,14 @@ def cmd_bag(args: argparse.Namespace) -> int:
 def cmd_score(args: argparse.Namespace) -> int:
     # Imported here: scoring bags needs neither rclpy nor the node graph.
     from suspension_msgs_py.bag import BagError
+    from suspension_sim.app.plot import parse_window
     from suspension_sim.evaluation.bag_scores import score_bags
     from suspension_sim.evaluation.score_output import (format_scores, scores_document,
                                                         write_scores)
 
     failures: list[tuple[str, str]] = []
     try:
-        runs = score_bags(args.bags, failures=failures)
+        runs = score_bags(args.bags, failures=failures, window=parse_window(args.window))
         written = write_scores(runs, args.out) if args.out and runs else []
     except BagError as exc:
         print(f'suspension score: error: {exc}', file=sys.stderr)
@@ -219,11 +231,37 @@ def cmd_score(args: argparse.Namespace) -> int:
     return EXIT_USAGE if failures else 0
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    # Imported here: matplotlib is only needed by this command.
+    from suspension_msgs_py.bag import BagError
+    from suspension_sim.app.plot import parse_window, plot_bags
+
+    try:
+        written = plot_bags(args.bags, args.out, parse_window(args.window))
+    except BagError as exc:
+        print(f'suspension plot: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    print(f"wrote {', '.join(written)}")
+    return 0
+
+
+def cmd_param(args: argparse.Namespace) -> int:
+    # Imported here: rclpy is only needed by this command.
+    from suspension_sim.app.params_client import main_param
+
+    return main_param(args)
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
     from suspension_sim.app.experiment import run_experiment
 
+    if args.controller and not args.controller_cmd:
+        raise ConfigError('--controller: names the node of --controller-cmd, which is missing')
+
     written = run_experiment(args.out, quick=args.quick, keep_bags=not args.no_bags,
-                             composed=not args.separate, realistic=args.realistic)
+                             composed=not args.separate, realistic=args.realistic,
+                             controller_cmd=args.controller_cmd,
+                             controller=args.controller or 'external')
     return 1 if written['failed'] else 0
 
 
@@ -232,6 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(
         prog='suspension', description='Active suspension: TDANNC reference implementation.')
+    parser.add_argument('--version', action='version', version=f'%(prog)s {version()}')
     commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
 
     simulate = commands.add_parser(
@@ -260,8 +299,13 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument('--scenario', default=None,
                        help='scenario name in config/scenarios or a YAML path (default: '
                        "the --road-from bag's, else bump)")
-    graph.add_argument('--controller', default='passive',
-                       help=f'one of {", ".join(controller_names())} (default: passive)')
+    graph.add_argument('--controller', default=None,
+                       help=f'one of {", ".join(controller_names())}, or external[:NAME] for '
+                            'a controller node of your own on /suspension/force (default: '
+                            'passive; external with --controller-cmd)')
+    graph.add_argument('--controller-cmd', default=None, metavar="'CMD ...'",
+                       help='start your controller with this command as a node of the graph '
+                            '(started, watched and stopped with the others)')
     graph.add_argument('--mass', default=None,
                        help='sprung-mass schedule from plant.yaml: nominal, heavy, ramp')
     graph.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
@@ -278,6 +322,10 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument('--sensors', default=None, metavar='CONFIG',
                        help='run the sensors node with this sensor set of config/sensors '
                             "('ideal', 'realistic') between plant and controller")
+    graph.add_argument('--foxglove', nargs='?', type=int, const=8765, default=None,
+                       metavar='PORT',
+                       help='stream every topic live to Foxglove on ws://127.0.0.1:PORT '
+                            '(default port 8765)')
     graph.add_argument('--json', action='store_true', help='print the report as JSON')
     graph.set_defaults(handler=cmd_graph)
 
@@ -306,7 +354,31 @@ def build_parser() -> argparse.ArgumentParser:
                        help='print one JSON document (a list of runs, spectra included)')
     score.add_argument('--out', default=None, metavar='DIR',
                        help='also write scores.json and scores.csv (one row per run) there')
+    score.add_argument('--window', default=None, metavar='A:B',
+                       help="score over A..B s instead of the scenario's scoring window")
     score.set_defaults(handler=cmd_score)
+
+    plot = commands.add_parser(
+        'plot', help='figures of recorded runs: time responses, PSD, actuator force, gains '
+                     'against passive (when a passive bag is given); no ROS needed')
+    plot.add_argument('bags', nargs='+', metavar='BAG', help='bag directories (or .mcap files)')
+    plot.add_argument('--out', default='plots', metavar='DIR',
+                      help='output folder for the PNG files (default: plots)')
+    plot.add_argument('--window', default=None, metavar='A:B',
+                      help="plot and score over A..B s instead of the scenario's window")
+    plot.set_defaults(handler=cmd_plot)
+
+    param = commands.add_parser(
+        'param', help="list, get or set a running node's parameters (what `ros2 param` does, "
+                      'without ros2cli)')
+    param.add_argument('action', choices=('list', 'get', 'set'))
+    param.add_argument('node', metavar='NODE', help='node name, e.g. controller')
+    param.add_argument('name', nargs='?', default=None, metavar='NAME')
+    param.add_argument('value', nargs='?', default=None, metavar='VALUE',
+                       help='the new value, read as YAML (600.0, true, [1.0, 2.0])')
+    param.add_argument('--timeout', type=float, default=10.0, metavar='SECONDS',
+                       help='wall time to wait for the node (default: 10)')
+    param.set_defaults(handler=cmd_param)
     experiment = commands.add_parser(
         'experiment', help="the paper's experiment on the node graph: every road and "
                            'controller, recorded, scored and reported')
@@ -324,6 +396,12 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument('--realistic', action='store_true',
                             help='also run every road with the realistic sensors and '
                                  'estimated body states (config/sensors/realistic.yaml)')
+    experiment.add_argument('--controller-cmd', default=None, metavar="'CMD ...'",
+                            help='add your controller node, started with this command, to '
+                                 'the comparison on every road')
+    experiment.add_argument('--controller', default=None, metavar='external[:NAME]',
+                            help='the node name to wait for with --controller-cmd '
+                                 '(default: any node publishing /suspension/force)')
     experiment.set_defaults(handler=cmd_experiment)
     return parser
 

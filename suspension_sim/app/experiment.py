@@ -21,6 +21,7 @@ import math
 import os
 from pathlib import Path
 import platform
+import shlex
 import shutil
 import subprocess
 import sys
@@ -29,6 +30,7 @@ import time
 from suspension_control.estimators import loop_settings
 from suspension_control.registry import controller_names
 from suspension_msgs_py.ros.domains import isolate_run
+from suspension_sim.app.external import EXTERNAL, parse_external
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.analysis import load_run
 from suspension_sim.evaluation.bag_scores import score_bags
@@ -56,12 +58,13 @@ class PlannedRun:
     mass: str = 'nominal'
     duration: float | None = None
     sensors: str | None = None
+    command: str | None = None      # the user's controller (``controller`` is external)
 
     @property
     def label(self) -> str:
         suffix = '' if self.mass == 'nominal' else f'_{self.mass}'
         suffix += f'_{self.sensors}' if self.sensors else ''
-        return f'{self.scenario}_{self.controller}{suffix}'
+        return f'{self.scenario}_{self.controller.replace(":", "_")}{suffix}'
 
     @property
     def controller_params(self) -> dict:
@@ -69,12 +72,22 @@ class PlannedRun:
         return {f'measurement.{self.controller}': 'estimated'} if self.sensors else {}
 
 
-def plan(quick: bool = False, realistic: bool = False) -> list[PlannedRun]:
-    """List the runs of the experiment, in order (the mass study reuses the nominal runs)."""
+def plan(quick: bool = False, realistic: bool = False, controller_cmd: str | None = None,
+         controller: str = EXTERNAL) -> list[PlannedRun]:
+    """
+    List the runs of the experiment, in order (the mass study reuses the nominal runs).
+
+    With ``controller_cmd``, the user's controller (``controller``: ``external[:NAME]``)
+    runs on every road after the registered ones; it has no part in the mass study.
+    """
     roads = QUICK_ROADS if quick else ROADS
-    runs = [PlannedRun(road, law, duration=QUICK_DURATION.get(road) if quick else None)
-            for road in roads for law in controller_names()]
-    nominal = len(runs)
+    laws = [(law, None) for law in controller_names()]
+    if controller_cmd:
+        laws.append((controller, controller_cmd))
+    runs = [PlannedRun(road, law, duration=QUICK_DURATION.get(road) if quick else None,
+                       command=command)
+            for road in roads for law, command in laws]
+    nominal = [run for run in runs if run.command is None]
     if quick:
         runs += [PlannedRun('bump', law, 'heavy', QUICK_DURATION['bump'])
                  for law in QUICK_MASS_CONTROLLERS if law in controller_names()]
@@ -82,7 +95,7 @@ def plan(quick: bool = False, realistic: bool = False) -> list[PlannedRun]:
         runs += [PlannedRun(road, law, mass) for road in roads for mass in MASS_SCHEDULES[1:]
                  for law in controller_names()]
     if realistic:
-        runs += [replace(run, sensors=REALISTIC_SENSORS) for run in runs[:nominal]
+        runs += [replace(run, sensors=REALISTIC_SENSORS) for run in nominal
                  if run.controller != 'passive']
     return runs
 
@@ -137,19 +150,23 @@ def reference_deviation(run: PlannedRun, scores: dict) -> float:
 
 def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                    keep_bags: bool = True, composed: bool = True,
-                   realistic: bool = False) -> dict:
+                   realistic: bool = False, controller_cmd: str | None = None,
+                   controller: str = EXTERNAL) -> dict:
     """
     Run, score and report the experiment into ``out``; return what was written.
 
     ``composed``: road, plant and controller in one process on one executor (faster, and
     bit-exact with ``simulate`` as the separate processes are); False: one process each.
+    ``controller_cmd`` adds the user's controller to the comparison (:func:`plan`).
     """
+    if controller_cmd:
+        parse_external(controller, controller_cmd)     # refused before any run starts
     out = Path(out)
     bags = out / 'bags'
     if bags.exists():
         shutil.rmtree(bags)      # a previous experiment's bags: this run records anew
     bags.mkdir(parents=True)
-    runs = plan(quick, realistic)
+    runs = plan(quick, realistic, controller_cmd, controller)
     _say(isolate_run())     # every run of the experiment in one domain of its own
     started = time.monotonic()
     deviations: dict[str, float] = {}
@@ -161,18 +178,23 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                            duration=planned.duration, progress=False,
                            bag=str(bags / planned.label), sensors=planned.sensors,
                            extra_params={'controller': planned.controller_params},
-                           composed=composed and planned.sensors is None)
+                           controller_cmd=planned.command,
+                           composed=composed and planned.sensors is None
+                           and planned.command is None)
         if not result.ok:
             failed.append(planned.label)
             _say(f'[{i:2d}/{len(runs)}] {planned.label}: FAILED (exit codes '
                  f'{result.exit_codes}; {", ".join(result.untrusted) or "inputs its own"}; '
                  f'logs in {result.log_dir})')
             continue
-        deviations[planned.label] = reference_deviation(planned, result.record.scores)
+        if planned.command:
+            check = f'external: {result.record.controller}, no in-process reference'
+        else:
+            deviations[planned.label] = reference_deviation(planned, result.record.scores)
+            check = f'graph vs simulate: {deviations[planned.label]:.1e}'
         _say(f'[{i:2d}/{len(runs)}] {planned.label:<24} {time.monotonic() - tic:5.1f} s, '
              f'{result.steps_per_second:6.0f} steps/s, acc_rms '
-             f'{result.record.scores["acc_rms"]:.4f} m/s^2 (graph vs simulate: '
-             f'{deviations[planned.label]:.1e})')
+             f'{result.record.scores["acc_rms"]:.4f} m/s^2 ({check})')
     _say(f'scoring {len(runs) - len(failed)} bags ...')
     paths = [str(bags / r.label) for r in runs if r.label not in failed]   # plan order
     scored = score_bags(paths)
@@ -204,7 +226,9 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                    f'{platform.python_version()}, {platform.platform()}',
         'command': 'suspension experiment' + (' --quick' if quick else '')
                    + ('' if composed else ' --separate')
-                   + (' --realistic' if realistic else '') + f' --out {out}',
+                   + (' --realistic' if realistic else '') + f' --out {out}'
+                   + (f' --controller-cmd {shlex.quote(controller_cmd)}' if controller_cmd
+                      else ''),
         'node processes': ('road, plant and controller composed in one process' if composed
                            else 'road, plant and controller as separate processes'),
         'wall time': f'{wall:.0f} s for {len(runs)} graph runs',

@@ -28,10 +28,12 @@ import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from suspension_control.registry import controller_class
 from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.config import ConfigError
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app import composed as composed_loop
+from suspension_sim.app.external import ExternalController, ExternalWatch, parse_external
 from suspension_sim.app.inputs import check_gains, check_road_bag, resolve_scenario
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes, StopRequests
@@ -170,28 +172,44 @@ class GraphPlan:
     road_from: str | None = None
     composed: bool = False      # road, plant and controller in one process named 'plant'
     sensors: str | None = None
+    external: ExternalController | None = None
 
     @property
     def nodes(self) -> tuple[str, ...]:
         """Return the node processes of this run, in start order."""
         road = 'player' if self.road_from else 'road'
+        # An external controller started by the user is no process of the graph.
+        own = self.external is None or self.external.command
+        controller = ('controller',) if own else ()
         loop = ('plant',) if self.composed else (
-            (road, 'plant') + (('sensors',) if self.sensors else ()) + ('controller',))
+            (road, 'plant') + (('sensors',) if self.sensors else ()) + controller)
         if self.composed and self.road_from:
             loop = (road,) + loop
         return (('recorder',) if self.bag else ()) + loop
+
+    def command(self, name: str, params: Mapping[str, Any]) -> list[str]:
+        """Return the command line that starts node ``name`` with ``params``."""
+        if name == 'controller' and self.external is not None:
+            return list(self.external.command)
+        return [sys.executable, '-m', MODULES[name], '--ros-args',
+                *[a for k, v in params.items() for a in ('-p', param_arg(k, v))]]
 
 
 def plan_graph(scenario: str, controller: str, mass: str | None = None,
                mode: str = 'lockstep', duration: float | None = None,
                timeout: float = 600.0, bag: str | None = None,
-               road_from: str | None = None, sensors: str | None = None) -> GraphPlan:
+               road_from: str | None = None, sensors: str | None = None,
+               controller_cmd: str | None = None) -> GraphPlan:
     """Check every user input before any process starts (ConfigError / GainError)."""
     loaded = load_scenario(scenario)
+    external = parse_external(controller, controller_cmd)
+    if external is None:
+        controller_class(controller)
     if mode not in MODES:
         raise ConfigError(f"mode: must be one of {', '.join(MODES)} (got {mode!r})")
     plant = load_plant()
-    check_gains(controller, plant)
+    if external is None:
+        check_gains(controller, plant)
     mass_name = mass or loaded.mass
     mass_text = plant.mass_schedule(mass_name).describe()
     duration = loaded.duration if duration is None else float(duration)
@@ -211,12 +229,12 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
     if sensors is not None:
         load_sensors(sensors)     # refused here, before any process starts
     return GraphPlan(loaded, controller, mode, mass, mass_text, duration, window, plant.step,
-                     bag, road_from, sensors)
+                     bag=bag, road_from=road_from, sensors=sensors, external=external)
 
 
 def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 2,
-                    extra_params: Mapping[str, Mapping[str, Any]] | None = None
-                    ) -> dict[str, dict[str, Any]]:
+                    extra_params: Mapping[str, Mapping[str, Any]] | None = None,
+                    timeout: float = 600.0) -> dict[str, dict[str, Any]]:
     """Return the parameters each node is started with; ``extra_params`` (by node) win."""
     params = {
         'road': {'scenario': scenario, 'duration': plan.duration},
@@ -227,6 +245,12 @@ def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 
         'controller': {'controller': plan.controller,
                        'realtime.enabled': plan.mode == 'realtime'},
     }
+    if plan.external is not None:
+        # The user's own node takes its own arguments; the plant waits for it as long as
+        # the run may last when the user starts it by hand.
+        params['controller'] = {}
+        if not plan.external.command:
+            params['plant']['startup_timeout'] = float(timeout)
     if plan.road_from:
         # The recorded road, replayed in step with the live plant, instead of the road node.
         del params['road']
@@ -264,7 +288,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
               on_monitor: Callable[[Node], None] | None = None,
               log_dir: str | os.PathLike | None = None, bag: str | None = None,
               road_from: str | None = None, composed: bool = False,
-              sensors: str | None = None) -> GraphResult:
+              sensors: str | None = None, controller_cmd: str | None = None,
+              foxglove_port: int | None = None) -> GraphResult:
     """
     Run road, plant and controller as processes until the plant finishes; score it.
 
@@ -298,16 +323,23 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     sensors : str, optional
         Start the sensors node with this sensor set (``config/sensors``) between plant and
         controller.
+    controller_cmd : str, optional
+        With ``controller`` ``external[:NAME]``: the command line of the user's controller,
+        started as the graph's ``controller`` process (:mod:`suspension_sim.app.external`).
+    foxglove_port : int, optional
+        Stream every topic live to Foxglove on ``ws://127.0.0.1:PORT``
+        (:mod:`suspension_sim.app.live`; needs the ``foxglove-sdk`` package).
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
 
     """
     scenario = resolve_scenario(scenario, road_from)
-    # The sensors node is a process of its own: a run with it is not composed.
-    plan = replace(plan_graph(scenario, controller, mass, mode, duration, timeout, bag,
-                              road_from, sensors), composed=composed and sensors is None)
-    params = node_parameters(plan, scenario, extra_params=extra_params)
+    plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from,
+                      sensors, controller_cmd)
+    # The sensors node and a user's controller are processes of their own: not composed.
+    plan = replace(plan, composed=composed and plan.sensors is None and plan.external is None)
+    params = node_parameters(plan, scenario, extra_params=extra_params, timeout=timeout)
     isolation = isolate_run()
     if progress:
         _say(isolation)
@@ -315,12 +347,9 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     run_dir = Path(tempfile.mkdtemp(prefix='suspension-graph-', dir=LOGS_PARENT)
                    if temporary else log_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    processes = {
-        name: NodeProcess(name, [sys.executable, '-m', MODULES[name], '--ros-args',
-                                 *[a for k, v in params[name].items()
-                                   for a in ('-p', param_arg(k, v))]],
-                          run_dir / f'{name}.log')
-        for name in plan.nodes}
+    processes = {name: NodeProcess(name, plan.command(name, params[name]),
+                                   run_dir / f'{name}.log')
+                 for name in plan.nodes}
     if plan.composed:
         processes['plant'] = NodeProcess('plant', composed_loop.command(params),
                                          run_dir / 'plant.log')
@@ -333,6 +362,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
         executor.add_node(monitor.node)
         if on_monitor is not None:
             on_monitor(monitor.node)
+        watch = None if plan.external is None else ExternalWatch(monitor.node, plan.external)
+        live = None if foxglove_port is None else _live_view(monitor.node, foxglove_port)
     except BaseException:
         executor.shutdown()
         context.try_shutdown()
@@ -343,13 +374,17 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     try:
         timed_out, interrupted, notes = _supervise(
             plan, processes, monitor, executor, run_dir, started_at + timeout, progress,
-            on_progress)
+            _with_watch(watch, on_progress))
     finally:
+        if live is not None:
+            live.close()
         executor.shutdown()
         monitor.node.destroy_node()
         context.try_shutdown()
     result = _result(plan, processes, monitor, started_at, time.monotonic() - started_at,
                      timed_out, interrupted, notes, run_dir)
+    if watch is not None:
+        result.record.controller = watch.label
     _explain(result, processes)
     if temporary and result.ok:
         shutil.rmtree(run_dir, ignore_errors=True)
@@ -359,6 +394,28 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     if interrupted:
         raise GraphInterrupted(result)
     return result
+
+
+def _live_view(node: Node, port: int):
+    # Imported here: foxglove-sdk is an optional dependency of this one option.
+    from suspension_sim.app.live import LiveView
+
+    view = LiveView(node, port)
+    _say(f'Foxglove: open a Foxglove WebSocket connection to ws://127.0.0.1:{view.port}')
+    return view
+
+
+def _with_watch(watch: ExternalWatch | None,
+                on_progress: ProgressHook | None) -> ProgressHook | None:
+    """``on_progress`` that first looks for the external controller's node."""
+    if watch is None:
+        return on_progress
+
+    def hook(sim_time: float, processes: Mapping[str, NodeProcess]) -> None:
+        watch.poll()
+        if on_progress is not None:
+            on_progress(sim_time, processes)
+    return hook
 
 
 def _supervise(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,

@@ -32,7 +32,8 @@ FFT_MAX_HZ = 10.0
 
 
 def score_run(run: RunRecord, plant: PlantParams | None = None,
-              scenario: Scenario | None = None) -> dict[str, Any]:
+              scenario: Scenario | None = None,
+              window: tuple[float, float] | None = None) -> dict[str, Any]:
     """
     Every score of one run, over its scenario's scoring window.
 
@@ -45,6 +46,8 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
     scenario : Scenario, optional
         Gives the scoring window; default the scenario named by the run's ``started`` event,
         loaded from the configuration.
+    window : (float, float), optional
+        The scoring window (s, s) instead of the scenario's (``score --window A:B``).
 
     Returns
     -------
@@ -68,7 +71,8 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
     """
     plant = plant or load_plant()
     scenario = scenario if scenario is not None else scenario_of(run)
-    window = (scenario.score_start, scenario.score_end)
+    if window is None:
+        window = (scenario.score_start, scenario.score_end)
     acc = run['body_acceleration']
     signals = (run.t, acc, run['deflection'], run['tire_load'])
     try:
@@ -151,7 +155,8 @@ def _run_score(run: RunRecord, scenario: Scenario, scored: dict, gains: dict | N
 
 def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = None,
                *, indexed: bool = True,
-               failures: list[tuple[str, str]] | None = None) -> list[RunScore]:
+               failures: list[tuple[str, str]] | None = None,
+               window: tuple[float, float] | None = None) -> list[RunScore]:
     """
     Score every bag of ``paths``, with gains against a passive partner among them.
 
@@ -159,7 +164,7 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
     of the same scenario whose road height and sprung mass equal the run's, sample for
     sample, over the scoring window: the same road and the same mass schedule. The
     gains are :func:`~suspension_sim.evaluation.scores.performance_gains` of the two score
-    sets.
+    sets. ``window`` (s, s), when given, replaces every scenario's scoring window.
 
     ``failures``, if given, collects ``(path, one-line reason)`` of each bag that cannot
     be read or scored, and the others are scored; otherwise the first such bag raises.
@@ -180,7 +185,7 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
             if run.scenario not in scenarios:
                 scenarios[run.scenario] = scenario_of(run)
             scenario = scenarios[run.scenario]
-            runs.append((run, scenario, score_run(run, plant, scenario)))
+            runs.append((run, scenario, score_run(run, plant, scenario, window)))
         except AnalysisError as exc:
             if failures is None:
                 raise

@@ -36,6 +36,7 @@ from suspension_sim.evaluation.report.canvas import (limit_lines, save, shade_wi
 from suspension_sim.evaluation.report.runs import (common_limit, gains_of, mass_label, NOMINAL,
                                                    run_labels, SCENARIO_ORDER, SCENARIO_TITLES,
                                                    with_nominal)
+from suspension_sim.evaluation.scores import sampling_rate, welch_psd
 
 #: The paper's figure numbers of each spider chart.
 GAIN_FIGURES = {'bump': 'Fig. 11', 'sine': 'Fig. 12', 'random_d': 'Fig. 13'}
@@ -59,6 +60,8 @@ _ACC = ('body_acceleration', 'body acceleration (m/s$^2$)', 1.0, 1.0)
 _DEFL = ('deflection', 'suspension deflection (mm)', 1e3, 1.0)
 _FDYN = ('tire_load', 'dynamic tire load (N)', 1.0, 1.0)
 _MASS = ('sprung_mass', 'sprung mass (kg)', 1.0, 0.5)
+_FORCE = ('applied_force', 'actuator force (N)', 1.0, 1.0)
+_ROAD = ('road_height', 'road height (mm)', 1e3, 0.6)
 
 
 @dataclass
@@ -334,4 +337,50 @@ def _spider_figure(path: Path, runs: Sequence[RunRecord], title: str,
     handles, labels = ax.get_legend_handles_labels()
     fig.legend(handles, labels, loc='outside right center', fontsize='small')
     fig.suptitle(title)
+    return save(fig, path)
+
+
+# -- any runs (``suspension plot``) -------------------------------------------------------
+def draw_run_figures(out: Path, runs: Sequence[RunRecord],
+                     colours: Mapping[str, str]) -> list[str]:
+    """
+    Draw the figures of ``suspension plot`` for any runs (PSD over their scoring windows).
+
+    ``plot_time.png``: body acceleration, deflection, dynamic tire load, actuator force and
+    road; ``plot_psd.png``: the body acceleration's PSD; ``plot_gains.png``: the gains
+    against passive of the runs that have them (skipped when none has). Returns the paths.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    names = ', '.join(dict.fromkeys(run.scenario for run in runs))
+    paths = [_time_figure(out / 'plot_time.png', runs, (_ACC, _DEFL, _FDYN, _FORCE, _ROAD),
+                          f'{names}: time responses (scoring window shaded)', colours,
+                          height=2.0),
+             _psd_figure(out / 'plot_psd.png', runs, f'{names}: PSD of body acceleration',
+                         colours)]
+    with_gains = [run for run in runs if gains_of(run)]
+    if with_gains:
+        paths.append(_spider_figure(out / 'plot_gains.png', with_gains,
+                                    f'Performance gains against passive\n{names}', colours))
+    return paths
+
+
+def _psd_figure(path: Path, runs: Sequence[RunRecord], title: str,
+                colours: Mapping[str, str]) -> str:
+    """Welch PSD of the body acceleration over each run's window, log-log."""
+    fig = Figure(figsize=(9.0, 4.6), layout='constrained')
+    ax = fig.subplots()
+    for run, label in zip(runs, run_labels(runs)):
+        mask = run.window_mask()
+        try:
+            f, psd = welch_psd(run['body_acceleration'][mask], sampling_rate(run.t[mask]))
+        except ValueError:
+            continue    # not uniformly sampled: the run keeps its time responses
+        ax.loglog(f[1:], psd[1:], label=label, color=colours[run.controller],
+                  lw=1.6 if run.controller == 'passive' else 1.2)
+    ax.axvspan(4.0, 8.0, color='#f0e0c0', alpha=0.35, lw=0, label='4-8 Hz (ISO 2631)')
+    ax.set_xlabel('frequency (Hz)')
+    ax.set_ylabel('PSD of body acceleration ((m/s$^2$)$^2$/Hz)')
+    ax.grid(True, which='both', alpha=0.3)
+    fig.suptitle(title)
+    top_legend(ax)
     return save(fig, path)

@@ -1,0 +1,108 @@
+"""
+A controller of the user's own in the node graph.
+
+``suspension graph --controller external[:NAME]`` runs the road and the plant (and the
+recorder) without the project's controller node and waits for a controller of the user's
+on ``/suspension/force``; ``--controller-cmd 'CMD ...'`` starts that controller as a node
+process of the graph, watched and stopped like the others. The run is labelled with the
+name of the node that publishes the force (NAME when given), and the graph announces it as
+a ``controller_active`` event, so a bag of the run keeps it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+import re
+import shlex
+import shutil
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from suspension_msgs_py import topics
+from suspension_msgs_py.config import ConfigError
+from suspension_msgs_py.ros import qos
+from suspension_msgs_py.ros.events import publish_event
+
+EXTERNAL = 'external'
+NODE_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')
+
+
+@dataclass(frozen=True)
+class ExternalController:
+    """The user's controller: the node name expected (None: any) and the command to start."""
+
+    name: str | None = None
+    command: tuple[str, ...] = ()
+
+    @property
+    def describe(self) -> str:
+        return shlex.join(self.command) if self.command else 'started by the user'
+
+
+def is_external(controller: str) -> bool:
+    """Tell whether ``controller`` names an external one (``external[:NAME]``)."""
+    return controller == EXTERNAL or controller.startswith(EXTERNAL + ':')
+
+
+def parse_external(controller: str, command: str | None) -> ExternalController | None:
+    """
+    Return the external controller asked for; None for a built-in law.
+
+    Raises ConfigError (one line) for a bad node name, an empty command, a command whose
+    program is not found, or a command given with a built-in law.
+    """
+    if not is_external(controller):
+        if command:
+            raise ConfigError(f'--controller-cmd: runs an external controller, not the '
+                              f'built-in {controller!r} (use --controller external[:NAME])')
+        return None
+    name = controller.partition(':')[2] or None
+    if name is not None and not NODE_NAME.match(name):
+        raise ConfigError(f'controller: {name!r} is not a ROS node name (letters, digits, _)')
+    if command is None:
+        return ExternalController(name)
+    try:
+        argv = tuple(shlex.split(command))
+    except ValueError as exc:
+        raise ConfigError(f'--controller-cmd: {exc}') from None
+    if not argv:
+        raise ConfigError('--controller-cmd: empty command')
+    if shutil.which(argv[0]) is None and not os.access(argv[0], os.X_OK):
+        raise ConfigError(f'--controller-cmd: {argv[0]!r}: no such program')
+    return ExternalController(name, argv)
+
+
+class ExternalWatch:
+    """
+    Finds the node publishing the force on the monitor's graph and announces it.
+
+    :meth:`poll` is called as states arrive; once a publisher of ``/suspension/force`` is
+    seen (the expected NAME, or any node), it publishes a ``controller_active`` event that
+    names it (transient-local: a recorder keeps it) and ``label`` becomes its name.
+    """
+
+    def __init__(self, node: Node, external: ExternalController) -> None:
+        self.node = node
+        self.external = external
+        self.found: str | None = None
+        self.others: set[str] = set()
+        self.events = node.create_publisher(DiagnosticArray, topics.EVENTS, qos.EVENTS_QOS)
+
+    @property
+    def label(self) -> str:
+        """Return the controller node's name (NAME, or ``external``, until one is seen)."""
+        return self.found or self.external.name or EXTERNAL
+
+    def poll(self, *unused) -> None:
+        if self.found is not None:
+            return
+        names = {info.node_name for info in
+                 self.node.get_publishers_info_by_topic(topics.FORCE)}
+        wanted = self.external.name
+        if wanted in names or (wanted is None and names):
+            self.found = wanted or sorted(names)[0]
+            self.others = names - {self.found}
+            publish_event(self.node, self.events, 0, 'controller_active', 'ok', {
+                'controller': self.found, 'external': 'true',
+                'command': self.external.describe})

@@ -1,0 +1,104 @@
+"""A controller of the user's own in the graph: the template's skyhook equals the built-in one."""
+
+import dataclasses
+import os
+from pathlib import Path
+import sys
+
+import numpy as np
+import pytest
+from suspension_msgs_py import topics
+from suspension_msgs_py.config import ConfigError
+from suspension_sim.app.external import ExternalController, parse_external
+from suspension_sim.evaluation.analysis import load_run
+from suspension_sim.evaluation.simulate import run
+from suspension_sim.params import load_plant
+from suspension_sim.scenario import load_scenario
+
+EXAMPLE = Path(__file__).resolve().parent.parent / 'examples' / 'external_controller'
+DURATION = 1.0
+C_SKY = 1500.0      # not the default: the gain really reaches both laws
+
+
+def test_external_names_and_commands_are_checked_before_anything_starts():
+    assert parse_external('tdannc', None) is None
+    assert parse_external('external', None) == ExternalController()
+    parsed = parse_external('external:my_law', f'{sys.executable} -m x --ros-args -p a:=1')
+    assert parsed.name == 'my_law' and parsed.command[0] == sys.executable
+    assert parsed.command[-2:] == ('-p', 'a:=1')
+    for controller, command, words in [
+            ('external:bad-name', None, 'not a ROS node name'),
+            ('external', 'no_such_program_here --x', 'no such program'),
+            ('external', '   ', 'empty command'),
+            ('external', "python -c 'unclosed", 'quotation'),
+            ('skyhook', 'python -m x', 'external controller, not the built-in')]:
+        with pytest.raises(ConfigError, match=words):
+            parse_external(controller, command)
+
+
+@pytest.mark.e2e
+def test_template_skyhook_through_controller_cmd_equals_the_builtin_bit_for_bit(
+        tmp_path, monkeypatch):
+    from suspension_sim.app.graph import run_graph
+
+    # The template is not installed: its source folder on the path, as after `pip install -e`.
+    monkeypatch.setenv('PYTHONPATH', os.pathsep.join(
+        [str(EXAMPLE), *filter(None, [os.environ.get('PYTHONPATH')])]))
+    bag = tmp_path / 'mine'
+    result = run_graph('bump', 'external', duration=DURATION, timeout=300, progress=False,
+                       bag=str(bag), controller_cmd=f'{sys.executable} -m '
+                       f'external_controller.skyhook --ros-args -p c_sky:={C_SKY!r}')
+    assert result.ok, (result.exit_codes, result.notes)
+    assert result.exit_codes == {'recorder': 0, 'road': 0, 'plant': 0, 'controller': 0}
+    assert result.record.controller == 'my_skyhook'
+    assert result.report()['controller'] == 'my_skyhook'
+    scenario = dataclasses.replace(load_scenario('bump'), duration=DURATION,
+                                   score_end=DURATION)
+    reference = run(scenario, 'skyhook', {'c_sky': C_SKY})
+    assert result.record.samples == reference.samples == 1001
+    for name in topics.STATE_CHANNELS:
+        np.testing.assert_array_equal(result.record[name], reference[name], err_msg=name)
+    recorded = load_run(bag)
+    assert recorded.controller == 'my_skyhook'
+    np.testing.assert_array_equal(recorded['body_acceleration'],
+                                  reference['body_acceleration'])
+
+
+def test_experiment_adds_the_users_controller_on_every_road_only():
+    from suspension_sim.app.experiment import plan
+
+    builtin = plan(quick=True)
+    mine = plan(quick=True, controller_cmd='python -m mine', controller='external:mine')
+    extra = [run for run in mine if run not in builtin]
+    assert [run.scenario for run in extra] == ['bump', 'random_d']
+    assert {(run.controller, run.command, run.mass) for run in extra} == {
+        ('external:mine', 'python -m mine', 'nominal')}
+    assert [run.label for run in extra] == ['bump_external_mine', 'random_d_external_mine']
+    assert len({run.label for run in mine}) == len(mine)
+
+
+def test_experiment_refuses_a_bad_controller_before_any_run(tmp_path, capsys):
+    from suspension_sim.app.cli import main
+
+    out = tmp_path / 'out'
+    assert main(['experiment', '--out', str(out), '--controller-cmd', 'no_such_program']) == 2
+    assert main(['experiment', '--out', str(out), '--controller', 'external:x']) == 2
+    assert 'no such program' in capsys.readouterr().err and not out.exists()
+
+
+def test_a_report_shows_an_external_controller_under_its_node_name(tmp_path):
+    from suspension_sim.evaluation.report import write_report
+    from suspension_sim.evaluation.scores import full_score_result, performance_gains
+
+    scenario = dataclasses.replace(load_scenario('bump'), duration=1.5)
+    runs = [run(scenario, 'passive'), run(scenario, 'skyhook')]
+    runs[1].controller = 'my_skyhook'
+    for record in runs:
+        record.scores = full_score_result(record, load_plant())
+        record.meta['mass_schedule'] = 'nominal'
+    runs[1].meta['performance_gains'] = performance_gains(runs[1].scores, runs[0].scores)
+    written = write_report(tmp_path, runs)
+    markdown = Path(written['markdown']).read_text()
+    assert 'my_skyhook' in markdown
+    assert {'fig_bump_time.png', 'fig_gains_bump.png'} <= {
+        Path(p).name for p in written['figures']}
