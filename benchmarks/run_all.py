@@ -4,14 +4,14 @@ Run every benchmark script and write their figures to one markdown file.
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/run_all.py [--out docs/benchmarks.md]
 [--only plant,score] [--quick]``).
 
-Runs ``bench_plant.py``, ``bench_lockstep.py``, ``bench_realtime.py`` and
-``bench_score.py`` one after the other, each as a subprocess of this same Python, from the
-repository root, and writes a markdown file: the machine, the date and the git revision;
-then per benchmark the exact command line, its wall time, a table of the headline figures
-parsed from its output and the whole output. A figure that cannot be parsed is written as
-"not parsed", never guessed: the raw output is always kept. A script that fails has its
-exit code and the tail of its stderr recorded; the others still run and this script then
-exits 1. Nothing is asserted about the figures.
+Runs ``bench_plant.py``, ``bench_lockstep.py``, ``bench_realtime.py``, ``bench_score.py``,
+``bench_batch.py`` and ``bench_study.py`` one after the other, each as a subprocess of this
+same Python, from the repository root, and writes a markdown file: the machine, the date
+and the git revision; then per benchmark the exact command line, its wall time, a table of
+the headline figures parsed from its output and the whole output. A figure that cannot be
+parsed is written as "not parsed", never guessed: the raw output is always kept. A script
+that fails has its exit code and the tail of its stderr recorded; the others still run and
+this script then exits 1. Nothing is asserted about the figures.
 """
 
 from __future__ import annotations
@@ -299,6 +299,69 @@ def summarize_score(out: str) -> Summary:
     return s
 
 
+# -- bench_batch.py -----------------------------------------------------------------------
+BATCH_ROW = re.compile(r'^(?P<ctl>\w+)\s+(?P<runner>scalar|batch)\s+(?P<n>\d+)\s+'
+                       r'(?P<time>\d+\.\d+)\s+(?P<rate>\d+)\s+(?P<ratio>\d+(?:\.\d+)?)x\s*$',
+                       re.M)
+
+
+def summarize_batch(out: str) -> Summary:
+    s = Summary()
+    rows = list(BATCH_ROW.finditer(out))
+    s.table += header_row('controller', 'runner', 'N', 'time (s)', 'member-steps/s',
+                          'vs scalar simulate')
+    for m in rows:
+        s.table.append(row(m['ctl'], m['runner'], m['n'], m['time'], m['rate'],
+                           f'{m["ratio"]}x'))
+    if not rows:
+        s.table.append(row(None, None, None, None, None, None))
+    setting = first(r'^scenario .*$', out)
+    if setting:
+        s.notes.append(f'Setting: {setting.group(0)}.')
+    for m in rows:
+        if m['runner'] == 'batch' and m['n'] == '4096':
+            s.headline.append((f'batched {m["ctl"]} member-steps/s at N = 4096', m['rate'],
+                               f'{m["ratio"]}x the scalar simulate loop (same run)'))
+    if not any(m['n'] == '4096' for m in rows):
+        s.headline.append(('batched member-steps/s at N = 4096', NOT_PARSED, NOT_PARSED))
+    return s
+
+
+# -- bench_study.py -----------------------------------------------------------------------
+def summarize_study(out: str) -> Summary:
+    s = Summary()
+    scalar = first(r'^scalar simulate (?P<ctl>\w+): (?P<rate>\d+) steps/s$', out)
+    tune = first(r'^tune (?P<ctl>\w+): (?P<evals>\d+) evaluations over (?P<roads>\d+) roads '
+                 r'.*? in (?P<time>[\d.]+) s, (?P<rate>[\d.]+) evaluations/s', out)
+    setting = first(r'^study: .*$', out)
+    workers = {m['w']: m for m in re.finditer(
+        r'^study workers (?P<w>\d+): (?P<time>[\d.]+) s, (?P<runs>[\d.]+) runs/s, '
+        r'(?P<rate>\d+) run-steps/s, (?P<ratio>[\d.]+)x scalar simulate$', out, re.M)}
+    speedup = first(r'^study speed-up with 2 workers: (?P<x>[\d.]+)x one worker; '
+                    r'results.csv identical: (?P<same>\w+)$', out)
+    s.table += header_row('measured', 'time (s)', 'rate', 'vs scalar simulate')
+    s.table.append(row(f'tune {group(tune, "ctl") or ""} ({group(tune, "evals")} evaluations '
+                       f'x {group(tune, "roads")} roads)', group(tune, 'time'),
+                       f'{group(tune, "rate")} evaluations/s' if tune else None, '-'))
+    for w in ('1', '2'):
+        m = workers.get(w)
+        s.table.append(row(f'study, {w} worker(s)', group(m, 'time'),
+                           f'{m["runs"]} runs/s, {m["rate"]} run-steps/s' if m else None,
+                           f'{m["ratio"]}x' if m else None))
+    if scalar:
+        s.notes.append(f'Scalar simulate ({scalar["ctl"]}) in the same run: '
+                       f'{scalar["rate"]} steps/s.')
+    if setting:
+        s.notes.append(f'Setting: {setting.group(0)}.')
+    s.headline.append(('one default tune (s)', cell(group(tune, 'time')),
+                       f'{group(tune, "evals")} evaluations over {group(tune, "roads")} roads'
+                       if tune else NOT_PARSED))
+    s.headline.append(('study speed-up, 2 workers over 1', cell(group(speedup, 'x')),
+                       f'results identical: {group(speedup, "same")}' if speedup
+                       else NOT_PARSED))
+    return s
+
+
 BENCHMARKS = [
     Benchmark('plant', 'bench_plant.py',
               "Plant steps per second on a 10 s scenario, against scipy's solve_ivp.",
@@ -316,6 +379,14 @@ BENCHMARKS = [
               'Scoring throughput on a 10-minute 1 kHz bag, against independent readers '
               'decoding the same bag.',
               [], summarize_score),
+    Benchmark('batch', 'bench_batch.py',
+              'Batched closed-loop member-steps per second at N = 1, 64, 1024, 4096 '
+              '(TDANNC and passive), against the scalar simulate loop in the same run.',
+              ['--repeat', '1'], summarize_batch),
+    Benchmark('study', 'bench_study.py',
+              'One default `suspension tune`, and `suspension study` throughput on 1 and 2 '
+              'Dask workers, against the scalar simulate loop in the same run.',
+              ['--replicates', '2'], summarize_study),
 ]
 
 
@@ -461,9 +532,9 @@ def render(results: list[Result], args, started: str, total_wall: float,
         f'- command: `{shlex.join([sys.executable, *sys.argv])}`'
         f' (from `{REPO}`), {total_wall:.0f} s in all',
         f'- git revision: {revision}',
-        '- code measured: bench_plant and bench_score import the package installed in the '
-        'venv (`make bench` reinstalls it first when a source changed); bench_lockstep and '
-        "bench_realtime run the working tree's nodes directly",
+        '- code measured: bench_plant, bench_score, bench_batch and bench_study import the '
+        'package installed in the venv (`make bench` reinstalls it first when a source '
+        "changed); bench_lockstep and bench_realtime run the working tree's nodes directly",
     ]
     lines += [f'- {name}: {value}' for name, value in machine_rows]
     lines += ['', '## Headline figures', '']

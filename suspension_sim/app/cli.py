@@ -69,6 +69,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     mass_name = args.mass or scenario.mass
     mass = plant.mass_schedule(mass_name)
     gains = load_gains(args.controller)
+    if args.gains:
+        gains.update(load_gains(args.controller, args.gains))
     gains.update(parse_assignment(item) for item in args.set)
     loop = load_loop(plant.step)
     if args.estimated:
@@ -132,14 +134,22 @@ def format_graph_report(result) -> str:
 
 def cmd_graph(args: argparse.Namespace) -> int:
     # Imported here: rclpy is only needed by this command.
+    from suspension_control.registry import load_gains
     from suspension_sim.app.graph import GraphInterrupted, run_graph
 
+    controller = args.controller or ('external' if args.controller_cmd else 'passive')
+    # Gains from a file (suspension tune's gains.yaml) reach the controller node as its
+    # parameters <law>.<gain>, validated there as any parameter.
+    extra = None
+    if args.gains:
+        extra = {'controller': {f'{controller}.{name}': value for name, value in
+                                load_gains(controller, args.gains).items()}}
     try:
-        controller = args.controller or ('external' if args.controller_cmd else 'passive')
         result = run_graph(args.scenario, controller, mass=args.mass, mode=args.mode,
                            duration=args.duration, timeout=args.timeout, bag=args.bag,
                            road_from=args.road_from, sensors=args.sensors,
-                           controller_cmd=args.controller_cmd, foxglove_port=args.foxglove)
+                           controller_cmd=args.controller_cmd, foxglove_port=args.foxglove,
+                           extra_params=extra)
         status = 0 if result.ok else 1
     except GraphInterrupted as exc:
         result, status = exc.result, 130
@@ -261,7 +271,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     written = run_experiment(args.out, quick=args.quick, keep_bags=not args.no_bags,
                              composed=not args.separate, realistic=args.realistic,
                              controller_cmd=args.controller_cmd,
-                             controller=args.controller or 'external')
+                             controller=args.controller or 'external', gains_file=args.gains)
     return 1 if written['failed'] else 0
 
 
@@ -290,6 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument('--estimated', action='store_true',
                           help="the controller reads the estimator's body position and "
                                'velocity (measurement: estimated)')
+    simulate.add_argument('--gains', default=None, metavar='FILE',
+                          help="the controller's gains from this file (a controllers.yaml "
+                               'section, as suspension tune writes), over the defaults')
     simulate.add_argument('--json', action='store_true', help='print the scores as JSON')
     simulate.set_defaults(handler=cmd_simulate)
 
@@ -326,6 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
                        metavar='PORT',
                        help='stream every topic live to Foxglove on ws://127.0.0.1:PORT '
                             '(default port 8765)')
+    graph.add_argument('--gains', default=None, metavar='FILE',
+                       help="the controller's gains from this file (as suspension tune "
+                            "writes), set as the controller node's parameters")
     graph.add_argument('--json', action='store_true', help='print the report as JSON')
     graph.set_defaults(handler=cmd_graph)
 
@@ -388,6 +404,9 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument('--quick', action='store_true',
                             help='two roads, short runs, the heavy-mass study only '
                                  '(about a minute)')
+    experiment.add_argument('--gains', default=None, metavar='FILE',
+                            help='run the controllers this file has a section for (as '
+                                 'suspension tune writes) with its gains')
     experiment.add_argument('--no-bags', action='store_true',
                             help='delete the recorded bags after scoring')
     experiment.add_argument('--separate', action='store_true',
@@ -403,6 +422,10 @@ def build_parser() -> argparse.ArgumentParser:
                             help='the node name to wait for with --controller-cmd '
                                  '(default: any node publishing /suspension/force)')
     experiment.set_defaults(handler=cmd_experiment)
+    from suspension_sim.app import study, tune
+
+    tune.add_parser(commands)
+    study.add_parser(commands)
     return parser
 
 

@@ -28,7 +28,8 @@ import sys
 import time
 
 from suspension_control.estimators import loop_settings
-from suspension_control.registry import controller_names
+from suspension_control.registry import controller_names, load_gains
+from suspension_msgs_py.config import load_yaml
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app.external import EXTERNAL, parse_external
 from suspension_sim.app.graph import run_graph
@@ -135,30 +136,51 @@ def _say(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def reference_deviation(run: PlannedRun, scores: dict) -> float:
-    """Largest difference between the graph run's basic scores and ``simulate``'s."""
+def reference_deviation(run: PlannedRun, scores: dict, gains: dict | None = None) -> float:
+    """
+    Return the largest difference between the graph run's basic scores and ``simulate``'s.
+
+    ``gains`` are the controller's gains when not those of ``controllers.yaml``.
+    """
     scenario = load_scenario(run.scenario)
     if run.duration is not None:
         scenario = replace(scenario, duration=run.duration,
                            score_end=min(scenario.score_end, run.duration))
     loop = loop_settings(measurement={run.controller: 'estimated'}) if run.sensors else None
-    reference = score_result(simulate(scenario, run.controller,
+    reference = score_result(simulate(scenario, run.controller, gains,
                                       mass=None if run.mass == 'nominal' else run.mass,
                                       sensors=run.sensors, loop=loop))
     return max(abs(scores[name] - reference[name]) for name in BASIC_SCORES)
 
 
+def tuned_gains(path: str | os.PathLike | None) -> dict[str, dict]:
+    """
+    Return the gains of each controller with a section in ``path``, over controllers.yaml's.
+
+    ``path`` is a gains file as ``suspension tune`` writes it; {} without a file.
+    """
+    if path is None:
+        return {}
+    sections = load_yaml(path)
+    return {name: {**load_gains(name), **load_gains(name, path)}
+            for name in controller_names() if sections.has(name)}
+
+
 def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                    keep_bags: bool = True, composed: bool = True,
                    realistic: bool = False, controller_cmd: str | None = None,
-                   controller: str = EXTERNAL) -> dict:
+                   controller: str = EXTERNAL,
+                   gains_file: str | os.PathLike | None = None) -> dict:
     """
     Run, score and report the experiment into ``out``; return what was written.
 
     ``composed``: road, plant and controller in one process on one executor (faster, and
     bit-exact with ``simulate`` as the separate processes are); False: one process each.
     ``controller_cmd`` adds the user's controller to the comparison (:func:`plan`).
+    ``gains_file``: run the controllers it has a section for with those gains (set as the
+    controller node's parameters), the others with ``controllers.yaml``'s.
     """
+    tuned = tuned_gains(gains_file)
     if controller_cmd:
         parse_external(controller, controller_cmd)     # refused before any run starts
     out = Path(out)
@@ -173,11 +195,14 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     failed: list[str] = []
     for i, planned in enumerate(runs, 1):
         tic = time.monotonic()
+        gains = tuned.get(planned.controller)
+        params = {**planned.controller_params,
+                  **{f'{planned.controller}.{k}': v for k, v in (gains or {}).items()}}
         result = run_graph(planned.scenario, planned.controller,
                            mass=None if planned.mass == 'nominal' else planned.mass,
                            duration=planned.duration, progress=False,
                            bag=str(bags / planned.label), sensors=planned.sensors,
-                           extra_params={'controller': planned.controller_params},
+                           extra_params={'controller': params},
                            controller_cmd=planned.command,
                            composed=composed and planned.sensors is None
                            and planned.command is None)
@@ -190,7 +215,8 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         if planned.command:
             check = f'external: {result.record.controller}, no in-process reference'
         else:
-            deviations[planned.label] = reference_deviation(planned, result.record.scores)
+            deviation = reference_deviation(planned, result.record.scores, gains)
+            deviations[planned.label] = deviation
             check = f'graph vs simulate: {deviations[planned.label]:.1e}'
         _say(f'[{i:2d}/{len(runs)}] {planned.label:<24} {time.monotonic() - tic:5.1f} s, '
              f'{result.steps_per_second:6.0f} steps/s, acc_rms '
@@ -228,7 +254,8 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                    + ('' if composed else ' --separate')
                    + (' --realistic' if realistic else '') + f' --out {out}'
                    + (f' --controller-cmd {shlex.quote(controller_cmd)}' if controller_cmd
-                      else ''),
+                      else '')
+                   + (f' --gains {gains_file}' if gains_file else ''),
         'node processes': ('road, plant and controller composed in one process' if composed
                            else 'road, plant and controller as separate processes'),
         'wall time': f'{wall:.0f} s for {len(runs)} graph runs',

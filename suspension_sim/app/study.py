@@ -1,0 +1,266 @@
+"""
+``suspension study``: a Monte Carlo robustness atlas, scheduled on Dask distributed.
+
+The study of ``study.yaml`` (:mod:`suspension_sim.app.study_config`) is split into tasks,
+each a batch of runs of one controller (:mod:`suspension_sim.evaluation.study_runs`),
+submitted to a Dask cluster: by default an embedded ``LocalCluster`` with one
+single-threaded worker process per core, or the scheduler of ``--scheduler
+tcp://HOST:PORT``. Dask is used rather than a process pool of our own for what a study on
+a cluster needs and is hard to get right: a scheduler that reschedules the tasks of a
+worker that dies, retries, remote workers, and a dashboard when wanted.
+
+Each finished task's rows are appended to ``results.csv`` at once (flushed and synced), so
+an interrupted study keeps what it has done; run the same command again and only the
+missing runs are computed (``study.json`` holds the study's fingerprint, and a folder of
+another study is refused). At the end ``results.csv`` is rewritten in run order: the file
+does not depend on the number of workers nor on the order tasks finished. The figures and
+``study.md`` are written from it (:mod:`suspension_sim.app.study_report`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import hashlib
+import io
+import json
+import logging
+import os
+from pathlib import Path
+import sys
+import time
+from typing import Any, Callable, Iterator
+
+from suspension_control.registry import load_gains
+from suspension_msgs_py.config import ConfigError
+from suspension_sim.app.progress import Progress
+from suspension_sim.app.study_config import (AXES, fingerprint, load_study, plan_study,
+                                             StudyConfig, tasks)
+from suspension_sim.app.study_report import write_report
+from suspension_sim.evaluation.study_runs import columns, run_task, SCORE_COLUMNS, Task
+from suspension_sim.params import load_plant
+from suspension_sim.scenario import load_scenario
+
+RESULTS = 'results.csv'
+META = 'study.json'
+#: The scenario whose random road (its spectrum, cut-off, grid) every study run varies.
+BASE_SCENARIO = 'random_d'
+
+
+class StudyError(RuntimeError):
+    """The study could not finish (timeout, a task that kept failing); one-line message."""
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    """Return a Dask client: to ``scheduler``, or to an embedded LocalCluster closed on exit."""
+    # Dask is imported here: only study needs it, and it takes a while to import.
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        with Client(scheduler, timeout='30s') as client:
+            yield client
+        return
+    workers = workers or os.cpu_count() or 1
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      dashboard_address=':0', silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def _digest(config: StudyConfig) -> str:
+    """Return the fingerprint of the study plus the plant and gains its runs use."""
+    plant = load_plant()
+    gains = {name: load_gains(name) for name in config.controllers}
+    text = fingerprint(config) + repr(plant) + json.dumps(gains, sort_keys=True, default=list)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _format(value: Any) -> str:
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _parse(name: str, text: str) -> Any:
+    if name in ('controller', 'road_class'):
+        return text
+    if name in ('index', 'condition', 'replicate', 'road_seed', 'saturated_steps',
+                'controller_faults'):
+        return int(text)
+    return float(text)
+
+
+def read_rows(path: Path, names: list[str]) -> dict[int, dict[str, Any]]:
+    """Return the complete rows of ``results.csv`` by run index (a torn last line is dropped)."""
+    if not path.is_file():
+        return {}
+    rows: dict[int, dict[str, Any]] = {}
+    with path.open(newline='') as handle:
+        reader = csv.reader(handle)
+        if next(reader, None) != names:
+            raise ConfigError(f'{path}: not the results of this study (other columns)')
+        for cells in reader:
+            if len(cells) != len(names):
+                continue
+            try:
+                row = {n: _parse(n, c) for n, c in zip(names, cells)}
+            except ValueError:
+                continue
+            rows.setdefault(row['index'], row)
+    return rows
+
+
+def _append(path: Path, names: list[str], rows: list[dict[str, Any]]) -> None:
+    """Append rows in one write, flushed and synced: a crash loses at most this task."""
+    new = not path.exists()
+    buffer = io.StringIO()
+    if not new and path.stat().st_size:
+        with path.open('rb') as handle:
+            handle.seek(-1, os.SEEK_END)
+            if handle.read(1) != b'\n':
+                buffer.write('\n')  # end a line torn by a crash: it stays unreadable
+    writer = csv.writer(buffer, lineterminator='\n')
+    if new:
+        writer.writerow(names)
+    for row in rows:
+        writer.writerow([_format(row[n]) for n in names])
+    with path.open('a', newline='') as handle:
+        handle.write(buffer.getvalue())
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def _rewrite(path: Path, names: list[str], rows: dict[int, dict[str, Any]]) -> None:
+    tmp = path.with_name(path.name + '.tmp')
+    with tmp.open('w', newline='') as handle:
+        writer = csv.writer(handle, lineterminator='\n')
+        writer.writerow(names)
+        for index in sorted(rows):
+            writer.writerow([_format(rows[index][n]) for n in names])
+    tmp.replace(path)
+
+
+def _prepare(config: StudyConfig, out: Path) -> tuple[list[str], dict[int, dict]]:
+    """Check (or write) the folder's fingerprint; the rows already done."""
+    out.mkdir(parents=True, exist_ok=True)
+    digest = _digest(config)
+    meta = out / META
+    if meta.is_file():
+        previous = json.loads(meta.read_text()).get('fingerprint')
+        if previous != digest:
+            raise ConfigError(f'{out}: holds another study (fingerprint {previous}, this one '
+                              f'{digest}); use another --out or remove the folder')
+    elif (out / RESULTS).exists():
+        raise ConfigError(f'{out / RESULTS}: exists without {META}; use another --out')
+    meta.write_text(json.dumps({'fingerprint': digest, 'config': config.source,
+                                'runs': len(plan_study(config))}, indent=1))
+    names = columns(list(AXES))
+    return names, read_rows(out / RESULTS, names)
+
+
+def _pending(config: StudyConfig, done: dict[int, dict]) -> list[Task]:
+    """Return the tasks with a run not yet in ``results.csv``, as picklable :class:`Task`."""
+    scenario = load_scenario(BASE_SCENARIO)
+    plant = load_plant()
+    return [Task(batch[0].controller, tuple(batch), scenario, plant, config.duration,
+                 config.seed)
+            for batch in tasks(config, plan_study(config))
+            if any(run.index not in done for run in batch)]
+
+
+def run_study(config: StudyConfig, out: str | os.PathLike, scheduler: str | None = None,
+              workers: int | None = None, show_progress: bool = True,
+              on_task: Callable[[int, Any], None] | None = None,
+              report: bool = True) -> dict[str, Any]:
+    """
+    Run (or resume) the study into ``out``; return what was written.
+
+    ``on_task(done, client)`` is called after each finished task (tests use it to kill a
+    worker or interrupt the study mid-way); ``report=False`` writes ``results.csv`` only.
+    """
+    out = Path(out)
+    names, done = _prepare(config, out)
+    pending = _pending(config, done)
+    total = len(plan_study(config))
+    progress = Progress('study', sum(len(t.runs) for t in pending), 'runs') \
+        if show_progress else None
+    started = time.monotonic()
+    if pending:
+        _schedule(config, pending, out / RESULTS, names, scheduler, workers, progress,
+                  on_task)
+    rows = read_rows(out / RESULTS, names)
+    missing = total - len(rows)
+    if missing:
+        raise StudyError(f'{missing} of {total} runs missing from {out / RESULTS}')
+    _rewrite(out / RESULTS, names, rows)
+    written = write_report([rows[i] for i in sorted(rows)], config, out) if report else {}
+    return {'runs': total, 'computed': sum(len(t.runs) for t in pending),
+            'seconds': time.monotonic() - started, 'results': out / RESULTS, **written}
+
+
+def _schedule(config, pending, path, names, scheduler, workers, progress, on_task) -> None:
+    from distributed import as_completed
+
+    digest = _digest(config)
+    with dask_client(scheduler, workers) as client:
+        futures = [client.submit(run_task, task, pure=False, retries=config.retries,
+                                 key=f'suspension-study-{digest}-{task.runs[0].index}')
+                   for task in pending]
+        finished = 0
+        try:
+            for future in as_completed(futures, timeout=config.timeout):
+                rows = future.result()
+                _append(path, names, rows)
+                finished += 1
+                if progress is not None:
+                    progress.advance(len(rows))
+                if on_task is not None:
+                    on_task(finished, client)
+        except TimeoutError:
+            raise StudyError(f'the study did not finish within {config.timeout:g} s '
+                             f'({finished} of {len(pending)} tasks); run again to resume'
+                             ) from None
+        finally:
+            client.cancel(futures)
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    config = load_study(args.config, quick=args.quick)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f'--workers {args.workers}: must be at least 1')
+    try:
+        written = run_study(config, args.out, args.scheduler, args.workers)
+    except StudyError as exc:
+        print(f'suspension study: {exc}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f'suspension study: interrupted; finished runs are in {args.out}/{RESULTS} '
+              '(the same command resumes)', file=sys.stderr)
+        return 130
+    print(f"study: {written['runs']} runs ({written['computed']} computed now) in "
+          f"{written['seconds']:.1f} s; wrote {written['results']}, {written['markdown']}, "
+          f"{', '.join(str(p) for p in written['figures'])}")
+    return 0
+
+
+def add_parser(commands: Any, handler: Callable | None = None) -> argparse.ArgumentParser:
+    """Register ``suspension study`` on the CLI's subcommands."""
+    study = commands.add_parser(
+        'study', help='Monte Carlo robustness atlas of every controller on Dask distributed '
+                      '(resumable)')
+    study.add_argument('--quick', action='store_true',
+                       help="study.yaml's quick sweep: two values per axis, short runs")
+    study.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                       help='an existing Dask scheduler (default: an embedded LocalCluster)')
+    study.add_argument('--workers', type=int, default=None,
+                       help='LocalCluster worker processes (default: one per core)')
+    study.add_argument('--config', default=None, metavar='FILE',
+                       help='study settings (default: config/study.yaml)')
+    study.add_argument('--out', default=os.path.join('results', 'study'), metavar='DIR',
+                       help='output folder; an unfinished study there is resumed '
+                            '(default: results/study)')
+    study.set_defaults(handler=handler or cmd_study)
+    return study
+
+
+__all__ = ['SCORE_COLUMNS', 'StudyError', 'dask_client', 'read_rows', 'run_study']

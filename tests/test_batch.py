@@ -1,0 +1,156 @@
+"""
+The batched simulator equals ``simulate.run`` member by member (issue 15).
+
+Every controller runs a batch of members that differ in gains, sprung mass, road seed and
+a plant parameter, and each member is compared with the scalar run of the same settings:
+every recorded signal and the scores to 1e-9 of the signal's size.
+"""
+
+from dataclasses import replace
+import math
+
+import numpy as np
+import pytest
+from suspension_control.base import GainError
+from suspension_control.registry import controller_names, load_gains
+from suspension_sim.evaluation.batch import Member, run_batch
+from suspension_sim.evaluation.batch_roads import road_from_spec, road_table
+from suspension_sim.evaluation.scores import score_result
+from suspension_sim.evaluation.simulate import run
+from suspension_sim.params import load_plant, MassSchedule
+from suspension_sim.roads import Road, road_on_grid
+from suspension_sim.scenario import load_scenario
+
+TOLERANCE = 1e-9
+#: A scenario short enough for six controllers in a few seconds, on a random road (so the
+#: seed matters) with every nonlinearity and the adaptive weights at work.
+DURATION = 1.0
+
+#: A gain change per controller that changes the closed loop.
+GAIN_CHANGES = {
+    'passive': {},
+    'pid': {'kp': 60.0, 'ki': 20.0, 'kd': 0.05},
+    'tdc': {'lp': 40.0, 'ld': 15.0},
+    'nnc': {'lp': 30.0, 'ld': 12.0, 'xi': 3000.0},
+    'tdannc': {'lp': 30.0, 'ld': 12.0, 'xi': 3000.0, 'weight_limit': 0.05},
+    'skyhook': {'c_sky': 3500.0},
+}
+
+
+@pytest.fixture(scope='module')
+def random_road():
+    scenario = load_scenario('random_d')
+    return replace(scenario, duration=DURATION, score_end=DURATION)
+
+
+def members_for(controller, scenario):
+    plant = load_plant()
+    gains = dict(load_gains(controller), **GAIN_CHANGES[controller])
+    return [
+        Member(),
+        Member(gains=gains, mass='heavy'),
+        Member(plant=replace(plant, spring_linear=9500.0, tire_stiffness=140000.0),
+               road=road_from_spec(scenario.road_spec, seed=7)),
+        Member(gains=gains, mass=MassSchedule('ramp', 94.38, 154.3, 0.2, 0.7),
+               road=road_from_spec(scenario.road_spec, seed=3, road_class='C')),
+    ]
+
+
+def assert_close(batched, scalar, what):
+    scale = max(float(np.max(np.abs(scalar))), 1e-12)
+    error = float(np.max(np.abs(batched - scalar)))
+    assert error <= TOLERANCE * scale, f'{what}: error {error:.3g} of size {scale:.3g}'
+
+
+@pytest.mark.parametrize('controller', controller_names())
+def test_each_member_equals_simulate(controller, random_road):
+    members = members_for(controller, random_road)
+    batch = run_batch(random_road, controller, members, record=True)
+    for i, member in enumerate(members):
+        scenario = random_road if member.road is None else replace(random_road,
+                                                                   road=member.road)
+        ref = run(scenario, controller, member.gains, plant=member.plant, mass=member.mass)
+        # Every channel simulate records but the estimator's (ideal measurement here).
+        assert set(batch.signals) == set(ref.channels) - {'estimated_position',
+                                                          'estimated_velocity'}
+        for name in batch.signals:
+            assert_close(batched=batch.signals[name][i], scalar=ref[name],
+                         what=f'{controller} member {i} {name}')
+        for name, value in score_result(ref).items():
+            assert abs(batch.scores[name][i] - value) <= TOLERANCE * max(abs(value), 1e-12), \
+                f'{controller} member {i} score {name}'
+        assert batch.saturated_steps[i] == ref.counts['saturated_steps']
+        assert batch.controller_faults[i] == ref.counts['controller_faults']
+
+
+def test_adaptive_weights_and_projection_are_exercised(random_road):
+    # The TDANNC members above adapt their weights and member 1 hits its bound of 0.05:
+    # the comparison covers the projection, not only the TDC part.
+    member = members_for('tdannc', random_road)[1]
+    ref = run(random_road, 'tdannc', member.gains, mass=member.mass,
+              record_diagnostics=True)
+    norms = [d['w_norm'] for d in ref.diagnostics]
+    assert max(norms) == pytest.approx(0.05)
+    assert sum(d['w_projected'] for d in ref.diagnostics) > 10
+
+
+def test_members_of_different_scenarios_and_windows():
+    scenarios = [load_scenario('bump'), load_scenario('sine')]
+    scenarios[1] = replace(scenarios[1], duration=1.5, score_start=0.5, score_end=1.2)
+    members = [Member(scenario=s) for s in scenarios]
+    full = run_batch(None, 'tdannc', members)
+    short = run_batch(None, 'tdannc', members, until_window_end=True)
+    for i, scenario in enumerate(scenarios):
+        ref = score_result(run(scenario, 'tdannc'))
+        for name, value in ref.items():
+            for batch in (full, short):
+                assert abs(batch.scores[name][i] - value) <= TOLERANCE * max(abs(value),
+                                                                             1e-12)
+    assert list(short.steps) == [1000, 1200]
+
+
+class NanAfter(Road):
+    """A flat road that becomes NaN at 0.3 s: every later measurement is non-finite."""
+
+    def __call__(self, t):
+        return (math.nan, math.nan) if t >= 0.3 else (0.0, 0.0)
+
+
+@pytest.mark.parametrize('controller', ['skyhook', 'tdannc', 'pid'])
+def test_saturation_faults_and_nan_handling_match(controller):
+    # A weak actuator (100 N) saturates on the bump; a NaN road makes the measurements
+    # non-finite: faults, the passive force and the same counts as the scalar run.
+    bump = load_scenario('bump')
+    weak = replace(load_plant(), actuator_force_limit=100.0)
+    nan_road = NanAfter()
+    batch = run_batch(bump, controller, [Member(plant=weak), Member(road=nan_road)])
+    ref = run(bump, controller, plant=weak)
+    assert batch.saturated_steps[0] == ref.counts['saturated_steps'] > 0
+    assert batch.scores['acc_rms'][0] == pytest.approx(score_result(ref)['acc_rms'],
+                                                       rel=TOLERANCE)
+    ref_nan = run(replace(bump, road=nan_road), controller)
+    assert ref_nan.counts['controller_faults'] > 0
+    assert batch.controller_faults[1] == ref_nan.counts['controller_faults']
+    assert batch.rejected_steps[1] == ref_nan.counts['rejected_steps']
+    assert batch.controller_faults[0] == 0
+
+
+def test_vectorised_roads_equal_the_scalar_grid():
+    interval = 0.0005
+    for name in ('bump', 'sine', 'random_d'):
+        road = load_scenario(name).road
+        heights, velocities = road_table(road, 4001, interval)
+        ref_h, ref_v = road_on_grid(road, 0, 4001, interval)
+        np.testing.assert_allclose(heights, ref_h, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(velocities, ref_v, rtol=0, atol=1e-12)
+
+
+def test_bad_members_are_refused_with_the_controllers_message():
+    scenario = load_scenario('bump')
+    with pytest.raises(GainError, match='mass_estimate'):
+        run_batch(scenario, 'tdc', [Member(gains=dict(load_gains('tdc'),
+                                                      mass_estimate=500.0))])
+    with pytest.raises(ValueError, match='at least one member'):
+        run_batch(scenario, 'tdc', [])
+    with pytest.raises(GainError, match='unknown controller'):
+        run_batch(scenario, 'nope', [Member()])

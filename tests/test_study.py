@@ -1,0 +1,117 @@
+"""
+``suspension study`` (issue 15): Dask scheduling, resumption and the atlas.
+
+Checked: worker-count independence, a worker killed mid-study, interrupt and resume, and
+the atlas written. The studies here are the quick sweep cut to three controllers and short
+runs, split into many small tasks so that two workers really share them. Every cluster is a
+context manager (closed on exit) and every wait is bounded by the study's timeout.
+"""
+
+from dataclasses import replace
+import os
+import signal
+
+import pytest
+from suspension_msgs_py.config import ConfigError, Fields
+from suspension_sim.app.cli import main
+from suspension_sim.app.study import RESULTS, run_study
+from suspension_sim.app.study_config import load_study, parse_study, plan_study
+import yaml
+
+TIMEOUT = 120.0
+
+
+@pytest.fixture(scope='module')
+def config():
+    return replace(load_study(quick=True), controllers=('passive', 'tdc', 'tdannc'),
+                   duration=0.3, batch_size=8, timeout=TIMEOUT)
+
+
+@pytest.fixture(scope='module')
+def scheduler():
+    """One two-worker cluster shared by the tests that need two workers (startup is slow)."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=':0') as cluster:
+        yield cluster.scheduler_address
+
+
+@pytest.fixture(scope='module')
+def reference(config, tmp_path_factory):
+    out = tmp_path_factory.mktemp('one_worker')
+    written = run_study(config, out, workers=1, show_progress=False, report=False)
+    assert written['computed'] == written['runs'] == len(plan_study(config))
+    return (out / RESULTS).read_text()
+
+
+def test_two_workers_give_the_same_results(config, reference, scheduler, tmp_path):
+    run_study(config, tmp_path, scheduler, show_progress=False, report=False)
+    assert (tmp_path / RESULTS).read_text() == reference
+
+
+def test_a_killed_worker_loses_nothing(config, reference, scheduler, tmp_path):
+    killed = []
+
+    def kill_one(done, client):
+        if done == 1 and not killed:
+            pids = client.run(os.getpid)            # {worker address: pid}
+            pid = sorted(pids.values())[0]
+            os.kill(pid, signal.SIGKILL)            # its nanny restarts it
+            killed.append(pid)
+
+    run_study(config, tmp_path, scheduler, show_progress=False, report=False,
+              on_task=kill_one)
+    assert killed
+    assert (tmp_path / RESULTS).read_text() == reference
+
+
+def test_interrupted_study_resumes_from_what_it_wrote(config, reference, scheduler,
+                                                      tmp_path):
+    def interrupt(done, client):
+        if done == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(config, tmp_path, scheduler, show_progress=False, report=False,
+                  on_task=interrupt)
+    text = (tmp_path / RESULTS).read_text()
+    written_rows = text.count('\n') - 1
+    assert 0 < written_rows < len(plan_study(config))
+    # A line torn by a crash is dropped and its run computed again.
+    (tmp_path / RESULTS).write_text(text + '999,0,0,tdc,0.8')
+    resumed = run_study(config, tmp_path, scheduler, show_progress=False, report=False)
+    assert resumed['computed'] < resumed['runs']
+    assert (tmp_path / RESULTS).read_text() == reference
+    again = run_study(config, tmp_path, workers=1, show_progress=False)
+    assert again['computed'] == 0  # nothing left to run: only the report is written
+    assert {'study.md', 'study_degradation.png', 'study_win_map.png'} <= {
+        p.name for p in tmp_path.iterdir()}
+
+
+def test_another_study_in_the_folder_is_refused(config, scheduler, tmp_path):
+    run_study(replace(config, controllers=('passive',)), tmp_path, scheduler,
+              show_progress=False, report=False)
+    with pytest.raises(ConfigError, match='holds another study'):
+        run_study(config, tmp_path, scheduler, show_progress=False, report=False)
+
+
+def test_quick_study_from_the_command_line(tmp_path, capsys):
+    assert main(['study', '--quick', '--out', str(tmp_path)]) == 0
+    text = (tmp_path / 'study.md').read_text()
+    assert 'Which controller wins where' in text and 'TDANNC - TDC' in text
+    rows = (tmp_path / RESULTS).read_text().splitlines()
+    assert len(rows) == 1 + len(plan_study(load_study(quick=True)))
+
+
+def test_bad_study_settings_are_refused(tmp_path, capsys):
+    data = yaml.safe_load(open(load_study().source))
+    data['axes']['sensor_noise'] = [0.0, 0.1]
+    with pytest.raises(ConfigError, match='axes.sensor_noise: unknown axis'):
+        parse_study(Fields(data, 'study.yaml'))
+    data['axes'].pop('sensor_noise')
+    data['nominal']['mass_estimate_ratio'] = 2.5
+    with pytest.raises(ConfigError, match='nominal.mass_estimate_ratio'):
+        parse_study(Fields(data, 'study.yaml'))
+    assert main(['study', '--quick', '--workers', '0', '--out', str(tmp_path)]) == 2
+    assert '--workers 0' in capsys.readouterr().err
