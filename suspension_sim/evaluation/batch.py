@@ -119,7 +119,7 @@ class BatchPlant:
         self.size = len(params)
 
     def mass(self, t: float) -> np.ndarray:
-        """Return the sprung mass (kg) of every member at ``t`` (s), as a MassSchedule does."""
+        """Return every member's sprung mass at ``t`` (s) in kg, as a MassSchedule does."""
         m = self._mass
         if self._constant:
             return m['mass_start']

@@ -292,7 +292,7 @@ class BatchAdaptiveTerm:
         return output, s, weights
 
     def finite(self, weights: np.ndarray) -> np.ndarray:
-        """Tell which members' proposed weights are all finite (N,)."""
+        """Tell which members' proposed weights are all finite, one flag per member."""
         finite = np.isfinite(self._norm)  # a finite norm means finite weights
         if finite.all():
             return finite
