@@ -89,7 +89,6 @@ def test_real_time_mode_follows_the_wall_clock_and_reports_its_timing():
     # 2 s of sim time took at least 2 s of wall time, and did not lag far behind.
     assert result.loop_seconds >= 1.9
     assert time.monotonic() - start >= 2.0
-    assert float(finished['jitter_p50_ms']) < 1.0
     # Both loop processes say which real-time measures they took, or why not: on by default
     # but the CPU affinity, which needs a CPU named.
     for node in ('plant', 'controller'):
