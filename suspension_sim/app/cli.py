@@ -21,6 +21,7 @@ import sys
 from typing import Any, Sequence
 
 from suspension_control.base import GainError
+from suspension_control.registry import controller_names
 from suspension_msgs_py.config import ConfigError
 import yaml
 
@@ -275,14 +276,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     return 1 if written['failed'] else 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from suspension_control.registry import controller_names
-
-    parser = argparse.ArgumentParser(
-        prog='suspension', description='Active suspension: TDANNC reference implementation.')
-    parser.add_argument('--version', action='version', version=f'%(prog)s {version()}')
-    commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
-
+def _add_simulate(commands) -> None:
+    """Add the ``simulate`` subcommand."""
     simulate = commands.add_parser(
         'simulate', help='run a scenario in-process (no ROS) and print its scores')
     simulate.add_argument('--scenario', default='bump',
@@ -306,6 +301,9 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument('--json', action='store_true', help='print the scores as JSON')
     simulate.set_defaults(handler=cmd_simulate)
 
+
+def _add_graph(commands) -> None:
+    """Add the ``graph`` subcommand."""
     graph = commands.add_parser(
         'graph', help='run road, plant and controller as separate ROS processes and score '
                       'the run')
@@ -345,6 +343,9 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument('--json', action='store_true', help='print the report as JSON')
     graph.set_defaults(handler=cmd_graph)
 
+
+def _add_bag(commands) -> None:
+    """Add the ``bag`` subcommand."""
     bag = commands.add_parser('bag', help='inspect, repair or upgrade a recorded bag '
                                           '(rosbag2, MCAP)')
     actions = bag.add_subparsers(dest='bag_command', required=True, metavar='ACTION')
@@ -360,6 +361,9 @@ def build_parser() -> argparse.ArgumentParser:
     lift.add_argument('path', metavar='DIR', help='the bag directory')
     bag.set_defaults(handler=cmd_bag)
 
+
+def _add_score(commands) -> None:
+    """Add the ``score`` subcommand."""
     score = commands.add_parser(
         'score', help='score recorded runs (every score of docs/model.md), with gains against '
                       'the passive '
@@ -374,6 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="score over A..B s instead of the scenario's scoring window")
     score.set_defaults(handler=cmd_score)
 
+
+def _add_plot(commands) -> None:
+    """Add the ``plot`` subcommand."""
     plot = commands.add_parser(
         'plot', help='figures of recorded runs: time responses, PSD, actuator force, gains '
                      'against passive (when a passive bag is given); no ROS needed')
@@ -384,6 +391,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="plot and score over A..B s instead of the scenario's window")
     plot.set_defaults(handler=cmd_plot)
 
+
+def _add_param(commands) -> None:
+    """Add the ``param`` subcommand."""
     param = commands.add_parser(
         'param', help="list, get or set a running node's parameters (what `ros2 param` does, "
                       'without ros2cli)')
@@ -395,6 +405,10 @@ def build_parser() -> argparse.ArgumentParser:
     param.add_argument('--timeout', type=float, default=10.0, metavar='SECONDS',
                        help='wall time to wait for the node (default: 10)')
     param.set_defaults(handler=cmd_param)
+
+
+def _add_experiment(commands) -> None:
+    """Add the ``experiment`` subcommand."""
     experiment = commands.add_parser(
         'experiment', help="the paper's experiment on the node graph: every road and "
                            'controller, recorded, scored and reported')
@@ -422,6 +436,23 @@ def build_parser() -> argparse.ArgumentParser:
                             help='the node name to wait for with --controller-cmd '
                                  '(default: any node publishing /suspension/force)')
     experiment.set_defaults(handler=cmd_experiment)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the parser of every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog='suspension', description='Active suspension: TDANNC reference implementation.')
+    parser.add_argument('--version', action='version', version=f'%(prog)s {version()}')
+    commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+
+    _add_simulate(commands)
+    _add_graph(commands)
+    _add_bag(commands)
+    _add_score(commands)
+    _add_plot(commands)
+    _add_param(commands)
+    _add_experiment(commands)
+    # tune and study bring numpy-only cores; their optimiser and scheduler load when used.
     from suspension_sim.app import study, tune
 
     tune.add_parser(commands)

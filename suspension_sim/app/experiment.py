@@ -166,31 +166,9 @@ def tuned_gains(path: str | os.PathLike | None) -> dict[str, dict]:
             for name in controller_names() if sections.has(name)}
 
 
-def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
-                   keep_bags: bool = True, composed: bool = True,
-                   realistic: bool = False, controller_cmd: str | None = None,
-                   controller: str = EXTERNAL,
-                   gains_file: str | os.PathLike | None = None) -> dict:
-    """
-    Run, score and report the experiment into ``out``; return what was written.
-
-    ``composed``: road, plant and controller in one process on one executor (faster, and
-    bit-exact with ``simulate`` as the separate processes are); False: one process each.
-    ``controller_cmd`` adds the user's controller to the comparison (:func:`plan`).
-    ``gains_file``: run the controllers it has a section for with those gains (set as the
-    controller node's parameters), the others with ``controllers.yaml``'s.
-    """
-    tuned = tuned_gains(gains_file)
-    if controller_cmd:
-        parse_external(controller, controller_cmd)     # refused before any run starts
-    out = Path(out)
-    bags = out / 'bags'
-    if bags.exists():
-        shutil.rmtree(bags)      # a previous experiment's bags: this run records anew
-    bags.mkdir(parents=True)
-    runs = plan(quick, realistic, controller_cmd, controller)
-    _say(isolate_run())     # every run of the experiment in one domain of its own
-    started = time.monotonic()
+def _run_all(runs: list[PlannedRun], bags: Path, tuned: dict[str, dict],
+             composed: bool) -> tuple[dict[str, float], list[str]]:
+    """Run every planned graph run into ``bags``; return the deviations and the failed runs."""
     deviations: dict[str, float] = {}
     failed: list[str] = []
     for i, planned in enumerate(runs, 1):
@@ -221,6 +199,12 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         _say(f'[{i:2d}/{len(runs)}] {planned.label:<24} {time.monotonic() - tic:5.1f} s, '
              f'{result.steps_per_second:6.0f} steps/s, acc_rms '
              f'{result.record.scores["acc_rms"]:.4f} m/s^2 ({check})')
+    return deviations, failed
+
+
+def _score_all(runs: list[PlannedRun], bags: Path, failed: list[str],
+               deviations: dict[str, float]) -> tuple[list, list[dict], list[str]]:
+    """Score the bags of the runs that did not fail, in plan order, as the report takes them."""
     _say(f'scoring {len(runs) - len(failed)} bags ...')
     paths = [str(bags / r.label) for r in runs if r.label not in failed]   # plan order
     scored = score_bags(paths)
@@ -243,6 +227,36 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                       'scores': score.scores, 'full_run_scores': score.full_run,
                       'gains': score.gains,
                       'reference_deviation': deviations.get(label)})
+    return report_runs, saved, incomplete
+
+
+def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
+                   keep_bags: bool = True, composed: bool = True,
+                   realistic: bool = False, controller_cmd: str | None = None,
+                   controller: str = EXTERNAL,
+                   gains_file: str | os.PathLike | None = None) -> dict:
+    """
+    Run, score and report the experiment into ``out``; return what was written.
+
+    ``composed``: road, plant and controller in one process on one executor (faster, and
+    bit-exact with ``simulate`` as the separate processes are); False: one process each.
+    ``controller_cmd`` adds the user's controller to the comparison (:func:`plan`).
+    ``gains_file``: run the controllers it has a section for with those gains (set as the
+    controller node's parameters), the others with ``controllers.yaml``'s.
+    """
+    tuned = tuned_gains(gains_file)
+    if controller_cmd:
+        parse_external(controller, controller_cmd)     # refused before any run starts
+    out = Path(out)
+    bags = out / 'bags'
+    if bags.exists():
+        shutil.rmtree(bags)      # a previous experiment's bags: this run records anew
+    bags.mkdir(parents=True)
+    runs = plan(quick, realistic, controller_cmd, controller)
+    _say(isolate_run())     # every run of the experiment in one domain of its own
+    started = time.monotonic()
+    deviations, failed = _run_all(runs, bags, tuned, composed)
+    report_runs, saved, incomplete = _score_all(runs, bags, failed, deviations)
     (out / 'scores.json').write_text(json.dumps(_plain(saved), indent=1))
     wall = time.monotonic() - started
     worst = max(deviations.values(), default=float('nan'))

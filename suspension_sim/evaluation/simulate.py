@@ -36,6 +36,27 @@ class Switch:
     gains: Mapping[str, Any] | None = None
 
 
+def _inputs(scenario: Scenario | str, plant: PlantParams | None,
+            mass: MassSchedule | str | None) -> tuple[Scenario, PlantParams, MassSchedule]:
+    """Resolve a run's scenario, plant and mass schedule from names and defaults."""
+    if isinstance(scenario, str):
+        scenario = load_scenario(scenario)
+    plant = plant or load_plant()
+    if mass is None:
+        mass = scenario.mass
+    if mass is None or isinstance(mass, str):
+        mass = plant.mass_schedule(mass)
+    return scenario, plant, mass
+
+
+def _switch(law: Controller, change: Switch, context: PlantContext,
+            held_force: float) -> Controller:
+    """Replace ``law`` by the law of ``change``, starting from the force held (bumpless)."""
+    law.deactivate()
+    gains = load_gains(change.controller) if change.gains is None else change.gains
+    return create_controller(change.controller, gains, context, previous_force=held_force)
+
+
 def run(scenario: Scenario | str, controller: str = 'passive',
         gains: Mapping[str, Any] | None = None, plant: PlantParams | None = None,
         mass: MassSchedule | str | None = None, switches: Sequence[Switch] = (),
@@ -78,13 +99,7 @@ def run(scenario: Scenario | str, controller: str = 'passive',
         ``controllers.yaml``.
 
     """
-    if isinstance(scenario, str):
-        scenario = load_scenario(scenario)
-    plant = plant or load_plant()
-    if mass is None:
-        mass = scenario.mass
-    if mass is None or isinstance(mass, str):
-        mass = plant.mass_schedule(mass)
+    scenario, plant, mass = _inputs(scenario, plant, mass)
     stepper = PlantStepper(plant, mass, scenario.duration)
     context = PlantContext.of(plant)
     law: Controller = create_controller(
@@ -115,13 +130,8 @@ def run(scenario: Scenario | str, controller: str = 'passive',
         for name in SAMPLE_CHANNELS:
             columns[name][k] = getattr(sample, name)
         while pending and sample.t >= pending[0].time - 1e-12:
-            change = pending.pop(0)
-            law.deactivate()
             faults += law.faults
-            law = create_controller(
-                change.controller,
-                load_gains(change.controller) if change.gains is None else change.gains,
-                context, previous_force=stepper.held_force)
+            law = _switch(law, pending.pop(0), context, stepper.held_force)
             control.switch(law)
         force = control.update(k, sample.t, Measurement.from_sample(readings.measured(sample)))
         columns['estimated_position'][k] = control.filter.position
