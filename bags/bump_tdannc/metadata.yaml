@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 3000000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 12320
+  message_count: 12322
   topics_with_message_count:
   - topic_metadata:
       name: /clock
@@ -160,7 +160,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 4
+    message_count: 6
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -171,6 +171,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 3000000000
-    message_count: 12320
+    message_count: 12322
   custom_data: null
   ros_distro: jazzy
