@@ -373,9 +373,9 @@ BENCHMARKS = [
               ['--repeat', '1'], summarize_lockstep),
     Benchmark('realtime', 'bench_realtime.py',
               'Real time at 1 kHz: a bare rclpy timer in its own process, then the graph '
-              'with a recorder, its real-time hygiene on, off, and each measure off alone, '
-              '60 s each.',
-              [], summarize_realtime),
+              'with a recorder, its real-time hygiene on and off, 60 s each (each measure off '
+              'alone: bench_realtime.py without --no-ablation).',
+              ['--no-ablation'], summarize_realtime),
     Benchmark('score', 'bench_score.py',
               'Scoring throughput on a 10-minute 1 kHz bag, against independent readers '
               'decoding the same bag.',
