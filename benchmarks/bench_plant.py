@@ -81,7 +81,7 @@ def main() -> None:
     rows = [
         ('plant RK4 (this project)', plant_s, error(states.T)),
         ('closed loop, passive controller', loop_s,
-         error((loop.body_position, None, loop.wheel_position))),
+         error((loop['body_position'], None, loop['wheel_position']))),
         ('solve_ivp RK45 rtol 1e-6', loose_s, error(loose.y)),
         ('solve_ivp DOP853 rtol 1e-12 (reference)', tight_s, 0.0),
     ]
