@@ -144,6 +144,7 @@ class RealtimeStats:
         self.jitter: list[float] = []       # s: each tick interval minus the period
         self.lateness: list[float] = []     # s: each step's integration behind its deadline
         self._last_tick: float | None = None
+        self._missed_to = -1    # the last step index counted as missed
         _percentiles('jitter', [0.0])   # numpy's first percentile call is slow: not mid-run
 
     def steps_due(self, now: float, start: float, done: int) -> int:
@@ -155,8 +156,14 @@ class RealtimeStats:
         # dispatch jitter from pushing a step into the next tick.
         behind = int(round((now - start) / self.period)) - done
         if behind > 1:
-            self.missed += behind - 1
             self.late += 1
+            # Each step counts once, however many ticks find it overdue: a step that waits
+            # for its road samples is found by every tick until it is done.
+            last_due = done + behind - 1
+            first_new = max(done + 1, self._missed_to + 1)
+            if last_due >= first_new:
+                self.missed += last_due - first_new + 1
+                self._missed_to = last_due
         return behind
 
     def step_done(self, now: float, start: float, k: int) -> None:

@@ -354,3 +354,14 @@ def test_realtime_stats_percentiles_on_a_synthetic_clock():
     assert stats.late == 1 and stats.missed == 2
     stats.step_done(7e-3, 0.0, 4)
     assert stats.summary()['lateness_max_ms'] == '2.0000'
+
+
+def test_a_backlog_found_by_several_ticks_counts_each_missed_step_once():
+    # Ticks at 1, 2, ... 5 ms find the same undone step 0 (its road has not come): steps 1-4
+    # become due one by one and each is counted once as missed, not once per tick.
+    stats = RealtimeStats(1e-3)
+    for tick in range(1, 6):
+        stats.steps_due(tick * 1e-3, 0.0, 0)
+    assert stats.missed == 4 and stats.late == 4
+    # The loop catches up: those steps are not counted again.
+    assert stats.steps_due(6e-3, 0.0, 5) == 1 and stats.missed == 4
