@@ -217,7 +217,9 @@ class StateDecoder:
         self._positions: list[np.ndarray] = []     # where each decoded message came
         self._count = 0
         self._dtype: np.dtype | None = None
-        self._fixed: list[tuple[str, np.void]] = []
+        self._template: np.ndarray | None = None   # the first message's bytes
+        self._fixed_mask: np.ndarray | None = None  # 0xff where every message must agree
+        self._tiled: tuple[np.ndarray, np.ndarray] | None = None   # both, over a block
         self.vectorised = 0         # messages decoded through the array view
         self.parsed = 0             # messages parsed one by one
 
@@ -235,13 +237,11 @@ class StateDecoder:
         # The bytes every message must share: all but the stamp, the values, the padding.
         skipped = sorted([(_CDR_HEADER, _STAMP_END), (start, end), (fields.length, length),
                           *fields.padding])
-        lo = 0
-        for gap_start, gap_end in skipped + [(length, length)]:
-            if gap_start > lo:
-                name = f'fixed{len(self._fixed)}'
-                formats[name] = (f'V{gap_start - lo}', lo)
-                self._fixed.append((name, np.void(bytes(first[lo:gap_start]))))
-            lo = max(lo, gap_end)
+        mask = np.full(length, 0xff, np.uint8)
+        for gap_start, gap_end in skipped:
+            mask[gap_start:gap_end] = 0
+        self._template = np.frombuffer(first, np.uint8).copy()
+        self._fixed_mask = mask
         self._dtype = np.dtype({'names': list(formats),
                                 'formats': [f for f, _ in formats.values()],
                                 'offsets': [o for _, o in formats.values()],
@@ -268,8 +268,8 @@ class StateDecoder:
         if rows.shape[1] != self._dtype.itemsize:
             self._parse([row.tobytes() for row in rows], positions)
             return
+        same = self._same_layout(rows)
         records = rows.reshape(-1).view(self._dtype)
-        same = self._same_layout(records)
         if not same.all():
             others = np.flatnonzero(~same)
             self._parse([rows[i].tobytes() for i in others.tolist()], positions[others])
@@ -280,14 +280,48 @@ class StateDecoder:
         self._positions.append(positions)
         self.vectorised += records.size
 
-    def _same_layout(self, records: np.ndarray) -> np.ndarray:
-        """Which messages have the layout (bool per message)."""
-        same = np.ones(records.size, dtype=bool)
-        for start in range(0, records.size, _ROWS_PER_CHECK):
-            block = records[start:start + _ROWS_PER_CHECK]
-            for name, value in self._fixed:
-                same[start:start + block.size] &= block[name] == value
+    def _same_layout(self, rows: np.ndarray) -> np.ndarray:
+        """
+        Which messages have the layout (bool per message).
+
+        A block of rows is compared as one byte stream, in 8-byte words: the stream XOR
+        the first message repeated, masked to the fixed bytes. Only the rows a nonzero word
+        touches (none, in a bag of one writer) are then compared byte by byte. Comparing
+        structured fields instead costs several times more, one pass per field.
+        """
+        count, length = rows.shape
+        same = np.ones(count, dtype=bool)
+        for start in range(0, count, _ROWS_PER_CHECK):
+            block = np.ascontiguousarray(rows[start:start + _ROWS_PER_CHECK])
+            stream = block.reshape(-1)
+            words = stream.size // 8
+            template, mask = self._tiles(block.shape[0])
+            diff = np.bitwise_xor(stream[:8 * words].view('<u8'), template[:words])
+            diff &= mask[:words]
+            suspects = np.flatnonzero(diff) * 8
+            suspects = np.unique(np.concatenate([suspects // length,
+                                                 (suspects + 7) // length]))
+            if 8 * words < stream.size:       # the bytes after the last whole word
+                suspects = np.union1d(suspects, np.arange((8 * words) // length,
+                                                          block.shape[0]))
+            suspects = suspects[suspects < block.shape[0]]
+            if suspects.size:
+                differ = np.bitwise_xor(block[suspects], self._template)
+                differ &= self._fixed_mask
+                same[start + suspects] = ~differ.any(axis=1)
         return same
+
+    def _tiles(self, rows: int) -> tuple[np.ndarray, np.ndarray]:
+        """Return the template and the mask repeated over ``rows`` rows, as 8-byte words."""
+        words = rows * self._template.size // 8
+        if self._tiled is None or self._tiled[0].size < words:
+            rows = max(rows, 2 * (self._tiled[0].size * 8 // self._template.size)
+                       if self._tiled is not None else rows)
+            rows = min(max(rows, 1), _ROWS_PER_CHECK)
+            words = rows * self._template.size // 8
+            self._tiled = (np.tile(self._template, rows)[:8 * words].view('<u8'),
+                           np.tile(self._fixed_mask, rows)[:8 * words].view('<u8'))
+        return self._tiled
 
     def add_messages(self, datas: Sequence[bytes]) -> None:
         """Add messages given as bytes; those of the layout's length are vectorised."""

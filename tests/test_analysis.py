@@ -486,3 +486,19 @@ def test_coverage_counts_gaps_at_the_start_inside_and_at_the_end():
     assert covered.covered == (0.002, 0.006) and not covered.complete
     alone = coverage([2 * step, 3 * step], step)
     assert alone.complete and not alone.known_length and alone.expected == 2
+
+
+def test_the_layout_check_finds_any_changed_fixed_byte_in_any_row(states):
+    _, datas = states
+    rows = np.frombuffer(b''.join(datas), np.uint8).reshape(len(datas), -1)
+    decoder = cdr.StateDecoder()
+    decoder.add_rows(rows[:1].copy())
+    fixed = np.flatnonzero(decoder._fixed_mask)
+    assert 0 < fixed.size < rows.shape[1]
+    for row in (0, 1, len(datas) // 2, len(datas) - 1):
+        for byte in fixed.tolist():
+            changed = rows.copy()
+            changed[row, byte] ^= 0x10
+            same = decoder._same_layout(changed)
+            assert not same[row] and int(same.sum()) == len(datas) - 1, (row, byte)
+    assert decoder._same_layout(rows).all()

@@ -21,7 +21,6 @@ from typing import Mapping, NamedTuple, Sequence
 import lz4.frame
 from mcap.records import ChunkIndex
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 from suspension_msgs_py.bag.layout import BagMessage
 import zstandard
 
@@ -107,6 +106,11 @@ def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
     return found
 
 
+#: Byte offsets, from a record's start, of a Message record's length and channel id.
+_LENGTH_BYTES = np.arange(1, 9)
+_CHANNEL_BYTES = np.arange(_RECORD_HEAD, _RECORD_HEAD + 2)
+
+
 def _decompress(compression: str, data: bytes, size: int) -> bytes | None:
     if compression == '':
         return data
@@ -150,6 +154,18 @@ def _message_index(index_bytes: bytes, position: int, cid: int) -> np.ndarray | 
     return np.frombuffer(index_bytes, '<u8', size // 8, start).reshape(-1, 2)
 
 
+def _rows(records: np.ndarray, starts: np.ndarray, size: int) -> np.ndarray:
+    """
+    Return the payloads of ``size`` bytes at ``starts`` as a C-contiguous (n, size) copy.
+
+    Gathered from a view of every window of ``size`` bytes, built directly:
+    ``sliding_window_view`` checks its arguments at a cost that shows at one call per
+    chunk and topic.
+    """
+    windows = np.ndarray((records.size - size + 1, size), np.uint8, records, 0, (1, 1))
+    return windows[starts]
+
+
 def _gather(records: np.ndarray, entries: np.ndarray, cid: int, wanted: WantedChannel,
             into: TopicData, timed: list[tuple[int, int, BagMessage]], order: int) -> bool:
     """
@@ -165,8 +181,8 @@ def _gather(records: np.ndarray, entries: np.ndarray, cid: int, wanted: WantedCh
         return False
     if not np.all(records[offsets] == _OPCODE_MESSAGE):
         return False
-    lengths = sliding_window_view(records, 8)[offsets + 1].copy().view('<u8').ravel()
-    channels = sliding_window_view(records, 2)[offsets + _RECORD_HEAD].copy().view('<u2')
+    lengths = records[offsets[:, None] + _LENGTH_BYTES].view('<u8').ravel()
+    channels = records[offsets[:, None] + _CHANNEL_BYTES].view('<u2').ravel()
     if not np.all(channels == cid) or np.any(lengths < _MESSAGE_HEAD):
         return False
     starts = offsets + _RECORD_HEAD + _MESSAGE_HEAD
@@ -175,9 +191,8 @@ def _gather(records: np.ndarray, entries: np.ndarray, cid: int, wanted: WantedCh
         return False
     one_by_one = range(offsets.size)
     if wanted.as_rows:
-        # One block per payload length: one indexing operation each.
         for size in np.unique(sizes[sizes > 0]).tolist():
-            into.rows.append(sliding_window_view(records, size)[starts[sizes == size]])
+            into.rows.append(_rows(records, starts[sizes == size], size))
         one_by_one = np.flatnonzero(sizes == 0).tolist()
     for i in one_by_one:
         start, size = int(starts[i]), int(sizes[i])
