@@ -13,6 +13,13 @@ road_weights: [1.0, 1.0, 1.0, 1.0]
 budget: 384
 # Particles per generation (PSO swarm size, NSGA-II population), integer >= 4.
 population: 48
+# The experiment's --quick tune (make test): the same swarm, seed and box over two short
+# roads with a smaller budget; it shows the stage works, not which gains are best.
+quick:
+  roads: [bump, random_d]
+  road_weights: [1.0, 1.0]
+  budget: 32
+  population: 16
 # Seed of the swarm's initial positions and velocities (integer >= 0); the same for every
 # controller, so that no controller gets luckier draws.
 seed: 1

@@ -1,23 +1,35 @@
 """``suspension experiment --quick``: runs, bags, scores, report and figures, all consistent."""
 
+from dataclasses import replace
 import json
 import subprocess
 import sys
 
 import pytest
-from suspension_sim.app.experiment import plan
+from suspension_control.registry import controller_names
+from suspension_sim.app.experiment import plan, QUICK_DURATION
+from suspension_sim.app.study import read_rows, RESULTS
+from suspension_sim.app.study_config import AXES, load_study, plan_study
+from suspension_sim.app.study_report import win_map, with_comfort
 from suspension_sim.evaluation.bag_scores import score_bags
 from suspension_sim.evaluation.report import format_score
+from suspension_sim.evaluation.scores import full_score_result
+from suspension_sim.evaluation.simulate import run as simulate
+from suspension_sim.evaluation.study_runs import columns
+from suspension_sim.params import load_plant
+from suspension_sim.scenario import load_scenario
+import yaml
 
-# The quick experiment is 14 graph runs: minutes on a loaded 2-core machine.
-pytestmark = [pytest.mark.e2e, pytest.mark.timeout(900)]
+# The quick experiment is 14 graph runs, a short tune and a short atlas: minutes on a loaded
+# 2-core machine.
+pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1200)]
 
 
 @pytest.fixture(scope='module')
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp('experiment')
     proc = subprocess.run([sys.executable, '-m', 'suspension_sim.app.cli', 'experiment', '--quick',
-                           '--out', str(out)], capture_output=True, text=True, timeout=840)
+                           '--out', str(out)], capture_output=True, text=True, timeout=1140)
     assert proc.returncode == 0, proc.stderr[-4000:]
     return out, proc
 
@@ -62,3 +74,37 @@ def test_scores_are_those_of_the_bags(quick):
     # The graph runs reproduce the in-process reference.
     for label, run in saved.items():
         assert run['reference_deviation'] < 1e-9, label
+
+
+def test_report_sets_the_tuned_gains_beside_the_printed_ones(quick):
+    out, _ = quick
+    report = (out / 'report.md').read_text()
+    assert '## Tuned gains beside the printed ones' in report
+    assert 'Tuned gains beside the printed ones' in (out / 'report.html').read_text()
+    gains = yaml.safe_load((out / 'tune' / 'gains.yaml').read_text())
+    assert set(gains) >= set(controller_names()) - {'passive'}
+    # One row recomputed in-process from the gains file the tune wrote.
+    bump = load_scenario('bump')
+    bump = replace(bump, duration=QUICK_DURATION['bump'],
+                   score_end=min(bump.score_end, QUICK_DURATION['bump']))
+    plant = load_plant()
+    printed = full_score_result(simulate(bump, 'tdannc'), plant)
+    tuned = full_score_result(simulate(bump, 'tdannc', gains['tdannc']), plant)
+    assert (f'| TDANNC | {printed["acc_rms"]:.3f} -> {tuned["acc_rms"]:.3f} | '
+            f'{printed["defl_max"]:.4f} -> {tuned["defl_max"]:.4f} |') in report
+    assert (out / 'tune' / 'convergence.png').read_bytes()[:4] == b'\x89PNG'
+    assert '(tune/convergence.png)' in report
+
+
+def test_report_has_the_atlas_of_its_own_results(quick):
+    out, _ = quick
+    report = (out / 'report.md').read_text()
+    assert '## Robustness atlas' in report
+    config = load_study(quick=True)
+    rows = read_rows(out / 'study' / RESULTS, columns(list(AXES)))
+    assert sorted(rows) == list(range(len(plan_study(config))))
+    winners = win_map(with_comfort([rows[i] for i in sorted(rows)]), config)
+    for value, line in zip(config.map_values[1], winners):
+        assert f'| {value} | ' + ' | '.join(line) + ' |' in report
+    for figure in ('study_degradation.png', 'study_win_map.png'):
+        assert (out / 'study' / figure).is_file() and f'(study/{figure})' in report

@@ -7,7 +7,9 @@ runs, split into many small tasks so that two workers really share them. Every c
 context manager (closed on exit) and every wait is bounded by the study's timeout.
 """
 
+import csv
 from dataclasses import replace
+import io
 import os
 import signal
 
@@ -94,6 +96,21 @@ def test_another_study_in_the_folder_is_refused(config, scheduler, tmp_path):
               show_progress=False, report=False)
     with pytest.raises(ConfigError, match='holds another study'):
         run_study(config, tmp_path, scheduler, show_progress=False, report=False)
+
+
+def test_a_gains_file_changes_only_its_controllers_and_is_part_of_the_fingerprint(
+        config, reference, scheduler, tmp_path):
+    gains = tmp_path / 'gains.yaml'
+    gains.write_text(yaml.safe_dump({'tdc': {'lp': 50.0, 'ld': 10.0}}))
+    out = tmp_path / 'tuned'
+    run_study(config, out, scheduler, show_progress=False, report=False, gains_file=gains)
+    before = list(csv.DictReader(io.StringIO(reference)))
+    after = list(csv.DictReader(io.StringIO((out / RESULTS).read_text())))
+    assert len(before) == len(after)
+    for old, new in zip(before, after):
+        assert (old == new) == (old['controller'] != 'tdc'), old['controller']
+    with pytest.raises(ConfigError, match='holds another study'):
+        run_study(config, out, scheduler, show_progress=False, report=False)
 
 
 def test_quick_study_from_the_command_line(tmp_path, capsys):

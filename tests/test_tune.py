@@ -130,3 +130,17 @@ def test_graph_and_experiment_take_a_gains_file(tmp_path, monkeypatch):
     # Only the file's gains are set: the node takes the others from controllers.yaml.
     assert seen == {'controller': {'tdannc.lp': 30.0, 'tdannc.xi': 600.0,
                                    'tdannc.gamma': [50.0, 0.0, 0.0, 50.0]}}
+
+
+def test_the_quick_tune_is_its_own_checked_section():
+    full, quick = load_tune(), load_tune(quick=True)
+    assert (quick.budget, quick.population) != (full.budget, full.population)
+    assert quick.seed == full.seed and quick.space == full.space
+    data = yaml.safe_load(open(full.source))
+    data['quick']['budget'] = 0
+    with pytest.raises(ConfigError, match='quick.budget'):
+        parse_tune(Fields(data, 'tune.yaml'))
+    data['quick']['budget'] = 32
+    data['quick']['roads'] = ['bump', 'nowhere']
+    with pytest.raises(ConfigError, match='quick.roads'):
+        parse_tune(Fields(data, 'tune.yaml'))

@@ -272,7 +272,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     written = run_experiment(args.out, quick=args.quick, keep_bags=not args.no_bags,
                              composed=not args.separate, realistic=args.realistic,
                              controller_cmd=args.controller_cmd,
-                             controller=args.controller or 'external', gains_file=args.gains)
+                             controller=args.controller or 'external', gains_file=args.gains,
+                             tune=not args.no_tune, atlas=not args.no_atlas,
+                             scheduler=args.scheduler)
     return 1 if written['failed'] else 0
 
 
@@ -435,6 +437,14 @@ def _add_experiment(commands) -> None:
     experiment.add_argument('--controller', default=None, metavar='external[:NAME]',
                             help='the node name to wait for with --controller-cmd '
                                  '(default: any node publishing /suspension/force)')
+    experiment.add_argument('--no-tune', action='store_true',
+                            help="skip tuning every controller by PSO (the report's tuned "
+                                 'comparison)')
+    experiment.add_argument('--no-atlas', action='store_true',
+                            help='skip the Monte Carlo robustness atlas')
+    experiment.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                            help='Dask scheduler of the tune and the atlas (default: an '
+                                 "embedded LocalCluster on this machine's cores)")
     experiment.set_defaults(handler=cmd_experiment)
 
 

@@ -31,6 +31,7 @@ from suspension_control.estimators import loop_settings
 from suspension_control.registry import controller_names, load_gains
 from suspension_msgs_py.config import load_yaml
 from suspension_msgs_py.ros.domains import isolate_run
+from suspension_sim.app.experiment_stages import atlas_stage, tune_stage
 from suspension_sim.app.external import EXTERNAL, parse_external
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.analysis import load_run
@@ -234,7 +235,8 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                    keep_bags: bool = True, composed: bool = True,
                    realistic: bool = False, controller_cmd: str | None = None,
                    controller: str = EXTERNAL,
-                   gains_file: str | os.PathLike | None = None) -> dict:
+                   gains_file: str | os.PathLike | None = None, tune: bool = True,
+                   atlas: bool = True, scheduler: str | None = None) -> dict:
     """
     Run, score and report the experiment into ``out``; return what was written.
 
@@ -243,6 +245,10 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     ``controller_cmd`` adds the user's controller to the comparison (:func:`plan`).
     ``gains_file``: run the controllers it has a section for with those gains (set as the
     controller node's parameters), the others with ``controllers.yaml``'s.
+    ``tune``: tune every controller and set the tuned gains beside the printed ones;
+    ``atlas``: the robustness study, with the tuned gains when tuned (else ``gains_file``'s
+    or the printed ones); both on Dask, ``scheduler`` or an embedded cluster
+    (:mod:`suspension_sim.app.experiment_stages`).
     """
     tuned = tuned_gains(gains_file)
     if controller_cmd:
@@ -258,6 +264,14 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     deviations, failed = _run_all(runs, bags, tuned, composed)
     report_runs, saved, incomplete = _score_all(runs, bags, failed, deviations)
     (out / 'scores.json').write_text(json.dumps(_plain(saved), indent=1))
+    graph_wall = time.monotonic() - started
+    stages = []
+    if tune:
+        stages.append(tune_stage(out, quick, QUICK_ROADS if quick else ROADS,
+                                 QUICK_DURATION if quick else None, scheduler))
+    if atlas:
+        studied = stages[0].gains_file if stages else gains_file
+        stages.append(atlas_stage(out, quick, studied, scheduler))
     wall = time.monotonic() - started
     worst = max(deviations.values(), default=float('nan'))
     meta = {
@@ -269,10 +283,14 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                    + (' --realistic' if realistic else '') + f' --out {out}'
                    + (f' --controller-cmd {shlex.quote(controller_cmd)}' if controller_cmd
                       else '')
-                   + (f' --gains {gains_file}' if gains_file else ''),
+                   + (f' --gains {gains_file}' if gains_file else '')
+                   + ('' if tune else ' --no-tune') + ('' if atlas else ' --no-atlas')
+                   + (f' --scheduler {scheduler}' if scheduler else ''),
         'node processes': ('road, plant and controller composed in one process' if composed
                            else 'road, plant and controller as separate processes'),
-        'wall time': f'{wall:.0f} s for {len(runs)} graph runs',
+        'wall time': f'{wall:.0f} s: {len(runs)} graph runs {graph_wall:.0f} s'
+                     + ''.join(f', {name} {stage.seconds:.0f} s' for name, stage in zip(
+                         ('tune', 'atlas') if tune else ('atlas',), stages)),
         'git revision': _git_revision() or 'unknown',
         'graph vs in-process reference': f'largest score difference {worst:.1e}',
     }
@@ -285,7 +303,8 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     if failed:
         notes.insert(0, f'FAILED runs (not in the tables): {", ".join(failed)}')
     written = write_report(out, report_runs, title='TDANNC active suspension: the paper '
-                           'experiment on the ROS 2 node graph', notes=notes, meta=meta)
+                           'experiment on the ROS 2 node graph', notes=notes, meta=meta,
+                           sections=[stage.section for stage in stages])
     if not keep_bags:
         shutil.rmtree(bags)
     _say(f'report: {out / "report.md"} and {out / "report.html"} ({wall:.0f} s)')

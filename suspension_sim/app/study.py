@@ -33,7 +33,7 @@ import time
 from typing import Any, Callable, Iterator
 
 from suspension_control.registry import load_gains
-from suspension_msgs_py.config import ConfigError
+from suspension_msgs_py.config import ConfigError, load_yaml
 from suspension_sim.app.progress import Progress
 from suspension_sim.app.study_config import (AXES, fingerprint, load_study, plan_study,
                                              StudyConfig, tasks)
@@ -69,10 +69,23 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
         yield client
 
 
-def _digest(config: StudyConfig) -> str:
+def study_gains(config: StudyConfig, path: str | os.PathLike | None = None,
+                ) -> dict[str, dict]:
+    """
+    Return each controller's gains: those of ``path`` where it has a section, else printed.
+
+    ``path`` is a gains file as ``suspension tune`` writes it (``--gains``); a controller
+    without a section there keeps the gains of ``controllers.yaml``.
+    """
+    sections = load_yaml(path) if path is not None else None
+    return {name: {**load_gains(name), **(load_gains(name, path) if sections is not None
+                                          and sections.has(name) else {})}
+            for name in config.controllers}
+
+
+def _digest(config: StudyConfig, gains: dict[str, dict]) -> str:
     """Return the fingerprint of the study plus the plant and gains its runs use."""
     plant = load_plant()
-    gains = {name: load_gains(name) for name in config.controllers}
     text = fingerprint(config) + repr(plant) + json.dumps(gains, sort_keys=True, default=list)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -140,10 +153,11 @@ def _rewrite(path: Path, names: list[str], rows: dict[int, dict[str, Any]]) -> N
     tmp.replace(path)
 
 
-def _prepare(config: StudyConfig, out: Path) -> tuple[list[str], dict[int, dict]]:
+def _prepare(config: StudyConfig, out: Path,
+             gains: dict[str, dict]) -> tuple[list[str], dict[int, dict]]:
     """Check (or write) the folder's fingerprint; the rows already done."""
     out.mkdir(parents=True, exist_ok=True)
-    digest = _digest(config)
+    digest = _digest(config, gains)
     meta = out / META
     if meta.is_file():
         previous = json.loads(meta.read_text()).get('fingerprint')
@@ -158,12 +172,13 @@ def _prepare(config: StudyConfig, out: Path) -> tuple[list[str], dict[int, dict]
     return names, read_rows(out / RESULTS, names)
 
 
-def _pending(config: StudyConfig, done: dict[int, dict]) -> list[Task]:
+def _pending(config: StudyConfig, done: dict[int, dict],
+             gains: dict[str, dict]) -> list[Task]:
     """Return the tasks with a run not yet in ``results.csv``, as picklable :class:`Task`."""
     scenario = load_scenario(BASE_SCENARIO)
     plant = load_plant()
     return [Task(batch[0].controller, tuple(batch), scenario, plant, config.duration,
-                 config.seed)
+                 config.seed, gains[batch[0].controller])
             for batch in tasks(config, plan_study(config))
             if any(run.index not in done for run in batch)]
 
@@ -171,23 +186,27 @@ def _pending(config: StudyConfig, done: dict[int, dict]) -> list[Task]:
 def run_study(config: StudyConfig, out: str | os.PathLike, scheduler: str | None = None,
               workers: int | None = None, show_progress: bool = True,
               on_task: Callable[[int, Any], None] | None = None,
-              report: bool = True) -> dict[str, Any]:
+              report: bool = True,
+              gains_file: str | os.PathLike | None = None) -> dict[str, Any]:
     """
     Run (or resume) the study into ``out``; return what was written.
 
     ``on_task(done, client)`` is called after each finished task (tests use it to kill a
-    worker or interrupt the study mid-way); ``report=False`` writes ``results.csv`` only.
+    worker or interrupt the study mid-way); ``report=False`` writes ``results.csv`` only;
+    ``gains_file``: the controllers it has a section for run with its gains
+    (:func:`study_gains`), part of the study's fingerprint.
     """
     out = Path(out)
-    names, done = _prepare(config, out)
-    pending = _pending(config, done)
+    gains = study_gains(config, gains_file)
+    names, done = _prepare(config, out, gains)
+    pending = _pending(config, done, gains)
     total = len(plan_study(config))
     progress = Progress('study', sum(len(t.runs) for t in pending), 'runs') \
         if show_progress else None
     started = time.monotonic()
     if pending:
-        _schedule(config, pending, out / RESULTS, names, scheduler, workers, progress,
-                  on_task)
+        _schedule(config, pending, out / RESULTS, names, (scheduler, workers),
+                  _digest(config, gains), progress, on_task)
     rows = read_rows(out / RESULTS, names)
     missing = total - len(rows)
     if missing:
@@ -198,11 +217,10 @@ def run_study(config: StudyConfig, out: str | os.PathLike, scheduler: str | None
             'seconds': time.monotonic() - started, 'results': out / RESULTS, **written}
 
 
-def _schedule(config, pending, path, names, scheduler, workers, progress, on_task) -> None:
+def _schedule(config, pending, path, names, cluster, digest, progress, on_task) -> None:
     from distributed import as_completed
 
-    digest = _digest(config)
-    with dask_client(scheduler, workers) as client:
+    with dask_client(*cluster) as client:
         futures = [client.submit(run_task, task, pure=False, retries=config.retries,
                                  key=f'suspension-study-{digest}-{task.runs[0].index}')
                    for task in pending]
@@ -229,7 +247,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f'--workers {args.workers}: must be at least 1')
     try:
-        written = run_study(config, args.out, args.scheduler, args.workers)
+        written = run_study(config, args.out, args.scheduler, args.workers,
+                            gains_file=args.gains)
     except StudyError as exc:
         print(f'suspension study: {exc}', file=sys.stderr)
         return 1
@@ -256,6 +275,9 @@ def add_parser(commands: Any, handler: Callable | None = None) -> argparse.Argum
                        help='LocalCluster worker processes (default: one per core)')
     study.add_argument('--config', default=None, metavar='FILE',
                        help='study settings (default: config/study.yaml)')
+    study.add_argument('--gains', default=None, metavar='FILE',
+                       help='gains YAML (as suspension tune writes it) for the controllers '
+                            'it has a section for (default: controllers.yaml)')
     study.add_argument('--out', default=os.path.join('results', 'study'), metavar='DIR',
                        help='output folder; an unfinished study there is resumed '
                             '(default: results/study)')

@@ -16,6 +16,7 @@ from typing import Any, Sequence
 
 import numpy as np
 from suspension_sim.app.study_config import AXES, StudyConfig
+from suspension_sim.evaluation.report.markup import Document
 
 #: Two-sided 95 % Student t quantiles for 1..30 degrees of freedom (then the normal 1.96).
 T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -36,7 +37,7 @@ def mean_ci(values: Sequence[float]) -> tuple[float, float, float, int]:
     return float(np.mean(x)), std, t * std / math.sqrt(n), n
 
 
-def _with_comfort(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+def with_comfort(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """Rows with ``comfort``: acc_rms over the passive run of the same condition/replicate."""
     passive = {(r['condition'], r['replicate']): r['acc_rms'] for r in rows
                if r['controller'] == 'passive'}
@@ -173,45 +174,81 @@ def _cell(mean: float, ci: float) -> str:
     return f'{mean:.3f}' + (f' ± {ci:.3f}' if math.isfinite(ci) else '')
 
 
-def markdown(rows, config: StudyConfig, figures: Sequence[Path]) -> str:
-    """Return the report section of a study."""
-    lines = ['## Robustness atlas', '',
-             f'{len(rows)} runs: {len(config.controllers)} controllers, {config.replicates} '
+#: The scores of the nominal table: (column, title).
+NOMINAL_SCORES = (('comfort', 'comfort (acc / passive)'), ('acc_rms', 'rms acc (m/s^2)'),
+                  ('travel_ratio', 'max travel / limit'), ('tire_ratio', 'rms F_dyn / bound'),
+                  ('fdyn_rms', 'rms F_dyn (N)'), ('saturated_steps', 'saturated steps'))
+
+
+def _nominal_table(doc: Document, rows, config: StudyConfig) -> None:
+    """Each controller's mean ± standard deviation of each score at the nominal point."""
+    nominal = [r for r in rows if all(r[a] == config.nominal[a] for a in AXES)]
+    table = []
+    for name in config.controllers:
+        mine = [r for r in nominal if r['controller'] == name]
+        cells = []
+        for column, _ in NOMINAL_SCORES:
+            mean, std, _, n = mean_ci([float(r[column]) for r in mine])
+            cells.append('-' if n == 0 else f'{mean:.3f}'
+                         + (f' ± {std:.3f}' if math.isfinite(std) else ''))
+        table.append([name, *cells, str(len(mine))])
+    doc.para('At the nominal point (' + ', '.join(f'{a} {v}' for a, v in config.nominal.items())
+             + '): mean ± standard deviation over the replicates.')
+    doc.table(['controller', *(title for _, title in NOMINAL_SCORES), 'runs'], table)
+
+
+def atlas_section(doc: Document, rows, config: StudyConfig, figures: Sequence[Path],
+                  prefix: str = '') -> None:
+    """
+    Return the atlas as a report section: the nominal scores, each axis, the map, the claim.
+
+    ``rows`` carry ``comfort`` (:func:`write_report` adds it); ``prefix`` is the folder of
+    the figures relative to the document (the experiment's report puts the study in
+    ``study/``).
+    """
+    doc.heading(2, 'Robustness atlas')
+    doc.para(f'{len(rows)} runs: {len(config.controllers)} controllers, {config.replicates} '
              f'replicates (road seed and plant draws) per condition, {config.duration:g} s '
              f'on an ISO 8608 road. Comfort is rms body acceleration over passive in the '
-             f'same run conditions (1 = passive); mean ± 95 % CI.', '']
+             f'same run conditions (1 = passive); mean ± 95 % CI.')
+    _nominal_table(doc, rows, config)
     data = curves(rows, config, 'comfort')
     for axis, values in config.axes.items():
-        lines += [f'### {axis} ({AXES[axis]})', '',
-                  '| controller | ' + ' | '.join(str(v) for v in values) + ' |',
-                  '|---|' + '---|' * len(values)]
-        for name, points in data[axis].items():
-            lines.append(f'| {name} | ' + ' | '.join(_cell(p[1], p[2]) for p in points) + ' |')
-        lines.append('')
+        doc.heading(3, f'{axis} ({AXES[axis]})')
+        doc.table(['controller', *(str(v) for v in values)],
+                  [[name, *(_cell(p[1], p[2]) for p in points)]
+                   for name, points in data[axis].items()])
     (x, y), (xs, ys) = config.map_axes, config.map_values
-    lines += [f'### Which controller wins where ({y} down, {x} across)', '',
-              f'| {y} \\ {x} | ' + ' | '.join(str(v) for v in xs) + ' |',
-              '|---|' + '---|' * len(xs)]
-    for vy, line in zip(ys, win_map(rows, config)):
-        lines.append(f'| {vy} | ' + ' | '.join(line) + ' |')
-    lines += ['', '`*`: no controller kept the travel and tire-load limits in every run of '
-              'the cell; the lowest comfort is shown.', '']
+    doc.heading(3, f'Which controller wins where ({y} down, {x} across)')
+    doc.table([f'{y} \\ {x}', *(str(v) for v in xs)],
+              [[str(vy), *line] for vy, line in zip(ys, win_map(rows, config))])
+    doc.para('`*`: no controller kept the travel and tire-load limits in every run of the '
+             'cell; the lowest comfort is shown.')
     claim = nn_claim(rows, config)
     if claim:
-        lines += ['### Does the NN compensator handle uncertainty? (TDANNC - TDC comfort)',
-                  '', '| axis | value | paired difference | verdict |', '|---|---|---|---|']
-        lines += [f'| {axis} | {value} | {_cell(mean, ci)} | {verdict} |'
-                  for axis, value, mean, ci, verdict in claim]
-        lines.append('')
-    lines += [f'![{p.stem}]({p.name})' for p in figures]
-    return '\n'.join(lines) + '\n'
+        doc.heading(3, 'Does the NN compensator handle uncertainty? (TDANNC - TDC comfort)')
+        doc.table(['axis', 'value', 'paired difference', 'verdict'],
+                  [[axis, str(value), _cell(mean, ci), verdict]
+                   for axis, value, mean, ci, verdict in claim], align='llrl')
+    captions = {'study_degradation': 'Comfort and travel along each axis (mean, 95 % CI)',
+                'study_win_map': 'Which controller wins where: lowest mean rms acceleration '
+                                 'within eqs. 9-10'}
+    for path in figures:
+        doc.image(prefix + path.name, captions.get(path.stem, path.stem))
+
+
+def markdown(rows, config: StudyConfig, figures: Sequence[Path]) -> str:
+    """Return ``study.md``: the atlas section alone."""
+    doc = Document()
+    atlas_section(doc, rows, config, figures)
+    return doc.markdown()
 
 
 def write_report(rows: Sequence[dict[str, Any]], config: StudyConfig,
                  out: Path) -> dict[str, Any]:
     """Figures and ``study.md`` into ``out``."""
-    rows = _with_comfort(rows)
+    rows = with_comfort(rows)
     figures = _figures(rows, config, out)
     path = out / 'study.md'
     path.write_text(markdown(rows, config, figures))
-    return {'markdown': path, 'figures': figures}
+    return {'markdown': path, 'figures': figures, 'rows': rows}

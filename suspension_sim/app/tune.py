@@ -32,6 +32,8 @@ from suspension_sim.app.progress import Progress
 from suspension_sim.app.tune_config import load_tune, TuneConfig
 from suspension_sim.evaluation.objective import (evaluate, objective, OBJECTIVES,
                                                  pareto_objectives, road_set, RoadSet)
+from suspension_sim.evaluation.report.markup import Document
+from suspension_sim.evaluation.report.tuned import tune_tables
 from suspension_sim.params import load_plant, PlantParams
 from suspension_sim.scenario import load_scenario
 import yaml
@@ -240,24 +242,12 @@ def write_convergence(results: Sequence[TuneResult], path: Path) -> None:
 
 def tune_markdown(results: Sequence[TuneResult], roads: Sequence[str]) -> str:
     """Return the tuned against the printed gains: objective, then per-road comfort ratios."""
-    lines = ['## Tuned gains against the printed ones', '',
-             f'PSO (pymoo), the same budget and seed for every controller; objective '
-             f'`{results[0].objective}` (lower is better; comfort ratio 1 = passive).', '',
-             '| controller | printed | tuned | evaluations | time (s) | tuned gains |',
-             '|---|---|---|---|---|---|']
-    for r in results:
-        tuned = ', '.join(f'{k} {v:.4g}' for k, v in r.gains.items()
-                          if isinstance(v, float) and v != r.printed.get(k))
-        lines.append(f'| {r.controller} | {r.printed_value:.4g} | {r.tuned_value:.4g} | '
-                     f'{r.evaluations} | {r.seconds:.0f} | {tuned or "-"} |')
-    lines += ['', 'rms body acceleration over the passive one, per road (printed -> tuned):',
-              '', '| controller | ' + ' | '.join(roads) + ' |',
-              '|---|' + '---|' * len(roads)]
-    for r in results:
-        cells = [f'{a:.3f} -> {b:.3f}'
-                 for a, b in zip(r.printed_ratios['comfort'], r.tuned_ratios['comfort'])]
-        lines.append(f'| {r.controller} | ' + ' | '.join(cells) + ' |')
-    return '\n'.join(lines) + '\n'
+    doc = Document()
+    doc.heading(2, 'Tuned gains against the printed ones')
+    doc.para(f'PSO (pymoo), the same budget and seed for every controller; objective '
+             f'`{results[0].objective}` (lower is better; comfort ratio 1 = passive).')
+    tune_tables(doc, results, roads)
+    return doc.markdown()
 
 
 def write_outputs(results: Sequence[TuneResult], config: TuneConfig, out: Path) -> list[Path]:

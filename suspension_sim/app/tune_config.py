@@ -83,8 +83,8 @@ def _gain_range(fields: Fields, controller: str, name: str) -> GainRange:
     return GainRange(name, low, high, value[2])
 
 
-def parse_tune(fields: Fields) -> TuneConfig:
-    """Build :class:`TuneConfig` from the fields of a tune file (refusing bad values)."""
+def _roads(fields: Fields) -> tuple[tuple[str, ...], tuple[float, ...]]:
+    """Return the roads and their weights of ``fields`` (the main settings or ``quick``)."""
     roads = fields.raw('roads')
     known = scenario_names()
     if (not isinstance(roads, list) or not roads
@@ -98,8 +98,29 @@ def parse_tune(fields: Fields) -> TuneConfig:
             or not sum(weights) > 0):
         raise fields.fail('road_weights', f'expected {len(roads)} non-negative numbers, '
                                           'not all zero', weights)
-    population = fields.integer('population', minimum=4, maximum=100000)
-    budget = fields.integer('budget', minimum=1, maximum=10_000_000)
+    return tuple(roads), tuple(float(w) for w in weights)
+
+
+def _effort(fields: Fields) -> tuple[int, int]:
+    """Return the budget and population of ``fields`` (the main settings or ``quick``)."""
+    return (fields.integer('budget', minimum=1, maximum=10_000_000),
+            fields.integer('population', minimum=4, maximum=100000))
+
+
+def parse_tune(fields: Fields, quick: bool = False) -> TuneConfig:
+    """
+    Build :class:`TuneConfig` from the fields of a tune file (refusing bad values).
+
+    ``quick``: with the roads, budget and swarm size of the file's ``quick`` section (the
+    experiment's ``--quick``); both sections are checked either way.
+    """
+    roads, weights = _roads(fields)
+    budget, population = _effort(fields)
+    quick_fields = fields.section('quick')
+    short = (*_roads(quick_fields), *_effort(quick_fields))
+    quick_fields.reject_unknown()
+    if quick:
+        roads, weights, budget, population = short
     pso_fields = fields.section('pso')
     pso = {'w': pso_fields.number('w', nonnegative=True, maximum=10.0),
            'c1': pso_fields.number('c1', nonnegative=True, maximum=10.0),
@@ -115,7 +136,7 @@ def parse_tune(fields: Fields) -> TuneConfig:
         section.reject_unknown()
     space_fields.reject_unknown()
     config = TuneConfig(
-        tuple(roads), tuple(float(w) for w in weights), budget, population,
+        roads, weights, budget, population,
         fields.integer('seed', minimum=0, maximum=2**32 - 1),
         fields.number('penalty', nonnegative=True),
         fields.string('tire_check', choices=TIRE_CHECKS),
@@ -124,10 +145,10 @@ def parse_tune(fields: Fields) -> TuneConfig:
     return config
 
 
-def load_tune(path: str | os.PathLike | None = None) -> TuneConfig:
-    """Load ``tune.yaml`` (default: the one in :func:`config_dir`)."""
+def load_tune(path: str | os.PathLike | None = None, quick: bool = False) -> TuneConfig:
+    """Load ``tune.yaml`` (default: the one in :func:`config_dir`); ``quick``: its short tune."""
     path = Path(path) if path is not None else config_dir() / 'tune.yaml'
-    return parse_tune(load_yaml(path))
+    return parse_tune(load_yaml(path), quick)
 
 
 __all__ = ['ConfigError', 'GainRange', 'TuneConfig', 'load_tune', 'parse_tune']

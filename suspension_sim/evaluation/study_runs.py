@@ -40,6 +40,7 @@ class Task:
     plant: PlantParams
     duration: float
     seed: int
+    gains: dict | None = None  # the controller's gains; None: those of controllers.yaml
 
 
 def draws(seed: int, replicate: int) -> np.ndarray:
@@ -55,7 +56,7 @@ def apply_condition(task: Task, settings: dict[str, Any], replicate: int):
                for group, f in zip(UNCERTAIN, factors) for name in group}
     plant = replace(task.plant, **changes)
     mass = settings['sprung_mass']
-    gains = load_gains(task.controller)
+    gains = dict(task.gains) if task.gains is not None else load_gains(task.controller)
     if 'mass_estimate' in gains:
         gains['mass_estimate'] = settings['mass_estimate_ratio'] * task.plant.sprung_mass
     road_seed = task.seed + replicate

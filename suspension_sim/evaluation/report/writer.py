@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from suspension_sim.evaluation import paper
 from suspension_sim.evaluation.record import RunRecord
@@ -17,7 +17,8 @@ DEFAULT_TITLE = 'Active suspension benchmark: results beside the paper'
 
 
 def write_report(out_dir, runs: Sequence[RunRecord], title: str = DEFAULT_TITLE,
-                 notes: Sequence[str] = (), meta: Mapping[str, Any] | None = None) -> dict:
+                 notes: Sequence[str] = (), meta: Mapping[str, Any] | None = None,
+                 sections: Sequence[Callable[[Document], None]] = ()) -> dict:
     """
     Write ``report.md``, ``report.html`` and the figures into ``out_dir``.
 
@@ -37,6 +38,9 @@ def write_report(out_dir, runs: Sequence[RunRecord], title: str = DEFAULT_TITLE,
     meta : mapping, optional
         ``date``, ``machine``, ``command``, ``wall_time`` (s), ``git_revision`` and any
         other key, shown in a table under the title.
+    sections : sequence of callable
+        More sections, each drawing itself into the document (the experiment's tuned
+        comparison and robustness atlas), after the sprung-mass study.
 
     Returns
     -------
@@ -62,6 +66,8 @@ def write_report(out_dir, runs: Sequence[RunRecord], title: str = DEFAULT_TITLE,
     for scenario, road_runs in by_road.items():
         _road_section(doc, scenario, road_runs, figures.placed.get(scenario, []))
     _mass_section(doc, study, nominal, figures.placed.get('', []))
+    for section in sections:
+        section(doc)
     _tail(doc, by_road, figures.placed, figures.skipped, notes)
     md_path, html_path = out / 'report.md', out / 'report.html'
     md_path.write_text(doc.markdown(), encoding='utf-8')
