@@ -433,6 +433,7 @@ def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
     from diagnostic_msgs.msg import DiagnosticArray
     from suspension_msgs_py import topics
     from suspension_msgs_py.ros import convert
+    from suspension_msgs_py.ros.events import publish_event
 
     py = sys.executable
     common = ['-p', f'scenario:={scenario}', '-p', f'duration:={duration}']
@@ -448,12 +449,26 @@ def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
                 if event['node'] == 'plant' and event['kind'] in ('started', 'finished'):
                     cpu_at[event['kind']] = (cpu_seconds(pids), time.perf_counter())
 
-        node.create_subscription(DiagnosticArray, topics.EVENTS, on_events, qos.EVENTS_QOS)
+        listener = node.create_subscription(DiagnosticArray, topics.EVENTS, on_events,
+                                            qos.EVENTS_QOS)
+        # The plant waits for this process as for a recorder ('recorder_ready', sent once
+        # its events subscription has matched the plant's process): a loop that ends in
+        # 1.5 s could otherwise be over, and its process gone, before discovery completes.
+        announcer = node.create_publisher(DiagnosticArray, topics.EVENTS, qos.EVENTS_QOS)
+        announced = []
+
+        def finished_or_announce() -> bool:
+            if not announced and listener.get_publisher_count() > 1:
+                announced.append(True)
+                publish_event(node, announcer, 0, 'recorder_ready', 'ok',
+                              {'observer': 'bench_lockstep'})
+            return 'finished' in cpu_at
+
         if composed:
             from suspension_sim.app.composed import command
             params = {'road': {'scenario': scenario, 'duration': duration},
                       'plant': {'scenario': scenario, 'duration': duration,
-                                'wait_for_subscribers': 1},
+                                'wait_for_subscribers': 1, 'wait_for_recorders': 1},
                       'controller': {'controller': law}}
             pids['composed'] = procs.start(f'composed-{law}', [
                 *prefixes.get('plant', []), *command(params)]).pid
@@ -463,11 +478,11 @@ def measure_by_plant(procs: Processes, law: str, scenario: str, duration: float,
                 *common]).pid
             pids['plant'] = procs.start('plant', [
                 *prefixes.get('plant', []), py, '-m', modules['plant'], '--ros-args',
-                *common, '-p', 'wait_for_subscribers:=1']).pid
+                *common, '-p', 'wait_for_subscribers:=1', '-p', 'wait_for_recorders:=1']).pid
             pids['controller'] = procs.start(f'controller-{law}', [
                 *prefixes.get('controller', []), py, '-m', modules['controller'],
                 '--ros-args', '-p', f'controller:={law}']).pid
-        if not spin_until(session.executor, lambda: 'finished' in cpu_at, timeout):
+        if not spin_until(session.executor, finished_or_announce, timeout):
             raise RuntimeError(f'no finished event within {timeout:g} s\n' + procs.tails())
     summary = next(e for e in events if e['node'] == 'plant' and e['kind'] == 'finished')
     steps = int(summary['steps'])

@@ -226,13 +226,15 @@ def assert_contiguous_states_from_zero(reader):
 
 @pytest.mark.e2e
 @pytest.mark.faults
-def test_killed_recorder_loses_only_its_last_chunk_and_is_repaired(tmp_path):
+def test_killed_recorder_keeps_every_completed_chunk_and_is_repaired(tmp_path):
     path = tmp_path / 'killed'
     recorder = start_recorder(path, tmp_path / 'recorder.log', chunk_size=64 * 1024)
     killed = []
+    on_disk = []      # the file as it was the moment before the kill
 
     def kill_recorder(t, processes):
         if t >= 1.5 and not killed:
+            on_disk.append((path / 'killed_0.mcap').read_bytes())
             os.killpg(recorder.pid, signal.SIGKILL)
             killed.append(t)
 
@@ -274,8 +276,13 @@ def test_killed_recorder_loses_only_its_last_chunk_and_is_repaired(tmp_path):
     print(f'killed at {killed[0]:.3f} s: {len(chunks)} complete chunks, {in_chunks} messages, '
           f'states up to {stamps[-1] / 1e9:.3f} s, file {len(killed_bytes)} bytes; '
           f'repair: {lines}')
-    # Killed at 1.5 s of sim time: at most the chunk in memory (a few dozen steps) is lost.
-    assert stamps[-1] >= 1.0e9
+    # Every chunk complete on disk before the kill is kept. How far the recorder lagged the
+    # plant (the messages still queued to it, the chunk in memory) depends on the machine's
+    # load and is not asserted.
+    before, _ = complete_chunks(on_disk[0])
+    assert len(before) >= 1
+    assert {m.publish_time for c in before for m in c
+            if channels[m.channel_id] == topics.STATE} <= set(stamps.tolist())
     reference = run('bump', 'tdannc')
     n = len(stamps)
     for i, name in enumerate(topics.STATE_CHANNELS):
