@@ -70,9 +70,8 @@ def test_each_member_equals_simulate(controller, random_road):
         scenario = random_road if member.road is None else replace(random_road,
                                                                    road=member.road)
         ref = run(scenario, controller, member.gains, plant=member.plant, mass=member.mass)
-        # Every channel simulate records but the estimator's (ideal measurement here).
-        assert set(batch.signals) == set(ref.channels) - {'estimated_position',
-                                                          'estimated_velocity'}
+        # Every channel simulate records, the estimator's too (run, though no law reads it).
+        assert set(batch.signals) == set(ref.channels)
         for name in batch.signals:
             assert_close(batched=batch.signals[name][i], scalar=ref[name],
                          what=f'{controller} member {i} {name}')

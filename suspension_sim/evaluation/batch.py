@@ -1,11 +1,14 @@
 """
 N closed loops at once: :func:`suspension_sim.evaluation.simulate.run` vectorised on a batch axis.
 
-Every member of a batch runs one controller law with the same step and sub-steps, and may
-differ in its scenario (duration, scoring window), gains, plant parameters, sprung-mass
-schedule and road (another seed, class or speed). The loop is that of ``simulate.run``,
-operation for operation on arrays of shape ``(N,)``: measure at ``t_k``, compute the
-force, saturate it (a non-finite command becomes the passive 0 N), integrate
+Every member of a batch runs one controller law with the same step, sub-steps and
+controller rate, and may differ in its scenario (duration, scoring window), gains, plant
+parameters (the actuator's delay, lag and rate limit, the bump stop and tire lift-off
+included), sprung-mass schedule, road (another seed, class or speed), sensors and
+measurement mode. The loop is that of ``simulate.run``, operation for operation on arrays
+of shape ``(N,)``: measure at ``t_k``, read the sensors, compute the force (from the
+complementary filter's estimates where a member's law reads them), pass it through the
+actuator (:mod:`.batch_plant`: a non-finite command becomes the passive 0 N), integrate
 ``[t_k, t_k + step)`` with RK4 on the road grid with that force held. A member therefore
 equals the scalar run with the same settings up to rounding (``tanh``, ``exp``, sums, the
 RBF argument of :mod:`.batch_controllers`): within 1e-9, as the tests check.
@@ -22,22 +25,22 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 from suspension_control.base import PlantContext
+from suspension_control.estimators import load_loop, LoopSettings
 from suspension_control.registry import load_gains
 from suspension_msgs_py.timebase import grid_interval
 from suspension_msgs_py.topics import STATE_CHANNELS
 from suspension_sim.evaluation.batch_controllers import batch_law
+from suspension_sim.evaluation.batch_plant import BatchActuator, BatchPlant
 from suspension_sim.evaluation.batch_roads import road_table
+from suspension_sim.evaluation.batch_sensors import BatchLoop, BatchSensors
 from suspension_sim.evaluation.scores import window_mask
 from suspension_sim.params import load_plant, MassSchedule, PlantParams
-from suspension_sim.plant import QuarterCar
 from suspension_sim.roads import Road
 from suspension_sim.scenario import load_scenario, Scenario
+from suspension_sim.sensors import load_sensors, SensorConfig
 
-#: The plant parameters that may differ per member (PlantParams field names).
-PLANT_ARRAYS = ('unsprung_mass', 'spring_linear', 'spring_cubic', 'damping_extension',
-                'damping_compression', 'tire_stiffness', 'tire_damping',
-                'friction_suspension_force', 'friction_suspension_scaling',
-                'friction_body_force', 'friction_body_scaling', 'actuator_force_limit')
+#: The loop's estimates, recorded beside the state channels as ``simulate`` records them.
+ESTIMATES = ('estimated_position', 'estimated_velocity')
 
 
 @dataclass(frozen=True)
@@ -48,7 +51,10 @@ class Member:
     ``scenario``: its scenario (default the batch's); ``gains``: the controller's gains
     (default ``controllers.yaml``); ``plant``: plant parameters (default ``plant.yaml``);
     ``mass``: a schedule or its name (default the scenario's, else nominal); ``road``: a
-    road (default the scenario's).
+    road (default the scenario's); ``sensors``: a sensor set or its name in
+    ``config/sensors`` (default the batch's, else ideal); ``loop``: the controller loop's
+    settings, its measurement mode among them (default the batch's, else the ``loop``
+    section of ``controllers.yaml``), as ``simulate.run`` takes them.
     """
 
     scenario: Scenario | None = None
@@ -56,6 +62,8 @@ class Member:
     plant: PlantParams | None = None
     mass: MassSchedule | str | None = None
     road: Road | None = None
+    sensors: SensorConfig | str | None = None
+    loop: LoopSettings | None = None
 
 
 @dataclass
@@ -65,8 +73,9 @@ class BatchResult:
 
     ``scores`` has the keys of :data:`suspension_sim.evaluation.scores.BASIC_SCORES` (SI units);
     ``saturated_steps``, ``rejected_steps`` and ``controller_faults`` count per member.
-    With ``record=True``, ``signals`` maps each state channel of the contract (and
-    ``command``, ``force``, as :mod:`~suspension_sim.evaluation.record` names them) to an
+    With ``record=True``, ``signals`` maps each state channel of the contract (the truth,
+    not the sensors' readings) and ``command``, ``force``, ``estimated_position`` and
+    ``estimated_velocity``, as :mod:`~suspension_sim.evaluation.record` names them, to an
     ``(N, steps + 1)`` array.
     """
 
@@ -78,109 +87,6 @@ class BatchResult:
     rejected_steps: np.ndarray
     controller_faults: np.ndarray
     signals: dict[str, np.ndarray] = field(default_factory=dict)
-
-
-def _shared_or_array(values: Sequence[float]):
-    """``values[0]`` as a float if every value is equal, else the array of them."""
-    first = float(values[0])
-    if all(float(v) == first for v in values):
-        return first
-    return np.array(values, dtype=float)
-
-
-class BatchPlant:
-    """
-    The quarter car of :mod:`suspension_sim.plant` with per-member parameters.
-
-    Parameters
-    ----------
-    params : sequence of PlantParams
-        One per member; ``step`` and ``substeps`` must be the same for all.
-    masses : sequence of MassSchedule
-        One sprung-mass schedule per member (checked against its plant's bounds).
-
-    """
-
-    def __init__(self, params: Sequence[PlantParams], masses: Sequence[MassSchedule]) -> None:
-        for p, mass in zip(params, masses):
-            QuarterCar(p, mass)  # refuses a schedule outside the plant's mass bounds
-        if len({(p.step, p.substeps) for p in params}) != 1:
-            raise ValueError('every member of a batch needs the same step and substeps')
-        self.step = params[0].step
-        self.substeps = params[0].substeps
-        # A value all members share stays a float: broadcasting a scalar is cheaper than
-        # reading an array, and gives the same products.
-        self.p = {name: _shared_or_array([getattr(q, name) for q in params])
-                  for name in PLANT_ARRAYS}
-        self._constant = all(m.kind == 'constant' for m in masses)
-        self._kind = np.array([m.kind for m in masses])
-        self._mass = {name: np.array([getattr(m, name) for m in masses])
-                      for name in ('mass_start', 'mass_end', 't_start', 't_end')}
-        self.size = len(params)
-
-    def mass(self, t: float) -> np.ndarray:
-        """Return every member's sprung mass at ``t`` (s) in kg, as a MassSchedule does."""
-        m = self._mass
-        if self._constant:
-            return m['mass_start']
-        with np.errstate(all='ignore'):  # a ramp's fraction is only used inside the ramp
-            frac = (t - m['t_start']) / (m['t_end'] - m['t_start'])
-            ramp = np.where(t <= m['t_start'], m['mass_start'], np.where(
-                t >= m['t_end'], m['mass_end'],
-                m['mass_start'] + frac * (m['mass_end'] - m['mass_start'])))
-        step = np.where(t >= m['t_start'], m['mass_end'], m['mass_start'])
-        return np.where(self._kind == 'constant', m['mass_start'],
-                        np.where(self._kind == 'step', step, ramp))
-
-    def accelerations(self, x_c, v_c, x_w, v_w, force, height, velocity, mass):
-        """``(x_c'', x_w'')`` in m/s^2, :func:`suspension_sim.plant.accelerations` per member."""
-        p = self.p
-        defl = x_c - x_w
-        rate = v_c - v_w
-        spring = p['spring_linear'] * defl + p['spring_cubic'] * defl * defl * defl
-        damping = np.where(rate > 0.0, p['damping_extension'], p['damping_compression']) * rate
-        damping += p['friction_suspension_force'] * np.tanh(
-            p['friction_suspension_scaling'] * rate)
-        guide = p['friction_body_force'] * np.tanh(p['friction_body_scaling'] * v_c)
-        tire = p['tire_stiffness'] * (x_w - height) + p['tire_damping'] * (v_w - velocity)
-        # -spring - damping is -(spring + damping) exactly: one sum serves both bodies.
-        total = spring + damping
-        acc_c = (-total - guide + force) / mass
-        acc_w = (total - tire - force) / p['unsprung_mass']
-        return acc_c, acc_w
-
-    def tire_load(self, x_w, v_w, height, velocity):
-        """Dynamic tire load F_dyn (N), eq. 8."""
-        return (self.p['tire_stiffness'] * (x_w - height)
-                + self.p['tire_damping'] * (v_w - velocity))
-
-    def step_rk4(self, state, t: float, force, heights, velocities):
-        """
-        One step from ``t`` (s) with ``substeps`` RK4 sub-steps, :func:`rk4_step` per member.
-
-        ``heights[i]``, ``velocities[i]`` are the road (N,) at the step's i-th grid instant.
-        """
-        h = self.step / self.substeps
-        half = 0.5 * h
-        sixth = h / 6.0
-        x_c, v_c, x_w, v_w = state
-        acc = self.accelerations
-        for j in range(self.substeps):
-            t0 = t + j * h
-            i = 2 * j
-            m0, m1, m2 = self.mass(t0), self.mass(t0 + 0.5 * h), self.mass(t0 + h)
-            a1c, a1w = acc(x_c, v_c, x_w, v_w, force, heights[i], velocities[i], m0)
-            s2 = (x_c + half * v_c, v_c + half * a1c, x_w + half * v_w, v_w + half * a1w)
-            a2c, a2w = acc(*s2, force, heights[i + 1], velocities[i + 1], m1)
-            s3 = (x_c + half * s2[1], v_c + half * a2c, x_w + half * s2[3], v_w + half * a2w)
-            a3c, a3w = acc(*s3, force, heights[i + 1], velocities[i + 1], m1)
-            s4 = (x_c + h * s3[1], v_c + h * a3c, x_w + h * s3[3], v_w + h * a3w)
-            a4c, a4w = acc(*s4, force, heights[i + 2], velocities[i + 2], m2)
-            x_c = x_c + sixth * (v_c + 2.0 * s2[1] + 2.0 * s3[1] + s4[1])
-            v_c = v_c + sixth * (a1c + 2.0 * a2c + 2.0 * a3c + a4c)
-            x_w = x_w + sixth * (v_w + 2.0 * s2[3] + 2.0 * s3[3] + s4[3])
-            v_w = v_w + sixth * (a1w + 2.0 * a2w + 2.0 * a3w + a4w)
-        return x_c, v_c, x_w, v_w
 
 
 class RoadTables:
@@ -280,12 +186,14 @@ class ScoreAccumulator:
 
 
 def _resolve(scenario: Scenario | None, controller: str, members: Sequence[Member],
-             plant: PlantParams | None):
-    """Per-member scenario, gains, plant, mass schedule and road, with ``run``'s defaults."""
+             plant: PlantParams | None, sensors: SensorConfig | str | None,
+             loop: LoopSettings | None):
+    """Per-member scenario, gains, plant, mass, road, sensors and loop, with ``run``'s defaults."""
     default_plant = plant or load_plant()
     default_gains = None
+    named: dict[str, SensorConfig] = {}  # each sensors file is read once
     out: dict[str, list] = {'scenarios': [], 'gains': [], 'plants': [], 'masses': [],
-                            'roads': []}
+                            'roads': [], 'sensors': [], 'loops': []}
     for member in members:
         sc = member.scenario or scenario
         if sc is None:
@@ -296,11 +204,22 @@ def _resolve(scenario: Scenario | None, controller: str, members: Sequence[Membe
             mass = p.mass_schedule(mass)
         if member.gains is None and default_gains is None:
             default_gains = load_gains(controller)
+        chosen = member.sensors if member.sensors is not None else sensors
+        if chosen is None or isinstance(chosen, str):
+            name = chosen or 'ideal'
+            if name not in named:
+                named[name] = load_sensors(name)
+            chosen = named[name]
         out['scenarios'].append(sc)
         out['gains'].append(default_gains if member.gains is None else member.gains)
         out['plants'].append(p)
         out['masses'].append(mass)
         out['roads'].append(member.road or sc.road)
+        out['sensors'].append(chosen)
+        out['loops'].append(member.loop if member.loop is not None else loop)
+    if any(settings is None for settings in out['loops']):
+        default_loop = load_loop(out['plants'][0].step)
+        out['loops'] = [default_loop if s is None else s for s in out['loops']]
     return out
 
 
@@ -325,38 +244,28 @@ def _measure(plant: BatchPlant, state, held, height, velocity, mass) -> dict[str
     return {'body_position': x_c, 'body_velocity': v_c, 'body_acceleration': acc_c,
             'wheel_position': x_w, 'wheel_velocity': v_w, 'wheel_acceleration': acc_w,
             'deflection': x_c - x_w, 'deflection_rate': v_c - v_w,
-            'tire_load': plant.tire_load(x_w, v_w, height, velocity),
+            'tire_load': plant.tire_load(x_w, v_w, height, velocity, mass),
             'applied_force': held}
 
 
-def _actuate(command: np.ndarray, limit):
-    """:func:`suspension_sim.plant.actuate` per member: ``(applied, saturated, rejected)``."""
-    with np.errstate(invalid='ignore'):
-        rejected = ~np.isfinite(command)
-        applied = np.minimum(np.maximum(command, -limit), limit)
-        saturated = (command > limit) | (command < -limit)
-        if rejected.any():
-            applied = np.where(rejected, 0.0, applied)
-    return applied, saturated, rejected
+@dataclass
+class ClosedLoop:
+    """The parts of a batch's loop: plant, actuator, sensors, control loop, law and road."""
 
-
-#: Plant options the batched loop does not model yet, with the value that turns each off.
-UNMODELLED = {'actuator_bandwidth': 0.0, 'actuator_rate_limit': 0.0, 'actuator_delay': 0,
-              'bump_stop': False, 'tire_liftoff': False}
-
-
-def _refuse_unmodelled(params: PlantParams) -> None:
-    """Refuse a plant option the batch would silently ignore (it would not equal simulate)."""
-    on = [name for name, off in UNMODELLED.items() if getattr(params, name) != off]
-    if on:
-        raise ValueError(f'the batched simulator does not model {", ".join(on)} yet: use '
-                         f'simulate for such a plant')
+    car: BatchPlant
+    actuator: BatchActuator
+    sensors: BatchSensors
+    control: BatchLoop
+    law: Any
+    road: RoadTables
 
 
 def run_batch(scenario: Scenario | str | None, controller: str, members: Sequence[Member],
               plant: PlantParams | None = None, record: bool = False,
               until_window_end: bool = False,
-              progress: Callable[[float], None] | None = None) -> BatchResult:
+              progress: Callable[[float], None] | None = None,
+              sensors: SensorConfig | str | None = None,
+              loop: LoopSettings | None = None) -> BatchResult:
     """
     Run every member in closed loop at once and score it over its scoring window.
 
@@ -371,71 +280,85 @@ def run_batch(scenario: Scenario | str | None, controller: str, members: Sequenc
     plant : PlantParams, optional
         The plant of members that give none; default ``plant.yaml``.
     record : bool
-        Keep every signal as an ``(N, steps + 1)`` array (memory: 15 N (steps + 1) floats).
+        Keep every signal as an ``(N, steps + 1)`` array (memory: 17 N (steps + 1) floats).
     until_window_end : bool
         Stop each member at the end of its scoring window rather than of its scenario: the
         scores are the same (the loop is causal) for less work.
     progress : callable, optional
         Called with the fraction done, about every 10 % of the run.
+    sensors : SensorConfig or str, optional
+        The sensors of members that give none, or a name in ``config/sensors``; default
+        ideal.
+    loop : LoopSettings, optional
+        The loop of members that give none; default the ``loop`` section of
+        ``controllers.yaml``. Every member needs the same controller rate (a ValueError
+        says so otherwise); crossover and measurement mode may differ.
 
     """
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
     if not members:
         raise ValueError('a batch needs at least one member')
-    setup = _resolve(scenario, controller, members, plant)
-    for params in setup['plants']:
-        _refuse_unmodelled(params)
+    setup = _resolve(scenario, controller, members, plant, sensors, loop)
     car = BatchPlant(setup['plants'], setup['masses'])
-    law = batch_law(controller, setup['gains'], [PlantContext.of(p) for p in setup['plants']])
     steps, windows = _windows(setup['scenarios'], car.step, until_window_end)
     per_step = 2 * car.substeps
-    road = RoadTables(setup['roads'], per_step * int(steps.max()) + 1,
-                      grid_interval(car.step, car.substeps))
+    parts = ClosedLoop(
+        car, BatchActuator(setup['plants']), BatchSensors(setup['sensors'], car.step),
+        BatchLoop(setup['loops'], controller, car.step, keep=record),
+        batch_law(controller, setup['gains'], [PlantContext.of(p) for p in setup['plants']]),
+        RoadTables(setup['roads'], per_step * int(steps.max()) + 1,
+                   grid_interval(car.step, car.substeps)))
     scores = ScoreAccumulator(windows)
-    counts, signals = _loop(car, law, road, steps, scores, record, progress)
+    counts, signals = _loop(parts, steps, scores, record, progress)
     return BatchResult(setup['scenarios'], controller, steps, scores.scores(),
-                       counts['saturated'], counts['rejected'], law.faults.copy(), signals)
+                       counts['saturated'], counts['rejected'], parts.law.faults.copy(),
+                       signals)
 
 
-def _loop(car: BatchPlant, law, road: RoadTables, steps: np.ndarray,
-          scores: ScoreAccumulator, record: bool, progress):
+def _loop(parts: ClosedLoop, steps: np.ndarray, scores: ScoreAccumulator, record: bool,
+          progress):
     """Return the closed loop of ``simulate.run`` on arrays: ``(counts, signals)``."""
+    car, actuator, control, road = parts.car, parts.actuator, parts.control, parts.road
     step, n, last = car.step, car.size, int(steps.max())
     per_step = 2 * car.substeps
-    names = STATE_CHANNELS + ('command', 'force')
+    names = STATE_CHANNELS + ('command', 'force') + ESTIMATES
     signals = {name: np.full((n, last + 1), np.nan) for name in names} if record else {}
     state = (np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
-    held = np.zeros(n)
-    limit = car.p['actuator_force_limit']
     counts = {'saturated': np.zeros(n, dtype=np.int64), 'rejected': np.zeros(n, dtype=np.int64)}
     report_every = max(last // 10, 1)
     for k in range(last + 1):
         t = k * step
         first = per_step * k
         height, velocity = road.at(first)
-        sample = _measure(car, state, held, height, velocity, car.mass(t))
-        command = law.update(t, step, sample)
-        applied, saturated, rejected = _actuate(command, limit)
+        mass = car.mass(t)
+        sample = _measure(car, state, actuator.held, height, velocity, mass)
+        if control.due(k):  # else the force of the last update is held, as ControlLoop does
+            command = parts.law.update(t, control.period,
+                                       control.view(parts.sensors.measured(sample)))
+        else:
+            parts.sensors.measured(sample)  # the sensors advance at every plant sample
+        applied, saturated, rejected = actuator.apply(command)
         live = k <= steps  # members past their last step keep running, uncounted
         counts['saturated'] += saturated & live
         counts['rejected'] += rejected & live
         scores.add(k, sample['body_acceleration'], sample['deflection'], sample['tire_load'])
         if record:
-            _keep(signals, k, sample, height, velocity, car.mass(t), command, applied, live)
+            values = dict(sample, road_height=height, road_velocity=velocity,
+                          sprung_mass=mass, command=command, force=applied,
+                          estimated_position=control.position,
+                          estimated_velocity=control.velocity)
+            _keep(signals, k, values, live)
         if k < last:
             grid = [road.at(first + i) for i in range(per_step + 1)]
             state = car.step_rk4(state, t, applied, [g[0] for g in grid],
                                  [g[1] for g in grid])
-            held = applied
         if progress is not None and k % report_every == 0:
             progress(k / max(last, 1))
     return counts, signals
 
 
-def _keep(signals, k, sample, height, velocity, mass, command, applied, live) -> None:
+def _keep(signals, k, values, live) -> None:
     """Store sample ``k`` of every signal of the live members (``record=True``)."""
-    values = dict(sample, road_height=height, road_velocity=velocity, sprung_mass=mass,
-                  command=command, force=applied)
     for name, column in signals.items():
         column[:, k] = np.where(live, values[name], np.nan)
