@@ -22,15 +22,26 @@ nominal:
   mass_estimate_ratio: 1.0  # M_bar / nominal m_c (laws with a mass estimate)
   sprung_mass: 94.38        # m_c, kg, within plant.yaml's bounds
   parameter_spread: 0.0     # +/- fraction on k_s, C_s, k_t and friction (uniform draws)
-# The values each axis takes (degradation curves). Axes that do not exist yet (sensor noise,
-# actuator bandwidth and delay: the plant and controllers have no such options) are not
-# accepted; an axis is a name here plus its effect in suspension_sim/evaluation/study_runs.py.
+  sensor_noise: 0.0         # 0: ideal sensors, every law reads the true state (the paper);
+                            # s > 0: config/sensors/realistic.yaml, every stage, with its
+                            # noise densities times s (0..100), seeded with the road seed,
+                            # and every law reading its estimated body position and velocity
+                            # (as `experiment --realistic`)
+  actuator_bandwidth: 0.0   # Hz, first-order lag (0..1e4); 0 = none, the plant's ideal
+                            # actuator. Replaces plant.yaml's actuator.bandwidth
+  actuator_delay: 0         # samples of pure delay, integer 0..1000 (replaces plant.yaml's)
+# The values each axis takes (degradation curves). An axis is a name here plus its effect in
+# suspension_sim/evaluation/study_runs.py; the curves are drawn in the order given (so 0 Hz,
+# the ideal actuator, comes before the slowest one).
 axes:
   mass_estimate_ratio: [0.6, 0.8, 1.0, 1.25, 1.5]
   sprung_mass: [94.38, 110.0, 125.0, 140.0, 154.3]
   parameter_spread: [0.0, 0.1, 0.2, 0.3]
   road_class: [A, B, C, D, E]
   speed: [10.0, 20.0, 30.0]
+  sensor_noise: [0.0, 0.5, 1.0, 2.0, 4.0]
+  actuator_bandwidth: [0.0, 5.0, 10.0, 20.0, 50.0]
+  actuator_delay: [0, 1, 2, 5, 10]
 # The 2-D grid of the "which controller wins where" map: two axes and their values.
 map:
   x: road_class
@@ -53,6 +64,9 @@ quick:
     parameter_spread: [0.0, 0.2]
     road_class: [C, E]
     speed: [10.0, 30.0]
+    sensor_noise: [0.0, 1.0]
+    actuator_bandwidth: [0.0, 20.0]
+    actuator_delay: [0, 5]
   map:
     x: road_class
     x_values: [B, D]

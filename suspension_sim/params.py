@@ -9,6 +9,9 @@ from pathlib import Path
 from suspension_msgs_py.config import config_dir, ConfigError, Fields, load_yaml
 
 MASS_KINDS = ('constant', 'step', 'ramp')
+#: Upper bounds of the actuator's lag bandwidth (Hz) and pure delay (samples), wherever set.
+ACTUATOR_BANDWIDTH_MAX = 1.0e4
+ACTUATOR_DELAY_MAX = 1000
 
 
 @dataclass(frozen=True)
@@ -153,9 +156,9 @@ def parse_limits(fields: Fields) -> dict:
     tire = fields.section('tire', {})
     values = {
         'actuator_bandwidth': actuator.number('bandwidth', 0.0, nonnegative=True,
-                                              maximum=1.0e4),
+                                              maximum=ACTUATOR_BANDWIDTH_MAX),
         'actuator_rate_limit': actuator.number('rate_limit', 0.0, nonnegative=True),
-        'actuator_delay': actuator.integer('delay', 0, minimum=0, maximum=1000),
+        'actuator_delay': actuator.integer('delay', 0, minimum=0, maximum=ACTUATOR_DELAY_MAX),
         'tire_liftoff': tire.boolean('liftoff', False),
     }
     values['bump_stop'] = bump_stop.boolean('enabled', False)

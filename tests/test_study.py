@@ -14,8 +14,14 @@ import signal
 import pytest
 from suspension_msgs_py.config import ConfigError, Fields
 from suspension_sim.app.cli import main
-from suspension_sim.app.study import RESULTS, run_study
+from suspension_sim.app.study import BASE_SCENARIO, RESULTS, run_study
 from suspension_sim.app.study_config import load_study, parse_study, plan_study
+from suspension_sim.evaluation.scores import score_result
+from suspension_sim.evaluation.simulate import run as simulate
+from suspension_sim.evaluation.study_runs import apply_condition, NOISY_SENSORS, run_task, Task
+from suspension_sim.params import load_plant
+from suspension_sim.scenario import load_scenario
+from suspension_sim.sensors import load_sensors
 import yaml
 
 TIMEOUT = 120.0
@@ -106,12 +112,51 @@ def test_quick_study_from_the_command_line(tmp_path, capsys):
 
 def test_bad_study_settings_are_refused(tmp_path, capsys):
     data = yaml.safe_load(open(load_study().source))
-    data['axes']['sensor_noise'] = [0.0, 0.1]
-    with pytest.raises(ConfigError, match='axes.sensor_noise: unknown axis'):
+    data['axes']['tire_pressure'] = [1.0, 2.0]
+    with pytest.raises(ConfigError, match='axes.tire_pressure: unknown axis'):
         parse_study(Fields(data, 'study.yaml'))
-    data['axes'].pop('sensor_noise')
-    data['nominal']['mass_estimate_ratio'] = 2.5
-    with pytest.raises(ConfigError, match='nominal.mass_estimate_ratio'):
-        parse_study(Fields(data, 'study.yaml'))
+    data['axes'].pop('tire_pressure')
+    bad = [('axes', 'sensor_noise', [0.0, -0.5], r'sensor_noise must lie in \[0, 100\]'),
+           ('axes', 'actuator_bandwidth', [0.0, 2.0e4], r'must lie in \[0, 10000\]'),
+           ('axes', 'actuator_delay', [0, 2.5], r'\(samples\): expected an integer'),
+           ('nominal', 'actuator_delay', -1, r'\(samples\): must be at least 0'),
+           ('nominal', 'sensor_noise', True, 'must be numbers'),
+           ('nominal', 'mass_estimate_ratio', 2.5, '')]
+    for section, axis, value, problem in bad:
+        changed = dict(data, **{section: dict(data[section], **{axis: value})})
+        with pytest.raises(ConfigError, match=f'study.yaml: {section}.{axis}: .*{problem}'):
+            parse_study(Fields(changed, 'study.yaml'))
     assert main(['study', '--quick', '--workers', '0', '--out', str(tmp_path)]) == 2
     assert '--workers 0' in capsys.readouterr().err
+
+
+def test_runs_on_the_sensor_and_actuator_axes_equal_simulate():
+    # A task of runs off the nominal point on the new axes: each row's scores are those of
+    # simulate with the member's sensors, loop and plant, and those are what the axes say.
+    config = replace(load_study(quick=True), duration=0.3)
+    wanted = [{'sensor_noise': 1.0}, {'actuator_bandwidth': 20.0}, {'actuator_delay': 5}]
+    runs = [run for run in plan_study(config) if run.controller == 'tdc' and run.replicate == 1
+            and any(dict(run.settings) == dict(config.nominal, **w) for w in wanted)]
+    assert len(runs) == 3
+    task = Task('tdc', tuple(runs), load_scenario(BASE_SCENARIO), load_plant(),
+                config.duration, config.seed, load_sensors(NOISY_SENSORS))
+    rows = run_task(task)
+    scenario = replace(task.scenario, duration=task.duration, score_start=0.0,
+                       score_end=task.duration)
+    realistic = load_sensors('realistic')
+    for run, row in zip(runs, rows):
+        settings = dict(run.settings)
+        member, _, road_seed = apply_condition(task, settings, run.replicate)
+        assert member.plant.actuator_bandwidth == settings['actuator_bandwidth']
+        assert member.plant.actuator_delay == settings['actuator_delay']
+        noisy = settings['sensor_noise'] > 0.0
+        assert member.sensors.ideal != noisy
+        assert member.loop.mode('tdc') == ('estimated' if noisy else 'ideal')
+        if noisy:
+            assert member.sensors.seed == road_seed
+            assert member.sensors.body_acceleration == realistic.body_acceleration
+        ref = score_result(simulate(replace(scenario, road=member.road), 'tdc', member.gains,
+                                    plant=member.plant, mass=member.mass,
+                                    sensors=member.sensors, loop=member.loop))
+        assert row['acc_rms'] == pytest.approx(ref['acc_rms'], rel=1e-9)
+        assert row['fdyn_max'] == pytest.approx(ref['fdyn_max'], rel=1e-9)

@@ -32,15 +32,18 @@ import sys
 import time
 from typing import Any, Callable, Iterator
 
+from suspension_control.estimators import load_loop
 from suspension_control.registry import load_gains
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.app.progress import Progress
 from suspension_sim.app.study_config import (AXES, fingerprint, load_study, plan_study,
                                              StudyConfig, tasks)
 from suspension_sim.app.study_report import write_report
-from suspension_sim.evaluation.study_runs import columns, run_task, SCORE_COLUMNS, Task
+from suspension_sim.evaluation.study_runs import (columns, NOISY_SENSORS, run_task,
+                                                  SCORE_COLUMNS, Task)
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
+from suspension_sim.sensors import load_sensors
 
 RESULTS = 'results.csv'
 META = 'study.json'
@@ -70,10 +73,11 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
 
 
 def _digest(config: StudyConfig) -> str:
-    """Return the fingerprint of the study plus the plant and gains its runs use."""
+    """Return the fingerprint of the study plus the plant, gains, loop and sensors it uses."""
     plant = load_plant()
     gains = {name: load_gains(name) for name in config.controllers}
-    text = fingerprint(config) + repr(plant) + json.dumps(gains, sort_keys=True, default=list)
+    text = (fingerprint(config) + repr(plant) + json.dumps(gains, sort_keys=True, default=list)
+            + repr(load_loop(plant.step)) + repr(load_sensors(NOISY_SENSORS)))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -85,7 +89,7 @@ def _parse(name: str, text: str) -> Any:
     if name in ('controller', 'road_class'):
         return text
     if name in ('index', 'condition', 'replicate', 'road_seed', 'saturated_steps',
-                'controller_faults'):
+                'controller_faults', 'actuator_delay'):
         return int(text)
     return float(text)
 
@@ -162,8 +166,9 @@ def _pending(config: StudyConfig, done: dict[int, dict]) -> list[Task]:
     """Return the tasks with a run not yet in ``results.csv``, as picklable :class:`Task`."""
     scenario = load_scenario(BASE_SCENARIO)
     plant = load_plant()
+    sensors = load_sensors(NOISY_SENSORS)
     return [Task(batch[0].controller, tuple(batch), scenario, plant, config.duration,
-                 config.seed)
+                 config.seed, sensors)
             for batch in tasks(config, plan_study(config))
             if any(run.index not in done for run in batch)]
 

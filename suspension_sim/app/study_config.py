@@ -17,19 +17,25 @@ from pathlib import Path
 from typing import Any
 
 from suspension_control.registry import controller_names
-from suspension_msgs_py.config import config_dir, ConfigError, Fields, load_yaml
-from suspension_sim.params import load_plant
+from suspension_msgs_py.config import (check_integer, config_dir, ConfigError, Fields, Invalid,
+                                       load_yaml)
+from suspension_sim.params import ACTUATOR_BANDWIDTH_MAX, ACTUATOR_DELAY_MAX, load_plant
 from suspension_sim.roads import ISO_CLASSES
 
-#: The sweep axes that exist today, with their unit. Sensor noise and actuator bandwidth or
-#: delay join here (and in ``study_runs.apply_condition``) once the plant has them.
+#: The sweep axes, with their unit; each one's effect is in ``study_runs.apply_condition``.
 AXES = {
     'mass_estimate_ratio': '-',   # M_bar / nominal m_c
     'sprung_mass': 'kg',
     'parameter_spread': '-',      # +/- fraction on k_s, C_s, k_t, friction
     'road_class': 'ISO 8608',
     'speed': 'm/s',
+    'sensor_noise': '-',          # x the realistic sensors' noise densities; 0 = ideal sensors
+    'actuator_bandwidth': 'Hz',   # first-order lag; 0 = none (the plant's off value)
+    'actuator_delay': 'samples',  # pure delay between command and actuator
 }
+#: The largest ``sensor_noise``: a hundred times the data sheet's density is past any part
+#: a car would be fitted with.
+SENSOR_NOISE_MAX = 100.0
 
 
 @dataclass(frozen=True)
@@ -67,13 +73,20 @@ def _axis_value(fields: Fields, axis: str, name: str, value: Any) -> Any:
         if not isinstance(value, str) or value.upper() not in ISO_CLASSES:
             raise fields.fail(name, 'road class must be one of A-H', value)
         return value.upper()
+    if axis == 'actuator_delay':
+        try:
+            return check_integer(value, minimum=0, maximum=ACTUATOR_DELAY_MAX)
+        except Invalid as exc:
+            raise fields.fail(name, f'{axis} (samples): {exc.problem}', value) from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise fields.fail(name, f'{axis} values must be numbers', value)
     value = float(value)
     plant = load_plant()
     bounds = {'mass_estimate_ratio': (1e-3, 2.0 * plant.sprung_mass_min / plant.sprung_mass),
               'sprung_mass': (plant.sprung_mass_min, plant.sprung_mass_max),
-              'parameter_spread': (0.0, 0.9), 'speed': (0.1, 100.0)}[axis]
+              'parameter_spread': (0.0, 0.9), 'speed': (0.1, 100.0),
+              'sensor_noise': (0.0, SENSOR_NOISE_MAX),
+              'actuator_bandwidth': (0.0, ACTUATOR_BANDWIDTH_MAX)}[axis]
     if not bounds[0] <= value <= bounds[1] or (axis == 'mass_estimate_ratio'
                                                and value >= bounds[1]):
         raise fields.fail(name, f'{axis} must lie in [{bounds[0]:g}, {bounds[1]:g}]'
@@ -84,8 +97,7 @@ def _axis_value(fields: Fields, axis: str, name: str, value: Any) -> Any:
 
 def _values(fields: Fields, axis: str, name: str) -> tuple:
     if axis not in AXES:
-        raise fields.fail(name, f'unknown axis (axes: {", ".join(AXES)}; sensor noise and '
-                                'actuator dynamics do not exist in the plant yet)')
+        raise fields.fail(name, f'unknown axis (axes: {", ".join(AXES)})')
     values = fields.raw(name)
     if not isinstance(values, list) or not values:
         raise fields.fail(name, 'expected a non-empty list of values', values)

@@ -5,7 +5,7 @@ The runs of a robustness study as batched simulations (plain numpy, no scheduler
 settings) and returns one row per run: its settings, seeds, drawn plant factors and scores.
 Everything random in a run is derived from the study seed and the run's replicate, so a
 run gives the same row on any worker, in any order, and every controller meets the same
-roads and plants (common random numbers: a paired comparison).
+roads, plants and sensor noise (common random numbers: a paired comparison).
 """
 
 from __future__ import annotations
@@ -14,11 +14,16 @@ from dataclasses import dataclass, replace
 from typing import Any, Sequence
 
 import numpy as np
+from suspension_control.estimators import load_loop, LoopSettings
 from suspension_control.registry import load_gains
 from suspension_sim.evaluation.batch import Member, run_batch
 from suspension_sim.evaluation.batch_roads import road_from_spec
 from suspension_sim.params import MassSchedule, PlantParams
 from suspension_sim.scenario import Scenario
+from suspension_sim.sensors import CHANNELS, SensorConfig
+
+#: The sensor set whose noise densities the ``sensor_noise`` axis scales.
+NOISY_SENSORS = 'realistic'
 
 #: The plant parameters the ``parameter_spread`` axis perturbs, grouped by draw: the
 #: damper's two rates move together, and so do the two friction forces.
@@ -40,6 +45,7 @@ class Task:
     plant: PlantParams
     duration: float
     seed: int
+    sensors: SensorConfig  # NOISY_SENSORS, read where the study is planned
 
 
 def draws(seed: int, replicate: int) -> np.ndarray:
@@ -47,13 +53,36 @@ def draws(seed: int, replicate: int) -> np.ndarray:
     return np.random.default_rng([seed, replicate]).uniform(-1.0, 1.0, len(UNCERTAIN))
 
 
+def sensing(task: Task, noise: float, seed: int) -> tuple[SensorConfig, LoopSettings]:
+    """
+    Return the sensors and loop of a run at ``sensor_noise`` = ``noise``.
+
+    0: ideal sensors and the loop of ``controllers.yaml``. Otherwise the task's sensor set
+    (every stage: bias, low-pass, range, resolution, delay) with each noise density times
+    ``noise`` and its generators seeded with ``seed``, and the law reading its estimated
+    measurement, as the experiment's ``--realistic`` runs do: behind real sensors no law
+    has the true body position.
+    """
+    loop = load_loop(task.plant.step)
+    if noise == 0.0:
+        return SensorConfig(), loop
+    scaled = {name: replace(getattr(task.sensors, name),
+                            noise_density=noise * getattr(task.sensors, name).noise_density)
+              for name in CHANNELS}
+    sensors = replace(task.sensors, seed=seed, **scaled)
+    return sensors, replace(loop, measurement={**loop.measurement,
+                                               task.controller: 'estimated'})
+
+
 def apply_condition(task: Task, settings: dict[str, Any], replicate: int):
-    """``(member, factors, road seed)`` of one run: its plant, mass, gains and road."""
+    """``(member, factors, road seed)`` of one run: plant, mass, gains, road and sensors."""
     spread = settings['parameter_spread']
     factors = 1.0 + spread * draws(task.seed, replicate)
     changes = {name: getattr(task.plant, name) * f
                for group, f in zip(UNCERTAIN, factors) for name in group}
-    plant = replace(task.plant, **changes)
+    # The actuator axes replace plant.yaml's values: 0 is the plant's ideal actuator.
+    plant = replace(task.plant, actuator_bandwidth=settings['actuator_bandwidth'],
+                    actuator_delay=settings['actuator_delay'], **changes)
     mass = settings['sprung_mass']
     gains = load_gains(task.controller)
     if 'mass_estimate' in gains:
@@ -61,8 +90,10 @@ def apply_condition(task: Task, settings: dict[str, Any], replicate: int):
     road_seed = task.seed + replicate
     road = road_from_spec(task.scenario.road_spec, road_class=settings['road_class'],
                           speed=settings['speed'], seed=road_seed)
+    # The sensors' noise is seeded with the road's seed: it too is the same for every law.
+    sensors, loop = sensing(task, settings['sensor_noise'], road_seed)
     member = Member(gains=gains, plant=plant, mass=MassSchedule('constant', mass, mass),
-                    road=road)
+                    road=road, sensors=sensors, loop=loop)
     return member, factors, road_seed
 
 
