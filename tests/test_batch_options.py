@@ -136,8 +136,11 @@ def test_faults_behind_sensors_and_estimates_match(controller, random_road):
 
 
 def test_a_slower_controller_rate_shared_by_all_members(random_road):
+    # Every member behind the same stages and estimated: the batch's all-members paths.
     loop = loop_settings(divider=4, measurement={'tdc': 'estimated'})
-    members = [Member(sensors='realistic', loop=loop), Member(loop=replace(loop, crossover=1.0))]
+    other = replace(load_sensors('realistic'), seed=3)
+    members = [Member(sensors='realistic', loop=loop),
+               Member(sensors=other, loop=replace(loop, crossover=1.0))]
     batch = run_batch(random_road, 'tdc', members, record=True)
     for i, member in enumerate(members):
         ref = reference(random_road, 'tdc', member)

@@ -58,6 +58,7 @@ class BatchPlant:
                   for name in PLANT_ARRAYS}
         self._bump = _flags([q.bump_stop for q in params])
         self._liftoff = _flags([q.tire_liftoff for q in params])
+        self._liftoff_all = self._liftoff is not None and bool(self._liftoff.all())
         self._constant = all(m.kind == 'constant' for m in masses)
         self._kind = np.array([m.kind for m in masses])
         self._mass = {name: np.array([getattr(m, name) for m in masses])
@@ -78,19 +79,22 @@ class BatchPlant:
         return np.where(self._kind == 'constant', m['mass_start'],
                         np.where(self._kind == 'step', step, ramp))
 
-    def _bump_stop(self, defl, rate):
-        """:func:`suspension_sim.plant.bump_stop_force` of the members with a stop, else 0."""
+    def _bump_stop(self, spring, defl, rate):
+        """Add :func:`suspension_sim.plant.bump_stop_force` to ``spring`` where a stop is hit."""
         p = self.p
         over = np.abs(defl) - p['travel_limit']
+        contact = self._bump & (over > 0.0)
+        if not contact.any():  # most of the time: nothing to add, the spring stays exact
+            return spring
         sign = np.where(defl > 0.0, 1.0, -1.0)
         push = sign * np.maximum(0.0, p['bump_stop_stiffness'] * over
                                  + p['bump_stop_damping'] * sign * rate)
-        return np.where(self._bump & (over > 0.0), push, 0.0)
+        return spring + np.where(contact, push, 0.0)  # + 0.0 leaves the others exact
 
     def _lift_off(self, tire, mass):
         """Cap the tire force of the members with lift-off at the static load ``(m_c + m_w) g``."""
-        cap = (mass + self.p['unsprung_mass']) * self.p['gravity']
-        return np.where(self._liftoff, np.minimum(tire, cap), tire)
+        capped = np.minimum(tire, (mass + self.p['unsprung_mass']) * self.p['gravity'])
+        return capped if self._liftoff_all else np.where(self._liftoff, capped, tire)
 
     def accelerations(self, x_c, v_c, x_w, v_w, force, height, velocity, mass):
         """``(x_c'', x_w'')`` in m/s^2, :func:`suspension_sim.plant.accelerations` per member."""
@@ -99,7 +103,7 @@ class BatchPlant:
         rate = v_c - v_w
         spring = p['spring_linear'] * defl + p['spring_cubic'] * defl * defl * defl
         if self._bump is not None:
-            spring = spring + self._bump_stop(defl, rate)  # + 0.0 leaves the others exact
+            spring = self._bump_stop(spring, defl, rate)
         damping = np.where(rate > 0.0, p['damping_extension'], p['damping_compression']) * rate
         damping += p['friction_suspension_force'] * np.tanh(
             p['friction_suspension_scaling'] * rate)

@@ -40,7 +40,8 @@ class BatchChannel:
     def __init__(self, scalars: Sequence[Channel]) -> None:
         specs = [c.spec for c in scalars]
         self.size = len(scalars)
-        self.ideal = np.array([s.ideal for s in specs])
+        ideal = np.array([s.ideal for s in specs])
+        self.ideal = ideal if ideal.any() else None
         self.bias = shared_or_array([s.bias for s in specs])
         self.sigma = shared_or_array([c.sigma for c in scalars])
         self.alpha = shared_or_array([c.alpha for c in scalars])
@@ -48,8 +49,12 @@ class BatchChannel:
         self._noise = np.zeros((NOISE_BLOCK, self.size))
         scale = np.array([s.full_scale for s in specs])
         self.scale = scale if (scale > 0.0).any() else None
+        self._clipped = None if (scale > 0.0).all() else scale > 0.0
         resolution = np.array([s.resolution for s in specs])
         self.resolution = resolution if (resolution > 0.0).any() else None
+        self._quantised = None if (resolution > 0.0).all() else resolution > 0.0
+        # A member without quantisation divides by 1 and keeps its value: no 0 / 0.
+        self._divisor = np.where(resolution > 0.0, resolution, 1.0)
         self.delay = np.array([s.delay for s in specs])
         length = int(self.delay.max()) + 1
         self._line = np.zeros((length, self.size)) if length > 1 else None
@@ -75,18 +80,18 @@ class BatchChannel:
             self.filtered + self.alpha * (z - self.filtered)
         y = self.filtered
         if self.scale is not None:
-            y = np.where(self.scale > 0.0, np.minimum(np.maximum(y, -self.scale), self.scale), y)
+            clipped = np.minimum(np.maximum(y, -self.scale), self.scale)
+            y = clipped if self._clipped is None else np.where(self._clipped, clipped, y)
         if self.resolution is not None:
-            quantised = self.resolution > 0.0
-            with np.errstate(invalid='ignore', divide='ignore'):
-                steps = np.round(y / np.where(quantised, self.resolution, 1.0))
-            y = np.where(quantised, self.resolution * steps, y)
+            quantised = self.resolution * np.round(y / self._divisor)
+            y = quantised if self._quantised is None else np.where(self._quantised,
+                                                                   quantised, y)
         if self._line is not None:
             length = self._line.shape[0]
             self._line[self.k % length] = y
             y = self._line[(self.k - self.delay) % length, self._columns]
         self.k += 1
-        return np.where(self.ideal, value, y)
+        return y if self.ideal is None else np.where(self.ideal, value, y)
 
 
 class BatchSensors:
