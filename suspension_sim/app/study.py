@@ -32,15 +32,18 @@ import sys
 import time
 from typing import Any, Callable, Iterator
 
+from suspension_control.estimators import load_loop
 from suspension_control.registry import load_gains
 from suspension_msgs_py.config import ConfigError, load_yaml
 from suspension_sim.app.progress import Progress
 from suspension_sim.app.study_config import (AXES, fingerprint, load_study, plan_study,
                                              StudyConfig, tasks)
 from suspension_sim.app.study_report import write_report
-from suspension_sim.evaluation.study_runs import columns, run_task, SCORE_COLUMNS, Task
+from suspension_sim.evaluation.study_runs import (columns, NOISY_SENSORS, run_task,
+                                                  SCORE_COLUMNS, Task)
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
+from suspension_sim.sensors import load_sensors
 
 RESULTS = 'results.csv'
 META = 'study.json'
@@ -84,9 +87,10 @@ def study_gains(config: StudyConfig, path: str | os.PathLike | None = None,
 
 
 def _digest(config: StudyConfig, gains: dict[str, dict]) -> str:
-    """Return the fingerprint of the study plus the plant and gains its runs use."""
+    """Return the fingerprint of the study plus the plant, gains, loop and sensors it uses."""
     plant = load_plant()
-    text = fingerprint(config) + repr(plant) + json.dumps(gains, sort_keys=True, default=list)
+    text = (fingerprint(config) + repr(plant) + json.dumps(gains, sort_keys=True, default=list)
+            + repr(load_loop(plant.step)) + repr(load_sensors(NOISY_SENSORS)))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -98,7 +102,7 @@ def _parse(name: str, text: str) -> Any:
     if name in ('controller', 'road_class'):
         return text
     if name in ('index', 'condition', 'replicate', 'road_seed', 'saturated_steps',
-                'controller_faults'):
+                'controller_faults', 'actuator_delay'):
         return int(text)
     return float(text)
 
@@ -177,8 +181,9 @@ def _pending(config: StudyConfig, done: dict[int, dict],
     """Return the tasks with a run not yet in ``results.csv``, as picklable :class:`Task`."""
     scenario = load_scenario(BASE_SCENARIO)
     plant = load_plant()
+    sensors = load_sensors(NOISY_SENSORS)
     return [Task(batch[0].controller, tuple(batch), scenario, plant, config.duration,
-                 config.seed, gains[batch[0].controller])
+                 config.seed, sensors, gains[batch[0].controller])
             for batch in tasks(config, plan_study(config))
             if any(run.index not in done for run in batch)]
 
