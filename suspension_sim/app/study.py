@@ -39,8 +39,8 @@ from suspension_sim.app.progress import Progress
 from suspension_sim.app.study_config import (AXES, fingerprint, load_study, plan_study,
                                              StudyConfig, tasks)
 from suspension_sim.app.study_report import write_report
-from suspension_sim.evaluation.study_runs import (columns, NOISY_SENSORS, run_task,
-                                                  SCORE_COLUMNS, Task)
+from suspension_sim.evaluation.study_runs import (columns, NOISY_SENSORS, run_task, SCORE_COLUMNS,
+                                                  Task)
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
 from suspension_sim.sensors import load_sensors

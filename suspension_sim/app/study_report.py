@@ -24,6 +24,13 @@ T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.
        2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
 
 
+#: The axes along which the paired TDANNC - TDC difference is tested: the model's
+#: uncertainty (mass estimate, sprung mass, plant parameters) and the real sensors and
+#: actuator the compensator would also have to absorb.
+UNCERTAINTY_AXES = ('mass_estimate_ratio', 'sprung_mass', 'parameter_spread', 'sensor_noise',
+                    'actuator_bandwidth', 'actuator_delay')
+
+
 def mean_ci(values: Sequence[float]) -> tuple[float, float, float, int]:
     """``(mean, standard deviation, 95 % CI half-width, n)``; NaN spread for n < 2."""
     x = np.asarray([v for v in values if math.isfinite(v)], dtype=float)
@@ -102,7 +109,7 @@ def nn_claim(rows, config: StudyConfig) -> list[tuple[str, Any, float, float, st
     if not {'tdc', 'tdannc'} <= set(config.controllers):
         return []
     out = []
-    for axis in ('mass_estimate_ratio', 'sprung_mass', 'parameter_spread'):
+    for axis in UNCERTAINTY_AXES:
         for value in config.axes.get(axis, ()):
             chosen = _on_axis(rows, config, axis, value)
             by = {(r['replicate'], r['controller']): r['comfort'] for r in chosen}
