@@ -81,7 +81,7 @@ def test_report_sets_the_tuned_gains_beside_the_printed_ones(quick):
     report = (out / 'report.md').read_text()
     assert '## Tuned gains beside the printed ones' in report
     assert 'Tuned gains beside the printed ones' in (out / 'report.html').read_text()
-    gains = yaml.safe_load((out / 'tune' / 'gains.yaml').read_text())
+    gains = yaml.safe_load((out / 'tuned' / 'gains.yaml').read_text())
     assert set(gains) >= set(controller_names()) - {'passive'}
     # One row recomputed in-process from the gains file the tune wrote.
     bump = load_scenario('bump')
@@ -92,8 +92,8 @@ def test_report_sets_the_tuned_gains_beside_the_printed_ones(quick):
     tuned = full_score_result(simulate(bump, 'tdannc', gains['tdannc']), plant)
     assert (f'| TDANNC | {printed["acc_rms"]:.3f} -> {tuned["acc_rms"]:.3f} | '
             f'{printed["defl_max"]:.4f} -> {tuned["defl_max"]:.4f} |') in report
-    assert (out / 'tune' / 'convergence.png').read_bytes()[:4] == b'\x89PNG'
-    assert '(tune/convergence.png)' in report
+    assert (out / 'tuned' / 'convergence.png').read_bytes()[:4] == b'\x89PNG'
+    assert '(tuned/convergence.png)' in report
 
 
 def test_report_has_the_atlas_of_its_own_results(quick):
@@ -101,10 +101,10 @@ def test_report_has_the_atlas_of_its_own_results(quick):
     report = (out / 'report.md').read_text()
     assert '## Robustness atlas' in report
     config = load_study(quick=True)
-    rows = read_rows(out / 'study' / RESULTS, columns(list(AXES)))
+    rows = read_rows(out / 'atlas' / RESULTS, columns(list(AXES)))
     assert sorted(rows) == list(range(len(plan_study(config))))
     winners = win_map(with_comfort([rows[i] for i in sorted(rows)]), config)
     for value, line in zip(config.map_values[1], winners):
         assert f'| {value} | ' + ' | '.join(line) + ' |' in report
     for figure in ('study_degradation.png', 'study_win_map.png'):
-        assert (out / 'study' / figure).is_file() and f'(study/{figure})' in report
+        assert (out / 'atlas' / figure).is_file() and f'(atlas/{figure})' in report

@@ -7,8 +7,10 @@ roads, budget and seed for each) and sets the tuned gains beside the printed one
 road (:mod:`suspension_sim.evaluation.gain_comparison`). Then it runs the Monte Carlo atlas
 of :mod:`suspension_sim.app.study` with the tuned gains, so that "which controller wins
 where" compares laws rather than tunings. Both stages are scheduled on Dask distributed:
-an embedded ``LocalCluster`` by default, or ``--scheduler``. Their files go to ``tune/``
-and ``study/`` under the experiment's folder, and their sections into its report.
+an embedded ``LocalCluster`` by default, or ``--scheduler``. Their files go to ``tuned/``
+and ``atlas/`` under the experiment's folder (not ``tune/`` and ``study/``, the defaults of
+the two commands under ``results/``: a user's own tune or study there is left alone), and
+their sections into its report.
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ from suspension_sim.evaluation.report.tuned import tuned_section
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario, Scenario
 
-TUNE_DIR = 'tune'
-STUDY_DIR = 'study'
+TUNE_DIR = 'tuned'
+STUDY_DIR = 'atlas'
 
 
 @dataclass
@@ -94,7 +96,7 @@ def tune_stage(out: Path, quick: bool, roads: Sequence[str],
                durations: dict[str, float] | None = None,
                scheduler: str | None = None) -> TuneStage:
     """
-    Tune every controller on Dask (one task each), write ``tune/``, compare on ``roads``.
+    Tune every controller on Dask (one task each), write ``tuned/``, compare on ``roads``.
 
     ``quick``: ``tune.yaml``'s quick tune, on roads cut to ``durations``; ``roads`` are the
     experiment's (the per-road comparison), the tune's own roads are ``tune.yaml``'s.
@@ -138,7 +140,7 @@ def _tune_all(names, config, roads, plant, scheduler) -> list[TuneResult]:
 def atlas_stage(out: Path, quick: bool, gains_file: Path | None,
                 scheduler: str | None = None,
                 on_task: Callable[[int, Any], None] | None = None) -> AtlasStage:
-    """Run ``study.yaml``'s study (``quick``: its quick sweep) into ``study/`` with the gains."""
+    """Run ``study.yaml``'s study (``quick``: its quick sweep) into ``atlas/`` with the gains."""
     config = load_study(quick=quick)
     folder = out / STUDY_DIR
     if (folder / 'study.json').exists():
@@ -152,8 +154,12 @@ def atlas_stage(out: Path, quick: bool, gains_file: Path | None,
     seconds = time.monotonic() - started
     _say(f'atlas: {written["runs"]} runs in {seconds:.0f} s; wrote {written["results"]}, '
          f'{written["markdown"]}')
-    gains = ('tuned by the tune stage above (`tune/gains.yaml`)' if gains_file
-             else 'printed (`controllers.yaml`)')
+    if gains_file is None:
+        gains = 'printed (`controllers.yaml`)'
+    elif Path(gains_file) == out / TUNE_DIR / 'gains.yaml':
+        gains = f'tuned by the tune stage above (`{TUNE_DIR}/gains.yaml`)'
+    else:
+        gains = f'those of `{gains_file}` for the controllers it has, else printed'
     return AtlasStage(config, written['rows'], written['figures'], gains, seconds)
 
 
