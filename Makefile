@@ -53,7 +53,7 @@ reference-bags: $(RUN_STAMP)
 
 # Every benchmark script, one after the other (several minutes), into docs/benchmarks.md.
 bench: $(TEST_STAMP)
-	$(PY) benchmarks/run_all.py --out docs/benchmarks.md
+	$(PY) benchmarks/run_all.py --out docs/benchmarks.md --readme README.md
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache $(FOXGLOVE)/node_modules

@@ -2,7 +2,7 @@
 Run every benchmark script and write their figures to one markdown file.
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/run_all.py [--out docs/benchmarks.md]
-[--only plant,score] [--quick]``).
+[--only plant,score] [--quick] [--readme README.md]``).
 
 Runs ``bench_plant.py``, ``bench_lockstep.py``, ``bench_realtime.py``, ``bench_score.py``,
 ``bench_batch.py`` and ``bench_study.py`` one after the other, each as a subprocess of this
@@ -11,7 +11,9 @@ and the git revision; then per benchmark the exact command line, its wall time, 
 the headline figures parsed from its output and the whole output. A figure that cannot be
 parsed is written as "not parsed", never guessed: the raw output is always kept. A script
 that fails has its exit code and the tail of its stderr recorded; the others still run and
-this script then exits 1. Nothing is asserted about the figures.
+this script then exits 1. Nothing is asserted about the figures. With ``--readme`` (as
+``make bench`` runs it) the headline table, its date and revision are also quoted into the
+README between its quote markers, so the README's figures are never typed by hand.
 """
 
 from __future__ import annotations
@@ -32,6 +34,9 @@ from typing import Callable
 
 REPO = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
+#: The README's quote of the headline figures sits between these lines (written, not typed).
+QUOTE_BEGIN = '<!-- headline figures: quoted from docs/benchmarks.md by make bench -->'
+QUOTE_END = '<!-- end of the quoted headline figures -->'
 NOT_PARSED = 'not parsed'
 STDERR_TAIL = 40
 # Lines worth repeating above the raw output when a script prints them.
@@ -573,6 +578,36 @@ def render(results: list[Result], args, started: str, total_wall: float,
     return '\n'.join(lines) + '\n'
 
 
+def headline_quote(benchmarks_text: str) -> str:
+    """
+    Return the README's quote of a benchmarks file: its date, revision and headline table.
+
+    Raises ValueError when the file has no headline table (not written by this script).
+    """
+    lines = benchmarks_text.splitlines()
+    try:
+        start = lines.index('## Headline figures') + 2
+    except ValueError:
+        raise ValueError('no "## Headline figures" section') from None
+    end = start
+    while end < len(lines) and lines[end].startswith('|'):
+        end += 1
+    facts = [line for line in lines[:start] if line.startswith(('- date:', '- git revision:',
+                                                               '- cores:', '- CPU:'))]
+    return '\n'.join([QUOTE_BEGIN, '', *facts, '', *lines[start:end], '', QUOTE_END])
+
+
+def quote_into(readme: Path, benchmarks: Path) -> bool:
+    """Replace the README's quote with that of ``benchmarks``; False if it has no quote."""
+    text = readme.read_text()
+    if QUOTE_BEGIN not in text or QUOTE_END not in text:
+        return False
+    before, rest = text.split(QUOTE_BEGIN, 1)
+    _, after = rest.split(QUOTE_END, 1)
+    readme.write_text(before + headline_quote(benchmarks.read_text()) + after)
+    return True
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--out', default='docs/benchmarks.md',
@@ -585,7 +620,17 @@ def main() -> int:
                              '--quick (the others as by default)')
     parser.add_argument('--timeout', type=float, default=1800.0,
                         help='wall-time limit of one script, s (default 1800)')
+    parser.add_argument('--readme', default=None, metavar='FILE',
+                        help='quote the headline figures into this file, between its quote '
+                             'markers (make bench: README.md)')
+    parser.add_argument('--quote-only', action='store_true',
+                        help='run nothing: quote the headline figures of --out into --readme')
     args = parser.parse_args()
+    if args.quote_only:
+        if not args.readme or not quote_into(Path(args.readme), Path(args.out)):
+            parser.error('--quote-only needs --readme FILE with the quote markers')
+        print(f'quoted {args.out} into {args.readme}', file=sys.stderr)
+        return 0
 
     chosen = BENCHMARKS
     if args.only:
@@ -612,6 +657,8 @@ def main() -> int:
     tmp = out.with_name(out.name + '.tmp')
     tmp.write_text(text)
     tmp.replace(out)
+    if args.readme and not args.only and quote_into(Path(args.readme), out):
+        print(f'quoted the headline figures into {args.readme}', file=sys.stderr)
     bad = [r.bench.script for r in results if failed(r)]
     print(f'wrote {out}' + (f'; FAILED: {", ".join(bad)}' if bad else ''), file=sys.stderr)
     return 1 if bad else 0
