@@ -11,8 +11,8 @@ In one run, each for ``--duration`` s of sim time (= wall time):
 2. the graph (road, plant in ``mode:=realtime``, controller, recorder: each its own process)
    with the real-time hygiene on, as ``suspension graph --mode realtime`` runs it;
 3. the same with the hygiene off (``realtime.enabled:=false`` for plant and controller);
-4. unless ``--no-ablation``: the same with each measure off alone (gc, mlock, priority,
-   spin_wait), so the gain of each shows.
+4. unless ``--no-ablation``: the same with each measure off alone (gc, mlock, priority),
+   and with the plant's spin wait (off by default) on alone, so the effect of each shows.
 
 Both the bare timer and the plant count their ticks with the same
 :class:`suspension_sim.supervisor.RealtimeStats`: late ticks (ticks that found more than one
@@ -44,8 +44,10 @@ from bench_lockstep import (controller_available, NODE_MODULES,  # noqa: E402
 FIGURES = ('late', 'missed', 'jitter_p50_ms', 'jitter_p99_ms', 'jitter_p999_ms',
            'jitter_max_ms', 'lateness_p50_ms', 'lateness_p99_ms', 'lateness_max_ms')
 RECORDER_MODULE = 'suspension_msgs_py.nodes.recorder'
-#: Each measure off alone, as ``realtime.<name>`` values of plant (and controller).
-ABLATION = {'gc': False, 'mlock': False, 'priority': 0, 'spin_wait': 0.0}
+#: Each measure on by default, off alone, as ``realtime.<name>`` values of plant (and
+#: controller); and the one off by default, on alone (the plant's spin wait, s).
+ABLATION = {'gc': False, 'mlock': False, 'priority': 0}
+ADDED = {'spin_wait': 0.0002}
 PLANT_ONLY = ('spin_wait',)
 
 
@@ -194,6 +196,7 @@ def runs(args) -> list[tuple[str, dict]]:
     plan = [('graph, hygiene on', {}), ('graph, hygiene off', {'enabled': False})]
     if args.ablation:
         plan += [(f'graph, all but {name}', {name: value}) for name, value in ABLATION.items()]
+        plan += [(f'graph, plus {name}', {name: value}) for name, value in ADDED.items()]
     return plan
 
 

@@ -502,3 +502,19 @@ def test_the_layout_check_finds_any_changed_fixed_byte_in_any_row(states):
             same = decoder._same_layout(changed)
             assert not same[row] and int(same.sum()) == len(datas) - 1, (row, byte)
     assert decoder._same_layout(rows).all()
+
+
+@pytest.mark.parametrize('window', [(0.0, 3.0), (0.0, 1.0)])
+def test_the_whole_run_scores_are_those_of_an_unwindowed_scoring(window):
+    def same(a, b):
+        return a.keys() == b.keys() and all(
+            a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k]))
+            for k in a)
+
+    run = analysis.load_run(BUMP_TDANNC)
+    plant = load_plant()
+    scored = bag_scores.score_run(run, plant, window=window)
+    whole = full_score_result(run, plant, None)
+    assert same(scored['full_run'], whole)
+    # Over a window of every sample the two are one computation; over a part they differ.
+    assert same(scored['scores'], whole) == (window == (0.0, 3.0))

@@ -45,7 +45,7 @@ class NoMlock:
 
 
 def test_refused_measures_are_reported_with_the_reason_and_the_rest_still_taken():
-    chosen = RealtimeSettings(enabled=True, priority=80, cpu=3, gc=False)
+    chosen = RealtimeSettings(enabled=True, priority=80, cpu=3, gc=False, spin_wait=0.0002)
     outcomes = realtime.apply(chosen, system=Refusing, libc=NoMlock)
     assert [o.measure for o in outcomes] == list(MEASURES)
     by = {o.measure: o for o in outcomes}

@@ -13,10 +13,12 @@ record object per message from the MCAP library's reader.
 
 from __future__ import annotations
 
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 import struct
-from typing import Mapping, NamedTuple, Sequence
+from typing import Iterator, Mapping, NamedTuple, Sequence
 
 import lz4.frame
 from mcap.records import ChunkIndex
@@ -75,16 +77,9 @@ def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
     indexed = dict.fromkeys(channels, 0)
     order = 0
     try:
-        with open(path, 'rb') as stream:
-            for chunk_index in chunk_indexes:
-                cids = [cid for cid in channels if cid in chunk_index.message_index_offsets]
-                if not cids:
-                    continue
-                records = _chunk_records(stream, chunk_index)
-                if records is None:
-                    return None
-                stream.seek(chunk_index.chunk_start_offset + chunk_index.chunk_length)
-                index_bytes = stream.read(chunk_index.message_index_length)
+        with open(path, 'rb') as stream, ThreadPoolExecutor(1) as pool:
+            for chunk_index, cids, records, index_bytes in _chunks(stream, chunk_indexes,
+                                                                   channels, pool):
                 for cid in cids:
                     position = (chunk_index.message_index_offsets[cid]
                                 - chunk_index.chunk_start_offset - chunk_index.chunk_length)
@@ -97,13 +92,55 @@ def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
                                    timed[wanted.topic], order):
                         return None
                     order += len(entries)
-    except (OSError, ValueError, struct.error):
+    except (OSError, ValueError, struct.error, _Unreadable):
         return None
     if any(indexed[cid] != counts.get(cid, 0) for cid in channels):
         return None         # some messages are not in indexed chunks
     for topic, data in found.items():
         data.messages = [message for *_, message in sorted(timed[topic])]
     return found
+
+
+#: Chunks read and decompressing ahead of the one being gathered.
+_AHEAD = 2
+
+
+class _Unreadable(Exception):
+    """A chunk that does not decode: the caller reads the file the slow way."""
+
+
+def _chunks(stream, chunk_indexes: Sequence[ChunkIndex], channels: Mapping[int, WantedChannel],
+            pool: ThreadPoolExecutor) -> Iterator[tuple]:
+    """
+    Yield ``(chunk index, wanted channel ids, records, message index bytes)`` per chunk.
+
+    Only chunks with a wanted channel; ``records`` as uint8. Each chunk is decompressed in
+    ``pool`` while the caller gathers the one before: the decompressors release the GIL,
+    so reading a bag keeps two cores busy instead of one.
+    """
+    pending: deque = deque()
+    for chunk_index in chunk_indexes:
+        cids = [cid for cid in channels if cid in chunk_index.message_index_offsets]
+        if not cids:
+            continue
+        compressed = _read_chunk(stream, chunk_index)
+        if compressed is None:
+            raise _Unreadable(chunk_index.chunk_start_offset)
+        stream.seek(chunk_index.chunk_start_offset + chunk_index.chunk_length)
+        index_bytes = stream.read(chunk_index.message_index_length)
+        pending.append((chunk_index, cids, pool.submit(_records, *compressed), index_bytes))
+        if len(pending) > _AHEAD:
+            yield _finished(pending.popleft())
+    while pending:
+        yield _finished(pending.popleft())
+
+
+def _finished(item: tuple) -> tuple:
+    chunk_index, cids, future, index_bytes = item
+    records = future.result()
+    if records is None:
+        raise _Unreadable(chunk_index.chunk_start_offset)
+    return chunk_index, cids, records, index_bytes
 
 
 #: Byte offsets, from a record's start, of a Message record's length and channel id.
@@ -124,8 +161,8 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes | None:
     return None
 
 
-def _chunk_records(stream, chunk_index: ChunkIndex) -> np.ndarray | None:
-    """Return the decompressed records of the chunk ``chunk_index`` points to, as uint8."""
+def _read_chunk(stream, chunk_index: ChunkIndex) -> tuple[str, bytes, int] | None:
+    """Return the compression, compressed records and their size of a chunk; None if bad."""
     stream.seek(chunk_index.chunk_start_offset)
     raw = stream.read(chunk_index.chunk_length)
     if len(raw) != chunk_index.chunk_length or raw[0] != _OPCODE_CHUNK:
@@ -137,10 +174,15 @@ def _chunk_records(stream, chunk_index: ChunkIndex) -> np.ndarray | None:
     position += name_length
     (size,) = struct.unpack_from('<Q', raw, position)
     position += 8
-    data = _decompress(compression, raw[position:position + size], uncompressed_size)
-    if data is None or len(data) != uncompressed_size:
+    return compression, raw[position:position + size], uncompressed_size
+
+
+def _records(compression: str, data: bytes, uncompressed_size: int) -> np.ndarray | None:
+    """Return a chunk's decompressed records as uint8; None if they do not decompress."""
+    records = _decompress(compression, data, uncompressed_size)
+    if records is None or len(records) != uncompressed_size:
         return None
-    return np.frombuffer(data, np.uint8)
+    return np.frombuffer(records, np.uint8)
 
 
 def _message_index(index_bytes: bytes, position: int, cid: int) -> np.ndarray | None:
@@ -191,6 +233,9 @@ def _gather(records: np.ndarray, entries: np.ndarray, cid: int, wanted: WantedCh
         return False
     one_by_one = range(offsets.size)
     if wanted.as_rows:
+        if sizes[0] > 0 and np.all(sizes == sizes[0]):     # the usual case: one length
+            into.rows.append(_rows(records, starts, int(sizes[0])))
+            return True
         for size in np.unique(sizes[sizes > 0]).tolist():
             into.rows.append(_rows(records, starts[sizes == size], size))
         one_by_one = np.flatnonzero(sizes == 0).tolist()

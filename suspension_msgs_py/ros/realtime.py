@@ -55,7 +55,10 @@ class RealtimeSettings:
     mlock: bool = True
     priority: int = 50
     cpu: int = -1
-    spin_wait: float = 0.0002
+    # Off by default: on this project's 2-core reference machine the spin, at FIFO
+    # priority, starved the recorder (states lost) and raised the p99 jitter
+    # (docs/benchmarks.md, bench_realtime.py: "graph, plus spin_wait").
+    spin_wait: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0 <= self.priority <= 99:

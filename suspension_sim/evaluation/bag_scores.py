@@ -76,9 +76,12 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
     acc = run['body_acceleration']
     signals = (run.t, acc, run['deflection'], run['tire_load'])
     try:
-        scores = full_scores(*signals, window, plant, **record_signals(run))
-        full_run = full_scores(*signals, None, plant, **record_signals(run))
         mask = window_mask(run.t, window)
+        scores = full_scores(*signals, window, plant, **record_signals(run))
+        # A window holding every sample (a random road scored over the whole run) gives
+        # the whole run's scores: computed once, not twice (the weighting is two FFTs).
+        full_run = (dict(scores) if mask.all()
+                    else full_scores(*signals, None, plant, **record_signals(run)))
         fs = sampling_rate(run.t[mask])
         frequency, magnitude = acceleration_spectrum(acc[mask], fs, FFT_MAX_HZ)
     except ValueError as exc:
