@@ -17,7 +17,7 @@ import pytest
 from suspension_msgs_py.config import ConfigError, Fields
 from suspension_sim.app.cli import main
 from suspension_sim.app.study import BASE_SCENARIO, RESULTS, run_study
-from suspension_sim.app.study_config import load_study, parse_study, plan_study
+from suspension_sim.app.study_config import load_study, parse_study, plan_study, tasks
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run as simulate
 from suspension_sim.evaluation.study_runs import apply_condition, NOISY_SENSORS, run_task, Task
@@ -56,6 +56,26 @@ def reference(config, tmp_path_factory):
 def test_two_workers_give_the_same_results(config, reference, scheduler, tmp_path):
     run_study(config, tmp_path, scheduler, show_progress=False, report=False)
     assert (tmp_path / RESULTS).read_text() == reference
+
+
+def test_results_do_not_depend_on_the_batching(config, reference, scheduler, tmp_path):
+    # Other batch sizes cut the runs into other tasks (equal batches, largest first).
+    for size in (5, 48):
+        out = tmp_path / str(size)
+        run_study(replace(config, batch_size=size), out, scheduler, show_progress=False,
+                  report=False)
+        assert (out / RESULTS).read_text() == reference, size
+
+
+def test_tasks_are_equal_batches_of_one_controller_largest_first(config):
+    runs = plan_study(config)
+    batches = tasks(replace(config, batch_size=7), runs)
+    assert sorted(r.index for b in batches for r in b) == [r.index for r in runs]
+    assert all(len({r.controller for r in b}) == 1 and len(b) <= 7 for b in batches)
+    assert [len(b) for b in batches] == sorted((len(b) for b in batches), reverse=True)
+    for name in config.controllers:
+        sizes = [len(b) for b in batches if b[0].controller == name]
+        assert max(sizes) - min(sizes) <= 1
 
 
 def test_a_killed_worker_loses_nothing(config, reference, scheduler, tmp_path):

@@ -184,12 +184,27 @@ def plan_study(config: StudyConfig) -> list[Run]:
 
 
 def tasks(config: StudyConfig, runs: list[Run]) -> list[list[Run]]:
-    """Return the runs split into batches of one controller, at most ``batch_size`` each."""
+    """
+    Return the runs split into batches of one controller, at most ``batch_size`` each.
+
+    A controller's runs are cut into batches of equal size (within one run) rather than
+    full batches and a remainder, so that no worker is left with one large batch at the
+    end while the others idle; the largest batches come first. Results do not depend on
+    the batching (each member of a batch is simulated on its own).
+    """
     out = []
     for name in config.controllers:
         mine = [run for run in runs if run.controller == name]
-        out += [mine[i:i + config.batch_size] for i in range(0, len(mine), config.batch_size)]
-    return out
+        if not mine:
+            continue
+        count = -(-len(mine) // config.batch_size)
+        size, extra = divmod(len(mine), count)
+        start = 0
+        for i in range(count):
+            end = start + size + (1 if i < extra else 0)
+            out.append(mine[start:end])
+            start = end
+    return sorted(out, key=len, reverse=True)
 
 
 def fingerprint(config: StudyConfig) -> str:
