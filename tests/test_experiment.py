@@ -2,12 +2,15 @@
 
 from dataclasses import replace
 import json
+from pathlib import Path
+import shutil
 import subprocess
 import sys
 
 import pytest
 from suspension_control.registry import controller_names
-from suspension_sim.app.experiment import plan, QUICK_DURATION
+from suspension_msgs_py import bag, topics
+from suspension_sim.app.experiment import _score_all, lost_states, plan, PlannedRun, QUICK_DURATION
 from suspension_sim.app.study import read_rows, RESULTS
 from suspension_sim.app.study_config import AXES, load_study, plan_study
 from suspension_sim.app.study_report import win_map, with_comfort
@@ -23,6 +26,7 @@ import yaml
 # The quick experiment is 14 graph runs, a short tune and a short atlas: minutes on a loaded
 # 2-core machine.
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(1200)]
+BAGS = Path(__file__).resolve().parent.parent / 'bags'
 
 
 @pytest.fixture(scope='module')
@@ -108,3 +112,41 @@ def test_report_has_the_atlas_of_its_own_results(quick):
         assert f'| {value} | ' + ' | '.join(line) + ' |' in report
     for figure in ('study_degradation.png', 'study_win_map.png'):
         assert (out / 'atlas' / figure).is_file() and f'(atlas/{figure})' in report
+
+
+def copy_without_states(source, path, start_ns, end_ns):
+    """Copy a bag, leaving out the states stamped in [start_ns, end_ns): a recorder's gap."""
+    reader = bag.BagReader(source)
+    with bag.BagWriter(path) as writer:
+        for name, type_name in reader.topics().items():
+            writer.add_topic(name, type_name)
+        for message in reader.messages():
+            if message.topic == topics.STATE and start_ns <= message.publish_time_ns < end_ns:
+                continue
+            writer.write(message.topic, message.data, message.log_time_ns,
+                         message.publish_time_ns)
+
+
+def test_a_bag_with_lost_states_is_not_scored_and_says_so(tmp_path, capsys):
+    # A recorder starved on a busy machine lost states inside the window: the scores of
+    # such a bag are not computed over a broken timeline, and the run is named as failed.
+    bags = tmp_path / 'bags'
+    bags.mkdir()
+    shutil.copytree(BAGS / 'bump_passive', bags / 'bump_passive')
+    copy_without_states(BAGS / 'bump_tdannc', bags / 'bump_tdannc', 500_000_000, 700_000_000)
+    runs = [PlannedRun('bump', 'passive'), PlannedRun('bump', 'tdannc')]
+    failed: list[str] = []
+    report_runs, saved, _ = _score_all(runs, bags, failed, {})
+    assert [run.controller for run in report_runs] == ['passive']
+    assert [entry['label'] for entry in saved] == ['bump_passive']
+    assert len(failed) == 1 and failed[0].startswith('bump_tdannc (not scored: ')
+    assert 'not uniformly spaced' in failed[0] and 'not scored' in capsys.readouterr().err
+
+
+def test_lost_states_counts_what_the_bag_lacks_of_the_plants_steps(tmp_path):
+    class Finished:
+        finished = {'steps': 3000}
+    copy_without_states(BAGS / 'bump_tdannc', tmp_path / 'gap', 500_000_000, 700_000_000)
+    assert lost_states(Finished(), BAGS / 'bump_tdannc') == 0
+    assert lost_states(Finished(), tmp_path / 'gap') == 200
+    assert lost_states(Finished(), tmp_path / 'nowhere') == 3001

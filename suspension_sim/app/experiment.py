@@ -29,6 +29,7 @@ import time
 
 from suspension_control.estimators import loop_settings
 from suspension_control.registry import controller_names, load_gains
+from suspension_msgs_py.bag import BagError
 from suspension_msgs_py.config import load_yaml
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app.experiment_stages import atlas_stage, tune_stage
@@ -48,6 +49,8 @@ QUICK_ROADS = ('bump', 'random_d')
 QUICK_MASS_CONTROLLERS = ('passive', 'tdannc')
 QUICK_DURATION = {'bump': 1.5, 'random_d': 3.0}
 REALISTIC_SENSORS = 'realistic'
+#: Times a run whose recorder lost states is run again (it is deterministic: same result).
+RECORDING_RETRIES = 1
 REALISTIC_SUFFIX = ' (realistic)'
 
 
@@ -177,14 +180,21 @@ def _run_all(runs: list[PlannedRun], bags: Path, tuned: dict[str, dict],
         gains = tuned.get(planned.controller)
         params = {**planned.controller_params,
                   **{f'{planned.controller}.{k}': v for k, v in (gains or {}).items()}}
-        result = run_graph(planned.scenario, planned.controller,
-                           mass=None if planned.mass == 'nominal' else planned.mass,
-                           duration=planned.duration, progress=False,
-                           bag=str(bags / planned.label), sensors=planned.sensors,
-                           extra_params={'controller': params},
-                           controller_cmd=planned.command,
-                           composed=composed and planned.sensors is None
-                           and planned.command is None)
+        for attempt in range(1 + RECORDING_RETRIES):
+            result = run_graph(planned.scenario, planned.controller,
+                               mass=None if planned.mass == 'nominal' else planned.mass,
+                               duration=planned.duration, progress=False,
+                               bag=str(bags / planned.label), sensors=planned.sensors,
+                               extra_params={'controller': params},
+                               controller_cmd=planned.command,
+                               composed=composed and planned.sensors is None
+                               and planned.command is None)
+            lost = lost_states(result, bags / planned.label) if result.ok else 0
+            if not lost:
+                break
+            _say(f'[{i:2d}/{len(runs)}] {planned.label}: the recorder kept {lost} states '
+                 f'fewer than the plant stepped (a busy machine)'
+                 + ('; running it again' if attempt < RECORDING_RETRIES else ''))
         if not result.ok:
             failed.append(planned.label)
             _say(f'[{i:2d}/{len(runs)}] {planned.label}: FAILED (exit codes '
@@ -203,12 +213,37 @@ def _run_all(runs: list[PlannedRun], bags: Path, tuned: dict[str, dict],
     return deviations, failed
 
 
+def lost_states(result, bag: Path) -> int:
+    """
+    Return how many of the plant's states the bag lacks (0: it has them all).
+
+    A lockstep run paces the plant by the controller, not the recorder: a recorder starved
+    of CPU on a busy machine falls behind by more than its topics' queue and loses states
+    (and says so). The run itself is deterministic, so the experiment runs it again.
+    """
+    expected = int((result.finished or {}).get('steps', -1)) + 1
+    try:
+        recorded = load_run(bag).samples
+    except (BagError, OSError, ValueError):     # AnalysisError is a BagError
+        recorded = 0
+    return max(expected - recorded, 0)
+
+
 def _score_all(runs: list[PlannedRun], bags: Path, failed: list[str],
                deviations: dict[str, float]) -> tuple[list, list[dict], list[str]]:
-    """Score the bags of the runs that did not fail, in plan order, as the report takes them."""
+    """
+    Score the bags of the runs that did not fail, in plan order, as the report takes them.
+
+    A bag that cannot be scored (samples missing inside the scoring window) is added to
+    ``failed`` with its reason, and left out of the tables.
+    """
     _say(f'scoring {len(runs) - len(failed)} bags ...')
     paths = [str(bags / r.label) for r in runs if r.label not in failed]   # plan order
-    scored = score_bags(paths)
+    unscored: list[tuple[str, str]] = []
+    scored = score_bags(paths, failures=unscored)
+    for path, reason in unscored:
+        failed.append(f'{Path(path).name} (not scored: {reason})')
+        _say(f'not scored: {reason}')
     report_runs, saved, incomplete = [], [], []
     for score in scored:
         recorded = load_run(score.path)
