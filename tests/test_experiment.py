@@ -10,6 +10,7 @@ import sys
 import pytest
 from suspension_control.registry import controller_names
 from suspension_msgs_py import bag, topics
+from suspension_sim.app import experiment
 from suspension_sim.app.experiment import _score_all, lost_states, plan, PlannedRun, QUICK_DURATION
 from suspension_sim.app.study import read_rows, RESULTS
 from suspension_sim.app.study_config import AXES, load_study, plan_study
@@ -150,3 +151,28 @@ def test_lost_states_counts_what_the_bag_lacks_of_the_plants_steps(tmp_path):
     assert lost_states(Finished(), BAGS / 'bump_tdannc') == 0
     assert lost_states(Finished(), tmp_path / 'gap') == 200
     assert lost_states(Finished(), tmp_path / 'nowhere') == 3001
+
+
+def test_a_run_whose_recorder_lost_states_is_run_again_into_a_fresh_bag(tmp_path, monkeypatch,
+                                                                        capsys):
+    calls = []
+
+    class Result:
+        ok = True
+        finished = {'steps': 3000}
+
+    def fake_run_graph(scenario, controller, *, bag, **kwargs):
+        assert not Path(bag).exists(), 'the recorder needs a new bag directory'
+        if not calls:       # the first attempt: a starved recorder
+            copy_without_states(BAGS / 'bump_tdannc', Path(bag), 500_000_000, 700_000_000)
+        else:
+            shutil.copytree(BAGS / 'bump_tdannc', bag)
+        calls.append(bag)
+        return Result()
+
+    monkeypatch.setattr(experiment, 'run_graph', fake_run_graph)
+    bag_dir = tmp_path / 'bump_tdannc'
+    result = experiment._run_recorded(PlannedRun('bump', 'tdannc'), bag_dir, '[1/1]', True, {})
+    assert result.ok and len(calls) == 2
+    assert lost_states(result, bag_dir) == 0
+    assert 'kept 200 states fewer than the plant stepped' in capsys.readouterr().err

@@ -170,6 +170,34 @@ def tuned_gains(path: str | os.PathLike | None) -> dict[str, dict]:
             for name in controller_names() if sections.has(name)}
 
 
+def _run_recorded(planned: PlannedRun, bag: Path, tag: str, composed: bool,
+                  params: dict):
+    """
+    Run one planned run on the graph into ``bag``; again if the recorder lost states.
+
+    A recorder starved on a busy machine loses states (:func:`lost_states`); the run is
+    deterministic, so its bag is removed and the run made once more, up to
+    :data:`RECORDING_RETRIES` times. Return the last :class:`GraphResult`.
+    """
+    for attempt in range(1 + RECORDING_RETRIES):
+        result = run_graph(planned.scenario, planned.controller,
+                           mass=None if planned.mass == 'nominal' else planned.mass,
+                           duration=planned.duration, progress=False, bag=str(bag),
+                           sensors=planned.sensors, extra_params={'controller': params},
+                           controller_cmd=planned.command,
+                           composed=composed and planned.sensors is None
+                           and planned.command is None)
+        lost = lost_states(result, bag) if result.ok else 0
+        if not lost:
+            return result
+        again = attempt < RECORDING_RETRIES
+        _say(f'{tag} {planned.label}: the recorder kept {lost} states fewer than the plant '
+             f'stepped (a busy machine)' + ('; running it again' if again else ''))
+        if again:
+            shutil.rmtree(bag)     # the recorder writes a new bag directory
+    return result
+
+
 def _run_all(runs: list[PlannedRun], bags: Path, tuned: dict[str, dict],
              composed: bool) -> tuple[dict[str, float], list[str]]:
     """Run every planned graph run into ``bags``; return the deviations and the failed runs."""
@@ -180,21 +208,8 @@ def _run_all(runs: list[PlannedRun], bags: Path, tuned: dict[str, dict],
         gains = tuned.get(planned.controller)
         params = {**planned.controller_params,
                   **{f'{planned.controller}.{k}': v for k, v in (gains or {}).items()}}
-        for attempt in range(1 + RECORDING_RETRIES):
-            result = run_graph(planned.scenario, planned.controller,
-                               mass=None if planned.mass == 'nominal' else planned.mass,
-                               duration=planned.duration, progress=False,
-                               bag=str(bags / planned.label), sensors=planned.sensors,
-                               extra_params={'controller': params},
-                               controller_cmd=planned.command,
-                               composed=composed and planned.sensors is None
-                               and planned.command is None)
-            lost = lost_states(result, bags / planned.label) if result.ok else 0
-            if not lost:
-                break
-            _say(f'[{i:2d}/{len(runs)}] {planned.label}: the recorder kept {lost} states '
-                 f'fewer than the plant stepped (a busy machine)'
-                 + ('; running it again' if attempt < RECORDING_RETRIES else ''))
+        result = _run_recorded(planned, bags / planned.label, f'[{i:2d}/{len(runs)}]',
+                               composed, params)
         if not result.ok:
             failed.append(planned.label)
             _say(f'[{i:2d}/{len(runs)}] {planned.label}: FAILED (exit codes '
