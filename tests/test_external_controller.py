@@ -102,3 +102,35 @@ def test_a_report_shows_an_external_controller_under_its_node_name(tmp_path):
     assert 'my_skyhook' in markdown
     assert {'fig_bump_time.png', 'fig_gains_bump.png'} <= {
         Path(p).name for p in written['figures']}
+
+
+def test_a_publisher_whose_name_is_not_yet_known_is_not_taken_for_the_controller():
+    from types import SimpleNamespace
+
+    from suspension_sim.app.external import ExternalWatch, UNKNOWN_NODE
+
+    class Graph:
+        """The monitor's node: the force's publishers as discovery reports them, in turn."""
+
+        def __init__(self, *answers):
+            self.answers = list(answers)
+            self.sent = []
+
+        def get_publishers_info_by_topic(self, topic):
+            return [SimpleNamespace(node_name=n) for n in self.answers.pop(0)]
+
+        def create_publisher(self, *args):
+            return SimpleNamespace(publish=self.sent.append)
+
+        def get_logger(self):
+            return SimpleNamespace(info=lambda text: None, warning=lambda text: None)
+
+        def get_name(self):
+            return 'graph_monitor'
+
+    graph = Graph([UNKNOWN_NODE], [UNKNOWN_NODE, 'my_skyhook'])
+    watch = ExternalWatch(graph, parse_external('external', None))
+    watch.poll()
+    assert watch.found is None and watch.label == 'external' and not graph.sent
+    watch.poll()
+    assert watch.found == 'my_skyhook' and watch.label == 'my_skyhook' and len(graph.sent) == 1

@@ -73,6 +73,10 @@ def parse_external(controller: str, command: str | None) -> ExternalController |
     return ExternalController(name, argv)
 
 
+#: What the ROS graph calls a node whose name is not known yet (rmw's placeholder).
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+
+
 class ExternalWatch:
     """
     Finds the node publishing the force on the monitor's graph and announces it.
@@ -97,8 +101,12 @@ class ExternalWatch:
     def poll(self, *unused) -> None:
         if self.found is not None:
             return
+        # A publisher whose node's name has not been discovered yet is named
+        # '_NODE_NAME_UNKNOWN_' (its endpoint came before its participant's node list, as on
+        # a busy machine): not a name to report; a later poll sees the real one.
         names = {info.node_name for info in
-                 self.node.get_publishers_info_by_topic(topics.FORCE)}
+                 self.node.get_publishers_info_by_topic(topics.FORCE)
+                 if not info.node_name.startswith(UNKNOWN_NODE)}
         wanted = self.external.name
         if wanted in names or (wanted is None and names):
             self.found = wanted or sorted(names)[0]
