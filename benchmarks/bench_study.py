@@ -3,11 +3,12 @@ One default ``suspension tune`` and ``suspension study`` on 1 and 2 Dask workers
 
 Both against the scalar simulate loop measured in the same run.
 Run: ``.venv/bin/python benchmarks/bench_study.py [--controller tdannc] [--duration 2]
-[--replicates 4] [--no-tune]``.
+[--replicates 4] [--sweep default|quick] [--no-tune]``.
 
 The tune is tune.yaml's default (its budget, swarm and the four paper roads) for one
-controller, in this process. The study is study.yaml's quick sweep with every controller,
-``--replicates`` replicates and ``--duration`` s runs, on a fresh embedded LocalCluster of
+controller, in this process. The study is study.yaml's sweep (``--sweep``: its default one,
+as ``make run``'s atlas runs it, or the quick one) with every controller, ``--replicates``
+replicates and ``--duration`` s runs, on a fresh embedded LocalCluster of
 1 then 2 single-threaded workers (cluster start-up excluded; the two runs give the same
 results.csv, checked). A run-step is one closed-loop step of one run. Prints figures;
 nothing is asserted.
@@ -58,6 +59,9 @@ def main() -> None:
     parser.add_argument('--controller', default='tdannc', help='the controller tuned')
     parser.add_argument('--duration', type=float, default=2.0, help='study run length, s')
     parser.add_argument('--replicates', type=int, default=4)
+    parser.add_argument('--sweep', choices=('default', 'quick'), default='default',
+                        help="study.yaml's sweep: the atlas's own (default) or the quick one "
+                             '(a small study: a few large tasks, so less to share)')
     parser.add_argument('--no-tune', action='store_true', help='skip the tune timing')
     args = parser.parse_args()
     print(f'machine: {platform.machine()}, {os.cpu_count()} cores, '
@@ -74,12 +78,13 @@ def main() -> None:
               f'{len(config.roads)} roads ({", ".join(config.roads)}) in {seconds:.1f} s, '
               f'{result.evaluations / seconds:.2f} evaluations/s; objective '
               f'{result.printed_value:.4g} printed -> {result.tuned_value:.4g} tuned')
-    config = replace(load_study(quick=True), duration=args.duration,
+    config = replace(load_study(quick=args.sweep == 'quick'), duration=args.duration,
                      replicates=args.replicates)
     runs = len(plan_study(config))
     steps = round(args.duration / load_plant().step)
     print(f'study: {runs} runs of {args.duration:g} s ({steps} steps), '
-          f'{len(config.controllers)} controllers, batches of {config.batch_size}')
+          f'{len(config.controllers)} controllers, batches of {config.batch_size}, '
+          f'{args.sweep} sweep')
     seconds = {}
     texts = {}
     for workers in (1, 2):
