@@ -75,3 +75,15 @@ def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, An
         except GainError as exc:
             raise ConfigError(f'{path}: {name}.{exc}') from None
     return dict(section)
+
+
+def gains_over_printed(path: str | os.PathLike) -> dict[str, dict[str, Any]]:
+    """
+    Return the gains of each controller with a section in ``path``, over controllers.yaml's.
+
+    ``path`` is a gains file as ``suspension tune`` writes it; a gain it does not set keeps
+    its ``controllers.yaml`` value. Controllers without a section are not in the result.
+    """
+    sections = load_yaml(path)
+    return {name: {**load_gains(name), **load_gains(name, path)}
+            for name in controller_names() if sections.has(name)}

@@ -28,9 +28,8 @@ import sys
 import time
 
 from suspension_control.estimators import loop_settings
-from suspension_control.registry import controller_names, load_gains
+from suspension_control.registry import controller_names, gains_over_printed
 from suspension_msgs_py.bag import BagError
-from suspension_msgs_py.config import load_yaml
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app.experiment_stages import atlas_stage, tune_stage
 from suspension_sim.app.external import EXTERNAL, parse_external
@@ -163,11 +162,7 @@ def tuned_gains(path: str | os.PathLike | None) -> dict[str, dict]:
 
     ``path`` is a gains file as ``suspension tune`` writes it; {} without a file.
     """
-    if path is None:
-        return {}
-    sections = load_yaml(path)
-    return {name: {**load_gains(name), **load_gains(name, path)}
-            for name in controller_names() if sections.has(name)}
+    return gains_over_printed(path) if path is not None else {}
 
 
 def _run_recorded(planned: PlannedRun, bag: Path, tag: str, composed: bool,

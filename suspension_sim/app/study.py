@@ -33,8 +33,8 @@ import time
 from typing import Any, Callable, Iterator
 
 from suspension_control.estimators import load_loop
-from suspension_control.registry import load_gains
-from suspension_msgs_py.config import ConfigError, load_yaml
+from suspension_control.registry import gains_over_printed, load_gains
+from suspension_msgs_py.config import ConfigError
 from suspension_sim.app.progress import Progress
 from suspension_sim.app.study_config import (AXES, fingerprint, load_study, plan_study,
                                              StudyConfig, tasks)
@@ -80,9 +80,8 @@ def study_gains(config: StudyConfig, path: str | os.PathLike | None = None,
     ``path`` is a gains file as ``suspension tune`` writes it (``--gains``); a controller
     without a section there keeps the gains of ``controllers.yaml``.
     """
-    sections = load_yaml(path) if path is not None else None
-    return {name: {**load_gains(name), **(load_gains(name, path) if sections is not None
-                                          and sections.has(name) else {})}
+    chosen = gains_over_printed(path) if path is not None else {}
+    return {name: chosen[name] if name in chosen else load_gains(name)
             for name in config.controllers}
 
 
