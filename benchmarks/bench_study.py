@@ -8,27 +8,32 @@ Run: ``.venv/bin/python benchmarks/bench_study.py [--controller tdannc] [--durat
 The tune is tune.yaml's default (its budget, swarm and the four paper roads) for one
 controller, in this process. The study is study.yaml's sweep (``--sweep``: its default one,
 as ``make run``'s atlas runs it, or the quick one) with every controller, ``--replicates``
-replicates and ``--duration`` s runs, on a fresh embedded LocalCluster of
-1 then 2 single-threaded workers (cluster start-up excluded; the two runs give the same
-results.csv, checked). A run-step is one closed-loop step of one run. Prints figures;
-nothing is asserted.
+replicates and ``--duration`` s runs, on a fresh embedded LocalCluster (``study``'s own,
+under config/dask.yaml) of 1 then 2 single-threaded workers (cluster start-up excluded; the
+two runs give the same results.csv, checked). Beside it, the machine's own ceiling: the
+same tasks run by 1 then 2 plain processes (a multiprocessing pool, no scheduler), so the
+Dask figure can be read against what two processes give on this machine at all; and the CPU
+an idle 2-worker cluster uses in 10 s, under Dask's defaults and under config/dask.yaml.
+A run-step is one closed-loop step of one run. Prints figures; nothing is asserted.
 """
 
 from __future__ import annotations
 
 import argparse
 from dataclasses import replace
-import logging
+import multiprocessing
 import os
 import platform
 import tempfile
 import time
 
-from suspension_sim.app.study import RESULTS, run_study
+from suspension_sim.app.study import embedded_cluster, pending_tasks, RESULTS, run_study, \
+    study_gains
 from suspension_sim.app.study_config import load_study, plan_study
 from suspension_sim.app.tune import tune_controller
 from suspension_sim.app.tune_config import load_tune
 from suspension_sim.evaluation.simulate import run
+from suspension_sim.evaluation.study_runs import run_task
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
 
@@ -45,13 +50,42 @@ def scalar_rate(controller: str, duration: float) -> float:
 
 
 def study_seconds(config, workers: int, out: str) -> float:
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=':0', silence_logs=logging.ERROR) as cluster:
+    with embedded_cluster(workers) as cluster:
         start = time.perf_counter()
         run_study(config, out, cluster.scheduler_address, show_progress=False, report=False)
         return time.perf_counter() - start
+
+
+def pool_seconds(config, workers: int) -> float:
+    """Seconds for the study's tasks on a pool of ``workers`` plain processes (start excluded)."""
+    pending = pending_tasks(config, {}, study_gains(config))
+    with multiprocessing.get_context('spawn').Pool(workers) as pool:
+        pool.map(abs, range(workers))  # the processes are up and have imported numpy
+        start = time.perf_counter()
+        for _ in pool.imap_unordered(run_task, pending):
+            pass
+        return time.perf_counter() - start
+
+
+def idle_cpu(settings_file: str | None, seconds: float = 10.0) -> tuple[float, float]:
+    """CPU seconds of this process (scheduler, nannies) and of each worker, idle 2 workers."""
+    import psutil  # a dependency of distributed
+
+    def cpu(process) -> float:
+        times = process.cpu_times()
+        return times.user + times.system
+
+    with embedded_cluster(2, settings_file):
+        time.sleep(2.0)  # start-up done
+        me = psutil.Process()
+        workers = me.children(recursive=True)
+        before = [cpu(me)] + [cpu(w) for w in workers]
+        time.sleep(seconds)
+        after = [cpu(me)] + [cpu(w) for w in workers]
+    used = [b - a for a, b in zip(before, after)]
+    # The spawn resource tracker is a child too: it sleeps, so the busiest children are the
+    # two workers.
+    return used[0], sum(sorted(used[1:])[-2:]) / 2
 
 
 def main() -> None:
@@ -97,6 +131,16 @@ def main() -> None:
               f'{rate / scalar:.1f}x scalar simulate')
     print(f'study speed-up with 2 workers: {seconds[1] / seconds[2]:.2f}x one worker; '
           f'results.csv identical: {texts[1] == texts[2]}')
+    with tempfile.TemporaryDirectory() as empty:
+        defaults = os.path.join(empty, 'dask.yaml')
+        open(defaults, 'w').close()
+        for name, path in (("Dask's defaults", defaults), ('config/dask.yaml', None)):
+            scheduler, worker = idle_cpu(path)
+            print(f'idle 10 s, 2 workers, {name}: scheduler process {scheduler:.2f} s CPU, '
+                  f'each worker {worker:.2f} s CPU')
+    pool = {workers: pool_seconds(config, workers) for workers in (1, 2)}
+    print(f'ceiling, the same tasks on plain processes: 1 process {pool[1]:.1f} s, '
+          f'2 processes {pool[2]:.1f} s, {pool[1] / pool[2]:.2f}x')
 
 
 if __name__ == '__main__':

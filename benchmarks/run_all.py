@@ -344,6 +344,8 @@ def summarize_study(out: str) -> Summary:
         r'(?P<rate>\d+) run-steps/s, (?P<ratio>[\d.]+)x scalar simulate$', out, re.M)}
     speedup = first(r'^study speed-up with 2 workers: (?P<x>[\d.]+)x one worker; '
                     r'results.csv identical: (?P<same>\w+)$', out)
+    ceiling = first(r'^ceiling, the same tasks on plain processes: 1 process (?P<one>[\d.]+) s, '
+                    r'2 processes (?P<two>[\d.]+) s, (?P<x>[\d.]+)x$', out)
     s.table += header_row('measured', 'time (s)', 'rate', 'vs scalar simulate')
     s.table.append(row(f'tune {group(tune, "ctl") or ""} ({group(tune, "evals")} evaluations '
                        f'x {group(tune, "roads")} roads)', group(tune, 'time'),
@@ -353,6 +355,18 @@ def summarize_study(out: str) -> Summary:
         s.table.append(row(f'study, {w} worker(s)', group(m, 'time'),
                            f'{m["runs"]} runs/s, {m["rate"]} run-steps/s' if m else None,
                            f'{m["ratio"]}x' if m else None))
+    for w, key in (('1', 'one'), ('2', 'two')):
+        s.table.append(row(f'the same tasks, {w} plain process(es)', group(ceiling, key),
+                           "no scheduler: the machine's ceiling", '-'))
+    for m in re.finditer(r'^idle 10 s, 2 workers, (?P<name>.+?): scheduler process '
+                         r'(?P<sched>[\d.]+) s CPU, each worker (?P<worker>[\d.]+) s CPU$',
+                         out, re.M):
+        s.notes.append(f'Idle for 10 s with 2 workers, under {m["name"]}: the scheduler\'s '
+                       f'process used {m["sched"]} s of CPU and each worker {m["worker"]} s.')
+    if ceiling:
+        s.notes.append(f'Two plain processes run the same tasks {ceiling["x"]}x as fast as '
+                       'one: the most two workers can give on this machine. Dask runs with '
+                       'config/dask.yaml (its background diagnostics off or slowed).')
     if scalar:
         s.notes.append(f'Scalar simulate ({scalar["ctl"]}) in the same run: '
                        f'{scalar["rate"]} steps/s.')
@@ -362,8 +376,8 @@ def summarize_study(out: str) -> Summary:
                        f'{group(tune, "evals")} evaluations over {group(tune, "roads")} roads'
                        if tune else NOT_PARSED))
     s.headline.append(('study speed-up, 2 workers over 1', cell(group(speedup, 'x')),
-                       f'results identical: {group(speedup, "same")}' if speedup
-                       else NOT_PARSED))
+                       f'results identical: {group(speedup, "same")}; plain processes '
+                       f'{group(ceiling, "x") or NOT_PARSED}x' if speedup else NOT_PARSED))
     return s
 
 

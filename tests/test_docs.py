@@ -42,6 +42,34 @@ def test_quote_into_replaces_only_what_lies_between_the_markers(run_all, tmp_pat
     assert not run_all.quote_into(readme, benchmarks)
 
 
+def test_the_study_summary_reads_every_figure_bench_study_prints(run_all):
+    # bench_study.py's lines as it printed them in a short run (--sweep quick
+    # --replicates 1 --duration 0.5 --no-tune): the parser must keep up with the script.
+    printed = '\n'.join([
+        'scalar simulate tdannc: 4231 steps/s',
+        'study: 84 runs of 0.5 s (500 steps), 6 controllers, batches of 48, quick sweep',
+        'study workers 1: 4.9 s, 17.14 runs/s, 8571 run-steps/s, 2.0x scalar simulate',
+        'study workers 2: 3.4 s, 24.93 runs/s, 12463 run-steps/s, 2.9x scalar simulate',
+        'study speed-up with 2 workers: 1.45x one worker; results.csv identical: True',
+        "idle 10 s, 2 workers, Dask's defaults: scheduler process 0.70 s CPU, each worker "
+        '0.50 s CPU',
+        'idle 10 s, 2 workers, config/dask.yaml: scheduler process 0.10 s CPU, each worker '
+        '0.05 s CPU',
+        'ceiling, the same tasks on plain processes: 1 process 5.0 s, 2 processes 3.5 s, 1.44x',
+    ])
+    summary = run_all.summarize_study(printed)
+    table = '\n'.join(summary.table)
+    assert '| the same tasks, 2 plain process(es) | 3.5 |' in table
+    assert '| study, 2 worker(s) | 3.4 |' in table
+    speedup = {name: (value, note) for name, value, note in summary.headline}
+    assert speedup['study speed-up, 2 workers over 1'] == (
+        '1.45', 'results identical: True; plain processes 1.44x')
+    assert any('1.44x as fast as one' in note for note in summary.notes)
+    assert any("under Dask's defaults: the scheduler's process used 0.70 s of CPU and each "
+               'worker 0.50 s' in note for note in summary.notes)
+    assert any('under config/dask.yaml: the scheduler' in note for note in summary.notes)
+
+
 def test_the_docs_point_at_nothing_outside_the_repository():
     for path in [REPO / 'README.md', *sorted((REPO / 'docs').glob('*.md'))]:
         text = path.read_text()

@@ -16,7 +16,7 @@ import signal
 import pytest
 from suspension_msgs_py.config import ConfigError, Fields
 from suspension_sim.app.cli import main
-from suspension_sim.app.study import BASE_SCENARIO, RESULTS, run_study
+from suspension_sim.app.study import BASE_SCENARIO, embedded_cluster, RESULTS, run_study
 from suspension_sim.app.study_config import load_study, parse_study, plan_study, tasks
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run as simulate
@@ -38,10 +38,7 @@ def config():
 @pytest.fixture(scope='module')
 def scheduler():
     """One two-worker cluster shared by the tests that need two workers (startup is slow)."""
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=':0') as cluster:
+    with embedded_cluster(2) as cluster:
         yield cluster.scheduler_address
 
 

@@ -35,6 +35,7 @@ from typing import Any, Callable, Iterator
 from suspension_control.estimators import load_loop
 from suspension_control.registry import gains_over_printed, load_gains
 from suspension_msgs_py.config import ConfigError
+from suspension_sim.app.dask_config import load_dask_settings
 from suspension_sim.app.progress import Progress
 from suspension_sim.app.study_config import (AXES, fingerprint, load_study, plan_study,
                                              StudyConfig, tasks)
@@ -56,19 +57,37 @@ class StudyError(RuntimeError):
 
 
 @contextlib.contextmanager
+def embedded_cluster(workers: int | None = None,
+                     settings_file: str | os.PathLike | None = None) -> Iterator[Any]:
+    """
+    Start a LocalCluster of ``workers`` one-thread processes (default: one per core).
+
+    It runs under ``config/dask.yaml``'s settings (:func:`load_dask_settings`: Dask's
+    background diagnostics off or slowed, for the cores the workers need); closed on exit.
+    """
+    import dask
+    from distributed import LocalCluster
+
+    settings = load_dask_settings(settings_file)
+    # The workers are spawned inside the block, so they inherit the settings too.
+    with dask.config.set(settings), \
+            LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                         processes=True, dashboard_address=':0',
+                         silence_logs=logging.ERROR) as cluster:
+        yield cluster
+
+
+@contextlib.contextmanager
 def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
-    """Return a Dask client: to ``scheduler``, or to an embedded LocalCluster closed on exit."""
+    """Return a Dask client: to ``scheduler``, or to an :func:`embedded_cluster` closed on exit."""
     # Dask is imported here: only study needs it, and it takes a while to import.
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler:
         with Client(scheduler, timeout='30s') as client:
             yield client
         return
-    workers = workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=':0', silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as client:
+    with embedded_cluster(workers) as cluster, Client(cluster) as client:
         yield client
 
 
@@ -175,8 +194,8 @@ def _prepare(config: StudyConfig, out: Path,
     return names, read_rows(out / RESULTS, names)
 
 
-def _pending(config: StudyConfig, done: dict[int, dict],
-             gains: dict[str, dict]) -> list[Task]:
+def pending_tasks(config: StudyConfig, done: dict[int, dict],
+                  gains: dict[str, dict]) -> list[Task]:
     """Return the tasks with a run not yet in ``results.csv``, as picklable :class:`Task`."""
     scenario = load_scenario(BASE_SCENARIO)
     plant = load_plant()
@@ -203,7 +222,7 @@ def run_study(config: StudyConfig, out: str | os.PathLike, scheduler: str | None
     out = Path(out)
     gains = study_gains(config, gains_file)
     names, done = _prepare(config, out, gains)
-    pending = _pending(config, done, gains)
+    pending = pending_tasks(config, done, gains)
     total = len(plan_study(config))
     progress = Progress('study', sum(len(t.runs) for t in pending), 'runs') \
         if show_progress else None
@@ -289,4 +308,5 @@ def add_parser(commands: Any, handler: Callable | None = None) -> argparse.Argum
     return study
 
 
-__all__ = ['SCORE_COLUMNS', 'StudyError', 'dask_client', 'read_rows', 'run_study']
+__all__ = ['SCORE_COLUMNS', 'StudyError', 'dask_client', 'embedded_cluster', 'pending_tasks',
+           'read_rows', 'run_study']
