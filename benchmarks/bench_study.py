@@ -3,7 +3,7 @@ One default ``suspension tune`` and ``suspension study`` on 1 and 2 Dask workers
 
 Both against the scalar simulate loop measured in the same run.
 Run: ``.venv/bin/python benchmarks/bench_study.py [--controller tdannc] [--duration 2]
-[--replicates 4] [--sweep default|quick] [--no-tune]``.
+[--replicates 4] [--sweep default|quick] [--repeat 2] [--no-tune]``.
 
 The tune is tune.yaml's default (its budget, swarm and the four paper roads) for one
 controller, in this process. The study is study.yaml's sweep (``--sweep``: its default one,
@@ -14,7 +14,8 @@ two runs give the same results.csv, checked). Beside it, the machine's own ceili
 same tasks run by 1 then 2 plain processes (a multiprocessing pool, no scheduler), so the
 Dask figure can be read against what two processes give on this machine at all; and the CPU
 an idle 2-worker cluster uses in 10 s, under Dask's defaults and under config/dask.yaml.
-A run-step is one closed-loop step of one run. Prints figures; nothing is asserted.
+The four study measures alternate, ``--repeat`` times, and the best of each is kept. A
+run-step is one closed-loop step of one run. Prints figures; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -96,6 +97,8 @@ def main() -> None:
     parser.add_argument('--sweep', choices=('default', 'quick'), default='default',
                         help="study.yaml's sweep: the atlas's own (default) or the quick one "
                              '(a small study: a few large tasks, so less to share)')
+    parser.add_argument('--repeat', type=int, default=2,
+                        help='times each study measure is taken (best kept), alternating')
     parser.add_argument('--no-tune', action='store_true', help='skip the tune timing')
     args = parser.parse_args()
     print(f'machine: {platform.machine()}, {os.cpu_count()} cores, '
@@ -119,18 +122,6 @@ def main() -> None:
     print(f'study: {runs} runs of {args.duration:g} s ({steps} steps), '
           f'{len(config.controllers)} controllers, batches of {config.batch_size}, '
           f'{args.sweep} sweep')
-    seconds = {}
-    texts = {}
-    for workers in (1, 2):
-        with tempfile.TemporaryDirectory() as out:
-            seconds[workers] = study_seconds(config, workers, out)
-            texts[workers] = open(os.path.join(out, RESULTS)).read()
-        rate = runs * steps / seconds[workers]
-        print(f'study workers {workers}: {seconds[workers]:.1f} s, '
-              f'{runs / seconds[workers]:.2f} runs/s, {rate:.0f} run-steps/s, '
-              f'{rate / scalar:.1f}x scalar simulate')
-    print(f'study speed-up with 2 workers: {seconds[1] / seconds[2]:.2f}x one worker; '
-          f'results.csv identical: {texts[1] == texts[2]}')
     with tempfile.TemporaryDirectory() as empty:
         defaults = os.path.join(empty, 'dask.yaml')
         open(defaults, 'w').close()
@@ -138,9 +129,30 @@ def main() -> None:
             scheduler, worker = idle_cpu(path)
             print(f'idle 10 s, 2 workers, {name}: scheduler process {scheduler:.2f} s CPU, '
                   f'each worker {worker:.2f} s CPU')
-    pool = {workers: pool_seconds(config, workers) for workers in (1, 2)}
-    print(f'ceiling, the same tasks on plain processes: 1 process {pool[1]:.1f} s, '
-          f'2 processes {pool[2]:.1f} s, {pool[1] / pool[2]:.2f}x')
+    # The four measures alternate within each repeat: this machine's speed drifts over
+    # minutes, and a ratio is only fair between figures taken close together.
+    dask, pool, texts = {1: [], 2: []}, {1: [], 2: []}, set()
+    for repeat in range(1, args.repeat + 1):
+        for workers in (1, 2):
+            with tempfile.TemporaryDirectory() as out:
+                dask[workers].append(study_seconds(config, workers, out))
+                texts.add(open(os.path.join(out, RESULTS)).read())
+        for workers in (1, 2):
+            pool[workers].append(pool_seconds(config, workers))
+        print(f'repeat {repeat}: Dask 1 worker {dask[1][-1]:.1f} s, 2 workers '
+              f'{dask[2][-1]:.1f} s ({dask[1][-1] / dask[2][-1]:.2f}x); plain 1 process '
+              f'{pool[1][-1]:.1f} s, 2 processes {pool[2][-1]:.1f} s '
+              f'({pool[1][-1] / pool[2][-1]:.2f}x)', flush=True)
+    for workers in (1, 2):
+        best = min(dask[workers])
+        rate = runs * steps / best
+        print(f'study workers {workers}: {best:.1f} s, {runs / best:.2f} runs/s, '
+              f'{rate:.0f} run-steps/s, {rate / scalar:.1f}x scalar simulate')
+    each = ', '.join(f'{one / two:.2f}x' for one, two in zip(dask[1], dask[2]))
+    print(f'study speed-up with 2 workers: {min(dask[1]) / min(dask[2]):.2f}x one worker '
+          f'(best/best; each repeat {each}); results.csv identical: {len(texts) == 1}')
+    print(f'ceiling, the same tasks on plain processes: 1 process {min(pool[1]):.1f} s, '
+          f'2 processes {min(pool[2]):.1f} s, {min(pool[1]) / min(pool[2]):.2f}x')
 
 
 if __name__ == '__main__':

@@ -342,7 +342,8 @@ def summarize_study(out: str) -> Summary:
     workers = {m['w']: m for m in re.finditer(
         r'^study workers (?P<w>\d+): (?P<time>[\d.]+) s, (?P<runs>[\d.]+) runs/s, '
         r'(?P<rate>\d+) run-steps/s, (?P<ratio>[\d.]+)x scalar simulate$', out, re.M)}
-    speedup = first(r'^study speed-up with 2 workers: (?P<x>[\d.]+)x one worker; '
+    speedup = first(r'^study speed-up with 2 workers: (?P<x>[\d.]+)x one worker '
+                    r'\(best/best; each repeat (?P<each>[^)]*)\); '
                     r'results.csv identical: (?P<same>\w+)$', out)
     ceiling = first(r'^ceiling, the same tasks on plain processes: 1 process (?P<one>[\d.]+) s, '
                     r'2 processes (?P<two>[\d.]+) s, (?P<x>[\d.]+)x$', out)
@@ -376,7 +377,8 @@ def summarize_study(out: str) -> Summary:
                        f'{group(tune, "evals")} evaluations over {group(tune, "roads")} roads'
                        if tune else NOT_PARSED))
     s.headline.append(('study speed-up, 2 workers over 1', cell(group(speedup, 'x')),
-                       f'results identical: {group(speedup, "same")}; plain processes '
+                       f'best/best, each repeat {group(speedup, "each")}; results identical: '
+                       f'{group(speedup, "same")}; plain processes '
                        f'{group(ceiling, "x") or NOT_PARSED}x' if speedup else NOT_PARSED))
     return s
 

@@ -44,29 +44,36 @@ def test_quote_into_replaces_only_what_lies_between_the_markers(run_all, tmp_pat
 
 def test_the_study_summary_reads_every_figure_bench_study_prints(run_all):
     # bench_study.py's lines as it printed them in a short run (--sweep quick
-    # --replicates 1 --duration 0.5 --no-tune): the parser must keep up with the script.
+    # --replicates 1 --duration 0.5 --no-tune; so few runs that two workers gain little):
+    # the parser must keep up with the script.
     printed = '\n'.join([
-        'scalar simulate tdannc: 4231 steps/s',
+        'scalar simulate tdannc: 7492 steps/s',
         'study: 84 runs of 0.5 s (500 steps), 6 controllers, batches of 48, quick sweep',
-        'study workers 1: 4.9 s, 17.14 runs/s, 8571 run-steps/s, 2.0x scalar simulate',
-        'study workers 2: 3.4 s, 24.93 runs/s, 12463 run-steps/s, 2.9x scalar simulate',
-        'study speed-up with 2 workers: 1.45x one worker; results.csv identical: True',
         "idle 10 s, 2 workers, Dask's defaults: scheduler process 0.70 s CPU, each worker "
-        '0.50 s CPU',
-        'idle 10 s, 2 workers, config/dask.yaml: scheduler process 0.10 s CPU, each worker '
-        '0.05 s CPU',
-        'ceiling, the same tasks on plain processes: 1 process 5.0 s, 2 processes 3.5 s, 1.44x',
+        '0.49 s CPU',
+        'idle 10 s, 2 workers, config/dask.yaml: scheduler process 0.12 s CPU, each worker '
+        '0.06 s CPU',
+        'repeat 1: Dask 1 worker 4.7 s, 2 workers 2.5 s (1.89x); plain 1 process 4.0 s, '
+        '2 processes 2.6 s (1.54x)',
+        'repeat 2: Dask 1 worker 3.8 s, 2 workers 2.9 s (1.29x); plain 1 process 4.0 s, '
+        '2 processes 2.4 s (1.66x)',
+        'study workers 1: 3.8 s, 22.08 runs/s, 11042 run-steps/s, 1.5x scalar simulate',
+        'study workers 2: 2.5 s, 33.85 runs/s, 16923 run-steps/s, 2.3x scalar simulate',
+        'study speed-up with 2 workers: 1.53x one worker (best/best; each repeat 1.89x, '
+        '1.29x); results.csv identical: True',
+        'ceiling, the same tasks on plain processes: 1 process 4.0 s, 2 processes 2.4 s, 1.66x',
     ])
     summary = run_all.summarize_study(printed)
     table = '\n'.join(summary.table)
-    assert '| the same tasks, 2 plain process(es) | 3.5 |' in table
-    assert '| study, 2 worker(s) | 3.4 |' in table
+    assert '| the same tasks, 2 plain process(es) | 2.4 |' in table
+    assert '| study, 2 worker(s) | 2.5 |' in table
     speedup = {name: (value, note) for name, value, note in summary.headline}
     assert speedup['study speed-up, 2 workers over 1'] == (
-        '1.45', 'results identical: True; plain processes 1.44x')
-    assert any('1.44x as fast as one' in note for note in summary.notes)
+        '1.53', 'best/best, each repeat 1.89x, 1.29x; results identical: True; plain '
+        'processes 1.66x')
+    assert any('1.66x as fast as one' in note for note in summary.notes)
     assert any("under Dask's defaults: the scheduler's process used 0.70 s of CPU and each "
-               'worker 0.50 s' in note for note in summary.notes)
+               'worker 0.49 s' in note for note in summary.notes)
     assert any('under config/dask.yaml: the scheduler' in note for note in summary.notes)
 
 
