@@ -2,6 +2,7 @@
 
 import io
 import os
+import re
 import signal
 import struct
 import subprocess
@@ -329,8 +330,13 @@ def test_sigint_finishes_the_bag_and_a_finished_run_ends_the_recorder(tmp_path):
     reader = bag.BagReader(interrupted)
     assert reader.summary_present and (interrupted / 'metadata.yaml').exists()
     stamps, _ = assert_contiguous_states_from_zero(reader)
-    assert 0.5e9 <= stamps[-1] < 1.5e9
-    assert 'recorder_summary' in (tmp_path / 'interrupted.log').read_text()
+    # Interrupted before the run's end (the plant goes on to 1.5 s). How far the recorder had
+    # got is not checked: on a busy machine it lags the plant by any amount. What it wrote is
+    # all there: its summary counts exactly the messages the file holds.
+    assert stamps[-1] < 1.5e9
+    summary = re.search(r'recorder_summary .*? messages=(\d+)',
+                        (tmp_path / 'interrupted.log').read_text())
+    assert summary and int(summary.group(1)) == reader.count()
 
     # Ran to the end: every step, no gap.
     reader = bag.BagReader(finished)
