@@ -15,7 +15,8 @@ RBF argument of :mod:`.batch_controllers`): within 1e-9, as the tests check.
 ``simulate.run`` stays the reference.
 
 Scores are accumulated on the fly over the scoring window (the signals of a long batch
-would not fit in memory); ``record=True`` keeps the full signals too.
+would not fit in memory); ``record=True`` keeps the full signals too, and a tuple of channel
+names keeps only those (the whole-run scores of :mod:`.criteria` need three).
 """
 
 from __future__ import annotations
@@ -41,6 +42,8 @@ from suspension_sim.sensors import load_sensors, SensorConfig
 
 #: The loop's estimates, recorded beside the state channels as ``simulate`` records them.
 ESTIMATES = ('estimated_position', 'estimated_velocity')
+#: Every signal a batch can record.
+RECORDABLE = STATE_CHANNELS + ('command', 'force') + ESTIMATES
 
 
 @dataclass(frozen=True)
@@ -261,7 +264,7 @@ class ClosedLoop:
 
 
 def run_batch(scenario: Scenario | str | None, controller: str, members: Sequence[Member],
-              plant: PlantParams | None = None, record: bool = False,
+              plant: PlantParams | None = None, record: bool | Sequence[str] = False,
               until_window_end: bool = False,
               progress: Callable[[float], None] | None = None,
               sensors: SensorConfig | str | None = None,
@@ -279,8 +282,9 @@ def run_batch(scenario: Scenario | str | None, controller: str, members: Sequenc
         The settings of each member (at least one).
     plant : PlantParams, optional
         The plant of members that give none; default ``plant.yaml``.
-    record : bool
-        Keep every signal as an ``(N, steps + 1)`` array (memory: 17 N (steps + 1) floats).
+    record : bool or sequence of str
+        Keep every signal as an ``(N, steps + 1)`` array (memory: 17 N (steps + 1) floats),
+        or only the signals named (among :data:`RECORDABLE`).
     until_window_end : bool
         Stop each member at the end of its scoring window rather than of its scenario: the
         scores are the same (the loop is causal) for less work.
@@ -299,31 +303,45 @@ def run_batch(scenario: Scenario | str | None, controller: str, members: Sequenc
         scenario = load_scenario(scenario)
     if not members:
         raise ValueError('a batch needs at least one member')
+    names = _recorded(record)
     setup = _resolve(scenario, controller, members, plant, sensors, loop)
     car = BatchPlant(setup['plants'], setup['masses'])
     steps, windows = _windows(setup['scenarios'], car.step, until_window_end)
     per_step = 2 * car.substeps
     parts = ClosedLoop(
         car, BatchActuator(setup['plants']), BatchSensors(setup['sensors'], car.step),
-        BatchLoop(setup['loops'], controller, car.step, keep=record),
+        BatchLoop(setup['loops'], controller, car.step,
+                  keep=any(name in ESTIMATES for name in names)),
         batch_law(controller, setup['gains'], [PlantContext.of(p) for p in setup['plants']]),
         RoadTables(setup['roads'], per_step * int(steps.max()) + 1,
                    grid_interval(car.step, car.substeps)))
     scores = ScoreAccumulator(windows)
-    counts, signals = _loop(parts, steps, scores, record, progress)
+    counts, signals = _loop(parts, steps, scores, names, progress)
     return BatchResult(setup['scenarios'], controller, steps, scores.scores(),
                        counts['saturated'], counts['rejected'], parts.law.faults.copy(),
                        signals)
 
 
-def _loop(parts: ClosedLoop, steps: np.ndarray, scores: ScoreAccumulator, record: bool,
-          progress):
+def _recorded(record: bool | Sequence[str]) -> tuple[str, ...]:
+    """Return the signal names ``record`` asks for (a ValueError names an unknown one)."""
+    if record is True:
+        return RECORDABLE
+    if not record:
+        return ()
+    unknown = sorted(set(record) - set(RECORDABLE))
+    if unknown:
+        raise ValueError(f'cannot record {", ".join(unknown)} (recordable: '
+                         f'{", ".join(RECORDABLE)})')
+    return tuple(record)
+
+
+def _loop(parts: ClosedLoop, steps: np.ndarray, scores: ScoreAccumulator,
+          names: tuple[str, ...], progress):
     """Return the closed loop of ``simulate.run`` on arrays: ``(counts, signals)``."""
     car, actuator, control, road = parts.car, parts.actuator, parts.control, parts.road
     step, n, last = car.step, car.size, int(steps.max())
     per_step = 2 * car.substeps
-    names = STATE_CHANNELS + ('command', 'force') + ESTIMATES
-    signals = {name: np.full((n, last + 1), np.nan) for name in names} if record else {}
+    signals = {name: np.full((n, last + 1), np.nan) for name in names}
     state = (np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
     counts = {'saturated': np.zeros(n, dtype=np.int64), 'rejected': np.zeros(n, dtype=np.int64)}
     report_every = max(last // 10, 1)
@@ -343,7 +361,7 @@ def _loop(parts: ClosedLoop, steps: np.ndarray, scores: ScoreAccumulator, record
         counts['saturated'] += saturated & live
         counts['rejected'] += rejected & live
         scores.add(k, sample['body_acceleration'], sample['deflection'], sample['tire_load'])
-        if record:
+        if signals:
             values = dict(sample, road_height=height, road_velocity=velocity,
                           sprung_mass=mass, command=command, force=applied,
                           estimated_position=control.position,
@@ -359,6 +377,6 @@ def _loop(parts: ClosedLoop, steps: np.ndarray, scores: ScoreAccumulator, record
 
 
 def _keep(signals, k, values, live) -> None:
-    """Store sample ``k`` of every signal of the live members (``record=True``)."""
+    """Store sample ``k`` of every recorded signal of the live members."""
     for name, column in signals.items():
         column[:, k] = np.where(live, values[name], np.nan)

@@ -230,7 +230,8 @@ def limit_counts(deflection, tire_load, sprung_mass, unsprung_mass: float, gravi
     Parameters
     ----------
     deflection, tire_load : array_like
-        x_c - x_w (m) and F_dyn (N) at each sample.
+        x_c - x_w (m) and F_dyn (N) at each sample, along the last axis (a 2-D array: one
+        run per row, each counted on its own).
     sprung_mass : float or array_like
         m_c (kg), per sample when it varies: the static load is ``(m_c + m_w) g``.
     unsprung_mass, gravity, travel_limit : float
@@ -242,14 +243,17 @@ def limit_counts(deflection, tire_load, sprung_mass, unsprung_mass: float, gravi
         ``stop_contacts``: the times ``|x_c - x_w|`` went beyond the travel limit (a
         contact lasting several samples counts once); ``airborne_samples``: the samples
         whose total tire force ``(m_c + m_w) g - F_dyn`` is zero or less (the tire off the
-        road; with lift-off modelled, F_dyn stops exactly at the static load).
+        road; with lift-off modelled, F_dyn stops exactly at the static load). Ints for
+        one run, integer arrays for several.
 
     """
     beyond = np.abs(np.asarray(deflection, dtype=float)) > travel_limit
-    entries = int(beyond[0]) + int(np.count_nonzero(beyond[1:] & ~beyond[:-1]))
+    entries = beyond[..., 0] + np.count_nonzero(beyond[..., 1:] & ~beyond[..., :-1], axis=-1)
     static = (np.asarray(sprung_mass, dtype=float) + unsprung_mass) * gravity
-    airborne = np.asarray(tire_load, dtype=float) >= static
-    return {'stop_contacts': entries, 'airborne_samples': int(np.count_nonzero(airborne))}
+    airborne = np.count_nonzero(np.asarray(tire_load, dtype=float) >= static, axis=-1)
+    if beyond.ndim == 1:
+        return {'stop_contacts': int(entries), 'airborne_samples': int(airborne)}
+    return {'stop_contacts': entries.astype(np.int64), 'airborne_samples': airborne}
 
 
 def performance_gain(value: float, reference: float) -> float:
