@@ -1,12 +1,13 @@
 """
-One default ``suspension tune`` and ``suspension study`` on 1 and 2 Dask workers, timed.
+The experiment's tune of every controller, and ``suspension study`` on 1 and 2 workers, timed.
 
 Both against the scalar simulate loop measured in the same run.
 Run: ``.venv/bin/python benchmarks/bench_study.py [--controller tdannc] [--duration 2]
 [--replicates 4] [--sweep default|quick] [--repeat 2] [--no-tune]``.
 
-The tune is tune.yaml's default (its budget, swarm and the four paper roads) for one
-controller, in this process. The study is study.yaml's sweep (``--sweep``: its default one,
+The tune is the experiment's: tune.yaml's default (its roads, swarm, budget and seeds) for
+every controller, one Dask task each, on an embedded cluster of 2 workers. The study is
+study.yaml's sweep (``--sweep``: its default one,
 as ``make run``'s atlas runs it, or the quick one) with every controller, ``--replicates``
 replicates and ``--duration`` s runs, on a fresh embedded LocalCluster (``study``'s own,
 under config/dask.yaml) of 1 then 2 single-threaded workers (cluster start-up excluded; the
@@ -28,10 +29,11 @@ import platform
 import tempfile
 import time
 
+from suspension_control.registry import controller_names
 from suspension_sim.app.study import embedded_cluster, pending_tasks, RESULTS, run_study, \
     study_gains
 from suspension_sim.app.study_config import load_study, plan_study
-from suspension_sim.app.tune import tune_controller
+from suspension_sim.app.tune import tune_all, tuning_roads
 from suspension_sim.app.tune_config import load_tune
 from suspension_sim.evaluation.simulate import run
 from suspension_sim.evaluation.study_runs import run_task
@@ -91,7 +93,8 @@ def idle_cpu(settings_file: str | None, seconds: float = 10.0) -> tuple[float, f
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--controller', default='tdannc', help='the controller tuned')
+    parser.add_argument('--controller', default='tdannc',
+                        help='the controller of the scalar simulate rate')
     parser.add_argument('--duration', type=float, default=2.0, help='study run length, s')
     parser.add_argument('--replicates', type=int, default=4)
     parser.add_argument('--sweep', choices=('default', 'quick'), default='default',
@@ -107,14 +110,22 @@ def main() -> None:
     scalar = scalar_rate(args.controller, args.duration)
     print(f'scalar simulate {args.controller}: {scalar:.0f} steps/s')
     if not args.no_tune:
+        # The experiment's tune: every controller, tune.yaml's seeds, on 2 Dask workers.
         config = load_tune()
+        plant = load_plant()
+        roads = tuning_roads(config, plant)
+        names = list(controller_names())
         start = time.perf_counter()
-        result = tune_controller(args.controller, config, show_progress=False)
+        with embedded_cluster(2) as cluster:
+            results = tune_all(names, config, plant, roads, cluster.scheduler_address)
         seconds = time.perf_counter() - start
-        print(f'tune {args.controller}: {result.evaluations} evaluations over '
-              f'{len(config.roads)} roads ({", ".join(config.roads)}) in {seconds:.1f} s, '
-              f'{result.evaluations / seconds:.2f} evaluations/s; objective '
-              f'{result.printed_value:.4g} printed -> {result.tuned_value:.4g} tuned')
+        evaluations = sum(r.evaluations for r in results)
+        print(f'tune all: {evaluations} evaluations over {len(config.roads)} roads '
+              f'({len(names)} controllers, {len(config.seeds)} seeds each, 2 workers) in '
+              f'{seconds:.1f} s, {evaluations / seconds:.2f} evaluations/s')
+        for r in results:
+            print(f'  {r.controller}: J {r.printed_value:.4g} printed -> {r.tuned_value:.4g} '
+                  f'tuned, {r.evaluations} evaluations, {r.seconds:.1f} s')
     config = replace(load_study(quick=args.sweep == 'quick'), duration=args.duration,
                      replicates=args.replicates)
     runs = len(plan_study(config))

@@ -337,7 +337,8 @@ def summarize_study(out: str) -> Summary:
     s = Summary()
     scalar = first(r'^scalar simulate (?P<ctl>\w+): (?P<rate>\d+) steps/s$', out)
     tune = first(r'^tune (?P<ctl>\w+): (?P<evals>\d+) evaluations over (?P<roads>\d+) roads '
-                 r'.*? in (?P<time>[\d.]+) s, (?P<rate>[\d.]+) evaluations/s', out)
+                 r'\((?P<setting>[^)]*)\) in (?P<time>[\d.]+) s, (?P<rate>[\d.]+) evaluations/s',
+                 out)
     setting = first(r'^study: .*$', out)
     workers = {m['w']: m for m in re.finditer(
         r'^study workers (?P<w>\d+): (?P<time>[\d.]+) s, (?P<runs>[\d.]+) runs/s, '
@@ -373,8 +374,9 @@ def summarize_study(out: str) -> Summary:
                        f'{scalar["rate"]} steps/s.')
     if setting:
         s.notes.append(f'Setting: {setting.group(0)}.')
-    s.headline.append(('one default tune (s)', cell(group(tune, 'time')),
-                       f'{group(tune, "evals")} evaluations over {group(tune, "roads")} roads'
+    s.headline.append(('default tune of every controller (s)', cell(group(tune, 'time')),
+                       f'{group(tune, "evals")} evaluations over {group(tune, "roads")} roads, '
+                       f'{group(tune, "setting")}; target under 600 s'
                        if tune else NOT_PARSED))
     s.headline.append(('study speed-up, 2 workers over 1', cell(group(speedup, 'x')),
                        f'best/best, each repeat {group(speedup, "each")}; results identical: '

@@ -1,6 +1,5 @@
 """``suspension experiment --quick``: runs, bags, scores, report and figures, all consistent."""
 
-from dataclasses import replace
 import json
 from pathlib import Path
 import shutil
@@ -11,17 +10,17 @@ import pytest
 from suspension_control.registry import controller_names
 from suspension_msgs_py import bag, topics
 from suspension_sim.app import experiment
-from suspension_sim.app.experiment import _score_all, lost_states, plan, PlannedRun, QUICK_DURATION
+from suspension_sim.app.experiment import _score_all, lost_states, plan, PlannedRun
 from suspension_sim.app.study import read_rows, RESULTS
 from suspension_sim.app.study_config import AXES, load_study, plan_study
 from suspension_sim.app.study_report import win_map, with_comfort
+from suspension_sim.app.tune_config import load_tune
 from suspension_sim.evaluation.bag_scores import score_bags
+from suspension_sim.evaluation.criteria import load_criteria, run_scores
 from suspension_sim.evaluation.report import format_score
-from suspension_sim.evaluation.scores import full_score_result
 from suspension_sim.evaluation.simulate import run as simulate
 from suspension_sim.evaluation.study_runs import columns
 from suspension_sim.params import load_plant
-from suspension_sim.scenario import load_scenario
 import yaml
 
 # The quick experiment is 14 graph runs, a short tune and a short atlas: minutes on a loaded
@@ -84,21 +83,28 @@ def test_scores_are_those_of_the_bags(quick):
 def test_report_sets_the_tuned_gains_beside_the_printed_ones(quick):
     out, _ = quick
     report = (out / 'report.md').read_text()
-    assert '## Tuned gains beside the printed ones' in report
-    assert 'Tuned gains beside the printed ones' in (out / 'report.html').read_text()
+    heading = 'Tuned gains, on the tuning roads and on roads the tuner never saw'
+    assert f'## {heading}' in report and heading in (out / 'report.html').read_text()
     gains = yaml.safe_load((out / 'tuned' / 'gains.yaml').read_text())
     assert set(gains) >= set(controller_names()) - {'passive'}
-    # One row recomputed in-process from the gains file the tune wrote.
-    bump = load_scenario('bump')
-    bump = replace(bump, duration=QUICK_DURATION['bump'],
-                   score_end=min(bump.score_end, QUICK_DURATION['bump']))
-    plant = load_plant()
-    printed = full_score_result(simulate(bump, 'tdannc'), plant)
-    tuned = full_score_result(simulate(bump, 'tdannc', gains['tdannc']), plant)
-    assert (f'| TDANNC | {printed["acc_rms"]:.3f} -> {tuned["acc_rms"]:.3f} | '
-            f'{printed["defl_max"]:.4f} -> {tuned["defl_max"]:.4f} |') in report
-    assert (out / 'tuned' / 'convergence.png').read_bytes()[:4] == b'\x89PNG'
-    assert '(tuned/convergence.png)' in report
+    # One held-out comparison recomputed in-process from the gains file the tune wrote:
+    # the whole run on the testbed plant, Wk comfort over passive.
+    criteria = load_criteria()
+    plant = criteria.plant(load_plant())
+    road = load_tune(quick=True).held_out[0]
+
+    def comfort(controller, chosen=None):
+        return run_scores(simulate(road, controller, chosen, plant=plant), plant,
+                          criteria)['acc_wk_rms']
+
+    passive = comfort('passive')
+    printed, tuned = comfort('skyhook') / passive, comfort('skyhook', gains['skyhook']) / passive
+    row = next(line for line in report.splitlines() if line.startswith(f'| {road.name} |'))
+    assert f'| {printed:.3f} ' in row or f'-> {printed:.3f} ' in row
+    assert f'-> {tuned:.3f} ' in row
+    for figure in ('convergence.png', 'pareto.png'):
+        assert (out / 'tuned' / figure).read_bytes()[:4] == b'\x89PNG'
+        assert f'(tuned/{figure})' in report
 
 
 def test_report_has_the_atlas_of_its_own_results(quick):

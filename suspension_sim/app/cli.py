@@ -62,11 +62,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from suspension_control.registry import load_gains
     from suspension_sim.params import load_plant
     from suspension_sim.scenario import load_scenario
+    from suspension_sim.evaluation.criteria import load_criteria
     from suspension_sim.evaluation.scores import score_result
     from suspension_sim.evaluation.simulate import run
 
     scenario = load_scenario(args.scenario)
-    plant = load_plant()
+    criteria = load_criteria()
+    plant = criteria.plant(load_plant()) if args.testbed else load_plant()
     mass_name = args.mass or scenario.mass
     mass = plant.mass_schedule(mass_name)
     gains = load_gains(args.controller)
@@ -89,6 +91,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         'stop_contacts': result.counts['stop_contacts'],
         'airborne_samples': result.counts['airborne_samples'],
         'scores': scores,
+        'whole_run': whole_run_document(result, plant, criteria, scenario),
+        'plant': 'testbed (tire lift-off, bump stops)' if args.testbed else 'paper',
     }
     if args.json:
         print(json.dumps(report, indent=2))
@@ -99,7 +103,25 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if result.counts['saturated_steps']:
             print(f"actuator saturated on {result.counts['saturated_steps']} of "
                   f'{result.t.size - 1} steps')
+        whole = report['whole_run']
+        print(f"whole run ({report['plant']} plant): Wk rms {whole['acc_wk_rms']:.4f} m/s^2, "
+              f"rms {whole['acc_rms']:.4f} m/s^2, rms F_dyn / F_static "
+              f"{whole['fdyn_rms_ratio']:.3f}, tire off the road in "
+              f"{whole['airborne_samples']} samples, {whole['stop_contacts']} stop contacts, "
+              f"saturated {100 * whole['saturated_fraction']:.2f} %; testbed limits: "
+              + (', '.join(whole['limits_broken']) + ' broken' if whole['limits_broken']
+                 else 'kept'))
     return 0
+
+
+def whole_run_document(result, plant, criteria, scenario) -> dict:
+    """Return the whole-run scores of a ``simulate`` result and the limits they break."""
+    from suspension_sim.evaluation.criteria import broken, constraints, is_random, run_scores
+
+    scores = run_scores(result, plant, criteria)
+    limits = constraints(scores, is_random(scenario.road_spec.get('kind', '')), criteria)
+    return {**scores, 'constraints': {k: float(v) for k, v in limits.items()},
+            'limits_broken': broken(limits)}
 
 
 def format_graph_report(result) -> str:
@@ -300,7 +322,12 @@ def _add_simulate(commands) -> None:
     simulate.add_argument('--gains', default=None, metavar='FILE',
                           help="the controller's gains from this file (a controllers.yaml "
                                'section, as suspension tune writes), over the defaults')
-    simulate.add_argument('--json', action='store_true', help='print the scores as JSON')
+    simulate.add_argument('--testbed', action='store_true',
+                          help="the testbed's plant (config/criteria.yaml: tire lift-off and "
+                               "bump stops on) instead of the paper's")
+    simulate.add_argument('--json', action='store_true',
+                          help="print the scores as JSON (the window's, and the whole run's "
+                               "with the testbed's limits)")
     simulate.set_defaults(handler=cmd_simulate)
 
 

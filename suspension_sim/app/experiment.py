@@ -31,14 +31,17 @@ from suspension_control.estimators import loop_settings
 from suspension_control.registry import controller_names, gains_over_printed
 from suspension_msgs_py.bag import BagError
 from suspension_msgs_py.ros.domains import isolate_run
+from suspension_sim.app.answers import answers_section, holdout_answers
 from suspension_sim.app.experiment_stages import atlas_stage, tune_stage
 from suspension_sim.app.external import EXTERNAL, parse_external
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.analysis import load_run
 from suspension_sim.evaluation.bag_scores import score_bags
+from suspension_sim.evaluation.criteria import validity_flags
 from suspension_sim.evaluation.report import write_report
 from suspension_sim.evaluation.scores import BASIC_SCORES, score_result
 from suspension_sim.evaluation.simulate import run as simulate
+from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
 
 ROADS = ('bump', 'bump_plus25', 'sine', 'random_d')
@@ -255,6 +258,7 @@ def _score_all(runs: list[PlannedRun], bags: Path, failed: list[str],
         failed.append(f'{Path(path).name} (not scored: {reason})')
         _say(f'not scored: {reason}')
     report_runs, saved, incomplete = [], [], []
+    plant = load_plant()
     for score in scored:
         recorded = load_run(score.path)
         label = Path(score.path).name
@@ -266,11 +270,13 @@ def _score_all(runs: list[PlannedRun], bags: Path, failed: list[str],
         suffix = REALISTIC_SUFFIX if label.endswith(f'_{REALISTIC_SENSORS}') else ''
         recorded.controller += suffix
         recorded.meta.update(mass_schedule=mass, performance_gains=score.gains,
-                             full_run_scores=score.full_run)
+                             full_run_scores=score.full_run,
+                             validity=validity_flags(recorded, plant))
         report_runs.append(recorded)
         saved.append({'label': label, 'scenario': score.scenario,
                       'controller': score.controller + suffix, 'mass': mass,
                       'scores': score.scores, 'full_run_scores': score.full_run,
+                      'validity': recorded.meta['validity'],
                       'gains': score.gains,
                       'reference_deviation': deviations.get(label)})
     return report_runs, saved, incomplete
@@ -312,8 +318,7 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     graph_wall = time.monotonic() - started
     stages = []
     if tune:
-        stages.append(tune_stage(out, quick, QUICK_ROADS if quick else ROADS,
-                                 QUICK_DURATION if quick else None, scheduler))
+        stages.append(tune_stage(out, quick, scheduler))
     if atlas:
         studied = stages[0].gains_file if stages else gains_file
         stages.append(atlas_stage(out, quick, studied, scheduler))
@@ -347,9 +352,11 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                      + ', '.join(incomplete))
     if failed:
         notes.insert(0, f'FAILED runs (not in the tables): {", ".join(failed)}')
+    summary = (answers_section(holdout_answers(stages[0].holdout)) if tune and stages
+               else None)
     written = write_report(out, report_runs, title='TDANNC active suspension: the paper '
                            'experiment on the ROS 2 node graph', notes=notes, meta=meta,
-                           sections=[stage.section for stage in stages])
+                           sections=[stage.section for stage in stages], summary=summary)
     if not keep_bags:
         shutil.rmtree(bags)
     _say(f'report: {out / "report.md"} and {out / "report.html"} ({wall:.0f} s)')

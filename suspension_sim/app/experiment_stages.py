@@ -1,39 +1,38 @@
 """
 The experiment's stages after the graph runs: fair tuning, then the robustness atlas.
 
-The paper's printed gains leave some laws barely acting, so the experiment also tunes
-every controller the paper's way (particle swarm, :mod:`suspension_sim.app.tune`: the same
-roads, budget and seed for each) and sets the tuned gains beside the printed ones on every
-road (:mod:`suspension_sim.evaluation.gain_comparison`). Then it runs the Monte Carlo atlas
-of :mod:`suspension_sim.app.study` with the tuned gains, so that "which controller wins
-where" compares laws rather than tunings. Both stages are scheduled on Dask distributed:
-an embedded ``LocalCluster`` by default, or ``--scheduler``. Their files go to ``tuned/``
-and ``atlas/`` under the experiment's folder (not ``tune/`` and ``study/``, the defaults of
-the two commands under ``results/``: a user's own tune or study there is left alone), and
-their sections into its report.
+The paper's printed gains leave some laws barely acting and others beyond the limits, so
+the experiment also tunes every controller (particle swarm, :mod:`suspension_sim.app.tune`:
+the same roads, budget and seeds for each, under the testbed's limits), traces each law's
+comfort against road-holding front (NSGA-II), and checks the tuned gains against the
+printed ones on roads the tuner never saw (:mod:`suspension_sim.evaluation.holdout`).
+Then it runs the Monte Carlo atlas of :mod:`suspension_sim.app.study` with the tuned
+gains, so that "which controller wins where" compares laws rather than tunings. Both
+stages are scheduled on Dask distributed: an embedded ``LocalCluster`` by default, or
+``--scheduler``. Their files go to ``tuned/`` and ``atlas/`` under the experiment's folder
+(not ``tune/`` and ``study/``, the defaults of the two commands under ``results/``: a
+user's own tune or study there is left alone), and their sections into its report.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 import sys
 import time
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 from suspension_control.registry import controller_names
-from suspension_sim.app.progress import Progress
-from suspension_sim.app.study import dask_client, run_study
+from suspension_sim.app.study import run_study
 from suspension_sim.app.study_config import load_study, StudyConfig
 from suspension_sim.app.study_report import atlas_section
-from suspension_sim.app.tune import tune_controller, TuneResult, write_outputs
+from suspension_sim.app.tune import tune_all, TuneResult, tuning_roads, write_outputs
 from suspension_sim.app.tune_config import load_tune, TuneConfig
-from suspension_sim.evaluation.gain_comparison import compare_gains, GainPair
-from suspension_sim.evaluation.objective import road_set
+from suspension_sim.evaluation.criteria import load_criteria
+from suspension_sim.evaluation.holdout import Holdout, validate
 from suspension_sim.evaluation.report.markup import Document
-from suspension_sim.evaluation.report.tuned import tuned_section
+from suspension_sim.evaluation.report.tuned import holdout_tables, tune_tables
 from suspension_sim.params import load_plant
-from suspension_sim.scenario import load_scenario, Scenario
 
 TUNE_DIR = 'tuned'
 STUDY_DIR = 'atlas'
@@ -41,22 +40,73 @@ STUDY_DIR = 'atlas'
 
 @dataclass
 class TuneStage:
-    """What the tune stage found: every controller's tune and the per-road comparison."""
+    """What the tune stage found: every controller's tune, the fronts and the held-out check."""
 
     config: TuneConfig
     results: list[TuneResult]
-    comparison: dict[str, list[GainPair]]
+    fronts: list[TuneResult]
+    holdout: Holdout
     gains_file: Path
-    figure: str          # the convergence figure, relative to the experiment's folder
     seconds: float
 
     def section(self, doc: Document) -> None:
         """Return the report section of the stage."""
-        tuned_section(doc, self.results, {
-            'objective': self.results[0].objective if self.results else 'comfort',
-            'roads': self.config.roads, 'budget': self.config.budget,
-            'population': self.config.population, 'seed': self.config.seed},
-            self.comparison, self.figure)
+        doc.heading(2, 'Tuned gains, on the tuning roads and on roads the tuner never saw')
+        tune_tables(doc, self.results, self.config)
+        doc.image(f'{TUNE_DIR}/convergence.png', 'Best feasible J against gain sets '
+                  'evaluated, every swarm seed of every controller (dotted: printed gains)')
+        if self.fronts:
+            doc.heading(3, 'The trade, shown whole: comfort against road holding')
+            doc.para('NSGA-II (pymoo) on two objectives, J and the mean rms F_dyn / F_static '
+                     'over the tuning roads, under the lift-off, travel and actuator limits; '
+                     "the same budget as one PSO seed. Each line is a law's front of "
+                     'feasible non-dominated gain sets; passive is the square at J = 1. '
+                     'Where one front lies below and left of another, that law dominates.')
+            doc.image(f'{TUNE_DIR}/pareto.png', 'Comfort against road-holding fronts')
+        doc.heading(3, 'Held-out roads: printed against tuned')
+        held = ', '.join(self.holdout.roads.names)
+        doc.para(f'Roads the tuner never saw ({held}), whole runs on the testbed plant, '
+                 'judged with the limits themselves (no tuning margin).')
+        holdout_tables(doc, self.holdout)
+        doc.para(f'Files: `{TUNE_DIR}/gains.yaml` (the tuned gains), `{TUNE_DIR}/tune.md`, '
+                 f"`{TUNE_DIR}/tune.json` (every seed's history).")
+
+
+def _say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def tune_stage(out: Path, quick: bool, scheduler: str | None = None,
+               pareto: bool = True) -> TuneStage:
+    """
+    Tune every controller on Dask, trace the fronts, write ``tuned/``, check held-out roads.
+
+    ``quick``: ``tune.yaml``'s quick tune (short roads, a small swarm).
+    """
+    config = load_tune(quick=quick)
+    plant = load_plant()
+    roads = tuning_roads(config, plant)
+    names = list(controller_names())
+    started = time.monotonic()
+    _say(f'tuning {len(names)} controllers by PSO ({len(config.seeds)} seeds of at most '
+         f'{config.budget} gain sets each, over {", ".join(config.road_names)}) ...')
+    results = tune_all(names, config, plant, roads, scheduler)
+    fronts = []
+    if pareto:
+        _say('comfort against road-holding fronts by NSGA-II ...')
+        fronts = [r for r in tune_all(names, config, plant, roads, scheduler, pareto=True)
+                  if r.front]
+    folder = out / TUNE_DIR
+    written = write_outputs(results, config, folder, fronts)
+    _say(f'held-out check on {len(config.held_out)} roads ...')
+    holdout = validate({r.controller: {'printed': r.printed, 'tuned': r.gains}
+                        for r in results}, config.held_out, plant, load_criteria())
+    seconds = time.monotonic() - started
+    _say(f'tune: {len(results)} controllers in {seconds:.0f} s; wrote '
+         + ', '.join(str(p) for p in written))
+    for line in holdout.failures():
+        _say(f'held-out: {line}')
+    return TuneStage(config, results, fronts, holdout, folder / 'gains.yaml', seconds)
 
 
 @dataclass
@@ -74,67 +124,6 @@ class AtlasStage:
         atlas_section(doc, self.rows, self.config, self.figures, prefix=f'{STUDY_DIR}/')
         doc.para(f'Gains: {self.gains}. Files: `{STUDY_DIR}/results.csv` (one row per run, '
                  f'its settings, seeds and scores) and `{STUDY_DIR}/study.md`.')
-
-
-def _say(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
-def _scenarios(roads: Sequence[str], durations: dict[str, float] | None) -> list[Scenario]:
-    """Return the roads, cut to ``durations`` (s) where given (the quick experiment)."""
-    out = []
-    for road in roads:
-        scenario = load_scenario(road)
-        if durations and road in durations:
-            scenario = replace(scenario, duration=durations[road],
-                               score_end=min(scenario.score_end, durations[road]))
-        out.append(scenario)
-    return out
-
-
-def tune_stage(out: Path, quick: bool, roads: Sequence[str],
-               durations: dict[str, float] | None = None,
-               scheduler: str | None = None) -> TuneStage:
-    """
-    Tune every controller on Dask (one task each), write ``tuned/``, compare on ``roads``.
-
-    ``quick``: ``tune.yaml``'s quick tune, on roads cut to ``durations``; ``roads`` are the
-    experiment's (the per-road comparison), the tune's own roads are ``tune.yaml``'s.
-    """
-    config = load_tune(quick=quick)
-    plant = load_plant()
-    tune_roads = road_set(_scenarios(config.roads, durations if quick else None),
-                          config.road_weights, plant)
-    names = list(controller_names())
-    started = time.monotonic()
-    _say(f'tuning {len(names)} controllers by PSO ({config.budget} gain sets each over '
-         f'{", ".join(config.roads)}) ...')
-    results = _tune_all(names, config, tune_roads, plant, scheduler)
-    written = write_outputs(results, config, out / TUNE_DIR)
-    comparison = compare_gains(_scenarios(roads, durations),
-                               {r.controller: r.gains for r in results}, names, plant)
-    seconds = time.monotonic() - started
-    _say(f'tune: {len(results)} controllers in {seconds:.0f} s; wrote '
-         + ', '.join(str(p) for p in written))
-    return TuneStage(config, results, comparison, out / TUNE_DIR / 'gains.yaml',
-                     f'{TUNE_DIR}/convergence.png', seconds)
-
-
-def _tune_all(names, config, roads, plant, scheduler) -> list[TuneResult]:
-    """Tune each controller as a Dask task; results in ``names`` order, with a progress line."""
-    from distributed import as_completed
-
-    progress = Progress('tune', len(names), 'controllers')
-    found: dict[str, TuneResult] = {}
-    with dask_client(scheduler, None) as client:
-        futures = {client.submit(tune_controller, name, config, plant=plant, roads=roads,
-                                 show_progress=False, pure=False): name for name in names}
-        for future in as_completed(futures):
-            result = future.result()
-            found[result.controller] = result
-            progress.advance(1, f'{result.controller}: objective {result.printed_value:.4g} '
-                                f'printed -> {result.tuned_value:.4g} tuned')
-    return [found[name] for name in names]
 
 
 def atlas_stage(out: Path, quick: bool, gains_file: Path | None,

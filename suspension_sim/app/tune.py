@@ -1,17 +1,22 @@
 """
-``suspension tune``: tune a controller's gains by particle swarm, as the paper did.
+``suspension tune``: tune a controller's gains by particle swarm under the testbed's limits.
 
-Each candidate gain set runs every road of ``tune.yaml`` in the batched simulator (a whole
-generation is one batch), scored by :mod:`suspension_sim.evaluation.objective`. The swarm
-is pymoo's PSO (``--pareto``: NSGA-II on comfort, travel and tire load) over the box of
-``tune.yaml``, searched in [0, 1] per gain (log or linear). Every controller gets the same
-budget, swarm size, roads and seed, and its printed gains as one particle of the initial
-swarm, so the comparison is between laws rather than between tunings.
+Each candidate gain set runs every tuning road of ``tune.yaml`` on the testbed's plant
+(tire lift-off and bump stops on), in the batched simulator, scored over the whole run by
+:mod:`suspension_sim.evaluation.objective`: the mean Wk-weighted comfort ratio to passive,
+under the road-holding, lift-off, travel and actuator limits of ``criteria.yaml`` as
+constraints (feasibility first). Each swarm seed of ``tune.yaml`` searches on its own
+(:mod:`suspension_sim.app.tune_search`) until it stalls or has used the budget, the same
+for every controller; the best seed's gains are kept and the spread of the seeds is
+reported. ``--pareto`` runs NSGA-II on comfort against road holding instead (one seed).
+
+With ``--controller all`` (or ``--scheduler``) every controller is one task on Dask
+distributed: an embedded ``LocalCluster`` or the scheduler of ``--scheduler``.
 
 Output (``--out DIR``): ``gains.yaml`` (a ``controllers.yaml`` section per tuned controller,
 accepted by ``suspension simulate --gains`` and ``suspension graph --gains``),
-``convergence.png``, ``tune.md`` (the tuned against the printed gains, per road) and
-``tune.json``; with ``--pareto`` also ``pareto_<controller>.csv``.
+``convergence.png``, ``tune.md``, ``tune.json``; with ``--pareto`` also ``pareto.png`` and
+``pareto_<controller>.csv``.
 """
 
 from __future__ import annotations
@@ -19,7 +24,6 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass, field, replace
 import json
-import math
 import os
 from pathlib import Path
 import time
@@ -29,170 +33,136 @@ import numpy as np
 from suspension_control.registry import controller_names, load_gains
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.app.progress import Progress
+from suspension_sim.app.study import dask_client
 from suspension_sim.app.tune_config import load_tune, TuneConfig
-from suspension_sim.evaluation.objective import (evaluate, objective, OBJECTIVES,
-                                                 pareto_objectives, road_set, RoadSet)
+from suspension_sim.app.tune_search import Evaluator, run_swarms, SeedRun
+from suspension_sim.evaluation.criteria import CONSTRAINTS, load_criteria
+from suspension_sim.evaluation.objective import objective, rank, road_set, RoadSet
 from suspension_sim.evaluation.report.markup import Document
-from suspension_sim.evaluation.report.tuned import tune_tables
+from suspension_sim.evaluation.report.tuned import (convergence_figure, pareto_figure,
+                                                    tune_tables)
 from suspension_sim.params import load_plant, PlantParams
-from suspension_sim.scenario import load_scenario
 import yaml
+
+#: The per-road figures of a gain set kept in a :class:`TuneResult`.
+ROAD_FIGURES = ('comfort', 'fdyn_rms_ratio', 'airborne_percent', 'travel',
+                'saturated_fraction')
 
 
 @dataclass
 class TuneResult:
-    """The outcome of tuning one controller."""
+    """
+    The outcome of tuning one controller.
+
+    ``printed_value`` / ``tuned_value``: J of the printed and the tuned gains;
+    ``printed_cv`` / ``tuned_cv``: their total violation (0: feasible);
+    ``printed_roads`` / ``tuned_roads``: per road, :data:`ROAD_FIGURES` and ``feasible``;
+    ``seeds``: every swarm seed's search; ``at_edge``: tuned gains within 1 % of their box.
+    """
 
     controller: str
-    objective: str
-    evaluations: int
     seconds: float
     printed: dict[str, Any]
     gains: dict[str, Any]
     printed_value: float
+    printed_cv: float
     tuned_value: float
-    printed_ratios: dict[str, list[float]]
-    tuned_ratios: dict[str, list[float]]
-    history: list[tuple[int, float]] = field(default_factory=list)
+    tuned_cv: float
+    printed_roads: dict[str, list]
+    tuned_roads: dict[str, list]
+    seeds: list[SeedRun] = field(default_factory=list)
+    best_seed: int | None = None
+    at_edge: list[str] = field(default_factory=list)
     front: list[dict[str, float]] = field(default_factory=list)
+    searched: list[str] = field(default_factory=list)
+    passive_road_holding: float = float('nan')  # mean rms F_dyn / F_static of passive
+
+    @property
+    def evaluations(self) -> int:
+        """Return the gain sets evaluated over all seeds."""
+        return sum(s.evaluations for s in self.seeds)
 
 
-def latin_hypercube(rng: np.random.Generator, count: int, dims: int) -> np.ndarray:
-    """``count`` points in [0, 1]^dims, one per stratum of every axis (seeded)."""
-    strata = np.array([rng.permutation(count) for _ in range(dims)]).T
-    return (strata + rng.random((count, dims))) / count
+def _per_road(evaluation: dict[str, Any], roads: RoadSet) -> dict[str, list]:
+    """Return :data:`ROAD_FIGURES` and feasibility of the first candidate, per road."""
+    scores, g = evaluation['scores'], evaluation['g']
+    travel = np.where(roads.random, scores['travel_sigma_ratio'][0],
+                      scores['travel_peak_ratio'][0])
+    feasible = np.all([~(g[name][0] > 0) & np.isfinite(g[name][0]) for name in CONSTRAINTS],
+                      axis=0)
+    figures = {'comfort': evaluation['comfort'][0], 'fdyn_rms_ratio': scores['fdyn_rms_ratio'][0],
+               'airborne_percent': scores['airborne_percent'][0], 'travel': travel,
+               'saturated_fraction': scores['saturated_fraction'][0]}
+    out = {name: [float(v) for v in figures[name]] for name in ROAD_FIGURES}
+    out['feasible'] = [bool(v) for v in feasible]
+    return out
 
 
-class Evaluator:
-    """Candidate positions in [0, 1]^d to objective values, with the history kept."""
-
-    def __init__(self, controller: str, config: TuneConfig, roads: RoadSet,
-                 plant: PlantParams, kind: str, pareto: bool,
-                 progress: Progress | None) -> None:
-        self.controller, self.config, self.roads = controller, config, roads
-        self.plant, self.kind, self.pareto = plant, kind, pareto
-        self.ranges = config.space[controller]
-        self.base = load_gains(controller)
-        self.progress = progress
-        self.count = 0
-        self.best = math.inf
-        self.best_ratios: dict[str, np.ndarray] = {}
-        self.history: list[tuple[int, float]] = []
-        # The printed gains ride along with the first generation (not counted).
-        self.printed = load_gains(controller)
-        self.printed_ratios: dict[str, np.ndarray] = {}
-
-    def gains(self, x: Sequence[float]) -> dict[str, Any]:
-        gains = dict(self.base)
-        gains.update({r.name: r.value(u) for r, u in zip(self.ranges, x)})
-        return gains
-
-    def ratios(self, candidates: Sequence[dict]) -> dict[str, np.ndarray]:
-        return evaluate(self.controller, candidates, self.roads, self.plant,
-                        self.config.tire_check)
-
-    def scalar(self, ratios: dict[str, np.ndarray]) -> np.ndarray:
-        return objective(ratios, self.roads, self.config.penalty, self.config.failure_value,
-                         self.kind)
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        candidates = [self.gains(row) for row in x]
-        extra = [] if self.printed_ratios else [self.printed]
-        ratios = self.ratios(candidates + extra)
-        if extra:
-            self.printed_ratios = {k: v[-1:] for k, v in ratios.items()}
-            ratios = {k: v[:len(x)] for k, v in ratios.items()}
-        values = self.scalar(ratios)
-        self.count += len(x)
-        best = int(np.argmin(values))
-        if values[best] < self.best:
-            self.best = float(values[best])
-            self.best_ratios = {k: v[best:best + 1] for k, v in ratios.items()}
-        self.history.append((self.count, self.best))
-        if self.progress is not None:
-            self.progress.advance(len(x), f'best {self.best:.4g}')
-        if self.pareto:
-            return pareto_objectives(ratios, self.roads, self.config.failure_value)
-        return values
+def tuning_roads(config: TuneConfig, plant: PlantParams) -> RoadSet:
+    """Return the tuning roads of ``config`` (refusing one where passive is infeasible)."""
+    return road_set(config.roads, plant, load_criteria(), config.margin,
+                    source=config.source or 'tune.yaml')
 
 
-def _algorithm(config: TuneConfig, pareto: bool, initial: np.ndarray):
-    # pymoo is imported here: only tune needs it, and it takes a while to import.
-    if pareto:
-        from pymoo.algorithms.moo.nsga2 import NSGA2
-
-        return NSGA2(pop_size=config.population, sampling=initial)
-    from pymoo.algorithms.soo.nonconvex.pso import PSO
-
-    return PSO(pop_size=config.population, sampling=initial, w=config.pso['w'],
-               c1=config.pso['c1'], c2=config.pso['c2'], adaptive=config.pso['adaptive'])
-
-
-def _minimize(evaluator: Evaluator, config: TuneConfig, pareto: bool, generations: int):
-    from pymoo.core.problem import Problem
-    from pymoo.optimize import minimize
-
-    class GainProblem(Problem):
-        def _evaluate(self, x, out, *args, **kwargs):
-            out['F'] = evaluator(x)
-
-    dims = len(evaluator.ranges)
-    problem = GainProblem(n_var=dims, n_obj=3 if pareto else 1, xl=0.0, xu=1.0)
-    rng = np.random.default_rng(config.seed)
-    initial = latin_hypercube(rng, config.population, dims)
-    printed = load_gains(evaluator.controller)
-    initial[0] = [r.position(printed[r.name]) for r in evaluator.ranges]
-    return minimize(problem, _algorithm(config, pareto, initial), ('n_gen', generations),
-                    seed=config.seed, verbose=False)
-
-
-def _pick(evaluator: Evaluator, result, pareto: bool) -> tuple[np.ndarray, list[dict]]:
-    """Return the chosen position and, for a Pareto run, the front (feasible best comfort)."""
-    if not pareto:
-        return np.atleast_2d(result.X)[0], []
-    xs, fs = np.atleast_2d(result.X), np.atleast_2d(result.F)
-    front = [dict(evaluator.gains(x), comfort=float(f[0]), travel=float(f[1]),
-                  tire=float(f[2])) for x, f in zip(xs, fs)]
-    feasible = (fs[:, 1] <= 1.0) & (fs[:, 2] <= 1.0)
-    scores = np.where(feasible, fs[:, 0], np.inf)
-    best = int(np.argmin(scores)) if feasible.any() else int(np.argmin(fs[:, 0]))
-    return xs[best], front
-
-
-def tune_controller(controller: str, config: TuneConfig, kind: str = 'comfort',
-                    pareto: bool = False, plant: PlantParams | None = None,
-                    roads: RoadSet | None = None, show_progress: bool = True) -> TuneResult:
-    """Tune one controller with ``config``'s budget, swarm and seed (see the module)."""
-    if kind not in OBJECTIVES:
-        raise ConfigError(f'--objective {kind!r}: must be one of {", ".join(OBJECTIVES)}')
+def tune_controller(controller: str, config: TuneConfig, plant: PlantParams | None = None,
+                    roads: RoadSet | None = None, pareto: bool = False,
+                    show_progress: bool = True) -> TuneResult:
+    """Tune one controller with ``config``'s roads, budget and seeds (see the module)."""
     plant = plant or load_plant()
-    roads = roads or road_set(config.roads, config.road_weights, plant)
-    printed = load_gains(controller)
+    roads = roads or tuning_roads(config, plant)
     start = time.monotonic()
-    generations = max(config.budget // config.population, 1)
-    progress = Progress(f'tune {controller}', generations * config.population,
-                        'evaluations') if show_progress else None
-    evaluator = Evaluator(controller, config, roads, plant, kind, pareto, progress)
-    if not evaluator.ranges:  # nothing to tune (passive)
-        printed_ratios = tuned_ratios = evaluator.ratios([printed])
-        gains, front = printed, []
-    else:
-        result = _minimize(evaluator, config, pareto, generations)
-        x, front = _pick(evaluator, result, pareto)
-        gains = evaluator.gains(x)
-        printed_ratios = evaluator.printed_ratios
-        # PSO reports the best position it evaluated, whose ratios the evaluator kept; a
-        # Pareto pick is another point of the front, evaluated once more.
-        tuned_ratios = evaluator.ratios([gains]) if pareto else evaluator.best_ratios
-    printed_value = float(evaluator.scalar(printed_ratios)[0])
-    tuned_value = float(evaluator.scalar(tuned_ratios)[0])
+    evaluator = Evaluator(controller, config, roads, pareto)
+    printed = load_gains(controller)
+    seeds = config.seeds[:1] if pareto else config.seeds
+    progress = (Progress(f'tune {controller}', config.budget * len(seeds), 'evaluations')
+                if show_progress and evaluator.ranges else None)
+    runs: list[SeedRun] = []
+    candidates = [printed]
+    if evaluator.ranges:
+        runs = run_swarms(evaluator, seeds, stall=not pareto,
+                          on_generation=progress.advance if progress else None)
+        candidates += [evaluator.gains(r.x) for r in runs]
+        candidates += [{k: v for k, v in p.items() if k in printed}
+                       for r in runs for p in r.front]
+    # Every candidate is evaluated afresh in one batch: the reported figures are those of
+    # the written gains, and the printed gains compete too (they ride in every swarm).
+    evaluation = evaluator.evaluation(candidates)
+    values, limits = objective(evaluation, config.failure_value)
+    best = int(rank(values, limits)[0])
+    cvs = np.maximum(limits, 0.0).sum(axis=1)
 
-    def per_road(ratios):
-        return {k: [float(v) for v in ratios[k][0]] for k in ('comfort', 'travel', 'tire')}
+    def pick(i):
+        return {'comfort': evaluation['comfort'][i:i + 1],
+                'scores': {k: v[i:i + 1] for k, v in evaluation['scores'].items()},
+                'g': {k: v[i:i + 1] for k, v in evaluation['g'].items()}}
 
-    return TuneResult(controller, kind, evaluator.count, time.monotonic() - start, printed,
-                      gains, printed_value, tuned_value, per_road(printed_ratios),
-                      per_road(tuned_ratios), evaluator.history, front)
+    gains = candidates[best]
+    chosen_seed = next((r.seed for r in runs if evaluator.gains(r.x) == gains), None)
+    return TuneResult(
+        controller, time.monotonic() - start, printed, gains, float(values[0]), float(cvs[0]),
+        float(values[best]), float(cvs[best]), _per_road(pick(0), roads),
+        _per_road(pick(best), roads), runs, chosen_seed,
+        evaluator.at_edge(evaluator.position(gains)) if evaluator.ranges else [],
+        [p for r in runs for p in r.front], [r.name for r in evaluator.ranges],
+        float(np.mean(roads.passive['fdyn_rms_ratio'])))
+
+
+def tune_all(names: Sequence[str], config: TuneConfig, plant: PlantParams, roads: RoadSet,
+             scheduler: str | None = None, pareto: bool = False) -> list[TuneResult]:
+    """Tune each controller as a Dask task; results in ``names`` order, with a progress line."""
+    from distributed import as_completed
+
+    progress = Progress('tune', len(names), 'controllers')
+    found: dict[str, TuneResult] = {}
+    with dask_client(scheduler, None) as client:
+        futures = {client.submit(tune_controller, name, config, plant, roads, pareto,
+                                 show_progress=False, pure=False): name for name in names}
+        for future in as_completed(futures):
+            result = future.result()
+            found[result.controller] = result
+            progress.advance(1, f'{result.controller}: J {result.printed_value:.4g} printed '
+                                f'-> {result.tuned_value:.4g} tuned')
+    return [found[name] for name in names]
 
 
 def _plain(value: Any) -> Any:
@@ -209,62 +179,47 @@ def write_gains(results: Sequence[TuneResult], path: Path) -> None:
     lines = ['# Gains tuned by suspension tune (a controllers.yaml section per controller);',
              '# use with: suspension simulate --controller NAME --gains FILE.']
     for r in results:
-        lines.append(f'# {r.controller}: {r.objective} objective {r.tuned_value:.6g} '
-                     f'(printed gains {r.printed_value:.6g}), {r.evaluations} evaluations')
+        state = 'feasible' if r.tuned_cv <= 0 else f'infeasible, violation {r.tuned_cv:.3g}'
+        lines.append(f'# {r.controller}: J {r.tuned_value:.6g} ({state}; printed gains '
+                     f'{r.printed_value:.6g}), {r.evaluations} evaluations')
     document = {r.controller: {k: _plain(v) for k, v in r.gains.items()} for r in results}
     path.write_text('\n'.join(lines) + '\n' + yaml.safe_dump(document, sort_keys=False))
 
 
-def write_convergence(results: Sequence[TuneResult], path: Path) -> None:
-    """Return the best objective against evaluations, one line per controller."""
-    import matplotlib
-
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7.0, 4.2))
-    for r in results:
-        if not r.history:
-            continue
-        counts, best = zip(*r.history)
-        line, = ax.step(counts, best, where='post', label=f'{r.controller} (tuned)')
-        ax.axhline(r.printed_value, color=line.get_color(), linestyle=':', linewidth=1.0)
-    ax.set_xlabel('evaluations (gain sets, each over every road)')
-    ax.set_ylabel(f'best {results[0].objective} objective (dotted: printed gains)')
-    ax.set_yscale('log')
-    ax.grid(True, which='both', alpha=0.3)
-    if any(r.history for r in results):
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def tune_markdown(results: Sequence[TuneResult], roads: Sequence[str]) -> str:
-    """Return the tuned against the printed gains: objective, then per-road comfort ratios."""
+def tune_markdown(results: Sequence[TuneResult], config: TuneConfig) -> str:
+    """Return the tune's tables: seeds, gains, and printed against tuned per road."""
     doc = Document()
     doc.heading(2, 'Tuned gains against the printed ones')
-    doc.para(f'PSO (pymoo), the same budget and seed for every controller; objective '
-             f'`{results[0].objective}` (lower is better; comfort ratio 1 = passive).')
-    tune_tables(doc, results, roads)
+    tune_tables(doc, results, config)
     return doc.markdown()
 
 
-def write_outputs(results: Sequence[TuneResult], config: TuneConfig, out: Path) -> list[Path]:
-    """Every output file of a tune run into ``out``; returns their paths."""
+def write_outputs(results: Sequence[TuneResult], config: TuneConfig, out: Path,
+                  fronts: Sequence[TuneResult] = ()) -> list[Path]:
+    """
+    Write every output file of a tune into ``out``; returns their paths.
+
+    ``fronts``: NSGA-II results whose fronts are drawn beside ``results`` (whose own
+    fronts, for a ``--pareto`` tune, are drawn too).
+    """
     out.mkdir(parents=True, exist_ok=True)
     paths = {name: out / name for name in ('gains.yaml', 'convergence.png', 'tune.md',
                                            'tune.json')}
     write_gains(results, paths['gains.yaml'])
-    write_convergence(results, paths['convergence.png'])
-    paths['tune.md'].write_text(tune_markdown(results, config.roads))
-    document = {'roads': list(config.roads), 'road_weights': list(config.road_weights),
-                'seed': config.seed, 'population': config.population,
-                'results': [{**r.__dict__, 'printed': _plain(r.printed),
-                             'gains': _plain(r.gains)} for r in results]}
+    convergence_figure(results, paths['convergence.png'])
+    paths['tune.md'].write_text(tune_markdown(results, config))
+    document = {'roads': list(config.road_names), 'seeds': list(config.seeds),
+                'population': config.population, 'generations': config.generations,
+                'margin': config.margin,
+                'results': [{**r.__dict__, 'seeds': [s.__dict__ for s in r.seeds],
+                             'printed': _plain(r.printed), 'gains': _plain(r.gains)}
+                            for r in results]}
     paths['tune.json'].write_text(json.dumps(document, indent=2, default=_plain))
     written = list(paths.values())
-    for r in results:
+    traced = [r for r in (*results, *fronts) if r.front]
+    if traced:
+        written.append(pareto_figure(traced, out / 'pareto.png'))
+    for r in traced:
         if r.front:
             front = out / f'pareto_{r.controller}.csv'
             keys = list(r.front[0])
@@ -277,21 +232,24 @@ def write_outputs(results: Sequence[TuneResult], config: TuneConfig, out: Path) 
 
 def _config(args: argparse.Namespace) -> TuneConfig:
     """``tune.yaml`` with the command line's overrides (checked like the file)."""
-    config = load_tune(args.config)
+    config = load_tune(args.config, quick=args.quick)
     changes: dict[str, Any] = {}
-    if args.roads:
-        roads = tuple(r.strip() for r in args.roads.split(',') if r.strip())
-        changes.update(roads=roads, road_weights=(1.0,) * len(roads))
-    for name in ('budget', 'population', 'seed'):
+    if args.seeds:
+        try:
+            seeds = tuple(int(s) for s in args.seeds.split(',') if s.strip())
+        except ValueError:
+            raise ConfigError(f'--seeds {args.seeds!r}: expected integers such as 1,2,3') \
+                from None
+        if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
+            raise ConfigError(f'--seeds {args.seeds!r}: expected distinct integers >= 0')
+        changes['seeds'] = seeds
+    for name, least in (('generations', 1), ('population', 4)):
         value = getattr(args, name)
         if value is not None:
-            if value < (4 if name == 'population' else 0 if name == 'seed' else 1):
-                raise ConfigError(f'--{name} {value}: too small')
+            if value < least:
+                raise ConfigError(f'--{name} {value}: must be at least {least}')
             changes[name] = value
-    config = replace(config, **changes)
-    for road in config.roads:
-        load_scenario(road)  # an unknown road is refused by name
-    return config
+    return replace(config, **changes)
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
@@ -300,11 +258,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
         load_gains(name)  # an unknown controller is refused by name
     config = _config(args)
     plant = load_plant()
-    roads = road_set(config.roads, config.road_weights, plant)
-    results = [tune_controller(name, config, args.objective, args.pareto, plant, roads)
-               for name in names]
+    roads = tuning_roads(config, plant)
+    if len(names) > 1 or args.scheduler:
+        results = tune_all(names, config, plant, roads, args.scheduler, args.pareto)
+    else:
+        results = [tune_controller(names[0], config, plant, roads, args.pareto)]
     written = write_outputs(results, config, Path(args.out))
-    print(tune_markdown(results, config.roads))
+    print(tune_markdown(results, config))
     print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
 
@@ -312,22 +272,25 @@ def cmd_tune(args: argparse.Namespace) -> int:
 def add_parser(commands: Any, handler: Callable | None = None) -> argparse.ArgumentParser:
     """Register ``suspension tune`` on the CLI's subcommands."""
     tune = commands.add_parser(
-        'tune', help='tune controller gains by particle swarm (pymoo) over the paper roads')
+        'tune', help="tune controller gains by particle swarm (pymoo) under the testbed's "
+                     'limits')
     tune.add_argument('--controller', required=True,
-                      help=f'one of {", ".join(controller_names())}, or all (the same budget '
-                           'and seed for each)')
-    tune.add_argument('--roads', default=None, metavar='NAME[,NAME]',
-                      help='scenarios to tune on, equally weighted (default: tune.yaml)')
-    tune.add_argument('--objective', default='comfort', choices=OBJECTIVES,
-                      help='weighted rms body acceleration (comfort, default) or dynamic '
-                           'tire load (road_holding), with the eqs. 9-10 penalties')
-    tune.add_argument('--budget', type=int, default=None, metavar='EVALS',
-                      help='gain sets evaluated per controller (default: tune.yaml)')
+                      help=f'{", ".join(controller_names())}, or all (the same roads, '
+                           'budget and seeds for each)')
+    tune.add_argument('--generations', type=int, default=None,
+                      help='the budget: generations per swarm seed (default: tune.yaml)')
     tune.add_argument('--population', type=int, default=None,
                       help='swarm size (default: tune.yaml)')
-    tune.add_argument('--seed', type=int, default=None, help='swarm seed (default: tune.yaml)')
+    tune.add_argument('--seeds', default=None, metavar='N[,N]',
+                      help='swarm seeds, each searched on its own (default: tune.yaml)')
+    tune.add_argument('--quick', action='store_true',
+                      help="tune.yaml's quick tune: short roads, a small swarm")
     tune.add_argument('--pareto', action='store_true',
-                      help='NSGA-II front of comfort / travel / tire load instead of PSO')
+                      help='NSGA-II front of comfort against road holding (first seed) '
+                           'instead of PSO')
+    tune.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+                      help='run on this Dask scheduler (default: an embedded cluster on '
+                           '127.0.0.1 for --controller all, else in this process)')
     tune.add_argument('--config', default=None, metavar='FILE',
                       help='tune settings (default: config/tune.yaml)')
     tune.add_argument('--out', default=os.path.join('results', 'tune'), metavar='DIR',

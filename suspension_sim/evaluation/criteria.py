@@ -272,3 +272,20 @@ def run_scores(result, plant: PlantParams, criteria: Criteria) -> dict[str, Any]
                             travel_limit=plant.travel_limit,
                             saturated_samples=result.counts['saturated_steps'],
                             travel_sigma=criteria.travel_sigma)
+
+
+def validity_flags(record, plant: PlantParams) -> dict[str, Any]:
+    """
+    Return where a run left the model's validity, over the whole run.
+
+    ``airborne_samples`` (the tire off the road, or with the linear tire, pulling the wheel
+    down), ``stop_contacts`` (the travel beyond the limit, where a real car hits its stop)
+    and ``fdyn_peak_ratio`` (max |F_dyn| over the static load), of a
+    :class:`~suspension_sim.evaluation.record.RunRecord` run on ``plant``.
+    """
+    mass = np.asarray(record['sprung_mass'], dtype=float)
+    counts = limit_counts(record['deflection'], record['tire_load'], mass, plant.unsprung_mass,
+                          plant.gravity, plant.travel_limit)
+    static = float(np.min((mass + plant.unsprung_mass) * plant.gravity))
+    peak = float(np.max(np.abs(np.asarray(record['tire_load'], dtype=float))))
+    return {**counts, 'samples': int(mass.size), 'fdyn_peak_ratio': peak / static}

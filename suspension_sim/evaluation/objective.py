@@ -1,19 +1,25 @@
 """
-Tuning objectives over a set of roads, from batched runs (plain numpy).
+The tuner's objective and constraints over a set of roads, from batched runs (plain numpy).
 
-For candidate ``i`` and road ``r`` with weight ``w_r``, the scores of the scoring window
-give the comfort term ``a_ir = rms(x_c'')_ir / rms(x_c'')_r,passive`` (dimensionless: 1 is
-the passive suspension, so every road counts by its weight whatever its roughness), the
-travel ratio ``d_ir = max|x_c - x_w| / travel_limit`` (eq. 10 holds when <= 1) and the
-tire-load ratio ``f_ir = rms(F_dyn) / ((m_c + m_w) g)`` (eq. 9 as the paper states it, on
-the rms, as :func:`~.scores.constraint_checks` reads it; ``tire_check='peak'``
-uses ``max|F_dyn|``, which on the class D road even the passive suspension exceeds several
-times, so that its penalty would swamp every other term). The default objective is::
+Every candidate gain set runs every tuning road on the testbed's plant
+(:mod:`~suspension_sim.evaluation.criteria`), scored over the whole run. For candidate
+``i`` on road ``r``, the comfort term is the Wk-weighted rms body acceleration over the
+passive suspension's on the same road, ``a_ir = a_w,ir / a_w,r,passive`` (1 is passive).
+The objective is their mean over the roads,
 
-    J_i = sum_r w_r a_ir / sum_r w_r + penalty * sum_r (max(0, d_ir - 1) + max(0, f_ir - 1))
+    J_i = (1 / R) sum_r a_ir,
 
-and the Pareto objectives are ``(sum_r w_r a_ir / sum_r w_r, max_r d_ir, max_r f_ir)``. A
-candidate whose gains are refused or whose run is not finite gets ``failure_value``.
+and the constraints are those of :func:`~.criteria.constraints` (road holding, lift-off,
+travel, actuator), each the worst over the roads, ``G_ij = max_r g_ijr`` (feasible when
+every ``G_ij <= 0``). They are constraints, not penalties: the search ranks candidates
+feasibility first (any feasible candidate beats any infeasible one; infeasible ones rank
+by their total violation ``sum_j max(0, G_ij)``), which pymoo's PSO and NSGA-II do with
+the constraints given as ``G``. A candidate whose gains are refused or whose run is not
+finite gets ``failure_value`` in J and in every constraint.
+
+A road on which the passive car itself breaks a limit tells nothing about a controller's
+trade-offs (every candidate is infeasible there, and the violation rules the search), so
+:func:`road_set` refuses it, naming the road and the limit.
 """
 
 from __future__ import annotations
@@ -24,41 +30,67 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 from suspension_control.base import GainError, PlantContext
 from suspension_control.registry import controller_class
+from suspension_msgs_py.config import ConfigError
 from suspension_sim.evaluation.batch import Member, run_batch
+from suspension_sim.evaluation.criteria import (batch_scores, CONSTRAINTS, constraints,
+                                                Criteria, describe_broken, is_random,
+                                                RECORDED, violation)
 from suspension_sim.params import PlantParams
-from suspension_sim.scenario import load_scenario, Scenario
-
-OBJECTIVES = ('comfort', 'road_holding')
-TIRE_CHECKS = ('rms', 'peak')
+from suspension_sim.scenario import Scenario
 
 
 @dataclass(frozen=True)
 class RoadSet:
     """
-    The roads of an objective with their weights and the passive reference.
+    The roads of an objective, the testbed's plant and criteria, and the passive reference.
 
-    ``passive_acc_rms`` (m/s^2) and ``passive_fdyn_rms`` (N) are the passive suspension's
-    scores on each road; ``travel_limit`` (m) and ``static_load`` (N, ``(m_c + m_w) g`` at
-    nominal mass) the limits of eqs. 9-10.
+    ``passive`` holds the passive suspension's whole-run scores on each road (arrays of
+    shape ``(R,)``); ``random`` marks the roads whose travel is judged on its rms.
     """
 
     scenarios: tuple[Scenario, ...]
-    weights: np.ndarray
-    passive_acc_rms: np.ndarray
-    passive_fdyn_rms: np.ndarray
-    travel_limit: float
-    static_load: float
+    plant: PlantParams
+    criteria: Criteria
+    passive: dict[str, np.ndarray]
+    random: np.ndarray
+    margin: float = 0.0
+
+    @property
+    def names(self) -> list[str]:
+        """Return the roads' names."""
+        return [s.name for s in self.scenarios]
 
 
-def road_set(roads: Sequence[str | Scenario], weights: Sequence[float],
-             plant: PlantParams) -> RoadSet:
-    """Load the roads and run the passive suspension on each (one batch)."""
-    scenarios = tuple(load_scenario(r) if isinstance(r, str) else r for r in roads)
-    passive = run_batch(None, 'passive', [Member(scenario=s) for s in scenarios], plant=plant,
-                        until_window_end=True)
-    return RoadSet(scenarios, np.asarray(weights, dtype=float),
-                   passive.scores['acc_rms'], passive.scores['fdyn_rms'],
-                   plant.travel_limit, plant.static_wheel_load)
+def road_set(scenarios: Sequence[Scenario], plant: PlantParams, criteria: Criteria,
+             margin: float = 0.0, require_feasible: bool = True,
+             source: str = 'tune.yaml') -> RoadSet:
+    """
+    Run the passive suspension on every road (one batch) and keep its scores.
+
+    ``plant`` is the paper's plant; the roads run on ``criteria.plant(plant)``. With
+    ``require_feasible``, a road where the passive car breaks a limit is refused with a
+    :class:`ConfigError` naming ``source``, the road and the limit.
+    """
+    testbed = criteria.plant(plant)
+    random = np.array([is_random(s.road_spec.get('kind', '')) for s in scenarios])
+    passive = _scores(run_batch(None, 'passive', [Member(scenario=s) for s in scenarios],
+                                plant=testbed, record=RECORDED), testbed, criteria)
+    if require_feasible:
+        g = constraints(passive, random, criteria)
+        for r, scenario in enumerate(scenarios):
+            one = {name: float(v[r]) for name, v in g.items()}
+            if violation(one) > 0:
+                scores = {name: float(v[r]) for name, v in passive.items()}
+                raise ConfigError(
+                    f'{source}: road {scenario.name!r}: the passive car breaks the limits '
+                    f'there ({describe_broken(scores, one, bool(random[r]), criteria)}); tune '
+                    'only on roads where the passive car is feasible')
+    return RoadSet(tuple(scenarios), testbed, criteria, passive, random, margin)
+
+
+def _scores(result, plant: PlantParams, criteria: Criteria) -> dict[str, np.ndarray]:
+    return batch_scores(result, plant.step, plant.static_wheel_load, plant.travel_limit,
+                        criteria)
 
 
 def valid_gains(controller: str, gains: Mapping[str, Any], plant: PlantParams) -> bool:
@@ -70,50 +102,87 @@ def valid_gains(controller: str, gains: Mapping[str, Any], plant: PlantParams) -
     return True
 
 
-def evaluate(controller: str, candidates: Sequence[Mapping[str, Any]], roads: RoadSet,
-             plant: PlantParams, tire_check: str = 'rms') -> dict[str, np.ndarray]:
+def evaluate(controller: str, candidates: Sequence[Mapping[str, Any]],
+             roads: RoadSet) -> dict[str, Any]:
     """
-    Run every candidate on every road in one batch; the per-road ratios, shape (n, R).
+    Run every candidate on every road in one batch.
 
-    Returns ``comfort`` (a), ``road_holding`` (F_dyn rms over the passive one), ``travel``
-    (d) and ``tire`` (f), NaN for refused candidates, and ``valid`` (n,).
+    Returns
+    -------
+    dict
+        ``comfort``: ``a_ir``, shape ``(n, R)``; ``scores``: every whole-run score, each
+        ``(n, R)``; ``g``: every constraint of :data:`~.criteria.CONSTRAINTS` (with the
+        road set's margin), each ``(n, R)``; ``valid``: ``(n,)``, False for refused gains
+        (NaN in every other array).
+
     """
     n, count = len(candidates), len(roads.scenarios)
-    valid = np.array([valid_gains(controller, g, plant) for g in candidates], dtype=bool)
-    out = {name: np.full((n, count), np.nan)
-           for name in ('comfort', 'road_holding', 'travel', 'tire')}
-    out['valid'] = valid
+    valid = np.array([valid_gains(controller, g, roads.plant) for g in candidates], dtype=bool)
+    scores = {name: np.full((n, count), np.nan) for name in roads.passive}
     chosen = np.flatnonzero(valid)
-    if chosen.size == 0:
-        return out
-    members = [Member(scenario=s, gains=candidates[i]) for i in chosen
-               for s in roads.scenarios]
-    scores = run_batch(None, controller, members, plant=plant, until_window_end=True).scores
-    shape = (chosen.size, count)
-    out['comfort'][chosen] = scores['acc_rms'].reshape(shape) / roads.passive_acc_rms
-    out['road_holding'][chosen] = scores['fdyn_rms'].reshape(shape) / roads.passive_fdyn_rms
-    out['travel'][chosen] = scores['defl_max'].reshape(shape) / roads.travel_limit
-    tire = scores['fdyn_rms' if tire_check == 'rms' else 'fdyn_max']
-    out['tire'][chosen] = tire.reshape(shape) / roads.static_load
-    return out
+    if chosen.size:
+        members = [Member(scenario=s, gains=candidates[i]) for i in chosen
+                   for s in roads.scenarios]
+        result = run_batch(None, controller, members, plant=roads.plant, record=RECORDED)
+        for name, values in _scores(result, roads.plant, roads.criteria).items():
+            scores[name][chosen] = values.reshape(chosen.size, count)
+    comfort = scores['acc_wk_rms'] / roads.passive['acc_wk_rms']
+    g = constraints(scores, roads.random[None, :], roads.criteria, roads.margin)
+    return {'comfort': comfort, 'scores': scores, 'g': g, 'valid': valid}
 
 
-def objective(ratios: Mapping[str, np.ndarray], roads: RoadSet, penalty: float,
-              failure_value: float, kind: str = 'comfort') -> np.ndarray:
-    """Return the weighted sum of ``kind`` (comfort or road_holding) with the penalties, (n,)."""
-    if kind not in OBJECTIVES:
-        raise ValueError(f'unknown objective {kind!r} (valid: {", ".join(OBJECTIVES)})')
-    weights = roads.weights / roads.weights.sum()
-    violation = (np.maximum(ratios['travel'] - 1.0, 0.0)
-                 + np.maximum(ratios['tire'] - 1.0, 0.0)).sum(axis=1)
-    value = (ratios[kind] * weights).sum(axis=1) + penalty * violation
-    return np.where(np.isfinite(value), value, failure_value)
+def objective(evaluation: Mapping[str, Any],
+              failure_value: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return ``J``, shape ``(n,)``, and the constraints ``G``, shape ``(n, 4)``.
+
+    ``G``'s columns follow :data:`~.criteria.CONSTRAINTS`. A non-finite J or constraint
+    (refused gains, a run that blew up) becomes ``failure_value``.
+    """
+    value = np.mean(evaluation['comfort'], axis=1)
+    limits = np.column_stack([np.max(evaluation['g'][name], axis=1) for name in CONSTRAINTS])
+    bad = ~np.isfinite(value) | ~np.isfinite(limits).all(axis=1)
+    value = np.where(bad, failure_value, value)
+    limits = np.where(bad[:, None], failure_value, limits)
+    return value, limits
 
 
-def pareto_objectives(ratios: Mapping[str, np.ndarray], roads: RoadSet,
-                      failure_value: float) -> np.ndarray:
-    """Comfort, worst travel ratio and worst tire-load ratio, shape (n, 3)."""
-    weights = roads.weights / roads.weights.sum()
-    values = np.column_stack([(ratios['comfort'] * weights).sum(axis=1),
-                              ratios['travel'].max(axis=1), ratios['tire'].max(axis=1)])
-    return np.where(np.isfinite(values), values, failure_value)
+def total_violation(limits: np.ndarray) -> np.ndarray:
+    """Return ``sum_j max(0, G_ij)`` per candidate, as pymoo's CV (shape ``(n,)``)."""
+    return np.maximum(np.asarray(limits, dtype=float), 0.0).sum(axis=-1)
+
+
+def better(value_a: float, cv_a: float, value_b: float, cv_b: float) -> bool:
+    """Return True when ``a`` ranks above ``b``, feasibility first (Deb's rules)."""
+    if cv_a <= 0.0 and cv_b <= 0.0:
+        return value_a < value_b
+    if cv_a <= 0.0 or cv_b <= 0.0:
+        return cv_a <= 0.0
+    return cv_a < cv_b
+
+
+def rank(values: Sequence[float], limits: np.ndarray) -> np.ndarray:
+    """Return the candidates' indices, best first, feasibility first."""
+    cv = total_violation(limits)
+    values = np.asarray(values, dtype=float)
+    return np.lexsort((np.where(cv > 0, cv, values), cv > 0))
+
+
+def pareto_objectives(evaluation: Mapping[str, Any],
+                      failure_value: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return the two objectives of the trade and the other constraints.
+
+    Objectives, shape ``(n, 2)``: J (comfort) and the mean over the roads of
+    ``rms F_dyn / F_static`` (road holding). Constraints, shape ``(n, 3)``: lift-off,
+    travel and actuator (road holding is an objective here, not a limit).
+    """
+    value, limits = objective(evaluation, failure_value)
+    holding = np.mean(evaluation['scores']['fdyn_rms_ratio'], axis=1)
+    holding = np.where(np.isfinite(holding) & (value != failure_value), holding,
+                       failure_value)
+    return np.column_stack([value, holding]), limits[:, 1:]
+
+
+__all__ = ['RoadSet', 'better', 'evaluate', 'objective', 'pareto_objectives', 'rank',
+           'road_set', 'total_violation', 'valid_gains']

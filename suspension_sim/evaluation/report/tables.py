@@ -8,6 +8,7 @@ are those of one road (or of the mass study), in report order.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -73,13 +74,23 @@ def meta_table(doc: Document, meta: Mapping[str, Any]):
     doc.table(['', 'value'], rows, 'll')
 
 
-def runs_table(doc: Document, runs: Sequence[RunRecord]):
-    """Tabulate what each run was, its length and its bag."""
+def runs_table(doc: Document, runs: Sequence[RunRecord], base: Path | None = None):
+    """Tabulate what each run was, its length and its bag (relative to ``base``)."""
     doc.table(['scenario', 'controller', 'mass', 'samples', 'duration (s)', 'bag'],
               [[run.scenario, controller_label(run.controller), mass_label(run),
                 str(run.samples), f'{run.t[-1] - run.t[0]:.3f}' if run.samples else 'n/a',
-                '-' if run.source in PRODUCERS else f'`{run.source}`'] for run in runs],
-              'lllrrl')
+                '-' if run.source in PRODUCERS else f'`{_relative(run.source, base)}`']
+               for run in runs], 'lllrrl')
+
+
+def _relative(path: str, base: Path | None) -> str:
+    """Return ``path`` relative to ``base`` when it lies under it, else its last part."""
+    if base is None:
+        return path
+    try:
+        return Path(path).resolve().relative_to(Path(base).resolve()).as_posix()
+    except ValueError:
+        return Path(path).name
 
 
 def legend_table(doc: Document):

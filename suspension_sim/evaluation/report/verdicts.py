@@ -156,3 +156,21 @@ def _cell(scores: Mapping[str, float], name: str) -> str:
         return str(int(x))
     digits = {'m/s^2': 3, 'm': 5, 'N': 1, 'W': 1, 'J': 2}.get(SCORES[name][0], 4)
     return f'{float(x):.{digits}f}'
+
+
+def validity_table(doc: Document, runs: Sequence[RunRecord]):
+    """Where each run left the model's validity: lift-off, stop contacts, peak tire load."""
+    flags = [run.meta.get('validity') for run in runs]
+    if not runs or any(not f for f in flags):
+        return
+    doc.para("Model validity over the whole run (the paper's plant has a linear tire that "
+             'can pull the wheel down and no bump stop, so these runs are valid only where '
+             'the counts are zero): samples where the tire would be off the road '
+             '(F_dyn at or beyond the static load), contacts with where a stop would be '
+             '(travel beyond the limit), and the peak F_dyn over the static load.')
+    doc.table(['controller', 'tire off the road (samples)', 'stop contacts',
+               'peak F_dyn / F_static'],
+              [[label, f"{f['airborne_samples']} of {f['samples']} "
+                       f"({100 * f['airborne_samples'] / f['samples']:.1f} %)",
+                str(f['stop_contacts']), f"{f['fdyn_peak_ratio']:.2f}"]
+               for label, f in zip(run_labels(runs), flags)], 'lrrr')

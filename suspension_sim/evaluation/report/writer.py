@@ -18,7 +18,8 @@ DEFAULT_TITLE = 'Active suspension benchmark: results beside the paper'
 
 def write_report(out_dir, runs: Sequence[RunRecord], title: str = DEFAULT_TITLE,
                  notes: Sequence[str] = (), meta: Mapping[str, Any] | None = None,
-                 sections: Sequence[Callable[[Document], None]] = ()) -> dict:
+                 sections: Sequence[Callable[[Document], None]] = (),
+                 summary: Callable[[Document], None] | None = None) -> dict:
     """
     Write ``report.md``, ``report.html`` and the figures into ``out_dir``.
 
@@ -40,7 +41,10 @@ def write_report(out_dir, runs: Sequence[RunRecord], title: str = DEFAULT_TITLE,
         other key, shown in a table under the title.
     sections : sequence of callable
         More sections, each drawing itself into the document (the experiment's tuned
-        comparison and robustness atlas), after the sprung-mass study.
+        comparison and robustness atlas): with them the report has two parts, the paper
+        as printed (the runs) and the testbed's verdict (the sections).
+    summary : callable, optional
+        The answers, drawn right under the title, before any table.
 
     Returns
     -------
@@ -62,10 +66,21 @@ def write_report(out_dir, runs: Sequence[RunRecord], title: str = DEFAULT_TITLE,
     figures = draw_figures(out, by_road, nominal, study, colours)
 
     doc = Document()
-    _head(doc, title, dict(meta or {}), runs, by_road, study)
+    doc.heading(1, title)
+    if summary is not None:
+        summary(doc)
+    _head(doc, dict(meta or {}), runs, by_road, study, out, bool(sections))
     for scenario, road_runs in by_road.items():
         _road_section(doc, scenario, road_runs, figures.placed.get(scenario, []))
     _mass_section(doc, study, nominal, figures.placed.get('', []))
+    if sections:
+        doc.heading(2, "Part 2: the testbed's verdict")
+        doc.para('Every controller tuned the same way under the same limits, on a '
+                 'physically valid plant (tire lift-off and bump stops on), every score over '
+                 'the whole run: comfort as ISO 2631 Wk-weighted rms body acceleration over '
+                 "the passive car's, road holding as rms F_dyn / F_static at most a third "
+                 'with no lift-off, travel within the limit (peak on discrete events, 3 sigma '
+                 'on random roads), the actuator saturated in at most 1 % of samples.')
     for section in sections:
         section(doc)
     _tail(doc, by_road, figures.placed, figures.skipped, notes)
@@ -76,18 +91,23 @@ def write_report(out_dir, runs: Sequence[RunRecord], title: str = DEFAULT_TITLE,
             'figures': figures.paths, 'skipped': figures.skipped}
 
 
-def _head(doc: Document, title: str, meta: Mapping[str, Any], runs: Sequence[RunRecord],
-          by_road: Mapping[str, Sequence[RunRecord]], study: Sequence[RunRecord]):
-    """Title, the run's facts, a summary line, the runs and what the scores mean."""
-    doc.heading(1, title)
+def _head(doc: Document, meta: Mapping[str, Any], runs: Sequence[RunRecord],
+          by_road: Mapping[str, Sequence[RunRecord]], study: Sequence[RunRecord],
+          out: Path, parts: bool):
+    """Draw the run's facts, a summary line, the runs and what the scores mean."""
     if meta:
         tables.meta_table(doc, meta)
+    if parts:
+        doc.heading(2, 'Part 1: the paper as printed')
+        doc.para("The paper's model, gains, scoring windows and criteria (eqs. 9-10), "
+                 'unchanged, on the ROS 2 node graph; each run also shows where it leaves '
+                 "the model's validity (lift-off, stop contacts, peak tire load).")
     doc.para(f'{len(runs)} runs: roads {", ".join(by_road) or "none"}; controllers '
              + ', '.join(controller_label(c) for c in dict.fromkeys(
                  run.controller for run in sorted_runs(runs)))
              + (f'; {len(study)} runs at other than nominal sprung mass.' if study else '.'))
     doc.heading(2, 'Runs')
-    tables.runs_table(doc, runs)
+    tables.runs_table(doc, runs, out)
     tables.legend_table(doc)
 
 
@@ -112,6 +132,7 @@ def _road_section(doc: Document, scenario: str, runs: Sequence[RunRecord],
         tables.plus25_verdict(doc, runs)
     doc.heading(3, 'Constraints')
     tables.constraint_table(doc, runs)
+    verdicts.validity_table(doc, runs)
     for filename, caption in placed:
         doc.image(filename, caption)
 

@@ -1,0 +1,120 @@
+"""
+Tuned gains against printed ones on roads the tuner never saw (plain numpy).
+
+A tune is only worth its gains if they hold on other roads. :func:`validate` runs every
+controller's printed and tuned gains on the held-out roads of ``tune.yaml`` (other seeds of
+the tuning road, and the paper's other roads), on the testbed's plant, scored over the
+whole run with the testbed's limits themselves (no tuning margin). :meth:`Holdout.failures`
+names every case where the tune did not generalise:
+
+- the tuned gains break a limit on a road where the passive car keeps every limit;
+- or, where both gain sets keep every limit, the tuned ones give a worse comfort ratio
+  (Wk-weighted rms over passive) than the printed ones.
+
+Where the passive car itself breaks a limit (the class D road) the comparison is shown but
+not judged: no suspension is feasible there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from suspension_sim.evaluation.criteria import (broken, constraints, Criteria, violation)
+from suspension_sim.evaluation.objective import evaluate, road_set, RoadSet
+from suspension_sim.params import PlantParams
+from suspension_sim.scenario import Scenario
+
+#: The two gain sets of every controller, in table order.
+WHICH = ('printed', 'tuned')
+
+
+@dataclass
+class Holdout:
+    """
+    The held-out comparison.
+
+    ``roads``: the road set (passive scores included); ``passive_feasible``: per road;
+    ``results[controller][which]``: :func:`~.objective.evaluate` of that gain set (one
+    candidate), ``which`` in :data:`WHICH`.
+    """
+
+    roads: RoadSet
+    passive_feasible: np.ndarray
+    results: dict[str, dict[str, dict[str, Any]]]
+
+    def feasible(self, controller: str, which: str) -> np.ndarray:
+        """Return, per road, whether that gain set keeps every limit."""
+        g = self.results[controller][which]['g']
+        return np.array([violation({k: v[0, r] for k, v in g.items()}) <= 0
+                         for r in range(len(self.roads.scenarios))])
+
+    def broken(self, controller: str, which: str, road: int) -> list[str]:
+        """Return the limits that gain set breaks on road ``road``."""
+        g = self.results[controller][which]['g']
+        return broken({k: v[0, road] for k, v in g.items()})
+
+    def comfort(self, controller: str, which: str) -> np.ndarray:
+        """Return the comfort ratio (Wk rms over passive) per road."""
+        return self.results[controller][which]['comfort'][0]
+
+    def judged(self, controller: str) -> np.ndarray:
+        """Return the roads where both gain sets keep every limit, as well as passive."""
+        return (self.passive_feasible & self.feasible(controller, 'printed')
+                & self.feasible(controller, 'tuned'))
+
+    def failures(self) -> list[str]:
+        """Return one line per road where the tuned gains did not generalise."""
+        out = []
+        names = self.roads.names
+        for controller in self.results:
+            tuned_ok = self.feasible(controller, 'tuned')
+            for r in np.flatnonzero(self.passive_feasible & ~tuned_ok):
+                out.append(f'{controller}: the tuned gains break '
+                           f'{", ".join(self.broken(controller, "tuned", r))} on {names[r]}, '
+                           'where the passive car keeps every limit')
+            printed, tuned = self.comfort(controller, 'printed'), self.comfort(controller,
+                                                                               'tuned')
+            for r in np.flatnonzero(self.judged(controller) & (tuned > printed)):
+                out.append(f'{controller}: on {names[r]} the tuned gains give comfort '
+                           f'{tuned[r]:.4f}, worse than the printed {printed[r]:.4f}')
+        return out
+
+    def summary(self, controller: str) -> dict[str, Any]:
+        """Return the mean comfort ratios over the judged roads and the feasible counts."""
+        judged = self.judged(controller)
+        mean = {which: float(np.mean(self.comfort(controller, which)[judged]))
+                if judged.any() else float('nan') for which in WHICH}
+        return {'judged_roads': int(judged.sum()),
+                'passive_feasible_roads': int(self.passive_feasible.sum()),
+                **{f'{which}_feasible': int((self.feasible(controller, which)
+                                             & self.passive_feasible).sum())
+                   for which in WHICH},
+                **{f'{which}_mean_comfort': mean[which] for which in WHICH}}
+
+
+def validate(gains: Mapping[str, Mapping[str, Mapping[str, Any]]], roads: Sequence[Scenario],
+             plant: PlantParams, criteria: Criteria) -> Holdout:
+    """
+    Run each controller's printed and tuned gains on ``roads``.
+
+    ``gains[controller]`` maps ``'printed'`` and ``'tuned'`` to a gain set; ``plant`` is
+    the paper's plant (the runs use ``criteria.plant(plant)``).
+    """
+    held_out = road_set(roads, plant, criteria, margin=0.0, require_feasible=False)
+    g = constraints(held_out.passive, held_out.random, criteria)
+    passive_ok = np.array([violation({k: v[r] for k, v in g.items()}) <= 0
+                           for r in range(len(roads))])
+    results = {}
+    for controller, sets in gains.items():
+        both = evaluate(controller, [sets[which] for which in WHICH], held_out)
+        results[controller] = {
+            which: {'comfort': both['comfort'][i:i + 1],
+                    'scores': {k: v[i:i + 1] for k, v in both['scores'].items()},
+                    'g': {k: v[i:i + 1] for k, v in both['g'].items()}}
+            for i, which in enumerate(WHICH)}
+    return Holdout(held_out, passive_ok, results)
+
+
+__all__ = ['Holdout', 'WHICH', 'validate']

@@ -1,0 +1,78 @@
+"""
+Held-out validation: the tuned gains against the printed ones on roads the tuner never saw.
+
+The last test is the verdict the experiment's report rests on: the tuned gains it commits
+(``docs/experiment/tuned/gains.yaml``, written by ``make run``) are run afresh on
+``tune.yaml``'s held-out roads, and must neither break a limit where the passive car keeps
+them nor be less comfortable than the printed gains where both keep them.
+"""
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from suspension_control.registry import controller_names, gains_over_printed, load_gains
+from suspension_sim.app.tune_config import load_tune
+from suspension_sim.evaluation.criteria import CONSTRAINTS, load_criteria
+from suspension_sim.evaluation.holdout import Holdout, validate
+from suspension_sim.params import load_plant
+
+COMMITTED = Path(__file__).resolve().parent.parent / 'docs' / 'experiment' / 'tuned' / \
+    'gains.yaml'
+
+
+def _result(comfort, road_holding):
+    """One gain set's evaluation on three roads: comfort and the road-holding constraint."""
+    g = {name: np.full((1, 3), -1.0) for name in CONSTRAINTS}
+    g['road_holding'] = np.array([road_holding], dtype=float)
+    return {'comfort': np.array([comfort], dtype=float), 'g': g, 'scores': {}}
+
+
+def test_failures_name_every_road_where_the_tune_did_not_generalise():
+    roads = SimpleNamespace(names=['a', 'b', 'c'], scenarios=[None] * 3)
+    passive_ok = np.array([True, True, False])
+    results = {
+        # Tuned breaks road holding on b, where passive is feasible: a failure. On c the
+        # passive car breaks a limit too: not judged.
+        'law1': {'printed': _result([0.9, 0.9, 0.9], [-0.1, -0.1, 0.5]),
+                 'tuned': _result([0.5, 0.5, 0.5], [-0.1, 0.2, 0.5])},
+        # Both feasible on a and b, tuned less comfortable on b: a failure.
+        'law2': {'printed': _result([0.9, 0.6, 0.9], [-0.1, -0.1, -0.1]),
+                 'tuned': _result([0.8, 0.7, 2.0], [-0.1, -0.1, -0.1])},
+        # Printed infeasible everywhere, tuned feasible and whatever its comfort: fine.
+        'law3': {'printed': _result([0.1, 0.1, 0.1], [1.0, 1.0, 1.0]),
+                 'tuned': _result([0.9, 0.9, 0.9], [-0.1, -0.1, -0.1])},
+    }
+    holdout = Holdout(roads, passive_ok, results)
+    failures = holdout.failures()
+    assert len(failures) == 2
+    assert failures[0].startswith('law1: the tuned gains break road_holding on b')
+    assert failures[1].startswith('law2: on b the tuned gains give comfort 0.7000')
+    summary = holdout.summary('law2')
+    assert summary['judged_roads'] == 2 and summary['tuned_mean_comfort'] == pytest.approx(0.75)
+    assert holdout.summary('law3')['judged_roads'] == 0
+
+
+def test_a_quick_validation_runs_every_controller_on_the_held_out_roads():
+    config = load_tune(quick=True)
+    gains = {name: {'printed': load_gains(name), 'tuned': load_gains(name)}
+             for name in ('passive', 'skyhook')}
+    holdout = validate(gains, config.held_out, load_plant(), load_criteria())
+    assert holdout.roads.names == [s.name for s in config.held_out]
+    # The same gains twice: equal, never a failure.
+    np.testing.assert_array_equal(holdout.comfort('skyhook', 'printed'),
+                                  holdout.comfort('skyhook', 'tuned'))
+    np.testing.assert_allclose(holdout.comfort('passive', 'tuned'), 1.0, rtol=1e-12)
+    assert holdout.failures() == []
+
+
+@pytest.mark.slow
+def test_the_committed_tuned_gains_beat_the_printed_ones_on_the_held_out_roads():
+    tuned = gains_over_printed(COMMITTED)
+    names = [name for name in controller_names() if name in tuned]
+    assert set(names) >= set(controller_names()) - {'passive'}
+    gains = {name: {'printed': load_gains(name), 'tuned': tuned[name]} for name in names}
+    holdout = validate(gains, load_tune().held_out, load_plant(), load_criteria())
+    assert len(holdout.roads.names) >= 13 and holdout.passive_feasible.sum() >= 10
+    assert holdout.failures() == []
