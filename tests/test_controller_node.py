@@ -306,7 +306,10 @@ def test_every_gain_is_declared_with_its_spec(ros):
     node = ros.controller()
     names = controller_names()
     described = node.describe_parameter('controller')
-    assert all(name in described.description for name in names)
+    # The laws are listed once, as the constraint (as a choice gain's are), not again in
+    # the description: --help and ros2 param describe show both.
+    assert all(name in described.additional_constraints for name in names)
+    assert 'one of' not in described.description
     for name in names:
         defaults = controller_class(name).validate(load_gains(name), node.plant_context)
         for spec in controller_class(name).GAINS:

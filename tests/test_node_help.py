@@ -59,3 +59,29 @@ def test_version(capsys):
     assert exit_.value.code == 0
     assert capsys.readouterr().out.strip() == f'suspension {cli.version()}'
     assert cli.version()[0].isdigit()
+
+
+def test_the_composed_loop_answers_help_and_exits_0():
+    proc = subprocess.run([sys.executable, '-m', 'suspension_sim.app.composed', '--help'],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith('usage: python -m suspension_sim.app.composed [--help]')
+    assert 'plant:scenario:=bump' in proc.stdout and proc.stderr == ''
+
+
+def test_sensor_fields_are_doubles_but_the_delay_is_an_integer():
+    from suspension_sim.nodes.sensors import SensorsNode
+
+    params = {p.name: p for p in declared_parameters(SensorsNode)}
+    assert params['body_acceleration.noise_density'].kind == 'double'
+    assert params['deflection.range'].kind == 'double'
+    assert params['body_acceleration.delay'].kind == 'integer'
+    assert params['seed'].kind == 'integer'
+
+
+def test_the_controller_names_its_laws_once():
+    from suspension_control.nodes.controller import ControllerNode
+
+    law = {p.name: p for p in declared_parameters(ControllerNode)}['controller']
+    text = format_help('controller', 'summary', [law])
+    assert text.count('one of') == 1 and 'tdannc' in law.constraints

@@ -50,7 +50,8 @@ def test_an_absent_node_is_one_line(capfd):
     assert main(['param', 'list', 'nobody_here', '--timeout', '1']) == 1
     assert capfd.readouterr().err.strip().splitlines()[-1] == (
         'suspension param: error: /nobody_here: no such node (its parameter services did '
-        'not appear within 1 s)')
+        'not appear within 1 s); suspension graph runs in a ROS domain of its own: set '
+        'ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE as its first line says')
     assert main(['param', 'set', 'controller', 'x']) == 2
 
 

@@ -109,8 +109,7 @@ class ControllerNode(Node):
             self.declare_parameter('config_dir', '', ParameterDescriptor(
                 description="configuration directory ('' = default lookup)", read_only=True))
             self.declare_parameter('controller', 'passive', ParameterDescriptor(
-                description=f'the active control law, switched bumplessly; one of: '
-                            f'{", ".join(names)}',
+                description='the active control law, switched bumplessly',
                 additional_constraints=f'one of: {", ".join(names)}'))
             directory = config_dir(self.get_parameter('config_dir').value or None)
             self.plant_context = PlantContext.of(load_plant(directory / 'plant.yaml'))

@@ -15,7 +15,8 @@ import sys
 from typing import Any, Mapping
 
 from suspension_control.nodes.controller import ControllerNode
-from suspension_msgs_py.ros.runner import EXIT_USAGE, run_nodes
+from suspension_msgs_py.ros.node_help import HELP_FLAGS
+from suspension_msgs_py.ros.runner import EXIT_OK, EXIT_USAGE, run_nodes
 from suspension_sim.app.processes import param_arg
 from suspension_sim.nodes.plant import PlantNode
 from suspension_sim.nodes.road import RoadNode
@@ -32,10 +33,27 @@ def command(params: Mapping[str, Mapping[str, Any]]) -> list[str]:
               for a in ('-p', param_arg(f'{name}:{k}', v))]]
 
 
+USAGE = (f'usage: python -m {MODULE} [--help] [road] plant controller '
+         '[--ros-args -p NODE:NAME:=VALUE ...]')
+
+
+def help_text() -> str:
+    """Return the text of ``--help``: the usage, what it does, where the parameters are."""
+    summary = __doc__.strip().split('\n\n')[0].splitlines()[0]
+    return '\n'.join([
+        USAGE, '', summary, '',
+        f'nodes: {", ".join(NODE_CLASSES)} (the plant is required); each reads its own',
+        'parameters as NODE:NAME (e.g. -p plant:scenario:=bump); each node executable',
+        "lists its parameters with --help (e.g. 'plant --help')."])
+
+
 def main(args=None) -> int:
     argv = list(sys.argv if args is None else args)
     ros_at = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
     names = argv[1:ros_at]
+    if any(flag in names for flag in HELP_FLAGS):
+        print(help_text())
+        return EXIT_OK
     unknown = [name for name in names if name not in NODE_CLASSES]
     if unknown or 'plant' not in names:
         print(f'composed: error: expected node names among {", ".join(NODE_CLASSES)}, the '

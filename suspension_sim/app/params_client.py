@@ -62,8 +62,11 @@ def run_param(action: str, node_name: str, name: str | None = None, value: str |
         deadline = time.monotonic() + timeout
         while not client.services_are_ready():
             if time.monotonic() > deadline:
+                # The usual cause: the graph is in a domain of its own (its first line).
                 raise ParamError(f'{node_name}: no such node (its parameter services did not '
-                                 f'appear within {timeout:g} s)')
+                                 f'appear within {timeout:g} s); suspension graph runs in a '
+                                 f'ROS domain of its own: set ROS_DOMAIN_ID and '
+                                 f'ROS_AUTOMATIC_DISCOVERY_RANGE as its first line says')
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
         return _act(client, executor, action, node_name, name, value, deadline, out)
     finally:

@@ -24,6 +24,13 @@ from suspension_sim.sensors import (CHANNEL_FIELDS, CHANNELS, load_sensors, pars
                                     SensorConfig, SensorDriver, sensors_path)
 
 
+def _typed(name: str, value):
+    """Return a whole-number ``value`` of a real-valued field as a float (``delay``: as is)."""
+    if name != 'delay' and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
 class SensorsNode(Node):
     """Publishes the measured state for every plant state (a repeat gets the same answer)."""
 
@@ -62,7 +69,10 @@ class SensorsNode(Node):
         values = {'seed': file.raw('seed', 0)}
         for channel in CHANNELS:
             section = file.raw(channel, {}) or {}
-            values[channel] = {name: section.get(name, 0) for name in CHANNEL_FIELDS}
+            # Every field but the delay (samples) is a real number: declared as a double
+            # (a file's 0 or 37 would otherwise be typed integer), the same value.
+            values[channel] = {name: _typed(name, section.get(name, 0))
+                               for name in CHANNEL_FIELDS}
         descriptor = {'read_only': True, 'dynamic_typing': True}
         values['seed'] = self.declare_parameter('seed', values['seed'], ParameterDescriptor(
             description="noise generators' seed", **descriptor)).value
@@ -70,7 +80,7 @@ class SensorsNode(Node):
             for name, default in values[channel].items():
                 values[channel][name] = self.declare_parameter(
                     f'{channel}.{name}', default, ParameterDescriptor(
-                        description=f'{path.name} {channel}.{name} (README, "Real sensors")',
+                        description=f'{path.name} {channel}.{name} (docs/sensors.md)',
                         **descriptor)).value
         return parse_sensors(Fields(values, f"{path} with the node's parameters"), path.stem)
 
