@@ -1,6 +1,7 @@
 # Two commands do all set-up: `make run` and `make test`. Each creates .venv on first use,
 # installs the pinned dependencies and the package, then does its job. A stamp per
 # requirements set means a second call installs nothing unless an input changed.
+# `make install` only sets up .venv (what `make run` needs); `make docs` builds the site.
 
 PYTHON ?= python3
 VENV := .venv
@@ -18,7 +19,9 @@ FOXGLOVE := tests/foxglove
 FOXGLOVE_STAMP := $(if $(shell command -v npm 2>/dev/null),$(FOXGLOVE)/node_modules/.stamp-npm)
 OUT ?= results
 
-.PHONY: run test bench lint clean reference-bags
+.PHONY: install run test docs bench lint clean reference-bags
+
+install: $(RUN_STAMP)
 
 run: $(RUN_STAMP)
 	$(VENV)/bin/suspension experiment --out $(OUT)
@@ -51,9 +54,14 @@ reference-bags: $(RUN_STAMP)
 	$(VENV)/bin/suspension graph --scenario bump --controller passive --bag bags/bump_passive
 	$(VENV)/bin/suspension graph --scenario bump --controller tdannc --bag bags/bump_tdannc
 
+# The generated pages (node graph, ROS tables), then the site into site/ (a broken link fails).
+docs: $(TEST_STAMP)
+	$(PY) tools/gen_docs.py
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir site
+
 # Every benchmark script, one after the other (several minutes), into docs/benchmarks.md.
 bench: $(TEST_STAMP)
 	$(PY) benchmarks/run_all.py --out docs/benchmarks.md --readme README.md
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache $(FOXGLOVE)/node_modules
+	rm -rf $(VENV) build *.egg-info .pytest_cache site $(FOXGLOVE)/node_modules
