@@ -6,5 +6,5 @@ ROOT = Path(__file__).resolve().parent.parent
 
 #: Every directory (and loose file) of Python source the linters check.
 NAMES = ('suspension_msgs_py', 'suspension_sim', 'suspension_control', 'tests', 'benchmarks',
-         'launch', 'examples', 'setup.py')
+         'launch', 'examples', 'tools', 'setup.py')
 LINTED = [ROOT / name for name in NAMES if (ROOT / name).exists()]

@@ -10,7 +10,8 @@ back to its step index exactly). Layouts:
 - ``/road`` (sensor_msgs/JointState) carries a chunk of road samples on the plant's stage
   grid: ``position`` = heights (m), ``velocity`` = vertical velocities (m/s) at
   ``header.stamp + i * grid_interval``; ``name`` = ``['road']`` and ``effort`` =
-  ``[grid_interval_ns, first_grid_index]`` so a chunk describes itself.
+  ``[grid_interval_ns]``: the first grid index is the stamp over the grid interval, so a
+  chunk describes itself.
 - ``/suspension/force`` and ``/suspension/applied_force`` (geometry_msgs/WrenchStamped):
   the vertical force in ``wrench.force.z`` (N); the stamp is the sample the command answers
   (force) or the start of the step it acted over (applied force).

@@ -151,7 +151,7 @@ class PlantNode(Node):
                 # Any type: the file's checks below name the parameter and the reason.
                 values[name] = self.declare_parameter(
                     f'{section}.{name}', default, ParameterDescriptor(
-                        description=f'plant.yaml {section}.{name} (README, "Real sensors")',
+                        description=f'plant.yaml {section}.{name} (docs/sensors.md)',
                         read_only=True, dynamic_typing=True)).value
         return replace(params, **parse_limits(Fields(sections, 'plant node parameters')))
 
