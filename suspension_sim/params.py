@@ -70,8 +70,8 @@ class PlantParams:
     ``friction_suspension_force``/``_scaling`` F_f1/k_f1 and ``friction_body_force``/
     ``_scaling`` F_f2/k_f2. A disabled friction term has zero force.
 
-    The options beyond the paper default to its ideal case (see README, "Real sensors, a
-    real actuator and plant limits"): ``actuator_bandwidth`` (Hz, first-order lag; 0 = none),
+    The options beyond the paper default to its ideal case (see docs/sensors.md):
+    ``actuator_bandwidth`` (Hz, first-order lag; 0 = none),
     ``actuator_rate_limit`` (N/s; 0 = none), ``actuator_delay`` (samples), the elastic stop
     beyond ``travel_limit`` when ``bump_stop`` (``bump_stop_stiffness`` N/m and
     ``bump_stop_damping`` N s/m) and ``tire_liftoff`` (the tire pushes but cannot pull).

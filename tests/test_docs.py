@@ -82,3 +82,13 @@ def test_the_docs_point_at_nothing_outside_the_repository():
         text = path.read_text()
         assert '../shared' not in text, path.name
         assert not re.search(r'\bSPEC section\b', text), path.name
+
+
+def test_every_link_of_the_readme_is_a_file_of_the_repository():
+    readme = (REPO / 'README.md').read_text()
+    links = re.findall(r'\]\(([^)#\s]+)(?:#[^)]*)?\)', readme)
+    assert 'docs/controller-contract.md' in links and 'docs/img/node_graph.svg' in links
+    missing = [link for link in links if not link.startswith(('http://', 'https://'))
+               and not (REPO / link).is_file()]
+    assert not missing, missing
+    assert len(readme.splitlines()) < 150, 'README.md: a front page, read in five minutes'

@@ -1,9 +1,9 @@
-"""The estimator's error against the truth on each road: the README's table."""
+"""The estimator's error against the truth on each road: the table of docs/sensors.md."""
 
 import pytest
 from suspension_sim.evaluation.estimation import road_errors
 
-#: README, "Real sensors ...": TDC reading its estimates behind the realistic sensors;
+#: docs/sensors.md, "The estimator": TDC reading its estimates behind the realistic sensors;
 #: rms error and rms truth over the scoring window, position in mm and velocity in mm/s.
 README_TABLE = {
     'bump': (5.31, 3.32, 10.4, 12.2),

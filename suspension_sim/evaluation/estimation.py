@@ -3,8 +3,8 @@ How far the loop's body position and velocity estimates are from the truth in a 
 
 ``simulate`` records the complementary filter's estimates (``estimated_position``,
 ``estimated_velocity``) beside the plant's true ``body_position`` and ``body_velocity``;
-:func:`estimation_errors` compares them over the scoring window. The README's table of the
-estimator's error on each road is :func:`road_errors` (checked by
+:func:`estimation_errors` compares them over the scoring window. The table of the
+estimator's error on each road in docs/sensors.md is :func:`road_errors` (checked by
 ``tests/test_estimation.py``).
 """
 
@@ -15,7 +15,7 @@ from suspension_control.estimators import loop_settings
 from suspension_sim.evaluation.scores import rms
 from suspension_sim.evaluation.simulate import run
 
-#: The paper's roads the README tabulates.
+#: The paper's roads docs/sensors.md tabulates.
 ROADS = ('bump', 'bump_plus25', 'sine', 'random_d')
 
 
