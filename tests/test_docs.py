@@ -92,3 +92,45 @@ def test_every_link_of_the_readme_is_a_file_of_the_repository():
                and not (REPO / link).is_file()]
     assert not missing, missing
     assert len(readme.splitlines()) < 150, 'README.md: a front page, read in five minutes'
+
+
+@pytest.mark.parametrize('page, heading', [('README.md', '## What the experiment found'),
+                                           ('docs/experiment.md', '## In short')])
+def test_the_summaries_of_the_experiment_quote_the_committed_report(page, heading):
+    # Every figure of the summary is one the report prints (as printed, not rounded again).
+    report = (REPO / 'docs' / 'experiment' / 'report.md').read_text()
+    text = (REPO / page).read_text()
+    assert heading in text
+    summary = text.split(heading, 1)[1].split('\n## ', 1)[0]
+    figures = re.findall(r'(?<![\w.])\d+(?:\.\d+)?', summary)
+    assert len(figures) > 10
+    assert [figure for figure in figures if figure not in report] == []
+
+
+def test_the_contracts_once_per_sample_example_steps_once_per_stamp():
+    from types import SimpleNamespace
+
+    page = (REPO / 'docs' / 'controller-contract.md').read_text()
+    section = page.split('## Step once per sample', 1)[1]
+    code = section.split('```python\n', 1)[1].split('```', 1)[0]
+    scope = {}
+    exec(compile(code, 'controller-contract.md', 'exec'), scope)
+    steps, published = [], []
+
+    def law(t, dt, values):
+        steps.append((t, dt))
+        return -2000.0 * values['body_velocity']
+
+    node = scope['OncePerSample'](law, lambda force, stamp: published.append(
+        (force, stamp.nanosec)))
+
+    def state(ns, velocity):
+        stamp = SimpleNamespace(sec=ns // 10**9, nanosec=ns % 10**9)
+        return SimpleNamespace(header=SimpleNamespace(stamp=stamp),
+                               name=['body_position', 'body_velocity'],
+                               position=[0.0, velocity])
+
+    for ns, velocity in ((0, 0.1), (0, 0.5), (0, 0.7), (1_000_000, 0.2)):
+        node.on_state(state(ns, velocity))
+    assert steps == [(0.0, 0.001), (0.001, 0.001)]          # sample 0 stepped once
+    assert published == [(-200.0, 0), (-200.0, 0), (-200.0, 0), (-400.0, 1_000_000)]
