@@ -299,8 +299,19 @@ def draw(built: list[NodeInfo], sensors_sub: tuple[str, ...], out: Path) -> None
 
 def generate(svg: Path, interfaces_text: str) -> str:
     """Write the picture to ``svg``; return ``docs/ros-interfaces.md`` with its tables."""
-    with tempfile.TemporaryDirectory(prefix='gen_docs_') as tmp:
-        built, sensors_sub = nodes(Path(tmp))
+    from suspension_msgs_py.config import CONFIG_ENV
+
+    # The defaults in the tables are the shipped config/'s, whatever the caller's setting.
+    previous = os.environ.get(CONFIG_ENV)
+    os.environ[CONFIG_ENV] = str(REPO / 'config')
+    try:
+        with tempfile.TemporaryDirectory(prefix='gen_docs_') as tmp:
+            built, sensors_sub = nodes(Path(tmp))
+    finally:
+        if previous is None:
+            del os.environ[CONFIG_ENV]
+        else:
+            os.environ[CONFIG_ENV] = previous
     draw(built, sensors_sub, svg)
     return fill(interfaces_text, blocks(built, sensors_sub), str(INTERFACES))
 
