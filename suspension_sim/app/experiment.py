@@ -301,6 +301,8 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     or the printed ones); both on Dask, ``scheduler`` or an embedded cluster
     (:mod:`suspension_sim.app.experiment_stages`).
     """
+    # The revision the run starts from: its own output may land inside the checkout.
+    revision = _git_revision() or 'unknown'
     tuned = tuned_gains(gains_file)
     if controller_cmd:
         parse_external(controller, controller_cmd)     # refused before any run starts
@@ -341,7 +343,7 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         'wall time': f'{wall:.0f} s: {len(runs)} graph runs {graph_wall:.0f} s'
                      + ''.join(f', {name} {stage.seconds:.0f} s' for name, stage in zip(
                          ('tune', 'atlas') if tune else ('atlas',), stages)),
-        'git revision': _git_revision() or 'unknown',
+        'git revision': revision,
         'graph vs in-process reference': f'largest score difference {worst:.1e}',
     }
     notes = list(REPORT_NOTES)
