@@ -72,21 +72,10 @@ class NodeInfo(NamedTuple):
 
 def build(factory: Callable, overrides: dict | None = None) -> tuple[tuple, tuple]:
     """Build the node offline with ``overrides``; return its published and subscribed topics."""
-    import rclpy
-    from rclpy.context import Context
     from rclpy.parameter import Parameter
-    from suspension_msgs_py.ros.node_help import DISCOVERY
+    from suspension_msgs_py.ros.node_help import offline_context
 
-    context = Context()
-    previous = os.environ.get(DISCOVERY)
-    os.environ[DISCOVERY] = 'OFF'       # building a node must not reach a running graph
-    try:
-        rclpy.init(args=['--ros-args', '--log-level', 'fatal'], context=context)
-    finally:
-        if previous is None:
-            del os.environ[DISCOVERY]
-        else:
-            os.environ[DISCOVERY] = previous
+    context = offline_context()
     params = [Parameter(name, value=value) for name, value in (overrides or {}).items()]
     try:
         node = factory(context=context, parameter_overrides=params)

@@ -59,6 +59,23 @@ def _constraints(descriptor) -> str:
     return '; '.join(parts)
 
 
+def offline_context() -> Context:
+    """Return an initialised rclpy context for building nodes offline (shut it down after)."""
+    context = Context()
+    # No discovery (read at init): building the node must not reach a running graph.
+    previous = os.environ.get(DISCOVERY)
+    os.environ[DISCOVERY] = 'OFF'
+    try:
+        # Quiet: what the node would log at start is not part of its help or docs.
+        rclpy.init(args=['--ros-args', '--log-level', 'fatal'], context=context)
+    finally:
+        if previous is None:
+            del os.environ[DISCOVERY]
+        else:
+            os.environ[DISCOVERY] = previous
+    return context
+
+
 def declared_parameters(factory: Callable[..., Node]) -> list[ParameterHelp]:
     """Build the node once, offline, and return what it declared, in declaration order."""
     declared: list[ParameterHelp] = []
@@ -71,18 +88,7 @@ def declared_parameters(factory: Callable[..., Node]) -> list[ParameterHelp]:
                 _constraints(descriptor), bool(descriptor is not None and descriptor.read_only)))
             return super().declare_parameter(name, value, descriptor, *args, **kwargs)
 
-    context = Context()
-    # No discovery (read at init): building the node must not reach a running graph.
-    previous = os.environ.get(DISCOVERY)
-    os.environ[DISCOVERY] = 'OFF'
-    try:
-        # Quiet: what the node would log at start is not part of its help.
-        rclpy.init(args=['--ros-args', '--log-level', 'fatal'], context=context)
-    finally:
-        if previous is None:
-            del os.environ[DISCOVERY]
-        else:
-            os.environ[DISCOVERY] = previous
+    context = offline_context()
     try:
         node = Listing(context=context)
         node.destroy_node()
