@@ -263,6 +263,19 @@ def cmd_param(args: argparse.Namespace) -> int:
     return main_param(args)
 
 
+def cmd_check_controller(args: argparse.Namespace) -> int:
+    # Imported here: rclpy is only needed by this command.
+    from suspension_sim.app.check_run import check_controller
+    from suspension_sim.app.conformance import parse_rules
+
+    rules = parse_rules(args.rules)
+    if not args.startup_timeout > 0:
+        raise ConfigError(f'--startup-timeout: must be positive (got {args.startup_timeout!r})')
+    result = check_controller(args.controller_cmd, rules, args.log_dir, args.startup_timeout)
+    print(json.dumps(result.report(), indent=2) if args.json else result.text())
+    return 0 if result.ok else 1
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
     from suspension_sim.app.experiment import run_experiment
 
@@ -463,10 +476,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_param(commands)
     _add_experiment(commands)
     # tune and study bring numpy-only cores; their optimiser and scheduler load when used.
-    from suspension_sim.app import study, tune
+    from suspension_sim.app import conformance, study, tune
 
     tune.add_parser(commands)
     study.add_parser(commands)
+    conformance.add_parser(commands, cmd_check_controller)
     return parser
 
 

@@ -6,6 +6,14 @@ It imports rclpy and standard messages, nothing of the testbed: it subscribes to
 every state with one ``/suspension/force`` (geometry_msgs/WrenchStamped, the force in
 ``wrench.force.z``) stamped with the stamp of the state it answers. That is what the plant
 waits for in lockstep. Both topics are reliable, keep-last 5000, volatile.
+
+The sign: a positive force pushes the body up and the wheel down (N). Time is the state's
+stamp (sim time, integer ns); the plant's step is 1 ms, so dt between two new samples is
+their stamp difference. The plant offers sample 0 again every 0.25 s until it sees an
+answer, and a sample may arrive twice: :meth:`Skyhook.on_state` answers a stamp it has
+answered before with the same force, without stepping the law again (a PID's integral or
+an adaptive law's weights would otherwise move twice). ``suspension check-controller
+--controller-cmd skyhook`` checks these rules.
 """
 
 import sys
@@ -36,15 +44,23 @@ class Skyhook(Node):
         super().__init__('my_skyhook')
         self.c_sky = self.declare_parameter('c_sky', 2000.0).value
         self.index = None
+        self.last_stamp = None      # (sec, nanosec) of the last state answered
+        self.last_force = 0.0
         self.pub = self.create_publisher(WrenchStamped, FORCE, QOS)
         self.create_subscription(JointState, STATE, self.on_state, QOS)
 
     def on_state(self, state):
-        if self.index is None:
-            self.index = list(state.name).index('body_velocity')
+        stamp = (state.header.stamp.sec, state.header.stamp.nanosec)
+        if stamp != self.last_stamp:
+            # A new sample: step the law once. (A new run starts again at t = 0: compare
+            # for equality, not order.)
+            if self.index is None:
+                self.index = list(state.name).index('body_velocity')
+            self.last_force = skyhook_force(self.c_sky, state.position[self.index])
+            self.last_stamp = stamp
         command = WrenchStamped()
         command.header.stamp = state.header.stamp
-        command.wrench.force.z = skyhook_force(self.c_sky, state.position[self.index])
+        command.wrench.force.z = self.last_force
         self.pub.publish(command)
 
 
