@@ -134,3 +134,52 @@ def test_a_publisher_whose_name_is_not_yet_known_is_not_taken_for_the_controller
     assert watch.found is None and watch.label == 'external' and not graph.sent
     watch.poll()
     assert watch.found == 'my_skyhook' and watch.label == 'my_skyhook' and len(graph.sent) == 1
+
+
+def test_with_sensors_an_external_controller_is_remapped_to_the_measured_state():
+    from suspension_sim.app.graph import plan_graph
+
+    plan = plan_graph('bump', 'external', sensors='realistic',
+                      controller_cmd=f'{sys.executable} -m mine --ros-args -p a:=1')
+    assert plan.external.state_topic == topics.MEASURED_STATE
+    assert plan.command('controller', {}) == [
+        sys.executable, '-m', 'mine', '--ros-args', '-p', 'a:=1',
+        '--ros-args', '-r', f'{topics.STATE}:={topics.MEASURED_STATE}']
+    ideal = plan_graph('bump', 'external', controller_cmd=f'{sys.executable} -m mine')
+    assert ideal.command('controller', {}) == [sys.executable, '-m', 'mine']
+    assert ideal.external.state_topic == topics.STATE
+
+
+@pytest.mark.e2e
+def test_graph_with_realistic_sensors_gives_an_external_controller_the_measured_state():
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from suspension_msgs_py.ros import convert, qos
+    from suspension_sim.app.graph import run_graph
+
+    measured = {}
+
+    def keep(data):
+        msg = deserialize_message(data, JointState)
+        measured[convert.stamp_ns(msg.header.stamp)] = \
+            convert.sample_from_state(msg).body_acceleration
+
+    def on_monitor(node):
+        node.create_subscription(JointState, topics.MEASURED_STATE, keep, qos.DATA_QOS,
+                                 raw=True)
+
+    feedback = Path(__file__).resolve().parent / 'controllers' / 'accel_feedback.py'
+    result = run_graph('bump', 'external', duration=0.3, timeout=300, progress=False,
+                       sensors='realistic', controller_cmd=f'{sys.executable} {feedback}',
+                       on_monitor=on_monitor)
+    assert result.ok, (result.exit_codes, result.notes)
+    [active] = [e for e in result.record.events if e['kind'] == 'controller_active'
+                and e.get('external') == 'true']
+    assert active['controller'] == 'accel_feedback'
+    assert active['state_topic'] == topics.MEASURED_STATE
+    stamps = np.round(result.record.t * 1e9).astype(np.int64)
+    read = np.array([measured[ns] for ns in stamps[:-1]])
+    applied = result.record['applied_force'][1:]    # held over the step after each sample
+    np.testing.assert_array_equal(applied, -100.0 * read)
+    true = result.record['body_acceleration'][:-1]
+    assert np.abs(applied - -100.0 * true).max() > 1.0     # N: not the plant's true state

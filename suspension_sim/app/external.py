@@ -6,7 +6,9 @@ recorder) without the project's controller node and waits for a controller of th
 on ``/suspension/force``; ``--controller-cmd 'CMD ...'`` starts that controller as a node
 process of the graph, watched and stopped like the others. The run is labelled with the
 name of the node that publishes the force (NAME when given), and the graph announces it as
-a ``controller_active`` event, so a bag of the run keeps it.
+a ``controller_active`` event, so a bag of the run keeps it. With a sensors node the user's
+controller reads the measured state: the command gets ``--ros-args -r
+/suspension/state:=/suspension/measured_state`` and the event says which state it read.
 """
 
 from __future__ import annotations
@@ -30,14 +32,32 @@ NODE_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')
 
 @dataclass(frozen=True)
 class ExternalController:
-    """The user's controller: the node name expected (None: any) and the command to start."""
+    """
+    The user's controller: the node name expected (None: any) and the command to start.
+
+    ``state_topic`` is the state it must read: ``/suspension/state`` (the plant's, true),
+    or with a sensors node ``/suspension/measured_state``. A controller is written against
+    ``/suspension/state``; :meth:`argv` remaps that name to ``state_topic``.
+    """
 
     name: str | None = None
     command: tuple[str, ...] = ()
+    state_topic: str = topics.STATE
 
     @property
     def describe(self) -> str:
         return shlex.join(self.command) if self.command else 'started by the user'
+
+    @property
+    def remapped(self) -> bool:
+        return self.state_topic != topics.STATE
+
+    def argv(self) -> list[str]:
+        """Return the command line that starts it, reading ``state_topic``."""
+        if not self.remapped:
+            return list(self.command)
+        # A second --ros-args section is as good as the first (the user's own may follow).
+        return [*self.command, '--ros-args', '-r', f'{topics.STATE}:={self.state_topic}']
 
 
 def is_external(controller: str) -> bool:
@@ -113,4 +133,4 @@ class ExternalWatch:
             self.others = names - {self.found}
             publish_event(self.node, self.events, 0, 'controller_active', 'ok', {
                 'controller': self.found, 'external': 'true',
-                'command': self.external.describe})
+                'command': self.external.describe, 'state_topic': self.external.state_topic})

@@ -190,7 +190,7 @@ class GraphPlan:
     def command(self, name: str, params: Mapping[str, Any]) -> list[str]:
         """Return the command line that starts node ``name`` with ``params``."""
         if name == 'controller' and self.external is not None:
-            return list(self.external.command)
+            return self.external.argv()
         return [sys.executable, '-m', MODULES[name], '--ros-args',
                 *[a for k, v in params.items() for a in ('-p', param_arg(k, v))]]
 
@@ -228,6 +228,9 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
     window = (loaded.score_start, min(loaded.score_end, duration))
     if sensors is not None:
         load_sensors(sensors)     # refused here, before any process starts
+        if external is not None:
+            # The user's controller reads what the sensors measure, as the built-in ones do.
+            external = replace(external, state_topic=topics.MEASURED_STATE)
     return GraphPlan(loaded, controller, mode, mass, mass_text, duration, window, plant.step,
                      bag=bag, road_from=road_from, sensors=sensors, external=external)
 
@@ -343,6 +346,11 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     isolation = isolate_run()
     if progress:
         _say(isolation)
+        if plan.external is not None and plan.external.remapped:
+            how = ('remapped from ' + topics.STATE if plan.external.command else
+                   f'start it with --ros-args -r {topics.STATE}:={plan.external.state_topic}')
+            _say(f'your controller reads {plan.external.state_topic}, the state the sensors '
+                 f'measure ({how})')
     temporary = log_dir is None
     run_dir = Path(tempfile.mkdtemp(prefix='suspension-graph-', dir=LOGS_PARENT)
                    if temporary else log_dir)
