@@ -18,7 +18,7 @@ FOXGLOVE := tests/foxglove
 FOXGLOVE_STAMP := $(if $(shell command -v npm 2>/dev/null),$(FOXGLOVE)/node_modules/.stamp-npm)
 OUT ?= results
 
-.PHONY: run test bench lint clean reference-bags
+.PHONY: run test bench lint clean reference-bags ros-params
 
 run: $(RUN_STAMP)
 	$(VENV)/bin/suspension experiment --out $(OUT)
@@ -52,6 +52,10 @@ reference-bags: $(RUN_STAMP)
 	$(VENV)/bin/suspension graph --scenario bump --controller tdannc --bag bags/bump_tdannc
 
 # Every benchmark script, one after the other (several minutes), into docs/benchmarks.md.
+# config/ros/*.yaml: the nodes' ROS parameter files, generated from config/ (one source).
+ros-params: $(TEST_STAMP)
+	$(VENV)/bin/python -m suspension_sim.app.ros_params --config-dir config
+
 bench: $(TEST_STAMP)
 	$(PY) benchmarks/run_all.py --out docs/benchmarks.md --readme README.md
 

@@ -59,8 +59,13 @@ def _constraints(descriptor) -> str:
     return '; '.join(parts)
 
 
-def declared_parameters(factory: Callable[..., Node]) -> list[ParameterHelp]:
-    """Build the node once, offline, and return what it declared, in declaration order."""
+def declared_parameters(factory: Callable[..., Node],
+                        ros_args: Sequence[str] = ()) -> list[ParameterHelp]:
+    """
+    Build the node once, offline, and return what it declared, in declaration order.
+
+    ``ros_args`` (``-p NAME:=VALUE`` ...) are given to the node as it is built.
+    """
     declared: list[ParameterHelp] = []
 
     class Listing(factory):
@@ -77,7 +82,7 @@ def declared_parameters(factory: Callable[..., Node]) -> list[ParameterHelp]:
     os.environ[DISCOVERY] = 'OFF'
     try:
         # Quiet: what the node would log at start is not part of its help.
-        rclpy.init(args=['--ros-args', '--log-level', 'fatal'], context=context)
+        rclpy.init(args=['--ros-args', '--log-level', 'fatal', *ros_args], context=context)
     finally:
         if previous is None:
             del os.environ[DISCOVERY]

@@ -4,7 +4,8 @@ Spinning a node: the ``main()`` every executable shares.
 The EventsExecutor is several times faster than the single-threaded one for a lockstep
 loop, but it hangs when spun without a timeout; it is always spun with
 ``spin_once(timeout_sec=...)`` in a loop here. SIGINT and SIGTERM end the loop and the
-process exits with status 0; a bad parameter at start exits with status 2 and one line; a
+process exits with status 0; a bad parameter or ``--ros-args`` argument at start exits with
+status 2 and one line naming the file and the field (:mod:`.ros_args`); a
 node whose ``exit_status`` says an error ended its work exits with that (1).
 
 rclpy's own signal handler shuts the context down under a running callback, which then
@@ -27,11 +28,14 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from suspension_msgs_py.ros.node_help import print_help, wants_help
 from suspension_msgs_py.ros.realtime import wait_until
+from suspension_msgs_py.ros.ros_args import check_ros_args, explain, RosArgsError
 
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
 SPIN_TIMEOUT = 0.1  # s
+#: What rclpy.init raises for arguments rcl refuses (by name: rclpy does not export them).
+RCL_ARGUMENT_ERRORS = ('RCLError', 'UnknownROSArgsError', 'RCLInvalidROSArgsError')
 
 
 class StartupError(ValueError):
@@ -115,9 +119,21 @@ def run_nodes(factories: Sequence[Callable[..., Node]], args: Sequence[str] | No
     def request_stop(signum, frame) -> None:
         stop.append(signum)
 
+    who = factories[0].__name__ if len(factories) == 1 else 'composed'
+    try:
+        check_ros_args(args)
+    except RosArgsError as exc:
+        print(f'{who}: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:    # rcl's RCLError and its subclasses are not exported
+        if type(exc).__name__ not in RCL_ARGUMENT_ERRORS:
+            raise
+        print(f'{who}: error: {explain(exc)}', file=sys.stderr)
+        return EXIT_USAGE
     nodes: list[Node] = []
     try:
         for factory in factories:

@@ -1,0 +1,118 @@
+"""
+ROS conventions at the command line: parameter files of ``config/ros``, and argument errors.
+
+The files of ``config/ros`` are generated from ``config/`` (``make ros-params``): one source
+of truth, checked here, and read by the nodes as any ROS parameter file. A bad
+``--ros-args`` argument ends a node with one line naming the file and the field, never an
+``RCLError`` traceback.
+"""
+
+import os
+from pathlib import Path
+import shutil
+import subprocess
+import sys
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from suspension_control.nodes.controller import ControllerNode
+from suspension_msgs_py.ros.ros_args import check_ros_args, RosArgsError
+from suspension_sim.app import ros_params
+from suspension_sim.nodes.sensors import SensorsNode
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIG = ROOT / 'config'
+
+
+def test_the_shipped_parameter_files_are_the_configs_as_the_nodes_declare_them():
+    assert ros_params.stale(CONFIG) == []
+    assert sorted(p.name for p in (CONFIG / 'ros').glob('*.yaml')) == sorted(
+        spec.file for spec in ros_params.FILES)
+
+
+def test_a_change_in_config_makes_the_parameter_file_stale(tmp_path, monkeypatch):
+    copy = tmp_path / 'config'
+    shutil.copytree(CONFIG, copy)
+    text = (copy / 'controllers.yaml').read_text()
+    assert 'c_sky: 2000.0' in text
+    (copy / 'controllers.yaml').write_text(text.replace('c_sky: 2000.0', 'c_sky: 1500.0'))
+    monkeypatch.setenv('SUSPENSION_CONFIG_DIR', str(copy))
+    assert ros_params.stale(copy) == ['controller.yaml']
+    assert ros_params.main(['--config-dir', str(copy)]) == 0
+    assert ros_params.stale(copy) == []
+    generated = yaml.safe_load((copy / 'ros' / 'controller.yaml').read_text())
+    assert generated['controller']['ros__parameters']['skyhook'] == {'c_sky': 1500.0}
+
+
+def flat(tree, prefix=''):
+    out = {}
+    for name, value in tree.items():
+        if isinstance(value, dict):
+            out.update(flat(value, f'{prefix}{name}.'))
+        else:
+            out[f'{prefix}{name}'] = value
+    return out
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('factory, file', [(ControllerNode, 'controller.yaml'),
+                                           (SensorsNode, 'sensors_realistic.yaml')])
+def test_a_node_started_with_its_parameter_file_has_every_value_of_it(factory, file):
+    path = CONFIG / 'ros' / file
+    [(node_name, section)] = yaml.safe_load(path.read_text()).items()
+    expected = flat(section['ros__parameters'])
+    context = Context()
+    rclpy.init(args=['--ros-args', '--params-file', str(path)], context=context,
+               domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    try:
+        node = factory(context=context)
+        got = {name: node.get_parameter(name).value for name in expected}
+        name = node.get_name()
+        node.destroy_node()
+    finally:
+        context.try_shutdown()
+    assert name == node_name
+    assert {k: list(v) if isinstance(v, tuple) else v for k, v in got.items()} == expected
+
+
+def test_parameter_overrides_and_files_are_checked_naming_the_file_and_the_field(tmp_path):
+    check_ros_args(['x', '--ros-args', '-p', 'tdc.lp:=20.0', '--params-file',
+                    str(CONFIG / 'ros' / 'controller.yaml')], 'controller')
+    bad_list = tmp_path / 'bad.yaml'
+    bad_list.write_text('controller:\n  ros__parameters:\n    tdc:\n      lp: [1, two]\n')
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text('controller:\n  ros__parameters:\n    tdc: [1,\n')
+    for args, words in [
+            (['-p', 'tdc.lp'], '-p tdc.lp: expected NAME:=VALUE'),
+            (['-p', 'tdc.lp:=[1,'], 'tdc.lp: the value is not valid YAML'),
+            (['-p'], '-p: a value must follow'),
+            (['--params-file', 'config/controllers.yaml'],
+             'config/controllers.yaml: passive: no ros__parameters'),
+            (['--params-file', str(tmp_path / 'none.yaml')], 'none.yaml: no such file'),
+            (['--params-file', str(bad_list)], 'controller.ros__parameters.tdc.lp: a list'),
+            (['--params-file', str(broken)], 'broken.yaml: not valid YAML (line 4'),
+            (['--params-file', str(CONFIG / 'ros' / 'plant.yaml')],
+             "no section for node 'controller'")]:
+        with pytest.raises(RosArgsError) as caught:
+            check_ros_args(['x', '--ros-args', *args], 'controller')
+        assert words in str(caught.value), (args, str(caught.value))
+        assert '\n' not in str(caught.value)
+
+
+@pytest.mark.parametrize('args, words', [
+    (['--params-file', 'config/controllers.yaml'], 'config/controllers.yaml: passive: no '
+                                                   'ros__parameters'),
+    (['--params-file', 'no_such_params.yaml'], 'no_such_params.yaml: no such file'),
+    (['-p', 'tdc.lp'], '-p tdc.lp: expected NAME:=VALUE'),
+    (['-r', 'a'], "Couldn't parse remap rule: '-r a'"),    # what rcl says, in one line
+])
+def test_a_node_refuses_a_bad_ros_argument_in_one_line_with_status_2(args, words):
+    done = subprocess.run([sys.executable, '-m', 'suspension_control.nodes.controller',
+                           '--ros-args', *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2, done.stderr
+    lines = [line for line in done.stderr.splitlines() if 'error:' in line]
+    assert len(lines) == 1 and words in lines[0], done.stderr
+    assert 'Traceback' not in done.stderr
