@@ -19,8 +19,20 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <!-- launch/graph.launch.py -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- bags: MCAP chunks are zstd or lz4 compressed (suspension_msgs_py/bag/chunks.py) -->
+  <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-lz4</exec_depend>
+  <!-- the report's figures (suspension experiment, suspension plot) -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- No rosdep key: mcap (the bag container), pymoo (suspension tune), dask and
+       distributed (suspension study), foxglove-sdk (graph -\-foxglove, optional). Install
+       them with pip, pinned: pip install -c constraints.txt mcap pymoo dask distributed
+       (docs/ros-conventions.md). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

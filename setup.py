@@ -17,6 +17,7 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/config/scenarios', glob('config/scenarios/*.yaml')),
         (f'share/{PACKAGE}/config/sensors', glob('config/sensors/*.yaml')),
+        (f'share/{PACKAGE}/config/ros', glob('config/ros/*.yaml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.py')),
         # The node executables, where `ros2 run` looks, for pip and colcon installs alike
         # (pip ignores setup.cfg's install_scripts, so console scripts would miss lib/).
@@ -24,7 +25,16 @@ setup(
     ],
     # PEP 561: the packages are typed (annotations throughout).
     package_data={name: ['py.typed'] for name in PACKAGES},
-    install_requires=['setuptools', 'numpy', 'PyYAML'],
+    # What the code imports, beyond ROS 2 (rclpy and the message packages come from the ROS
+    # installation: package.xml). Versions are pinned in constraints.txt.
+    install_requires=[
+        'setuptools', 'numpy', 'PyYAML',
+        'mcap', 'zstandard', 'lz4',         # bags: the MCAP container and its compressions
+        'matplotlib',                       # the report's figures
+        'pymoo',                            # suspension tune
+        'dask', 'distributed',              # suspension study
+    ],
+    extras_require={'foxglove': ['foxglove-sdk']},  # suspension graph --foxglove
     zip_safe=True,
     maintainer='Active Suspension Maintainers',
     maintainer_email='maintainers@active-suspension.dev',

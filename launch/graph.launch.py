@@ -1,74 +1,137 @@
 """
-``ros2 launch active_suspension graph.launch.py``: road, plant and controller nodes.
+``ros2 launch active_suspension graph.launch.py``: the node graph of ``suspension graph``.
 
-The launch counterpart of ``suspension graph`` (which also scores the run): the same three
-nodes with the same parameters, the run over when the plant exits after its ``finished``
-event. Arguments: ``scenario`` (default bump), ``controller`` (passive), ``mass`` ('' = the
-scenario's or nominal), ``mode`` (lockstep | realtime), ``duration`` (0 = the scenario's).
+The launch counterpart of ``suspension graph`` (which also scores the run): the same nodes
+with the same parameters, each node reading its ROS parameter file of ``config/ros``
+(generated from ``config/``), the run over when the plant exits after its ``finished``
+event. Arguments:
+
+- ``scenario`` (default bump), ``controller`` (passive), ``mass`` ('' = the scenario's or
+  nominal), ``mode`` (lockstep | realtime), ``duration`` (0 = the scenario's);
+- ``sensors`` ('' = none): a sensor set of ``config/sensors`` (ideal, realistic); the
+  sensors node sits between plant and controller, which reads the measured state;
+- ``recorder`` (false) and ``bag`` ('' = ``runs/<scenario>_<controller>_<time>``): record
+  the run into a new bag directory; a ``bag`` alone turns the recorder on;
+- ``controller_cmd`` ('' = the project's controller node): start your own controller with
+  this command instead; ``controller:=external`` starts none (you start yours yourself);
+- ``namespace`` ('' = none): every node in this namespace and every topic under it
+  (``/car1/suspension/state``), so that two graphs share one ROS domain.
+
 Example::
 
-    ros2 launch active_suspension graph.launch.py scenario:=bump controller:=tdannc
+    ros2 launch active_suspension graph.launch.py controller:=tdannc bag:=runs/bump_tdannc
 """
 
+import shlex
+import time
+
 from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, EmitEvent, LogInfo, RegisterEventHandler,
-                            TimerAction)
+from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess, LogInfo,
+                            OpaqueFunction, RegisterEventHandler, TimerAction)
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-from launch_ros.parameter_descriptions import ParameterValue
 from suspension_control.registry import controller_names
+from suspension_msgs_py import topics
+from suspension_msgs_py.config import config_dir
+from suspension_sim.app.external import ExternalController
 
 PACKAGE = 'active_suspension'
+TRUE = ('true', '1', 'yes', 'on')
+
+#: The arguments: name, default, description.
+ARGUMENTS = (
+    ('scenario', 'bump', 'scenario name in config/scenarios or a YAML path'),
+    ('controller', 'passive', f"control law: one of {', '.join(controller_names())}, or "
+                              'external (a controller you start yourself)'),
+    ('mass', '', "sprung-mass schedule of plant.yaml ('' = the scenario's or nominal)"),
+    ('mode', 'lockstep', 'lockstep (deterministic) or realtime'),
+    ('duration', '0.0', "sim time to run, s (0 = the scenario's)"),
+    ('sensors', '', "sensor set of config/sensors between plant and controller ('' = none)"),
+    ('recorder', 'false', 'record every topic of the run into a new bag directory'),
+    ('bag', '', "the bag directory ('' = runs/<scenario>_<controller>_<time>); turns the "
+                'recorder on'),
+    ('controller_cmd', '', "start your own controller with this command ('' = the "
+                           "project's controller node)"),
+    ('namespace', '', "put every node and topic under this namespace ('' = none)"),
+)
 
 
-def generate_launch_description():
-    scenario = LaunchConfiguration('scenario')
-    controller = LaunchConfiguration('controller')
-    mass = LaunchConfiguration('mass')
-    mode = LaunchConfiguration('mode')
-    # Typed explicitly: a substitution is otherwise read as YAML, and '' or '3' would not
-    # give the string and double parameters the nodes declare.
-    duration = ParameterValue(LaunchConfiguration('duration'), value_type=float)
-    as_text = {'scenario': ParameterValue(scenario, value_type=str)}
+def params_file(name):
+    """Return the path of ``config/ros/<name>`` (the nodes' generated parameter files)."""
+    return str(config_dir() / 'ros' / name)
 
-    road = Node(package=PACKAGE, executable='road', name='road', output='screen',
-                parameters=[{**as_text, 'duration': duration}])
-    plant = Node(package=PACKAGE, executable='plant', name='plant', output='screen',
-                 parameters=[{**as_text, 'duration': duration,
-                              'mass': ParameterValue(mass, value_type=str),
-                              'mode': ParameterValue(mode, value_type=str),
-                              # The controller is the one state subscriber to wait for;
-                              # a recorder joining later still gets the events.
-                              'wait_for_subscribers': 1}])
-    law = Node(package=PACKAGE, executable='controller', name='controller', output='screen',
-               parameters=[{'controller': ParameterValue(controller, value_type=str)}])
 
+def graph_actions(scenario='bump', controller='passive', mass='', mode='lockstep',
+                  duration='0.0', sensors='', recorder='false', bag='', controller_cmd='',
+                  namespace=''):
+    """Return the launch actions of one graph for these (text) argument values."""
+    namespace = namespace.strip('/')
+    remaps = [(t, f'/{namespace}{t}') for t in topics.ALL_TOPIC_TYPES] if namespace else []
+    where = {'namespace': namespace} if namespace else {}
+    duration = float(duration)
+    recording = recorder.lower() in TRUE or bool(bag)
+    if recording and not bag:
+        bag = f"runs/{scenario.rsplit('/', 1)[-1]}_{controller}_{time.strftime('%Y%m%d-%H%M%S')}"
+    external = bool(controller_cmd) or controller == 'external'
+
+    def node(executable, files, params):
+        return Node(package=PACKAGE, executable=executable, name=executable, output='screen',
+                    parameters=[*map(params_file, files), params], remappings=remaps,
+                    **where)
+
+    # The plant waits for its state subscribers (the controller, or the sensors node, and a
+    # recorder) and for the recorder's 'recorder_ready' before step 0: nothing is lost.
+    plant_params = {'scenario': scenario, 'duration': duration, 'mass': mass, 'mode': mode,
+                    'wait_for_subscribers': 1 + recording,
+                    'wait_for_recorders': int(recording)}
+    actions = [node('road', [], {'scenario': scenario, 'duration': duration}),
+               node('plant', ['plant.yaml'], plant_params)]
+    if sensors:
+        # A set of config/sensors has its parameter file; a YAML path of one's own has none.
+        shipped = (config_dir() / 'ros' / f'sensors_{sensors}.yaml').is_file()
+        actions.append(node('sensors', [f'sensors_{sensors}.yaml'] if shipped else [],
+                            {'config': sensors}))
+    if recording:
+        recorded = topics.ALL_TOPIC_TYPES if sensors else topics.TOPIC_TYPES
+        actions.append(node('recorder', [], {'bag': bag, 'topics': list(recorded)}))
+    if controller_cmd:
+        # rcl applies the first remap rule that matches a name, once: the state the user's
+        # controller reads goes straight to the measured state, in the namespace if any.
+        state = (f'/{namespace}' if namespace else '') + (
+            topics.MEASURED_STATE if sensors else topics.STATE)
+        user = ExternalController(None, tuple(shlex.split(controller_cmd)), state)
+        others = [a for src, dst in remaps if src != topics.STATE
+                  for a in ('-r', f'{src}:={dst}')]
+        argv = user.argv()
+        if others:
+            argv += others if user.remapped else ['--ros-args', *others]
+        actions.append(ExecuteProcess(cmd=argv, name='controller', output='screen'))
+    elif not external:
+        actions.append(node('controller', ['controller.yaml'],
+                            {'controller': controller, 'sensors': bool(sensors),
+                             'realtime.enabled': mode == 'realtime'}))
+    plant = actions[1]
     # The plant exits by itself once the run is over; the others are then stopped (SIGINT,
     # then SIGTERM after sigterm_timeout) by the launch shutdown. The road ends by itself on
     # the plant's 'finished' event: a moment's wait keeps the SIGINT out of its clean-up.
-    end_with_plant = RegisterEventHandler(OnProcessExit(
+    actions.append(RegisterEventHandler(OnProcessExit(
         target_action=plant,
         on_exit=[LogInfo(msg='plant exited: shutting the graph down'),
                  TimerAction(period=1.0, actions=[
-                     EmitEvent(event=Shutdown(reason='plant exited'))])]))
+                     EmitEvent(event=Shutdown(reason='plant exited'))])])))
+    return actions
 
+
+def _setup(context):
+    values = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
+    return graph_actions(**values)
+
+
+def generate_launch_description():
     return LaunchDescription([
-        DeclareLaunchArgument('scenario', default_value='bump',
-                              description='scenario name in config/scenarios or a YAML path'),
-        DeclareLaunchArgument('controller', default_value='passive',
-                              choices=controller_names(), description='control law'),
-        DeclareLaunchArgument('mass', default_value='',
-                              description="sprung-mass schedule of plant.yaml ('' = the "
-                                          "scenario's or nominal)"),
-        DeclareLaunchArgument('mode', default_value='lockstep',
-                              choices=['lockstep', 'realtime'],
-                              description='lockstep (deterministic) or realtime'),
-        DeclareLaunchArgument('duration', default_value='0.0',
-                              description="sim time to run, s (0 = the scenario's)"),
-        road,
-        plant,
-        law,
-        end_with_plant,
+        *[DeclareLaunchArgument(name, default_value=default, description=description)
+          for name, default, description in ARGUMENTS],
+        OpaqueFunction(function=_setup),
     ])

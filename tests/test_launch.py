@@ -1,0 +1,114 @@
+"""
+``launch/graph.launch.py``, inspected: its arguments, nodes, parameter files and remaps.
+
+ROS 2's ``launch`` and ``launch_ros`` have no wheels on the package index, so the project
+does not depend on them: small stand-ins for their classes record what the launch file
+builds, and the file is loaded and inspected with them (installed or not).
+"""
+
+import importlib.util
+from pathlib import Path
+import sys
+import types
+
+import pytest
+from suspension_msgs_py import topics
+from suspension_msgs_py.ros.ros_args import check_params_file
+
+LAUNCH = Path(__file__).resolve().parent.parent / 'launch' / 'graph.launch.py'
+
+
+class Recorded:
+    """A stand-in launch action: keeps the arguments it was built with."""
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+STAND_INS = {
+    'launch': ['LaunchDescription'],
+    'launch.actions': ['DeclareLaunchArgument', 'EmitEvent', 'ExecuteProcess', 'LogInfo',
+                       'OpaqueFunction', 'RegisterEventHandler', 'TimerAction'],
+    'launch.event_handlers': ['OnProcessExit'],
+    'launch.events': ['Shutdown'],
+    'launch.substitutions': ['LaunchConfiguration'],
+    'launch_ros': [],
+    'launch_ros.actions': ['Node'],
+}
+
+
+@pytest.fixture
+def launch_file(monkeypatch):
+    """Load the launch file as a module, its launch classes the recording stand-ins."""
+    for name, classes in STAND_INS.items():
+        module = types.ModuleType(name)
+        for cls in classes:
+            setattr(module, cls, type(cls, (Recorded,), {}))
+        monkeypatch.setitem(sys.modules, name, module)
+    spec = importlib.util.spec_from_file_location('graph_launch', LAUNCH)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def nodes(actions):
+    """Return the node (and process) actions by name, each as the keywords it was built with."""
+    return {a.kwargs['name']: a.kwargs for a in actions
+            if type(a).__name__ in ('Node', 'ExecuteProcess')}
+
+
+def test_every_argument_is_declared_with_its_default(launch_file):
+    description = launch_file.generate_launch_description()
+    declared = [a for a in description.args[0] if type(a).__name__ == 'DeclareLaunchArgument']
+    assert [a.args[0] for a in declared] == [
+        'scenario', 'controller', 'mass', 'mode', 'duration', 'sensors', 'recorder', 'bag',
+        'controller_cmd', 'namespace']
+    assert {a.args[0]: a.kwargs['default_value'] for a in declared} == {
+        name: default for name, default, _ in launch_file.ARGUMENTS}
+    [setup] = [a for a in description.args[0] if type(a).__name__ == 'OpaqueFunction']
+    assert setup.kwargs['function'] is launch_file._setup
+
+
+def test_by_default_road_plant_and_controller_read_their_parameter_files(launch_file):
+    actions = launch_file.graph_actions()
+    graph = nodes(actions)
+    assert list(graph) == ['road', 'plant', 'controller']
+    for name, file in (('plant', 'plant.yaml'), ('controller', 'controller.yaml')):
+        [path, params] = graph[name]['parameters']
+        assert Path(path).name == file
+        check_params_file(path, name)
+    assert graph['plant']['parameters'][1]['wait_for_subscribers'] == 1
+    assert graph['plant']['parameters'][1]['wait_for_recorders'] == 0
+    assert graph['controller']['parameters'][1]['controller'] == 'passive'
+    assert graph['controller']['remappings'] == [] and 'namespace' not in graph['plant']
+
+
+def test_recorder_sensors_namespace_and_a_users_controller(launch_file, tmp_path):
+    bag = str(tmp_path / 'run')
+    actions = launch_file.graph_actions(sensors='realistic', bag=bag, namespace='car1',
+                                        controller_cmd='python3 -m mine --ros-args -p a:=1')
+    graph = nodes(actions)
+    assert list(graph) == ['road', 'plant', 'sensors', 'recorder', 'controller']
+    for name in ('road', 'plant', 'sensors', 'recorder'):
+        assert graph[name]['namespace'] == 'car1'
+        assert dict(graph[name]['remappings'])[topics.STATE] == '/car1/suspension/state'
+    [path, params] = graph['sensors']['parameters']
+    assert Path(path).name == 'sensors_realistic.yaml' and params == {'config': 'realistic'}
+    check_params_file(path, 'sensors')
+    assert graph['recorder']['parameters'][0] == {'bag': bag,
+                                                  'topics': list(topics.ALL_TOPIC_TYPES)}
+    plant = graph['plant']['parameters'][1]
+    assert plant['wait_for_subscribers'] == 2 and plant['wait_for_recorders'] == 1
+    argv = graph['controller']['cmd']
+    assert argv[:5] == ['python3', '-m', 'mine', '--ros-args', '-p']
+    remaps = [argv[i + 1] for i, a in enumerate(argv) if a == '-r']
+    # The first rule that matches wins: the state goes straight to the namespaced measured one.
+    assert remaps[0] == f'{topics.STATE}:=/car1{topics.MEASURED_STATE}'
+    assert f'{topics.FORCE}:=/car1{topics.FORCE}' in remaps
+    assert all(not r.startswith(topics.STATE + ':') for r in remaps[1:])
+
+
+def test_a_bag_turns_the_recorder_on_and_controller_external_starts_none(launch_file):
+    graph = nodes(launch_file.graph_actions(recorder='true', controller='external'))
+    assert list(graph) == ['road', 'plant', 'recorder']
+    assert graph['recorder']['parameters'][0]['bag'].startswith('runs/bump_external_')
