@@ -20,6 +20,8 @@ CONTROLLERS: dict[str, type[Controller]] = {
     for cls in (PassiveController, PIDController, TDCController, NNCController,
                 TDANNCController, SkyhookController)
 }
+#: Sections of ``controllers.yaml`` that are not a law's gains (the control loop's settings).
+OTHER_SECTIONS = ('loop',)
 
 
 def controller_names() -> list[str]:
@@ -59,6 +61,13 @@ def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, An
     if not fields.has(name):
         if not controller_class(name).GAINS:
             return {}
+        # A misspelt law (tdcc:) is the likely cause: name what the file has instead.
+        unknown = [key for key in fields.keys() if key not in controller_names()
+                   and key not in OTHER_SECTIONS]
+        if unknown:
+            raise ConfigError(f'{path}: {unknown[0]}: unknown section (controllers: '
+                              f'{", ".join(controller_names())}; the file has no {name} '
+                              'section)')
         raise ConfigError(f'{path}: {name}: missing section for controller {name!r}')
     section = fields.raw(name)
     if section is None:

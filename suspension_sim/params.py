@@ -110,14 +110,29 @@ class PlantParams:
         """(m_c + m_w) g at nominal mass (N), the safety bound of eq. 9."""
         return (self.sprung_mass + self.unsprung_mass) * self.gravity
 
-    def mass_schedule(self, name: str | None = None) -> MassSchedule:
-        """Return the named schedule from the file, or the constant nominal mass for ``None``."""
+    def mass_schedule(self, name: str | float | None = None) -> MassSchedule:
+        """
+        Return the named schedule from the file, or the constant nominal mass for ``None``.
+
+        A number (``120``, ``'120'``) is a constant sprung mass in kg, within the file's
+        bounds ``[sprung_mass_min, sprung_mass_max]``, as a schedule's masses must be.
+        """
         if name is None:
             return MassSchedule('constant', self.sprung_mass, self.sprung_mass)
-        if name not in self.mass_schedules:
+        if name in self.mass_schedules:
+            return self.mass_schedules[name]
+        try:
+            mass = float(name)
+        except (TypeError, ValueError):
             known = ', '.join(sorted(self.mass_schedules)) or 'none defined'
-            raise ConfigError(f'unknown mass schedule {name!r} (known: {known})')
-        return self.mass_schedules[name]
+            raise ConfigError(f'unknown mass schedule {name!r} (known: {known}; or a '
+                              'constant mass in kg)') from None
+        if not self.sprung_mass_min <= mass <= self.sprung_mass_max:
+            raise ConfigError(f'mass: {mass:g} kg is outside the sprung-mass bounds of '
+                              f'plant.yaml [{self.sprung_mass_min:g}, '
+                              f'{self.sprung_mass_max:g}] kg (sprung_mass_min, '
+                              'sprung_mass_max)')
+        return MassSchedule('constant', mass, mass)
 
     def without_friction(self) -> 'PlantParams':
         return replace(self, friction_suspension_force=0.0, friction_body_force=0.0)

@@ -301,7 +301,8 @@ def _add_simulate(commands) -> None:
     simulate.add_argument('--controller', default='passive',
                           help=f'one of {", ".join(controller_names())} (default: passive)')
     simulate.add_argument('--mass', default=None,
-                          help='sprung-mass schedule from plant.yaml: nominal, heavy, ramp')
+                          help='sprung-mass schedule from plant.yaml (nominal, heavy, ramp), '
+                               'or a constant mass in kg within its bounds')
     simulate.add_argument('--set', action='append', default=[], metavar='GAIN=VALUE',
                           help='override one controller gain (repeatable)')
     simulate.add_argument('--sensors', default=None, metavar='CONFIG',
@@ -333,7 +334,8 @@ def _add_graph(commands) -> None:
                        help='start your controller with this command as a node of the graph '
                             '(started, watched and stopped with the others)')
     graph.add_argument('--mass', default=None,
-                       help='sprung-mass schedule from plant.yaml: nominal, heavy, ramp')
+                       help='sprung-mass schedule from plant.yaml (nominal, heavy, ramp), or '
+                            'a constant mass in kg within its bounds')
     graph.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
                        help='lockstep (deterministic, as fast as possible) or realtime '
                             '(default: lockstep)')
