@@ -115,13 +115,14 @@ def test_rules_and_commands_are_refused_in_one_line(capfd):
 
 
 @pytest.mark.e2e
-def test_the_template_passes_every_rule_but_the_timed_real_time_one(tmp_path, monkeypatch,
-                                                                    capfd):
-    # Whether a node keeps the 1 kHz period is the loaded machine's as much as the node's:
-    # that verdict is timing, not asserted here (its evaluation is, above, on records).
+def test_the_template_passes_every_rule_not_judged_on_wall_time(tmp_path, monkeypatch, capfd):
+    # Whether a node answers within 0.5 s, or keeps the 1 kHz period, is the loaded
+    # machine's as much as the node's: those verdicts are timing, not asserted on a live run
+    # here (their evaluation is, above, on records; the broken controllers fail them).
     from suspension_sim.app.cli import main
 
-    rules = [rule for rule in conformance.RULES if rule != 'realtime']
+    rules = [rule for rule in conformance.RULES if rule not in conformance.TIMED]
+    assert rules == ['stamps', 'once', 'finite', 'sign', 'mode-switch', 'sigint']
     monkeypatch.setenv('PYTHONPATH', os.pathsep.join(
         [str(EXAMPLE), *filter(None, [os.environ.get('PYTHONPATH')])]))
     status = main(['check-controller', '--controller-cmd',

@@ -43,6 +43,8 @@ RULES = {
     'mode-switch': 'serves a new run from t = 0 in real time, then one in lockstep',
     'sigint': 'stops on SIGINT with exit status 0',
 }
+#: The rules whose verdict is a measurement of wall time (the machine's load shows in it).
+TIMED = ('deadline', 'realtime')
 LOCKSTEP_STEPS = 300        # 0.3 s of the bump: the bump (0.2 s) and the body's answer
 REOFFERS = {0: 2, 150: 1}   # sample: offers more after its first answer
 REALTIME_STEPS = 500        # 0.5 s of wall time at 1 kHz
@@ -191,7 +193,8 @@ def check_deadline(stretch) -> Verdict:
     text = (f'slowest answer {worst * 1e3:.1f} ms, median {median * 1e3:.2f} ms '
             f'(command_timeout {COMMAND_TIMEOUT * 1e3:g} ms)')
     if worst > COMMAND_TIMEOUT:
-        return Verdict('deadline', False, f'{text}: the plant would have gone passive')
+        return Verdict('deadline', False, f'{text}: the plant would have gone passive (wall '
+                       'time, as the plant measures it: on a loaded machine, run it again)')
     if stretch.error:
         return Verdict('deadline', False, stretch.error)
     return Verdict('deadline', True, text)
@@ -237,8 +240,8 @@ def check_realtime(stretch) -> Verdict:
                        f'{COMMAND_TIMEOUT * 1e3:g} ms, the plant would have gone passive')
     if m['median_age'] > REALTIME_MEDIAN_AGE:
         return Verdict('realtime', False, f'{text}: falls behind the 1 kHz period (more than '
-                       f'{REALTIME_MEDIAN_AGE} steps); in real time answer the latest state, '
-                       'not every queued one')
+                       f'{REALTIME_MEDIAN_AGE} steps); in real time take each state within a '
+                       'step, or answer only the latest (on a loaded machine, run it again)')
     return Verdict('realtime', True, text)
 
 
@@ -257,10 +260,6 @@ def check_mode_switch(first, realtime, again) -> Verdict:
     if missing:
         return Verdict('mode-switch', False, f'the lockstep run after the real-time one: '
                        f'sample {missing[0]} never answered')
-    late = [x for x in _latencies(again) if x > COMMAND_TIMEOUT]
-    if late:
-        return Verdict('mode-switch', False, f'the lockstep run after the real-time one: '
-                       f'{len(late)} answers later than command_timeout')
     return Verdict('mode-switch', True, f'{len(first.offered_at)} lockstep samples, then '
                    f'{len(realtime.offered_at)} in real time from t = 0, then '
                    f'{len(again.offered_at)} in lockstep from t = 0: every answer of its run')

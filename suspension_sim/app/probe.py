@@ -233,16 +233,17 @@ class Session:
 
     def _begin(self, name: str, mode: str) -> Stretch:
         # Answers still on their way from the stretch before belong to it, not to this one:
-        # wait until none has come for QUIET s (a controller behind in real time catches up).
+        # wait until none with a new stamp has come for QUIET s (a controller behind in
+        # real time catches up; a real-time one repeats its last answer at its own rate).
         if self.stretches:
             before = self.stretches[-1]
             give_up = time.monotonic() + ANSWER_WAIT
             try:
                 while time.monotonic() < give_up:
-                    count = len(before.answers)
+                    stamps = len({a.ns for a in before.answers})
                     self._spin_until(lambda: False, time.monotonic() + QUIET)
                     self._collect(before)
-                    if len(before.answers) == count:
+                    if len({a.ns for a in before.answers}) == stamps:
                         break
             except ControllerGone:
                 pass    # the stretch's first wait says so
