@@ -19,7 +19,7 @@ FOXGLOVE := tests/foxglove
 FOXGLOVE_STAMP := $(if $(shell command -v npm 2>/dev/null),$(FOXGLOVE)/node_modules/.stamp-npm)
 OUT ?= results
 
-.PHONY: install run test docs bench lint clean reference-bags
+.PHONY: install run test docs bench lint clean reference-bags ros-params
 
 install: $(RUN_STAMP)
 
@@ -58,6 +58,10 @@ reference-bags: $(RUN_STAMP)
 docs: $(TEST_STAMP)
 	$(PY) tools/gen_docs.py
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir site
+
+# config/ros/*.yaml: the nodes' ROS parameter files, generated from config/ (one source).
+ros-params: $(TEST_STAMP)
+	$(VENV)/bin/python -m suspension_sim.app.ros_params --config-dir config
 
 # Every benchmark script, one after the other (several minutes), into docs/benchmarks.md.
 bench: $(TEST_STAMP)

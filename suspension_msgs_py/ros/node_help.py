@@ -59,15 +59,19 @@ def _constraints(descriptor) -> str:
     return '; '.join(parts)
 
 
-def offline_context() -> Context:
-    """Return an initialised rclpy context for building nodes offline (shut it down after)."""
+def offline_context(ros_args: Sequence[str] = ()) -> Context:
+    """
+    Return an initialised rclpy context for building nodes offline (shut it down after).
+
+    ``ros_args`` (``-p NAME:=VALUE`` ...) are given to the nodes built in it.
+    """
     context = Context()
     # No discovery (read at init): building the node must not reach a running graph.
     previous = os.environ.get(DISCOVERY)
     os.environ[DISCOVERY] = 'OFF'
     try:
         # Quiet: what the node would log at start is not part of its help or docs.
-        rclpy.init(args=['--ros-args', '--log-level', 'fatal'], context=context)
+        rclpy.init(args=['--ros-args', '--log-level', 'fatal', *ros_args], context=context)
     finally:
         if previous is None:
             del os.environ[DISCOVERY]
@@ -76,8 +80,13 @@ def offline_context() -> Context:
     return context
 
 
-def declared_parameters(factory: Callable[..., Node]) -> list[ParameterHelp]:
-    """Build the node once, offline, and return what it declared, in declaration order."""
+def declared_parameters(factory: Callable[..., Node],
+                        ros_args: Sequence[str] = ()) -> list[ParameterHelp]:
+    """
+    Build the node once, offline, and return what it declared, in declaration order.
+
+    ``ros_args`` (``-p NAME:=VALUE`` ...) are given to the node as it is built.
+    """
     declared: list[ParameterHelp] = []
 
     class Listing(factory):
@@ -88,7 +97,7 @@ def declared_parameters(factory: Callable[..., Node]) -> list[ParameterHelp]:
                 _constraints(descriptor), bool(descriptor is not None and descriptor.read_only)))
             return super().declare_parameter(name, value, descriptor, *args, **kwargs)
 
-    context = offline_context()
+    context = offline_context(ros_args)
     try:
         node = Listing(context=context)
         node.destroy_node()
