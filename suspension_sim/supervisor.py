@@ -8,9 +8,12 @@ returns what to publish, in order, as plain records (:class:`Sample`, :class:`Ap
 :class:`Event`); the node converts and publishes them.
 
 Lockstep: step k is integrated once the command answering sample k and the road samples of
-step k have arrived; the trajectory equals ``suspension simulate``'s. Real time: ticks at
-the step period integrate the steps due by the wall clock, the latest command held, and
-:class:`RealtimeStats` times them. In both, a watchdog applies the passive force when no
+step k have arrived; the trajectory equals ``suspension simulate``'s. Real time: the
+node's loop ticks at absolute deadlines and the steps due by the wall clock are integrated,
+each with the answer to its sample, or, when that is late, the latest command held
+(zero-order hold) and counted as the controller's deadline miss (``controller_misses``),
+apart from the plant's own missed steps; :class:`~suspension_sim.timing.RealtimeStats`
+times them. In both, a watchdog applies the passive force when no
 valid command arrives in time, and the car goes on over a flat road at the last height
 when the road stops arriving.
 
@@ -36,11 +39,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Mapping, NamedTuple, Sequence
 
-import numpy as np
 from suspension_msgs_py import topics
 from suspension_msgs_py.topics import PASSIVE_FORCE
 from suspension_sim.plant import PlantSample
 from suspension_sim.stepper import PlantStepper
+from suspension_sim.timing import RealtimeStats
+
+__all__ = ['Applied', 'Event', 'PlantSupervisor', 'RealtimeStats', 'Sample',
+           'SupervisorSettings']
 
 MODES = ('lockstep', 'realtime')
 FAILSAFE_BATCH = 50         # passive steps per lockstep tick while no controller answers
@@ -48,6 +54,11 @@ RESEND_PERIOD = 0.25        # s wall: re-offer sample 0 until the first command 
 RECOVERY_WINDOW = 200       # steps: a command this recent shows the controller is back
 STATS_EVERY = 1000          # steps between real-time timing reports
 REJECTED_EVERY = 1000       # rejected commands between two command_rejected events
+MISS_REPORT_EVERY = 1000    # steps between two controller_deadline_miss events at most
+#: A step's command is the controller's miss only when its sample went out at least this
+#: many periods before the step was integrated; a shorter wait is the plant's own lateness
+#: (a burst of late steps gives the controller no time), and the hold is counted apart.
+CONTROLLER_BUDGET = 0.5
 
 
 class Sample(NamedTuple):
@@ -116,68 +127,6 @@ class SupervisorSettings:
             raise ValueError(f'clock_every: must be at least 1 (got {self.clock_every})')
 
 
-def _percentiles(name: str, values: Sequence[float]) -> dict[str, str]:
-    """p50, p99, p99.9 and max of ``|values|`` (s) in ms, as event details; none for none."""
-    if not values:
-        return {}
-    ms = np.abs(np.array(values)) * 1e3
-    p50, p99, p999 = np.percentile(ms, [50, 99, 99.9])
-    return {f'{name}_p50_ms': f'{p50:.4f}', f'{name}_p99_ms': f'{p99:.4f}',
-            f'{name}_p999_ms': f'{p999:.4f}', f'{name}_max_ms': f'{ms.max():.4f}'}
-
-
-class RealtimeStats:
-    """
-    Timing of the real-time loop: late ticks, missed steps, tick jitter, step lateness.
-
-    Parameters
-    ----------
-    period : float
-        The step period (s of wall time) the ticks should keep.
-
-    """
-
-    def __init__(self, period: float) -> None:
-        self.period = period
-        self.late = 0           # ticks that found more than one step due
-        self.missed = 0         # steps those ticks did late to catch up (none is dropped)
-        self.jitter: list[float] = []       # s: each tick interval minus the period
-        self.lateness: list[float] = []     # s: each step's integration behind its deadline
-        self._last_tick: float | None = None
-        self._missed_to = -1    # the last step index counted as missed
-        _percentiles('jitter', [0.0])   # numpy's first percentile call is slow: not mid-run
-
-    def steps_due(self, now: float, start: float, done: int) -> int:
-        """Record a tick at ``now`` (s); steps due by then, from ``start`` with ``done`` done."""
-        if self._last_tick is not None:
-            self.jitter.append(now - self._last_tick - self.period)
-        self._last_tick = now
-        # Ticks fall near multiples of the period: rounding keeps a few microseconds of
-        # dispatch jitter from pushing a step into the next tick.
-        behind = int(round((now - start) / self.period)) - done
-        if behind > 1:
-            self.late += 1
-            # Each step counts once, however many ticks find it overdue: a step that waits
-            # for its road samples is found by every tick until it is done.
-            last_due = done + behind - 1
-            first_new = max(done + 1, self._missed_to + 1)
-            if last_due >= first_new:
-                self.missed += last_due - first_new + 1
-                self._missed_to = last_due
-        return behind
-
-    def step_done(self, now: float, start: float, k: int) -> None:
-        """Record step ``k`` integrated at ``now``: its deadline is ``start + (k + 1) period``."""
-        self.lateness.append(now - start - (k + 1) * self.period)
-
-    def summary(self, last: int | None = None) -> dict[str, str]:
-        """Jitter and lateness percentiles (ms, as text), over the ``last`` entries if given."""
-        details = {}
-        for name, values in (('jitter', self.jitter), ('lateness', self.lateness)):
-            details.update(_percentiles(name, values[-last:] if last else values))
-        return details
-
-
 class PlantSupervisor:
     """
     Decides when the plant steps, with which force, and what it reports.
@@ -211,10 +160,13 @@ class PlantSupervisor:
         self.done = False
         self.pending_command: float | None = None   # lockstep: the command for step k
         self.latest_command = PASSIVE_FORCE          # real time: held between commands
+        self.answered_k = -1        # real time: the sample the latest command answered
+        self.miss_reported_k: int | None = None
         self.tally = dict.fromkeys(('saturated', 'rejected', 'timeouts', 'stale_commands',
                                     'duplicate_commands', 'foreign_commands',
                                     'passive_steps', 'road_held_steps', 'command_publishers',
-                                    'road_publishers'), 0)
+                                    'road_publishers', 'controller_misses',
+                                    'plant_held_commands'), 0)
         self.last_foreign_ns: int | None = None
         self.zero_offers = 0        # times sample 0 was offered (re-offers until answered)
         self.aborted = False        # the run was ended by an error: the node exits failing
@@ -239,7 +191,11 @@ class PlantSupervisor:
                 'command_publishers': tally['command_publishers'],
                 'road_publishers': tally['road_publishers'],
                 'passive_steps': tally['passive_steps'], 'late': stats.late,
-                'missed': stats.missed, 'road_held_steps': tally['road_held_steps']}
+                'missed': stats.missed, 'road_held_steps': tally['road_held_steps'],
+                # Real time only: the controller's deadline misses, apart from the plant's.
+                **({'controller_misses': tally['controller_misses'],
+                    'plant_held_commands': tally['plant_held_commands']}
+                   if self.realtime else {})}
 
     def event(self, kind: str, level: str = 'warn', at_ns: int | None = None,
               **details) -> Event:
@@ -259,10 +215,17 @@ class PlantSupervisor:
         """Take a force command (N) answering the sample stamped ``stamp_ns``."""
         k = self.stepper.index_of(stamp_ns)
         if self.realtime:
-            if k is not None and k <= self.stepper.k:
-                self.latest_command = force
+            if k is None or k < 0 or k > self.stepper.k:
+                self.tally['foreign_commands'] += 1
+                self.last_foreign_ns = stamp_ns
+            elif k >= self.answered_k:
+                # The newest answer is held until the next one (zero-order hold).
+                self.latest_command, self.answered_k = force, k
+                self.first_command_seen = True
                 self.last_command_at = now
                 self._recover_if_failsafe()
+            else:
+                self.tally['stale_commands'] += 1
         elif self.started and not self.stepper.finished:
             if self.failsafe and k is not None and k >= self.stepper.k - RECOVERY_WINDOW:
                 self._recover_if_failsafe()
@@ -302,12 +265,19 @@ class PlantSupervisor:
         """Count ``count`` recorders that have matched every topic."""
         self.recorders_ready += count
 
-    def on_tick(self, now: float) -> list:
-        """Handle a tick of the node's timer: start, step in real time, or watch the inputs."""
+    def on_tick(self, now: float, deadline: float | None = None) -> list:
+        """
+        Handle a tick of the node's loop: start, step in real time, or watch the inputs.
+
+        ``deadline``: real time, the loop's deadline (s) this tick woke for; the step
+        deadlines are counted from the one the run started at.
+        """
         if self.done:
             return []
         if not self.started:
             self._gate_start(now)
+            if self.started and self.realtime and deadline is not None:
+                self.started_at = deadline
         elif self.realtime:
             self._realtime_tick(now)
         elif self.failsafe:
@@ -426,11 +396,39 @@ class PlantSupervisor:
                 break
             if self.failsafe:
                 self.tally['passive_steps'] += 1
+                command = PASSIVE_FORCE
+            else:
+                command = self._command_for_step(now)
             self.stats.step_done(now, self.started_at, self.stepper.k)
-            self._advance(PASSIVE_FORCE if self.failsafe else self.latest_command, now)
+            self._advance(command, now)
             if self.stepper.k % STATS_EVERY == 0 and not self.done:
                 self._emit('realtime_stats', 'ok', **self.counts,
                            **self.stats.summary(STATS_EVERY))
+
+    def _command_for_step(self, now: float) -> float:
+        """
+        Real time: the command for the current step, held if its answer is late; counted.
+
+        The plant never waits: without the answer to sample k at step k's deadline the
+        latest command is held (zero-order hold). The miss is the controller's when sample
+        k went out at least :data:`CONTROLLER_BUDGET` periods before; else the plant was
+        late itself (a burst after a late wake) and the hold is counted apart.
+        """
+        k = self.stepper.k
+        if self.answered_k >= k or not self.first_command_seen:
+            return self.latest_command
+        if now - self.sent_at >= CONTROLLER_BUDGET * self.stats.period:
+            self.tally['controller_misses'] += 1
+            if self.miss_reported_k is None or k - self.miss_reported_k >= MISS_REPORT_EVERY:
+                self.miss_reported_k = k
+                self._emit('controller_deadline_miss', 'warn', step=k,
+                           misses=self.tally['controller_misses'],
+                           held_from_ns=self.stepper.time_ns(self.answered_k),
+                           held_force=self.latest_command,
+                           action='last command held (zero-order hold)')
+        else:
+            self.tally['plant_held_commands'] += 1
+        return self.latest_command
 
     def _advance(self, command: float, now: float) -> None:
         ns = self.stepper.time_ns()

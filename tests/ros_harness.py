@@ -77,3 +77,11 @@ class Tap:
     def applied_array(self) -> np.ndarray:
         ordered = sorted(self.applied, key=lambda m: convert.stamp_ns(m.header.stamp))
         return np.array([m.wrench.force.z for m in ordered])
+
+
+def recorded_steps(bag_dir, step_ns: int = 1_000_000) -> list[int]:
+    """Return the step indices of the states a bag holds, each once, in order."""
+    from suspension_msgs_py.bag import BagReader, cdr_stamp_ns
+
+    return sorted({cdr_stamp_ns(m.data) // step_ns
+                   for m in BagReader(bag_dir).messages([topics.STATE])})

@@ -9,6 +9,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from ros_harness import recorded_steps
 from suspension_control.registry import controller_names
 from suspension_sim.app import composed
 from suspension_sim.app.graph import run_graph
@@ -53,3 +54,25 @@ def test_composed_command_gives_each_node_its_own_parameters():
     assert argv[argv.index('--ros-args') + 1:] == [
         '-p', 'plant:scenario:=bump', '-p', 'plant:duration:=1.0',
         '-p', 'controller:controller:=tdc']
+
+
+@pytest.mark.e2e
+def test_real_time_composed_loop_takes_the_process_measures_once_and_records_everything(
+        tmp_path):
+    result = run_graph('bump', CONTROLLER, mode='realtime', duration=DURATION, timeout=90,
+                       progress=False, composed=True, bag=str(tmp_path / 'bag'))
+    assert result.ok, (result.exit_codes, result.notes)
+    assert set(result.exit_codes) == {'recorder', 'plant'}
+    finished = result.finished
+    assert int(finished['steps']) == 1000
+    assert 'controller_misses' in finished and 'plant_held_commands' in finished
+    setups = {e['node']: e for e in result.record.events if e['kind'] == 'realtime_setup'}
+    # One process: the plant's measures are the process's (the road and the controller in
+    # it take none of their own); the recorder runs in its own, off the loop's core.
+    for measure in ('gc', 'mlock', 'priority', 'clock', 'loop_priority'):
+        assert setups['plant'][measure].split(':')[0] in ('applied', 'refused'), setups
+    assert all(setups['controller'][m].startswith('off') for m in ('gc', 'mlock', 'priority'))
+    assert 'road' not in setups and 'recorder' in setups
+    # The recorder, off the loop's core, got every state. (Read from the bag: its summary
+    # event may still be on its way when the run ends.)
+    assert recorded_steps(tmp_path / 'bag') == list(range(1001))

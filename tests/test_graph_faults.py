@@ -1,12 +1,13 @@
 """The node graph under faults and at run time: a killed controller, a switch, real time."""
 
+import os
 import signal
 import time
 
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
-from ros_harness import private_context, spin_until, Tap
+from ros_harness import private_context, recorded_steps, spin_until, Tap
 from suspension_control.nodes.controller import ControllerNode
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.simulate import run, Switch
@@ -77,23 +78,40 @@ def test_run_time_switch_is_bumpless_and_reported():
 
 
 @pytest.mark.e2e
-def test_real_time_mode_follows_the_wall_clock_and_reports_its_timing():
+def test_real_time_mode_follows_the_wall_clock_and_reports_its_timing(tmp_path):
     start = time.monotonic()
     result = run_graph('bump', 'passive', mode='realtime', duration=2.0, timeout=90,
-                       progress=False)
+                       progress=False, bag=str(tmp_path / 'bag'))
     assert result.ok, (result.exit_codes, result.notes)
     finished = result.finished
     assert int(finished['steps']) == 2000
-    for key in ('late', 'missed', 'jitter_p50_ms', 'jitter_p99_ms', 'jitter_max_ms'):
+    for key in ('late', 'missed', 'controller_misses', 'plant_held_commands',
+                'jitter_p50_ms', 'jitter_p99_ms', 'jitter_max_ms', 'lateness_p99_ms'):
         assert key in finished
     # 2 s of sim time took at least 2 s of wall time, and did not lag far behind.
     assert result.loop_seconds >= 1.9
     assert time.monotonic() - start >= 2.0
-    # Both loop processes say which real-time measures they took, or why not: on by default
-    # but the CPU affinity, which needs a CPU named.
-    for node in ('plant', 'controller'):
-        setup, = (e for e in result.record.events
-                  if e['node'] == node and e['kind'] == 'realtime_setup')
-        for measure in ('gc', 'mlock', 'priority'):
-            assert setup[measure].split(':')[0] in ('applied', 'refused'), (node, setup)
-        assert setup['cpu'].startswith('off'), (node, setup)
+    # Every node of the run says which real-time measures it took, or why not.
+    setups = {e['node']: e for e in result.record.events if e['kind'] == 'realtime_setup'}
+    assert set(setups) == {'plant', 'controller', 'road', 'recorder'}
+
+    def state(node, measure):
+        return setups[node][measure].split(':')[0]
+
+    pinned = len(os.sched_getaffinity(0)) > 1
+    # The plant: the process's measures, its loop's clock and priority, pinned to a core.
+    for measure in ('gc', 'mlock', 'priority', 'clock', 'loop_priority') + (
+            ('cpu',) if pinned else ()):
+        assert state('plant', measure) in ('applied', 'refused'), setups['plant']
+    # The controller: FIFO below the plant's loop, not pinned.
+    for measure in ('gc', 'mlock', 'priority'):
+        assert state('controller', measure) in ('applied', 'refused'), setups['controller']
+    assert state('controller', 'cpu') == 'off'
+    # The road (SCHED_BATCH) and the recorder (normal priority) off the plant's core.
+    assert state('road', 'priority') in ('applied', 'refused') and state('recorder',
+                                                                         'priority') == 'off'
+    for node in ('road', 'recorder'):
+        assert state(node, 'gc') == state(node, 'mlock') == 'off'
+        assert state(node, 'cpu') in (('applied', 'refused') if pinned else ('off',))
+    # The recorder got every state: nothing lost off the loop's core.
+    assert recorded_steps(tmp_path / 'bag') == list(range(2001))

@@ -77,33 +77,44 @@ def test_settings_out_of_range_are_refused_by_name(field, value, message):
         RealtimeSettings(**{field: value})
 
 
-def test_wait_sleeps_until_the_spin_window_then_polls_to_the_deadline():
-    now = [10.0]
-    slept = []
-
-    def clock():
-        now[0] += 1e-5      # each look at the clock takes 10 us
-        return now[0]
-
-    def sleep(seconds):
-        slept.append(seconds)
-        now[0] += seconds
-
-    woke = realtime.wait_until(10.001, 0.0002, clock, sleep)
-    assert len(slept) == 1 and slept[0] == pytest.approx(0.0008 - 1e-5)
-    assert 10.001 <= woke < 10.001 + 2e-5
-    # Already past the deadline: no sleep, no spin.
-    assert realtime.wait_until(0.0, 0.0002, clock, sleep) > 0.0 and len(slept) == 1
-
-
 CHILD = """
-import gc, json, os
-from suspension_msgs_py.ros import realtime
+import gc, json, os, threading
+from suspension_msgs_py.ros import deadline, realtime
 cpu = sorted(os.sched_getaffinity(0))[0]
+# A thread started before the measures (as rclpy starts its DDS threads) is placed too.
+started, release = threading.Event(), threading.Event()
+def other():
+    tid.append(threading.get_native_id())
+    started.set()
+    release.wait()
+tid = []
+thread = threading.Thread(target=other)
+thread.start()
+started.wait()
 chosen = realtime.RealtimeSettings(enabled=True, priority=10, cpu=cpu)
 outcomes = realtime.apply(chosen)
+# The deadline loop's own measures: its clock, and its thread's priority above the rest.
+loop = deadline.DeadlineLoop(1e-3, lambda d, n, p: False, setup=lambda: [
+    realtime.raise_priority(11, tids=[0], measure='loop_priority')])
+outcomes += loop.start()
+loop.stop()
 print(json.dumps({'outcomes': [[o.measure, o.state, o.detail] for o in outcomes],
                   'gc_enabled': gc.isenabled(), 'policy': os.sched_getscheduler(0),
+                  'other_policy': os.sched_getscheduler(tid[0]),
+                  'cpus': sorted(os.sched_getaffinity(0)),
+                  'other_cpus': sorted(os.sched_getaffinity(tid[0]))}))
+release.set()
+"""
+
+OFF_CORE = """
+import json, os
+from suspension_msgs_py.ros import realtime
+cpus = sorted(os.sched_getaffinity(0))
+chosen = realtime.RealtimeSettings(enabled=True, gc=False, mlock=False, priority=0,
+                                   batch=True, avoid_cpu=cpus[-1])
+outcomes = realtime.apply(chosen)
+print(json.dumps({'outcomes': [[o.measure, o.state, o.detail] for o in outcomes],
+                  'policy': os.sched_getscheduler(0), 'before': cpus,
                   'cpus': sorted(os.sched_getaffinity(0))}))
 """
 
@@ -113,12 +124,31 @@ def test_on_this_system_every_measure_is_applied_or_refused_with_a_reason():
                          timeout=60, check=True).stdout
     report = json.loads(out)
     states = {measure: (state, detail) for measure, state, detail in report['outcomes']}
-    assert set(states) == set(MEASURES)
     for measure, (state, detail) in states.items():
         assert state in ('applied', 'refused') and detail, (measure, state, detail)
-    # What was reported applied is what the process now has.
+    assert states['clock'][1] == 'clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)' \
+        or states['clock'][0] == 'refused'
+    # What was reported applied is what the process now has, in every thread.
     assert states['gc'][0] == 'applied' and not report['gc_enabled']
     if states['priority'][0] == 'applied':
-        assert report['policy'] == os.SCHED_FIFO
+        assert report['policy'] == report['other_policy'] == os.SCHED_FIFO
     if states['cpu'][0] == 'applied':
-        assert len(report['cpus']) == 1
+        assert len(report['cpus']) == 1 and report['other_cpus'] == report['cpus']
+    assert set(states) == set(MEASURES) | {'clock', 'loop_priority'}
+
+
+def test_off_the_loop_core_batch_scheduling_and_the_other_cpus_are_applied_or_refused():
+    out = subprocess.run([sys.executable, '-c', OFF_CORE], capture_output=True, text=True,
+                         timeout=60, check=True).stdout
+    report = json.loads(out)
+    states = {measure: (state, detail) for measure, state, detail in report['outcomes']}
+    assert states['gc'][0] == states['mlock'][0] == 'off'
+    for measure in ('priority', 'cpu'):
+        assert states[measure][0] in ('applied', 'refused') and states[measure][1], states
+    if states['priority'][0] == 'applied':
+        assert report['policy'] == os.SCHED_BATCH and states['priority'][1] == 'SCHED_BATCH'
+    if states['cpu'][0] == 'applied':
+        assert report['cpus'] == report['before'][:-1]
+    else:
+        # One CPU only: there is no other core to go to, and it says so.
+        assert len(report['before']) == 1 and 'no other CPU' in states['cpu'][1]

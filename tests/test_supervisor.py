@@ -307,7 +307,9 @@ def test_realtime_steps_follow_the_wall_clock_and_count_missed_steps():
     for ms in (1, 2, 5, 5.0004, 6):
         forces += applied(sup.on_tick(T0 + ms * 1e-3))
     assert forces == [30.0] * 6 and sup.stepper.k == 6
-    assert sup.counts['late'] == 1 and sup.counts['missed'] == 2
+    # The tick at 5 ms does steps 2, 3, 4 (due at 3, 4, 5 ms): step 2 is more than one
+    # period late, the plant's own miss; step 3 exactly one period late is not.
+    assert sup.counts['late'] == 1 and sup.counts['missed'] == 1
     assert sup.stats.jitter == pytest.approx([0.0, 2e-3, -0.9996e-3, -0.0004e-3], abs=1e-9)
     assert sup.stats.lateness == pytest.approx([0.0, 0.0, 2e-3, 1e-3, 0.0, 0.0], abs=1e-9)
 
@@ -318,8 +320,10 @@ def test_realtime_command_timeout_holds_the_passive_force_until_a_command():
     out = []
     for k in range(1, 21):
         out += sup.on_tick(T0 + k * 1e-3)
-    assert kinds(out) == ['controller_timeout']
+    # Silent after sample 0: its deadlines missed first (the command held), then passive.
+    assert kinds(out) == ['controller_deadline_miss', 'controller_timeout']
     assert applied(out) == [30.0] * 10 + [PASSIVE_FORCE] * 10
+    assert sup.counts['controller_misses'] == 9 and sup.counts['passive_steps'] == 10
     out = sup.on_command(sup.stepper.time_ns(), 40.0, T0 + 0.0205)
     assert kinds(out) == ['controller_recovered']
     assert applied(sup.on_tick(T0 + 0.021)) == [40.0]
@@ -350,18 +354,22 @@ def test_realtime_stats_percentiles_on_a_synthetic_clock():
     assert 'lateness_p50_ms' not in summary           # no step recorded
     assert stats.summary(last=1)['jitter_max_ms'] == '0.0000'
     assert stats.late == stats.missed == 0
-    assert stats.steps_due(7e-3, 0.0, 4) == 3         # two ticks missed
-    assert stats.late == 1 and stats.missed == 2
-    stats.step_done(7e-3, 0.0, 4)
-    assert stats.summary()['lateness_max_ms'] == '2.0000'
+    assert stats.steps_due(7e-3, 0.0, 4) == 3         # two deadlines passed unserved
+    assert stats.late == 1 and stats.missed == 0
+    stats.step_done(7e-3, 0.0, 4)                     # due at 5 ms, done at 7 ms
+    assert stats.missed == 1 and stats.summary()['lateness_max_ms'] == '2.0000'
 
 
-def test_a_backlog_found_by_several_ticks_counts_each_missed_step_once():
-    # Ticks at 1, 2, ... 5 ms find the same undone step 0 (its road has not come): steps 1-4
-    # become due one by one and each is counted once as missed, not once per tick.
+def test_a_step_found_overdue_by_several_ticks_is_missed_once_when_it_is_done():
+    # Ticks at 1, 2, ... 5 ms find the same undone step 0 (its road has not come); once
+    # the road is there, steps 0-4 are done at 6 ms, 5 to 1 ms late: four more than a
+    # period late, each counted once however many ticks found it due.
     stats = RealtimeStats(1e-3)
     for tick in range(1, 6):
         stats.steps_due(tick * 1e-3, 0.0, 0)
-    assert stats.missed == 4 and stats.late == 4
-    # The loop catches up: those steps are not counted again.
-    assert stats.steps_due(6e-3, 0.0, 5) == 1 and stats.missed == 4
+    assert stats.late == 4 and stats.missed == 0
+    assert stats.steps_due(6e-3, 0.0, 0) == 6
+    for k in range(5):
+        stats.step_done(6e-3, 0.0, k)
+    assert stats.missed == 4
+    assert stats.steps_due(7e-3, 0.0, 6) == 1 and stats.missed == 4

@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from suspension_msgs_py import bag, timebase, topics
 from suspension_msgs_py.config import config_dir, ConfigError
-from suspension_msgs_py.ros import convert, qos
+from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.runner import run_node, StartupError
 from suspension_sim.params import load_plant
 
@@ -59,7 +59,13 @@ class RecorderNode(Node):
         declare('chunk_size', bag.DEFAULT_CHUNK_SIZE,
                 _param('uncompressed bytes per MCAP chunk: the most a kill can lose'))
         declare('config_dir', '', _param("configuration directory ('' = default lookup)"))
+        # Real time: kept off the loop's core (suspension_sim/app/placement.py).
+        realtime_node.declare(self, enabled=False)
         get = self.get_parameter
+        try:
+            hygiene = realtime_node.settings(self)
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
         path = str(get('bag').value).strip()
         if not path:
             raise StartupError('bag: required (a directory that does not exist yet)')
@@ -115,6 +121,8 @@ class RecorderNode(Node):
         self.create_timer(CHECK_PERIOD, self._on_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording {len(names)} topics into {self.writer.mcap_path}')
+        if hygiene.enabled:
+            realtime_node.setup(self, self.events_pub, hygiene, 'recorder')
 
     # -- messages --------------------------------------------------------------------------
     def _on_message(self, topic: str, data: bytes) -> None:

@@ -1,14 +1,16 @@
 """
-Real-time hygiene of a node's process: collector, locked memory, FIFO priority, CPU.
+Real-time hygiene of a node's process: collector, locked memory, scheduler, CPU placement.
 
 What the ROS 2 real-time demos (pendulum_control) and ros2_control's loop do, for a Python
 process: the garbage collector frozen and disabled for the loop (:func:`gc.freeze`), the
 memory locked (``mlockall``, no page fault in the loop), SCHED_FIFO at a given priority,
-the process pinned to one CPU, and a wait that sleeps until shortly before a deadline and
-spins for the rest (:func:`wait_until`). Each measure is asked for separately; one the
-system refuses (no root or CAP_SYS_NICE, a CPU outside the affinity mask) is reported with
-the reason and the process carries on without it. No rclpy here: the nodes apply this and
-publish what :func:`apply` returns as their ``realtime_setup`` event.
+every thread of the process pinned to one CPU. A node kept off that CPU (the recorder, the
+road node) asks instead for SCHED_BATCH and every CPU but that one (``batch``,
+``avoid_cpu``). Each measure is asked for separately; one the system refuses (no root or
+CAP_SYS_NICE, a CPU outside the affinity mask) is reported with the reason and the process
+carries on without it. No rclpy here: the nodes apply this and publish what :func:`apply`
+returns as their ``realtime_setup`` event. The absolute-deadline loop that runs on these
+measures is :mod:`suspension_msgs_py.ros.deadline`.
 """
 
 from __future__ import annotations
@@ -18,8 +20,7 @@ import ctypes.util
 from dataclasses import dataclass
 import gc
 import os
-import time
-from typing import Callable
+from typing import Callable, Iterable
 
 MCL_CURRENT = 1     # <sys/mman.h>
 MCL_FUTURE = 2
@@ -44,7 +45,11 @@ class RealtimeSettings:
     priority : int
         SCHED_FIFO priority, 1..99 (0 = leave the scheduler alone).
     cpu : int
-        Pin the process to this CPU (-1 = leave the affinity alone).
+        Pin every thread of the process to this CPU (-1 = leave the affinity alone).
+    batch : bool
+        With ``priority`` 0: SCHED_BATCH for every thread (a node kept off the loop's CPU).
+    avoid_cpu : int
+        Keep every thread off this CPU (-1 = leave the affinity alone); with ``cpu`` -1.
     spin_wait : float
         s before each deadline spent spinning instead of sleeping, 0..1 ms (0 = sleep only).
 
@@ -55,6 +60,8 @@ class RealtimeSettings:
     mlock: bool = True
     priority: int = 50
     cpu: int = -1
+    batch: bool = False
+    avoid_cpu: int = -1
     # Off by default: on this project's 2-core reference machine the spin, at FIFO
     # priority, starved the recorder (states lost) and raised the p99 jitter
     # (docs/benchmarks.md, bench_realtime.py: "graph, plus spin_wait").
@@ -65,6 +72,15 @@ class RealtimeSettings:
             raise ValueError(f'realtime.priority: must be 0 (off) to 99 (got {self.priority})')
         if self.cpu < -1:
             raise ValueError(f'realtime.cpu: must be a CPU number or -1 (got {self.cpu})')
+        if self.avoid_cpu < -1:
+            raise ValueError(f'realtime.avoid_cpu: must be a CPU number or -1 '
+                             f'(got {self.avoid_cpu})')
+        if self.cpu >= 0 and self.avoid_cpu >= 0:
+            raise ValueError('realtime.avoid_cpu: only with realtime.cpu -1 (got cpu '
+                             f'{self.cpu}, avoid_cpu {self.avoid_cpu})')
+        if self.batch and self.priority:
+            raise ValueError(f'realtime.batch: only with realtime.priority 0 (got '
+                             f'{self.priority})')
         if not 0.0 <= self.spin_wait <= MAX_SPIN_WAIT:
             raise ValueError(f'realtime.spin_wait: must be 0 to {MAX_SPIN_WAIT:g} s '
                              f'(got {self.spin_wait!r})')
@@ -121,39 +137,87 @@ def lock_memory(libc: Callable[[], ctypes.CDLL] = _libc) -> Outcome:
         return Outcome('mlock', 'refused', f'mlockall unavailable: {exc}')
 
 
-def raise_priority(priority: int, system=os) -> Outcome:
-    """SCHED_FIFO at ``priority`` for the process, where permitted (root or CAP_SYS_NICE)."""
+def threads(proc: str = '/proc/self/task') -> list[int]:
+    """Return the ids of every thread of this process (its DDS threads too); [0] if unknown."""
     try:
-        system.sched_setscheduler(0, system.SCHED_FIFO, system.sched_param(priority))
+        return sorted(int(name) for name in os.listdir(proc))
+    except OSError:
+        return [0]
+
+
+def raise_priority(priority: int, system=os, tids: Iterable[int] | None = None,
+                   measure: str = 'priority') -> Outcome:
+    """
+    SCHED_FIFO at ``priority`` for every thread, where permitted (root or CAP_SYS_NICE).
+
+    Linux schedules threads, not processes: each thread of the process (the DDS threads
+    rclpy started too) is set, or only those of ``tids`` (``[0]``: the calling thread).
+    Threads started afterwards inherit it.
+    """
+    try:
+        for tid in threads() if tids is None else tids:
+            system.sched_setscheduler(tid, system.SCHED_FIFO, system.sched_param(priority))
     except (OSError, AttributeError) as exc:
-        return Outcome('priority', 'refused', f'SCHED_FIFO {priority} refused: {exc}')
-    return Outcome('priority', 'applied', f'SCHED_FIFO {priority}')
+        return Outcome(measure, 'refused', f'SCHED_FIFO {priority} refused: {exc}')
+    return Outcome(measure, 'applied', f'SCHED_FIFO {priority}')
 
 
-def pin_cpu(cpu: int, system=os) -> Outcome:
-    """Restrict the process to CPU ``cpu``; refused for a CPU it may not use."""
+def batch_priority(system=os, tids: Iterable[int] | None = None) -> Outcome:
+    """SCHED_BATCH for every thread: a throughput node yields to the loop's FIFO threads."""
     try:
-        system.sched_setaffinity(0, {cpu})
+        for tid in threads() if tids is None else tids:
+            system.sched_setscheduler(tid, system.SCHED_BATCH, system.sched_param(0))
+    except (OSError, AttributeError) as exc:
+        return Outcome('priority', 'refused', f'SCHED_BATCH refused: {exc}')
+    return Outcome('priority', 'applied', 'SCHED_BATCH')
+
+
+def pin_cpu(cpu: int, system=os, tids: Iterable[int] | None = None) -> Outcome:
+    """Restrict every thread of the process to CPU ``cpu``; refused for a CPU it may not use."""
+    return _place({cpu}, f'CPU {cpu}', system, tids)
+
+
+def avoid_cpu(cpu: int, system=os, tids: Iterable[int] | None = None) -> Outcome:
+    """Keep every thread of the process off CPU ``cpu``, on the other CPUs it may use."""
+    try:
+        allowed = set(system.sched_getaffinity(0)) - {cpu}
+    except (OSError, AttributeError) as exc:
+        return Outcome('cpu', 'refused', f'CPUs but {cpu} refused: {exc}')
+    if not allowed:
+        return Outcome('cpu', 'refused', f'CPUs but {cpu} refused: no other CPU allowed')
+    return _place(allowed, f'CPUs {",".join(map(str, sorted(allowed)))} (not {cpu})',
+                  system, tids)
+
+
+def _place(cpus: set[int], what: str, system, tids: Iterable[int] | None) -> Outcome:
+    # Linux keeps an affinity per thread: the DDS threads rclpy started are moved as well.
+    try:
+        for tid in threads() if tids is None else tids:
+            system.sched_setaffinity(tid, cpus)
     except (OSError, ValueError, AttributeError) as exc:
-        return Outcome('cpu', 'refused', f'CPU {cpu} refused: {exc}')
-    return Outcome('cpu', 'applied', f'CPU {cpu}')
+        return Outcome('cpu', 'refused', f'{what} refused: {exc}')
+    return Outcome('cpu', 'applied', what)
 
 
 def apply(settings: RealtimeSettings, system=os,
-          libc: Callable[[], ctypes.CDLL] = _libc) -> list[Outcome]:
+          libc: Callable[[], ctypes.CDLL] = _libc,
+          tids: Iterable[int] | None = None) -> list[Outcome]:
     """
     Take every measure ``settings`` asks for; one Outcome per measure of MEASURES.
 
-    The collector is frozen last, after the other calls made their garbage.
+    ``tids``: the threads placed (default: every thread of the process). The collector is
+    frozen last, after the other calls made their garbage.
     """
     if not settings.enabled:
         return [Outcome(m, 'off', 'realtime.enabled is false') for m in MEASURES]
     outcomes = {
         'mlock': (lock_memory(libc) if settings.mlock
                   else Outcome('mlock', 'off', 'realtime.mlock is false')),
-        'priority': (raise_priority(settings.priority, system) if settings.priority
+        'priority': (raise_priority(settings.priority, system, tids) if settings.priority
+                     else batch_priority(system, tids) if settings.batch
                      else Outcome('priority', 'off', 'realtime.priority is 0')),
-        'cpu': (pin_cpu(settings.cpu, system) if settings.cpu >= 0
+        'cpu': (pin_cpu(settings.cpu, system, tids) if settings.cpu >= 0
+                else avoid_cpu(settings.avoid_cpu, system, tids) if settings.avoid_cpu >= 0
                 else Outcome('cpu', 'off', 'realtime.cpu is -1')),
     }
     outcomes['gc'] = freeze_gc() if settings.gc else Outcome('gc', 'off', 'realtime.gc is false')
@@ -165,20 +229,3 @@ def event_details(settings: RealtimeSettings, outcomes: list[Outcome]) -> dict[s
     details = {o.measure: o.text() for o in outcomes}
     details['spin_wait_ms'] = f'{settings.spin_wait * 1e3:g}' if settings.enabled else '0'
     return details
-
-
-def wait_until(deadline: float, spin: float, clock: Callable[[], float] = time.monotonic,
-               sleep: Callable[[float], None] = time.sleep) -> float:
-    """
-    Sleep until ``spin`` s before ``deadline`` (s on ``clock``), then spin; return now.
-
-    A sleep wakes up late by the scheduler's latency; the last ``spin`` s spent polling
-    the clock end the wait within microseconds of the deadline.
-    """
-    now = clock()
-    if deadline - spin > now:
-        sleep(deadline - spin - now)
-        now = clock()
-    while now < deadline:
-        now = clock()
-    return now

@@ -1,27 +1,32 @@
 """
 The ``realtime.*`` parameters of a node and the ``realtime_setup`` event they lead to.
 
-The plant and the controller declare the same parameters (:func:`declare`), take the
-measures :mod:`suspension_msgs_py.ros.realtime` offers once they are set up
-(:func:`setup`), and publish what was applied or refused as a ``realtime_setup`` event at
-sim time 0, so a bag says under which conditions it was made.
+The plant, the controller, the road node and the recorder declare the same parameters
+(:func:`declare`), take the measures :mod:`suspension_msgs_py.ros.realtime` offers once
+they are set up (:func:`setup`), and publish what was applied or refused as a
+``realtime_setup`` event at sim time 0, so a bag says under which conditions it was made.
 """
 
 from __future__ import annotations
+
+from typing import Callable
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from suspension_msgs_py.ros.events import publish_event
-from suspension_msgs_py.ros.realtime import apply, event_details, RealtimeSettings
+from suspension_msgs_py.ros.realtime import apply, event_details, Outcome, RealtimeSettings
 
 DEFAULTS = RealtimeSettings()
 DESCRIPTIONS = {
     'gc': 'freeze and disable the garbage collector for the loop',
     'mlock': 'lock the memory of the process (mlockall)',
-    'priority': 'SCHED_FIFO priority 1..99, where permitted (0 = leave the scheduler alone)',
-    'cpu': 'pin the process to this CPU (-1 = any)',
-    'spin_wait': 's before each step deadline spent spinning, 0..0.001 (0 = timer only)',
+    'priority': 'SCHED_FIFO priority 1..99 (the plant: of its deadline loop, its other threads '
+                'one less), where permitted (0 = leave the scheduler alone)',
+    'cpu': 'pin every thread of the process to this CPU (-1 = any)',
+    'batch': 'with priority 0: SCHED_BATCH for every thread (a node kept off the loop CPU)',
+    'avoid_cpu': 'keep every thread off this CPU (-1 = any; the loop CPU, with cpu -1)',
+    'spin_wait': 's before each step deadline spent spinning, 0..0.001 (0 = sleep only)',
 }
 
 
@@ -46,14 +51,24 @@ def settings(node: Node) -> RealtimeSettings:
     return RealtimeSettings(
         enabled=bool(get('realtime.enabled').value), gc=bool(get('realtime.gc').value),
         mlock=bool(get('realtime.mlock').value), priority=int(get('realtime.priority').value),
-        cpu=int(get('realtime.cpu').value),
+        cpu=int(get('realtime.cpu').value), batch=bool(get('realtime.batch').value),
+        avoid_cpu=int(get('realtime.avoid_cpu').value),
         spin_wait=(float(get('realtime.spin_wait').value)
                    if node.has_parameter('realtime.spin_wait') else 0.0))
 
 
-def setup(node: Node, events: Publisher, chosen: RealtimeSettings, source: str) -> None:
-    """Take the measures ``chosen`` asks for and publish the ``realtime_setup`` event."""
+def setup(node: Node, events: Publisher, chosen: RealtimeSettings, source: str,
+          more: Callable[[], list[Outcome]] | None = None) -> list[Outcome]:
+    """
+    Take the measures ``chosen`` asks for and publish the ``realtime_setup`` event.
+
+    ``more()``, called after them, takes further ones (the plant starts its deadline loop
+    there) and returns their outcomes, published in the same event. Returns every outcome.
+    """
     outcomes = apply(chosen)
+    if more is not None:
+        outcomes += more()
     level = 'warn' if any(o.state == 'refused' for o in outcomes) else 'ok'
     publish_event(node, events, 0, 'realtime_setup', level, event_details(chosen, outcomes),
                   source=source)
+    return outcomes

@@ -26,7 +26,6 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from suspension_msgs_py.ros.node_help import print_help, wants_help
-from suspension_msgs_py.ros.realtime import wait_until
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -45,24 +44,6 @@ def spin_until(executor, done: Callable[[], bool], deadline: float | None = None
             return False
         executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     return True
-
-
-def spin_deadlines(executor, node, stopped: Callable[[], bool]) -> None:
-    """
-    Spin ``executor`` and call ``node.on_deadline(now)`` at each ``node.next_deadline()``.
-
-    The real-time loop of a node with a spin wait (``node.spin_wait`` s > 0): callbacks
-    run while the next deadline is more than ``spin_wait`` away; the rest of the wait
-    spins on the clock, so the step starts within microseconds of its deadline instead of
-    a timer's wake-up latency after it.
-    """
-    while not stopped() and not node.done:
-        deadline = node.next_deadline()
-        remaining = deadline - node.spin_wait - time.monotonic()
-        if remaining > 0.0:
-            executor.spin_once(timeout_sec=min(remaining, SPIN_TIMEOUT))
-        else:
-            node.on_deadline(wait_until(deadline, 0.0))
 
 
 def flush(node: Node, timeout: float = 3.0) -> bool:
@@ -129,12 +110,9 @@ def run_nodes(factories: Sequence[Callable[..., Node]], args: Sequence[str] | No
         executor = make_executor()
         for node in nodes:
             executor.add_node(node)
-        timed = [node for node in nodes if getattr(node, 'spin_wait', 0.0) > 0.0]
-        if timed:
-            spin_deadlines(executor, timed[0], lambda: bool(stop))
-        else:
-            spin_until(executor, lambda: bool(stop) or any(getattr(node, 'done', False)
-                                                           for node in nodes))
+        # A real-time plant steps in a thread of its own; this thread serves its inputs.
+        spin_until(executor, lambda: bool(stop) or any(getattr(node, 'done', False)
+                                                       for node in nodes))
         if not stop:
             for node in nodes:
                 if getattr(node, 'FLUSH_ON_EXIT', False):

@@ -115,6 +115,10 @@ def format_graph_report(result) -> str:
                      f"timeouts {done.get('timeouts')}, stale commands "
                      f"{done.get('stale_commands')}, late {done.get('late')}, missed "
                      f"{done.get('missed')}")
+        if 'controller_misses' in done:
+            # Real time: the controller's deadline misses apart from the plant's own.
+            lines[-1] += (f", controller deadline misses {done['controller_misses']} (command "
+                          f"held), held by the plant's lateness {done['plant_held_commands']}")
     else:
         lines.append('plant: did not finish')
     if 'coverage' in record.meta:
@@ -150,7 +154,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
                            duration=args.duration, timeout=args.timeout, bag=args.bag,
                            road_from=args.road_from, sensors=args.sensors,
                            controller_cmd=args.controller_cmd, foxglove_port=args.foxglove,
-                           extra_params=extra)
+                           extra_params=extra, composed=args.composed)
         status = 0 if result.ok else 1
     except GraphInterrupted as exc:
         result, status = exc.result, 130
@@ -326,6 +330,9 @@ def _add_graph(commands) -> None:
                             '(default: lockstep)')
     graph.add_argument('--duration', type=float, default=None, metavar='SECONDS',
                        help="sim time to run (default: the scenario's)")
+    graph.add_argument('--composed', action='store_true',
+                       help='road, plant and built-in controller in one process, on one '
+                            'executor (not with --sensors or an external controller)')
     graph.add_argument('--timeout', type=float, default=600.0, metavar='SECONDS',
                        help='wall time after which the nodes are stopped (default: 600)')
     graph.add_argument('--bag', default=None, metavar='DIR',

@@ -36,6 +36,7 @@ from suspension_sim.app import composed as composed_loop
 from suspension_sim.app.external import ExternalController, ExternalWatch, parse_external
 from suspension_sim.app.inputs import check_gains, check_road_bag, resolve_scenario
 from suspension_sim.app.monitor import Monitor
+from suspension_sim.app.placement import realtime_parameters
 from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes, StopRequests
 from suspension_sim.evaluation.coverage import coverage
 from suspension_sim.evaluation.record import RunRecord
@@ -269,6 +270,11 @@ def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 
             params['recorder']['topics'] = list(topics.ALL_TOPIC_TYPES)
     if plan.mass_name:
         params['plant']['mass'] = plan.mass_name
+    if plan.mode == 'realtime':
+        # The loop on one core at SCHED_FIFO, recorder and road off it (app/placement.py).
+        for node, values in realtime_parameters(plan.composed).items():
+            if node in params and not (node == 'controller' and plan.external is not None):
+                params[node].update(values)
     for node, values in (extra_params or {}).items():
         if node not in params:
             raise ConfigError(f'extra_params: unknown node {node!r} (nodes: '

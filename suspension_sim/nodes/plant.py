@@ -3,11 +3,15 @@ Plant node: the quarter car at a fixed 1 kHz step, publishing sim time and its s
 
 Lockstep (default): step k is integrated once the command answering sample k and the road
 samples of step k have arrived, as fast as the loop allows; the trajectory equals
-``suspension simulate``'s. Real-time: a wall-clock timer at the step period, the latest
-command held, late and missed steps counted. In both, a watchdog applies the passive force
-when no valid command arrives in time, reports it on the events topic, and carries on.
-What to do when is :class:`~suspension_sim.supervisor.PlantSupervisor`'s; this node
-declares the parameters, converts the messages and publishes what the supervisor returns.
+``suspension simulate``'s. Real time: a thread of its own on absolute deadlines
+(:class:`~suspension_msgs_py.ros.deadline.DeadlineLoop`, at SCHED_FIFO above the executor's
+thread) steps and publishes; the executor's callbacks only hand the commands over through a
+single slot and the road and the rest through a lock-free inbox, so the loop never waits
+for them; a late command is held and counted as the controller's miss. In both, a watchdog
+applies the passive force when no valid command arrives in time, reports it on the events
+topic, and carries on. What to do when is
+:class:`~suspension_sim.supervisor.PlantSupervisor`'s; this node declares the parameters,
+converts the messages and publishes what the supervisor returns.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from dataclasses import replace
 import math
 import sys
 import time
+from typing import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
@@ -26,8 +31,9 @@ from sensor_msgs.msg import Imu, JointState
 from suspension_msgs_py import topics
 from suspension_msgs_py.config import config_dir, ConfigError, Fields
 from suspension_msgs_py.ros import convert, qos, realtime_node
+from suspension_msgs_py.ros.deadline import DeadlineLoop, Inbox, Slot, spinning
 from suspension_msgs_py.ros.events import publish_event
-from suspension_msgs_py.ros.realtime import release_gc
+from suspension_msgs_py.ros.realtime import Outcome, raise_priority, RealtimeSettings, release_gc
 from suspension_msgs_py.ros.runner import EXIT_FAILED, EXIT_OK, run_node, StartupError
 from suspension_sim.params import load_plant, parse_limits, PlantParams
 from suspension_sim.scenario import load_scenario
@@ -91,12 +97,14 @@ class PlantNode(Node):
         self.supervisor = PlantSupervisor(
             self.stepper, settings, self._peers, time.monotonic(),
             {'scenario': scenario.name, 'mass': get('mass').value or scenario.mass or 'nominal'})
-        # Real time with a spin wait: run_node's deadline loop calls on_deadline, no timer.
-        self.spin_wait = hygiene.spin_wait if hygiene.enabled and self.supervisor.realtime \
-            else 0.0
-        self._last_tick = time.monotonic()
-        self.timer = None if self.spin_wait else self.create_timer(
-            params.step if self.supervisor.realtime else WATCHDOG_PERIOD, self._on_timer)
+        # Real time: the deadline loop's thread steps; the executor only hands inputs over.
+        self.commands = Slot()      # (stamp ns, force N, arrival s): the latest only
+        self.inbox = Inbox()        # (call, *args) for the loop's thread, in order
+        self._taken_command = None
+        self._loop_done = False
+        self.loop: DeadlineLoop | None = None
+        self.timer = None if self.supervisor.realtime else self.create_timer(
+            WATCHDOG_PERIOD, self._on_timer)
         self.publishers_timer = self.create_timer(PUBLISHERS_PERIOD, self._count_publishers)
         # Made at the first sample, then refilled: no message allocated per step.
         self._state_msg: JointState | None = None
@@ -104,7 +112,11 @@ class PlantNode(Node):
         self.get_logger().info(
             f'{settings.mode} plant: scenario {scenario.name}, {self.stepper.steps} steps of '
             f'{params.step * 1e3:g} ms, mass {mass.describe()}')
-        realtime_node.setup(self, self.events_pub, hygiene, 'plant')
+        if self.supervisor.realtime:
+            realtime_node.setup(self, self.events_pub, _process_measures(hygiene), 'plant',
+                                more=lambda: self._start_loop(hygiene))
+        else:
+            realtime_node.setup(self, self.events_pub, hygiene, 'plant')
 
     def _declare_parameters(self) -> None:
         declare = self.declare_parameter
@@ -167,8 +179,8 @@ class PlantNode(Node):
 
     @property
     def done(self) -> bool:
-        """Return True after the last step: :func:`run_node` then flushes and exits."""
-        return self.supervisor.done
+        """Return True after the last step (and, in real time, its last publication)."""
+        return self._loop_done if self.supervisor.realtime else self.supervisor.done
 
     @property
     def exit_status(self) -> int:
@@ -191,48 +203,84 @@ class PlantNode(Node):
     def _peers(self) -> tuple[int, int]:
         return self.state_pub.get_subscription_count(), self.force_sub.get_publisher_count()
 
+    def _call(self, call: Callable[..., list | None], *args) -> None:
+        """Lockstep: call the supervisor and publish; real time: hand it to the loop."""
+        if self.supervisor.realtime:
+            self.inbox.put(call, *args)
+        else:
+            self._publish(call(*args) or [])
+
     def _on_road(self, msg: JointState) -> None:
         try:
             road = convert.road_from_msg(msg, self.stepper.grid_ns)
         except ValueError as exc:
-            self._publish([self.supervisor.event('bad_road_message', 'error', reason=str(exc))])
+            event = self.supervisor.event('bad_road_message', 'error', reason=str(exc))
+            self._call(lambda: [event])
             return
-        self._publish(self.supervisor.on_road(*road, time.monotonic()))
+        self._call(self.supervisor.on_road, *road, time.monotonic())
 
     def _on_force(self, msg: WrenchStamped) -> None:
-        self._publish(self.supervisor.on_command(*convert.force_from_msg(msg), time.monotonic()))
+        stamp_ns, force = convert.force_from_msg(msg)
+        if self.supervisor.realtime:
+            # One reference swapped: the loop takes the newest command at its deadline.
+            self.commands.put((stamp_ns, force, time.monotonic()))
+        else:
+            self._publish(self.supervisor.on_command(stamp_ns, force, time.monotonic()))
 
     def _on_event(self, msg: DiagnosticArray) -> None:
-        self.supervisor.on_recorder_ready(sum(e['kind'] == 'recorder_ready'
-                                              for e in convert.event_from_msg(msg)))
+        self._call(self.supervisor.on_recorder_ready, sum(
+            e['kind'] == 'recorder_ready' for e in convert.event_from_msg(msg)))
 
     def _on_timer(self) -> None:
         self._publish(self.supervisor.on_tick(time.monotonic()))
 
     def _count_publishers(self) -> None:
         if not self.supervisor.done:
-            self._publish(self.supervisor.on_publishers(self.force_sub.get_publisher_count(),
-                                                        self.road_sub.get_publisher_count()))
+            self._call(self.supervisor.on_publishers, self.force_sub.get_publisher_count(),
+                       self.road_sub.get_publisher_count())
 
-    def next_deadline(self) -> float:
-        """
-        Return the wall time (s, monotonic) of the next tick of the real-time loop.
+    # -- the real-time loop ----------------------------------------------------------------
+    def _start_loop(self, hygiene: RealtimeSettings) -> list[Outcome]:
+        """Start the deadline loop's thread; return its clock's and its priority's outcome."""
+        def setup() -> list[Outcome]:
+            if not (hygiene.enabled and hygiene.priority):
+                return [Outcome('loop_priority', 'off', 'realtime.priority is 0 or the '
+                                'measures are off')]
+            # Above the executor's thread: the deadline preempts the callbacks.
+            return [raise_priority(hygiene.priority, tids=[0], measure='loop_priority')]
 
-        The deadline of the next step; but half a step after the last tick at the earliest,
-        so that a step that could not be done (its road samples missing) is tried again
-        without spinning on it, and a late tick does not delay the ones after it.
+        spin_ns = int(round(hygiene.spin_wait * 1e9)) if hygiene.enabled else 0
+        self.loop = DeadlineLoop(self.stepper.params.step, self.on_deadline, setup,
+                                 sleep=spinning(spin_ns) if spin_ns else None,
+                                 name='plant-deadlines')
+        return self.loop.start()
+
+    def on_deadline(self, deadline_ns: int, now_ns: int, passed: int) -> bool:
         """
-        step = self.stepper.params.step
+        Take the inputs, do the steps due and publish: the loop's body, in its thread.
+
+        Returns False after the last step's messages are out: the loop ends.
+        """
         supervisor = self.supervisor
-        if not supervisor.started:
-            return self._last_tick + step
-        return max(supervisor.started_at + (self.stepper.k + 1) * step,
-                   self._last_tick + 0.5 * step)
+        out: list[Sample | Applied | Event] = []
+        for call, *args in self.inbox.drain():
+            out += call(*args) or []
+        command = self.commands.value
+        if command is not self._taken_command:
+            self._taken_command = command
+            out += supervisor.on_command(*command)
+        out += supervisor.on_tick(now_ns * 1e-9, deadline_ns * 1e-9)
+        self._publish(out)
+        if supervisor.done:
+            self._loop_done = True
+            return False
+        return True
 
-    def on_deadline(self, now: float) -> None:
-        """Tick the real-time loop at ``now`` (s), as the timer does without a spin wait."""
-        self._last_tick = now
-        self._publish(self.supervisor.on_tick(now))
+    def destroy_node(self) -> None:
+        """Stop the deadline loop's thread first: it publishes on this node."""
+        if self.loop is not None:
+            self.loop.stop()
+        super().destroy_node()
 
     # -- outputs ---------------------------------------------------------------------------
     def _publish(self, outputs: list[Sample | Applied | Event]) -> None:
@@ -257,8 +305,17 @@ class PlantNode(Node):
         if self.supervisor.done:
             if self.timer is not None:
                 self.timer.cancel()
-            self.publishers_timer.cancel()
+            if not self.supervisor.realtime:
+                # Real time: this is the loop's thread, the timer the executor's; the
+                # timer's callback does nothing once the run is done.
+                self.publishers_timer.cancel()
             release_gc()
+
+
+def _process_measures(hygiene: RealtimeSettings) -> RealtimeSettings:
+    """Return the process's measures in real time: its threads one priority below the loop."""
+    return replace(hygiene, priority=max(hygiene.priority - 1, 1)) if hygiene.priority \
+        else hygiene
 
 
 def main(args=None) -> int:

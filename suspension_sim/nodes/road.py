@@ -18,7 +18,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.config import config_dir, ConfigError
-from suspension_msgs_py.ros import convert, qos
+from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.runner import run_node, StartupError
 from suspension_msgs_py.timebase import grid_interval, step_grid
 from suspension_sim.params import load_plant
@@ -45,6 +45,8 @@ class RoadNode(Node):
             description='plant steps per road message (>= 1)', **ro))
         self.declare_parameter('lead_chunks', 4, ParameterDescriptor(
             description='chunks kept published ahead of the plant (1..16)', **ro))
+        # Real time: kept off the loop's core at SCHED_BATCH (suspension_sim/app/placement.py).
+        realtime_node.declare(self, enabled=False)
         get = self.get_parameter
         self.chunk_steps = int(get('chunk_steps').value)
         self.lead_chunks = int(get('lead_chunks').value)
@@ -57,7 +59,8 @@ class RoadNode(Node):
             directory = config_dir(get('config_dir').value or None)
             plant = load_plant(directory / 'plant.yaml')
             self.scenario = load_scenario(get('scenario').value, directory)
-        except ConfigError as exc:
+            hygiene = realtime_node.settings(self)
+        except (ConfigError, ValueError) as exc:
             raise StartupError(str(exc)) from None
         duration = float(get('duration').value) or self.scenario.duration
         self.substeps = plant.substeps
@@ -72,6 +75,11 @@ class RoadNode(Node):
         self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
                                  qos.EVENTS_QOS)
         self.create_timer(TOP_UP_PERIOD, self._top_up)
+        if hygiene.enabled:
+            # Only then: a lockstep run's events stay as they were.
+            self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
+                                                    qos.EVENTS_QOS)
+            realtime_node.setup(self, self.events_pub, hygiene, 'road')
         self._top_up()
 
     def _on_clock(self, msg: Clock) -> None:
