@@ -52,7 +52,12 @@ reference-bags: $(RUN_STAMP)
 	$(VENV)/bin/suspension graph --scenario bump --controller tdannc --bag bags/bump_tdannc
 
 # Every benchmark script, one after the other (several minutes), into docs/benchmarks.md.
+# bench_realtime.py measures the machine's floor with cyclictest (Debian's rt-tests),
+# installed here where apt-get may; without it that floor is skipped, with a note.
 bench: $(TEST_STAMP)
+	@command -v cyclictest >/dev/null || apt-get install -y rt-tests \
+	  || (apt-get update && apt-get install -y rt-tests) \
+	  || echo 'make bench: cyclictest (rt-tests) not installed: bench_realtime.py skips the floor'
 	$(PY) benchmarks/run_all.py --out docs/benchmarks.md --readme README.md
 
 clean:

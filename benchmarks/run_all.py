@@ -219,55 +219,72 @@ def disturbance_notes(out: str) -> list[str]:
 
 
 # -- bench_realtime.py --------------------------------------------------------------------
-RT_ROW = re.compile(r'^  (?P<label>bare timer|graph[^:]*): (?P<rest>.*)$', re.M)
+RT_ROW = re.compile(r'^  (?P<label>cyclictest|deadline loop|bare timer|graph separate|'
+                    r'graph composed) #(?P<repeat>\d+): (?P<rest>.*)$', re.M)
+RT_RATIO = re.compile(r'^  ratio (?P<label>graph \w+) / cyclictest #(?P<repeat>\d+): '
+                      r'late_1ms=(?P<late>\S+) p99=(?P<p99>\S+)', re.M)
+RT_GRAPHS = {'graph separate': 'separate processes', 'graph composed': 'composed'}
 
 
 def summarize_realtime(out: str) -> Summary:
     s = Summary()
-    setting = first(r'^real-time plant, (.*)$', out)
+    setting = first(r'^real time at 1 kHz, (.*)$', out)
     if setting:
         s.notes.append(f'Setting: {setting.group(1)}.')
-    head = first(r'^summary \(ms', out)
-    rows = list(RT_ROW.finditer(out[head.start():])) if head else []
-    s.table += header_row('run', 'steps', 'late ticks', 'missed steps',
-                          'step jitter p50 / p99 / p99.9 / max (ms)',
-                          'lateness p50 / p99 / max (ms)', 'p99 jitter / bare timer p99')
+    head = first(r'^summary \(lateness', out)
+    rest = out[head.start():] if head else ''
+    rows = list(RT_ROW.finditer(rest))
+    ratios = {(m['label'], m['repeat']): m for m in RT_RATIO.finditer(rest)}
+    s.table += header_row('run', 'repeat', 'periods', 'later than 1 ms',
+                          'lateness p50 / p99 / max (ms)', 'controller misses',
+                          "holds from the plant's lateness", 'recorder',
+                          'late / p99 over cyclictest')
     for m in rows:
-        if m['rest'].strip() == 'FAILED':
-            s.table.append(row(m['label'], 'FAILED (see the raw output)', '-', '-', '-', '-',
-                               '-'))
-            continue
         d = dict(re.findall(r'(\w+)=(\S+)', m['rest']))
-
-        def joined(*keys: str) -> str | None:
-            values = [d.get(k) for k in keys]
-            return None if None in values else ' / '.join(values)
-
-        s.table.append(row(m['label'], d.get('steps'), d.get('late'), d.get('missed'),
-                           joined('jitter_p50_ms', 'jitter_p99_ms', 'jitter_p999_ms',
-                                  'jitter_max_ms'),
-                           joined('lateness_p50_ms', 'lateness_p99_ms', 'lateness_max_ms'),
-                           d.get('ratio_p99')))
-        if m['label'] == 'graph, hygiene on':
-            s.headline.append((
-                'real time with a recorder, hygiene on: missed steps, late ticks',
-                f'{cell(d.get("missed"))} missed, {cell(d.get("late"))} late ticks',
-                f'p99 step jitter {cell(d.get("jitter_p99_ms"))} ms = '
-                f'{cell(d.get("ratio_p99"))}x the bare 1 kHz timer\'s p99'))
+        if 'periods' not in d:
+            s.table.append(row(m['label'], m['repeat'], m['rest'].strip(), '-', '-', '-',
+                               '-', '-', '-'))
+            continue
+        lateness = [d.get(k) for k in ('p50_ms', 'p99_ms', 'max_ms')]
+        graph = m['label'] in RT_GRAPHS
+        over = ratios.get((m['label'], m['repeat']))
+        s.table.append(row(m['label'], m['repeat'], d.get('periods'), d.get('late_1ms'),
+                           None if None in lateness else ' / '.join(lateness),
+                           d.get('controller_misses') if graph else '-',
+                           d.get('plant_held') if graph else '-',
+                           d.get('recorder') if graph else '-',
+                           f'{over["late"]} / {over["p99"]}' if over else
+                           (None if graph else '-')))
     if not rows:
-        s.table.append(row(None, None, None, None, None, None, None))
-    if not s.headline:
-        s.headline.append(('real time with a recorder, hygiene on', NOT_PARSED, NOT_PARSED))
-    setup = first(r'^run \d+: graph, hygiene on\n(?:.*\n)*?  plant realtime_setup: (.*)$', out)
-    if setup:
-        s.notes.append(f"The plant's measures in the hygiene-on run: {setup.group(1)}.")
+        s.table.append(row(*[None] * 9))
+    for label, name in RT_GRAPHS.items():
+        mine = [m for m in rows if m['label'] == label]
+        late = [dict(re.findall(r'(\w+)=(\S+)', m['rest'])) for m in mine]
+        over = [ratios.get((label, m['repeat'])) for m in mine]
+        if not mine or any('late_1ms' not in d for d in late):
+            s.headline.append((f'real time, {name}, with a recorder', NOT_PARSED, NOT_PARSED))
+            continue
+        s.headline.append((
+            f'real time, {name}, with a recorder: steps later than 1 ms, p99 lateness '
+            f'(repeat {" / ".join(m["repeat"] for m in mine)})',
+            f'{" / ".join(d["late_1ms"] for d in late)} late; p99 '
+            f'{" / ".join(d["p99_ms"] for d in late)} ms; recorder '
+            f'{" / ".join(d.get("recorder", "?") for d in late)}',
+            'over cyclictest of the same repeat: late '
+            + ' / '.join(cell(o and o['late']) for o in over) + 'x, p99 '
+            + ' / '.join(cell(o and o['p99']) for o in over) + 'x'))
     for target in re.finditer(r'^  target \((.*?)\): (.*)$', out, re.M):
         s.notes.append(f'Target ({target.group(1)}): {target.group(2)}.')
-    s.notes.append('Late ticks: ticks that found more than one step due; missed steps: the '
-                   'steps those ticks did late to catch up (none is dropped). Step jitter: '
-                   '|tick interval - 1 ms|; lateness: how far behind its wall-clock deadline '
-                   'each step was done. Bare timer and plant counted by the same '
-                   'RealtimeStats.')
+    if first(r'SKIPPED: cyclictest not found', out):
+        s.notes.append('cyclictest was not installed: no floor, no ratios (Debian: '
+                       '`apt-get install rt-tests`).')
+    s.notes.append('Lateness: how far behind its deadline each 1 ms period was served '
+                   "(cyclictest's latency; the plant's integration of each step behind its "
+                   'deadline); later than 1 ms: the periods (steps) served after the next '
+                   'one was due, for the graph its own missed steps. Controller misses: '
+                   'steps whose command had not arrived by their deadline (the last one held), '
+                   "counted apart from the plant's; holds from the plant's lateness: the same, "
+                   'but the plant itself was late (a burst after a late wake-up).')
     s.notes += disturbance_notes(out)
     return s
 
@@ -393,10 +410,11 @@ BENCHMARKS = [
               'same transport measured in the same run.',
               ['--repeat', '1'], summarize_lockstep),
     Benchmark('realtime', 'bench_realtime.py',
-              'Real time at 1 kHz: a bare rclpy timer in its own process, then the graph '
-              'with a recorder, its real-time hygiene on and off, 60 s each (each measure off '
-              'alone: bench_realtime.py without --no-ablation).',
-              ['--no-ablation'], summarize_realtime),
+              "Real time at 1 kHz against the machine's floor, twice in this order: "
+              'cyclictest (C, SCHED_FIFO 80) 60 s, the Python absolute-deadline loop alone, a '
+              'bare rclpy timer, and the graph with a recorder, separate and composed (60 s '
+              'each).',
+              ['--quick'], summarize_realtime),
     Benchmark('score', 'bench_score.py',
               'Scoring throughput on a 10-minute 1 kHz bag, against independent readers '
               'decoding the same bag.',

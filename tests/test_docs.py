@@ -77,6 +77,44 @@ def test_the_study_summary_reads_every_figure_bench_study_prints(run_all):
     assert any('under config/dask.yaml: the scheduler' in note for note in summary.notes)
 
 
+def test_the_realtime_summary_reads_every_figure_bench_realtime_prints(run_all):
+    # bench_realtime.py's summary as it printed it in a short run (--quick, beside a test
+    # run on the same 2 cores): the parser must keep up with the script.
+    printed = '\n'.join([
+        'real time at 1 kHz, 1 repeats of: cyclictest 10 s, the Python deadline loop, a bare '
+        'rclpy timer, the graph separate and composed with a recorder (10 s each; scenario '
+        'random_d, controller passive); loop core 1',
+        'summary (lateness in ms; late_1ms = periods served more than 1 ms after their '
+        'deadline; the graph: its own missed steps):',
+        '  cyclictest #1: periods=9997 late_1ms=1 p50_ms=0.0150 p99_ms=0.0310 max_ms=3.5340',
+        '  deadline loop #1: periods=10000 late_1ms=5 p50_ms=0.0193 p99_ms=0.0319 '
+        'max_ms=2.6853',
+        '  bare timer #1: periods=10000 late_1ms=8 p50_ms=0.2226 p99_ms=0.2587 max_ms=2.6377',
+        '  graph separate #1: periods=10000 late_1ms=72 p50_ms=0.0175 p99_ms=0.3533 '
+        'max_ms=33.4734 controller_misses=214 plant_held=80 recorder=INCOMPLETE',
+        '  graph composed #1: periods=10000 late_1ms=72 p50_ms=0.0189 p99_ms=0.5786 '
+        'max_ms=12.9222 controller_misses=114 plant_held=85 recorder=complete',
+        '  ratio graph separate / cyclictest #1: late_1ms=72.00 p99=11.40',
+        '  ratio graph composed / cyclictest #1: late_1ms=72.00 p99=18.66',
+        '  target (issue 26): the graph at most 2x cyclictest in late_1ms and in p99, the '
+        'recorder complete, the controller misses counted apart',
+    ])
+    summary = run_all.summarize_realtime(printed)
+    table = '\n'.join(summary.table)
+    assert '| cyclictest | 1 | 9997 | 1 | 0.0150 / 0.0310 / 3.5340 | - | - | - | - |' in table
+    assert ('| graph composed | 1 | 10000 | 72 | 0.0189 / 0.5786 / 12.9222 | 114 | 85 | '
+            'complete | 72.00 / 18.66 |') in table
+    assert '| bare timer | 1 | 10000 | 8 |' in table and 'not parsed' not in table
+    headline = {name: (value, note) for name, value, note in summary.headline}
+    assert headline['real time, separate processes, with a recorder: steps later than 1 ms, '
+                    'p99 lateness (repeat 1)'] == (
+        '72 late; p99 0.3533 ms; recorder INCOMPLETE',
+        'over cyclictest of the same repeat: late 72.00x, p99 11.40x')
+    assert len(headline) == 2
+    assert summary.notes[0].startswith('Setting: 1 repeats of: cyclictest 10 s')
+    assert any(note.startswith('Target (issue 26)') for note in summary.notes)
+
+
 def test_the_docs_point_at_nothing_outside_the_repository():
     for path in [REPO / 'README.md', *sorted((REPO / 'docs').glob('*.md'))]:
         text = path.read_text()
