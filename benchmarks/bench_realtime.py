@@ -121,9 +121,10 @@ def _measures(cpu: int, priority: int) -> list:
 def deadline_loop_child(duration: float, cpu: int, priority: int) -> dict:
     """Run the plant's loop alone: absolute deadlines, nothing done at each."""
     from suspension_msgs_py.ros.deadline import DeadlineLoop
-    from suspension_msgs_py.ros.realtime import raise_priority
+    from suspension_msgs_py.ros.realtime import raise_priority, shorten_gil_switch
 
-    outcomes = _measures(cpu, priority - 1)
+    # As the plant takes them (suspension_sim/nodes/plant.py).
+    outcomes = _measures(cpu, priority - 1) + [shorten_gil_switch(0.0001)]
     periods = int(round(duration * 1e9 / PERIOD_NS))
     lateness = np.zeros(periods + 64, dtype=np.int64)
     seen = [0]

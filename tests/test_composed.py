@@ -69,7 +69,7 @@ def test_real_time_composed_loop_takes_the_process_measures_once_and_records_eve
     setups = {e['node']: e for e in result.record.events if e['kind'] == 'realtime_setup'}
     # One process: the plant's measures are the process's (the road and the controller in
     # it take none of their own); the recorder runs in its own, off the loop's core.
-    for measure in ('gc', 'mlock', 'priority', 'clock', 'loop_priority'):
+    for measure in ('gc', 'mlock', 'priority', 'clock', 'loop_priority', 'gil'):
         assert setups['plant'][measure].split(':')[0] in ('applied', 'refused'), setups
     assert all(setups['controller'][m].startswith('off') for m in ('gc', 'mlock', 'priority'))
     assert 'road' not in setups and 'recorder' in setups

@@ -100,7 +100,7 @@ def test_real_time_mode_follows_the_wall_clock_and_reports_its_timing(tmp_path):
 
     pinned = len(os.sched_getaffinity(0)) > 1
     # The plant: the process's measures, its loop's clock and priority, pinned to a core.
-    for measure in ('gc', 'mlock', 'priority', 'clock', 'loop_priority') + (
+    for measure in ('gc', 'mlock', 'priority', 'clock', 'loop_priority', 'gil') + (
             ('cpu',) if pinned else ()):
         assert state('plant', measure) in ('applied', 'refused'), setups['plant']
     # The controller: FIFO below the plant's loop, not pinned.

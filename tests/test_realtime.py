@@ -77,6 +77,17 @@ def test_settings_out_of_range_are_refused_by_name(field, value, message):
         RealtimeSettings(**{field: value})
 
 
+def test_the_gil_switch_interval_is_shortened_and_reported_with_what_it_was():
+    before = sys.getswitchinterval()
+    try:
+        outcome = realtime.shorten_gil_switch(1e-4)
+        assert sys.getswitchinterval() == pytest.approx(1e-4)
+        assert outcome.state == 'applied'
+        assert outcome.detail == f'switch interval 0.1 ms (was {before * 1e3:g} ms)'
+    finally:
+        sys.setswitchinterval(before)
+
+
 CHILD = """
 import gc, json, os, threading
 from suspension_msgs_py.ros import deadline, realtime

@@ -149,6 +149,18 @@ def test_the_loop_sleeps_to_absolute_deadlines_and_a_late_wake_delays_none_after
     assert clock.asked == [start + n * ms for n in (1, 2, 3, 6, 7, 8)]
 
 
+def test_an_error_in_the_loop_ends_its_thread_and_is_kept_for_the_node_to_report():
+    clock = FakeClock({})
+
+    def body(deadline, now, passed):
+        raise ZeroDivisionError('in the body')
+
+    loop = DeadlineLoop(1e-3, body, sleep=clock.sleep, clock=clock)
+    assert loop.start() == []       # the fake sleep has no outcome to report
+    loop.stop()
+    assert not loop.running and isinstance(loop.error, ZeroDivisionError)
+
+
 def test_the_spin_sleeps_to_its_window_then_polls_the_clock_to_the_deadline():
     looks = []
     now = [0]
@@ -258,6 +270,6 @@ def test_a_real_time_plant_node_steps_in_its_own_thread_from_the_hand_offs():
     assert int(finished['timeouts']) == 0
     setup = next(e for e in tap.events if e['node'] == 'plant' and e['kind'] == 'realtime_setup')
     assert setup['clock'].startswith(('applied: clock_nanosleep', 'refused:'))
-    assert setup['loop_priority'].startswith('off')
+    assert setup['loop_priority'].startswith('off') and setup['gil'].startswith('off')
     # The controller's forces reached the integrator through the slot.
     assert any(m.wrench.force.z != 0.0 for m in tap.applied)

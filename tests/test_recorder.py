@@ -347,3 +347,42 @@ def test_sigint_finishes_the_bag_and_a_finished_run_ends_the_recorder(tmp_path):
     assert 'recorder_summary' in log and 'gaps=0' in log and 'missing_tail=0' in log
     info = suspension('bag', 'info', str(finished))
     assert info.returncode == 0 and 'summary present' in info.stdout
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('tail_comes', [True, False], ids=['repaired', 'lost'])
+def test_after_finished_the_recorder_waits_for_a_missing_tail_then_gives_up(
+        tmp_path, monkeypatch, tail_comes):
+    # A state lost on the way holds back the later ones (reliable, in order) until the
+    # plant's next heartbeat repairs it: the recorder must not end 0.5 s after 'finished'.
+    from types import SimpleNamespace
+
+    from suspension_msgs_py.nodes import recorder as recorder_module
+
+    now = [100.0]
+    monkeypatch.setattr(recorder_module, 'time', SimpleNamespace(monotonic=lambda: now[0]))
+    state = PlantSample(*range(13))
+    with private_context() as (context, _):
+        recorder = RecorderNode(context=context, parameter_overrides=[
+            Parameter('bag', value=str(tmp_path / 'tail')),
+            Parameter('topics', value=[topics.STATE, topics.EVENTS])])
+        for k in range(6):
+            recorder._on_message(topics.STATE, serialize_message(
+                convert.state_msg(state, k * STEP_NS)))
+        recorder._on_message(topics.EVENTS, serialize_message(convert.event_msg(
+            10 * STEP_NS, 'plant', 'finished', 'ok', {'steps': 10})))
+        now[0] += 2 * recorder_module.FINISH_GRACE
+        recorder._on_timer()
+        assert not recorder.done       # states 6..10 are still to come
+        if tail_comes:
+            now[0] += 3.0
+            for k in range(6, 11):
+                recorder._on_message(topics.STATE, serialize_message(
+                    convert.state_msg(state, k * STEP_NS)))
+            now[0] += recorder_module.FINISH_GRACE
+        else:
+            now[0] += recorder_module.TAIL_WAIT
+        recorder._on_timer()
+        assert recorder.done
+        recorder.destroy_node()
+    assert recorder.summary['missing_tail'] == ({} if tail_comes else {topics.STATE: 5})

@@ -35,6 +35,10 @@ STEPPED_TOPICS = (topics.STATE, topics.APPLIED_FORCE, topics.BODY_IMU, topics.CL
 CHECK_PERIOD = 0.05     # s wall between two looks at the matches and the end
 READY_SETTLE = 0.1      # s wall every subscription must stay matched before 'recorder_ready'
 FINISH_GRACE = 0.5      # s wall without messages after the plant's 'finished' before the end
+#: s wall after 'finished' to wait for a topic's missing last samples: a sample lost on the
+#: way holds back the later ones of its topic (reliable, in order) until the writer's next
+#: heartbeat (Fast DDS: every 3 s) brings the repair.
+TAIL_WAIT = 7.0
 FLUSH_PERIOD = 1.0      # s wall: a chunk older than this goes to disk even if not full
 GAPS_KEPT = 20          # gaps listed per topic in the summary (all are counted)
 
@@ -93,6 +97,7 @@ class RecorderNode(Node):
         self.repeats = {n: 0 for n in self.gaps}
         self.clock_period: int | None = None
         self.finished: dict | None = None   # the plant's 'finished' event, once recorded
+        self.finished_at = 0.0              # s wall when it was
         self.ready_sent = False
         self.matched_since: float | None = None
         self.last_message_at = self.chunk_started_at = time.monotonic()
@@ -140,6 +145,7 @@ class RecorderNode(Node):
             for event in convert.event_from_msg(deserialize_message(data, DiagnosticArray)):
                 if event['node'] == 'plant' and event['kind'] == 'finished':
                     self.finished = event
+                    self.finished_at = time.monotonic()
 
     def _check_step(self, topic: str, stamp: int) -> None:
         last = self.last_stamp.get(topic)
@@ -184,7 +190,8 @@ class RecorderNode(Node):
             self.writer.flush()
             self.chunk_started_at = now
         if self.finished is not None and not self.done \
-                and now - self.last_message_at >= FINISH_GRACE:
+                and now - self.last_message_at >= FINISH_GRACE \
+                and (not self._missing_tail() or now - self.finished_at >= TAIL_WAIT):
             self.close()
             self.done = True
 

@@ -20,6 +20,7 @@ import ctypes.util
 from dataclasses import dataclass
 import gc
 import os
+import sys
 from typing import Callable, Iterable
 
 MCL_CURRENT = 1     # <sys/mman.h>
@@ -52,6 +53,7 @@ class RealtimeSettings:
         Keep every thread off this CPU (-1 = leave the affinity alone); with ``cpu`` -1.
     spin_wait : float
         s before each deadline spent spinning instead of sleeping, 0..1 ms (0 = sleep only).
+        Only the plant's deadline loop has one.
 
     """
 
@@ -63,8 +65,8 @@ class RealtimeSettings:
     batch: bool = False
     avoid_cpu: int = -1
     # Off by default: on this project's 2-core reference machine the spin, at FIFO
-    # priority, starved the recorder (states lost) and raised the p99 jitter
-    # (docs/benchmarks.md, bench_realtime.py: "graph, plus spin_wait").
+    # priority, starved the recorder (states lost) and raised the p99 jitter (the
+    # "graph, plus spin_wait" run of the timer-driven loop this deadline loop replaced).
     spin_wait: float = 0.0
 
     def __post_init__(self) -> None:
@@ -143,6 +145,20 @@ def threads(proc: str = '/proc/self/task') -> list[int]:
         return sorted(int(name) for name in os.listdir(proc))
     except OSError:
         return [0]
+
+
+def shorten_gil_switch(interval: float) -> Outcome:
+    """
+    Set the interpreter's switch interval (s): how soon a woken thread gets the GIL.
+
+    A deadline loop's thread that wakes while another thread runs Python code waits for
+    the GIL until that thread lets go, at the latest after the switch interval (5 ms by
+    default: five periods at 1 kHz); its FIFO priority does not shorten that wait.
+    """
+    before = sys.getswitchinterval()
+    sys.setswitchinterval(interval)
+    return Outcome('gil', 'applied', f'switch interval {interval * 1e3:g} ms (was '
+                   f'{before * 1e3:g} ms)')
 
 
 def raise_priority(priority: int, system=os, tids: Iterable[int] | None = None,

@@ -33,7 +33,8 @@ from suspension_msgs_py.config import config_dir, ConfigError, Fields
 from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.deadline import DeadlineLoop, Inbox, Slot, spinning
 from suspension_msgs_py.ros.events import publish_event
-from suspension_msgs_py.ros.realtime import Outcome, raise_priority, RealtimeSettings, release_gc
+from suspension_msgs_py.ros.realtime import (Outcome, raise_priority, RealtimeSettings,
+                                             release_gc, shorten_gil_switch)
 from suspension_msgs_py.ros.runner import EXIT_FAILED, EXIT_OK, run_node, StartupError
 from suspension_sim.params import load_plant, parse_limits, PlantParams
 from suspension_sim.scenario import load_scenario
@@ -41,6 +42,7 @@ from suspension_sim.stepper import PlantStepper
 from suspension_sim.supervisor import Applied, Event, PlantSupervisor, Sample, SupervisorSettings
 
 WATCHDOG_PERIOD = 0.005     # s wall: how often the lockstep watchdog looks
+GIL_SWITCH = 0.0001         # s: real time, the longest a woken loop waits for the GIL
 PUBLISHERS_PERIOD = 0.5     # s wall: how often the publishers on the inputs are counted
 DEFAULTS = SupervisorSettings()
 
@@ -168,6 +170,16 @@ class PlantNode(Node):
         return replace(params, **parse_limits(Fields(sections, 'plant node parameters')))
 
     @property
+    def FLUSH_TIMEOUT(self) -> float:  # noqa: N802 - the name run_node looks up
+        """
+        Return the s to wait at the end for every subscriber to acknowledge everything.
+
+        Real time: longer than a recorder waits for a repaired tail (its ``TAIL_WAIT``), so
+        the plant's next heartbeat, which brings the repair, still comes.
+        """
+        return 8.0 if self.supervisor.realtime else 3.0
+
+    @property
     def command_timeout(self) -> float:
         """Return the s of wall time without a valid command before the plant goes passive."""
         return self.supervisor.settings.command_timeout
@@ -179,13 +191,25 @@ class PlantNode(Node):
 
     @property
     def done(self) -> bool:
-        """Return True after the last step (and, in real time, its last publication)."""
-        return self._loop_done if self.supervisor.realtime else self.supervisor.done
+        """Return True after the last step (in real time: its last publication, or a crash)."""
+        if not self.supervisor.realtime:
+            return self.supervisor.done
+        return self._loop_done or self._loop_failed()
+
+    def _loop_failed(self) -> bool:
+        """Return True, once saying why, when the deadline loop's thread ended on an error."""
+        error = None if self.loop is None else self.loop.error
+        if error is not None and not self._loop_done:
+            self._loop_done = True
+            self.get_logger().error(f'the real-time loop ended on an error: {error!r}')
+        return error is not None
 
     @property
     def exit_status(self) -> int:
         """Return the process status :func:`run_node` exits with: 1 if an error ended the run."""
-        return EXIT_FAILED if self.supervisor.aborted else EXIT_OK
+        failed = self.supervisor.aborted or (self.loop is not None
+                                             and self.loop.error is not None)
+        return EXIT_FAILED if failed else EXIT_OK
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         for parameter in parameters:
@@ -241,7 +265,7 @@ class PlantNode(Node):
 
     # -- the real-time loop ----------------------------------------------------------------
     def _start_loop(self, hygiene: RealtimeSettings) -> list[Outcome]:
-        """Start the deadline loop's thread; return its clock's and its priority's outcome."""
+        """Start the deadline loop's thread; return the GIL's, its clock's, its priority's."""
         def setup() -> list[Outcome]:
             if not (hygiene.enabled and hygiene.priority):
                 return [Outcome('loop_priority', 'off', 'realtime.priority is 0 or the '
@@ -249,11 +273,13 @@ class PlantNode(Node):
             # Above the executor's thread: the deadline preempts the callbacks.
             return [raise_priority(hygiene.priority, tids=[0], measure='loop_priority')]
 
+        gil = (shorten_gil_switch(GIL_SWITCH) if hygiene.enabled
+               else Outcome('gil', 'off', 'realtime.enabled is false'))
         spin_ns = int(round(hygiene.spin_wait * 1e9)) if hygiene.enabled else 0
         self.loop = DeadlineLoop(self.stepper.params.step, self.on_deadline, setup,
                                  sleep=spinning(spin_ns) if spin_ns else None,
                                  name='plant-deadlines')
-        return self.loop.start()
+        return [gil] + self.loop.start()
 
     def on_deadline(self, deadline_ns: int, now_ns: int, passed: int) -> bool:
         """
