@@ -25,6 +25,7 @@ def test_whole_run_scores_on_a_hand_computed_run():
     assert scores['fdyn_rms_ratio'] == pytest.approx(math.sqrt((2 * 100.0**2 + 1000.0**2) / 4)
                                                      / 1000.0)
     assert scores['fdyn_peak_ratio'] == pytest.approx(1.0)
+    assert scores['fdyn_lift_ratio'] == pytest.approx(1.0)
     assert scores['travel_peak_ratio'] == pytest.approx(0.07 / 0.05)
     assert scores['travel_sigma_ratio'] == pytest.approx(
         3.0 * math.sqrt((0.06**2 + 0.07**2) / 4) / 0.05)
@@ -36,8 +37,8 @@ def test_whole_run_scores_on_a_hand_computed_run():
 
 def test_constraints_are_normalised_and_the_violation_sums_the_broken_ones():
     criteria = C.Criteria()
-    scores = {'fdyn_rms_ratio': 0.5, 'airborne_percent': 2.0, 'travel_peak_ratio': 0.5,
-              'travel_sigma_ratio': 1.5, 'saturated_fraction': 0.005}
+    scores = {'fdyn_rms_ratio': 0.5, 'airborne_percent': 2.0, 'fdyn_lift_ratio': 1.0,
+              'travel_peak_ratio': 0.5, 'travel_sigma_ratio': 1.5, 'saturated_fraction': 0.005}
     event = C.constraints(scores, False, criteria)
     assert event['road_holding'] == pytest.approx(0.5 / (1 / 3) - 1.0)
     assert event['lift_off'] == pytest.approx(2.0)
@@ -48,10 +49,12 @@ def test_constraints_are_normalised_and_the_violation_sums_the_broken_ones():
     random = C.constraints(scores, True, criteria)
     assert random['travel'] == pytest.approx(0.5)     # 3 sigma on a random road
     assert C.broken(random) == ['road_holding', 'lift_off', 'travel']
-    # A margin tightens every limit.
-    tight = C.constraints(dict(scores, fdyn_rms_ratio=0.32), False, criteria, margin=0.05)
-    assert tight['road_holding'] > 0 > C.constraints(dict(scores, fdyn_rms_ratio=0.32), False,
-                                                     criteria)['road_holding']
+    # A margin tightens every limit, lift-off's too: a tire that came within 3 % of
+    # leaving the road is feasible, and infeasible with a 5 % margin.
+    near = dict(scores, fdyn_rms_ratio=0.32, airborne_percent=0.0, fdyn_lift_ratio=0.97)
+    loose, tight = (C.constraints(near, False, criteria, margin=m) for m in (0.0, 0.05))
+    assert tight['road_holding'] > 0 > loose['road_holding']
+    assert tight['lift_off'] == pytest.approx(0.97 / 0.95 - 1.0) and loose['lift_off'] <= 0
     # A NaN score is a violation, never feasible.
     assert math.isinf(float(C.violation(C.constraints(dict(scores, fdyn_rms_ratio=math.nan),
                                                       False, criteria))))

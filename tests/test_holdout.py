@@ -37,21 +37,27 @@ def test_failures_name_every_road_where_the_tune_did_not_generalise():
         # passive car breaks a limit too: not judged.
         'law1': {'printed': _result([0.9, 0.9, 0.9], [-0.1, -0.1, 0.5]),
                  'tuned': _result([0.5, 0.5, 0.5], [-0.1, 0.2, 0.5])},
-        # Both feasible on a and b, tuned less comfortable on b: a failure.
-        'law2': {'printed': _result([0.9, 0.6, 0.9], [-0.1, -0.1, -0.1]),
+        # Both feasible on a and b, the tuned mean comfort over them worse: a failure (road
+        # c, where passive breaks a limit, does not count).
+        'law2': {'printed': _result([0.9, 0.5, 0.1], [-0.1, -0.1, -0.1]),
                  'tuned': _result([0.8, 0.7, 2.0], [-0.1, -0.1, -0.1])},
-        # Printed infeasible everywhere, tuned feasible and whatever its comfort: fine.
-        'law3': {'printed': _result([0.1, 0.1, 0.1], [1.0, 1.0, 1.0]),
+        # Both feasible, tuned better on the mean though worse on a: fine.
+        'law3': {'printed': _result([0.7, 0.9, 0.9], [-0.1, -0.1, -0.1]),
+                 'tuned': _result([0.75, 0.6, 2.0], [-0.1, -0.1, -0.1])},
+        # Printed breaks a limit on b, tuned feasible: the tuned gains rank above by
+        # feasibility, whatever their comfort on a.
+        'law4': {'printed': _result([0.1, 0.1, 0.1], [-0.1, 1.0, 1.0]),
                  'tuned': _result([0.9, 0.9, 0.9], [-0.1, -0.1, -0.1])},
     }
     holdout = Holdout(roads, passive_ok, results)
     failures = holdout.failures()
     assert len(failures) == 2
     assert failures[0].startswith('law1: the tuned gains break road_holding on b')
-    assert failures[1].startswith('law2: on b the tuned gains give comfort 0.7000')
+    assert failures[1] == ("law2: over the 2 judged roads the tuned gains' mean comfort "
+                           '0.7500 is worse than the printed 0.7000')
     summary = holdout.summary('law2')
     assert summary['judged_roads'] == 2 and summary['tuned_mean_comfort'] == pytest.approx(0.75)
-    assert holdout.summary('law3')['judged_roads'] == 0
+    assert holdout.summary('law4')['judged_roads'] == 1
 
 
 def test_a_quick_validation_runs_every_controller_on_the_held_out_roads():

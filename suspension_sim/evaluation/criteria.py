@@ -14,9 +14,12 @@ bump stops on), with the limits of the active-suspension literature:
 - actuator: saturated in at most ``saturated_fraction_max`` of the samples.
 
 Every limit is also a normalised constraint ``g`` (feasible when ``g <= 0``):
-``g = measure / limit - 1`` for the ratios and the saturated fraction, ``g = percent -
-airborne_percent_max`` for lift-off (percentage points, since its limit is 0). The total
-violation ``sum_i max(0, g_i)`` ranks infeasible candidates in the tuner.
+``g = measure / limit - 1`` for the ratios and the saturated fraction. Lift-off takes the
+larger of ``percent - airborne_percent_max`` (percentage points, since its limit is 0) and
+``max(F_dyn) / F_static - 1``, how near the tire came to leaving the road (at most 0 with
+lift-off modelled, since F_dyn stops at the static load): the second term gives a margin
+a meaning for a limit of zero. The total violation ``sum_i max(0, g_i)`` ranks infeasible
+candidates in the tuner.
 
 :func:`whole_run_scores` takes signals along their last axis, so one run (1-D) and a batch
 (2-D, one row per member) are scored by the same code.
@@ -48,6 +51,8 @@ WHOLE_RUN_SCORES = {
     'acc_rms': ('m/s^2', 'rms body acceleration, whole run'),
     'fdyn_rms_ratio': ('-', 'rms F_dyn / static load (m_c + m_w) g'),
     'fdyn_peak_ratio': ('-', 'max |F_dyn| / static load'),
+    'fdyn_lift_ratio': ('-', 'max F_dyn / static load: how near the tire came to lifting off '
+                             '(1: it did)'),
     'travel_peak_ratio': ('-', 'max |x_c - x_w| / travel limit'),
     'travel_sigma_ratio': ('-', 'travel_sigma rms(x_c - x_w) / travel limit'),
     'airborne_samples': ('-', 'samples with the tire off the road'),
@@ -146,6 +151,7 @@ def whole_run_scores(body_acceleration, deflection, tire_load, *, fs: float,
         'acc_rms': np.sqrt(np.mean(acc * acc, axis=-1)),
         'fdyn_rms_ratio': np.sqrt(np.mean(fdyn * fdyn, axis=-1)) / static,
         'fdyn_peak_ratio': np.max(np.abs(fdyn), axis=-1) / static,
+        'fdyn_lift_ratio': np.max(fdyn, axis=-1) / static,
         'travel_peak_ratio': np.max(np.abs(defl), axis=-1) / travel_limit,
         'travel_sigma_ratio': travel_sigma * np.sqrt(np.mean(defl * defl, axis=-1))
         / travel_limit,
@@ -196,7 +202,9 @@ def constraints(scores: Mapping[str, Any], random_road, criteria: Criteria,
     out = {
         'road_holding': np.asarray(scores['fdyn_rms_ratio'])
         / (keep * criteria.fdyn_rms_ratio_max) - 1.0,
-        'lift_off': np.asarray(scores['airborne_percent']) - criteria.airborne_percent_max,
+        'lift_off': np.maximum(
+            np.asarray(scores['airborne_percent']) - criteria.airborne_percent_max,
+            np.asarray(scores['fdyn_lift_ratio']) / keep - 1.0),
         'travel': travel / (keep * criteria.travel_ratio_max) - 1.0,
         'actuator': (saturated / (keep * criteria.saturated_fraction_max) - 1.0
                      if criteria.saturated_fraction_max > 0 else 100.0 * saturated),

@@ -112,8 +112,17 @@ def holdout_tables(doc: Document, holdout: Any) -> list[str]:
         doc.para('**The tune did not generalise:** ' + '; '.join(failures) + '.')
     else:
         doc.para('On every held-out road where the passive car keeps the limits, every '
-                 "controller's tuned gains keep them too, and where both gain sets keep them "
-                 'the tuned ones are at least as comfortable.')
+                 "controller's tuned gains keep them too; where the printed gains also keep "
+                 'them on every such road, the tuned ones are at least as comfortable on the '
+                 'mean over those roads, and elsewhere they rank above the printed ones by '
+                 'feasibility (the tuner\'s own rule).')
+        better = [(c, holdout.names_where_printed_is_better(c)) for c in shown]
+        better = [(c, roads) for c, roads in better if roads]
+        if better:
+            doc.para('Where the printed gains are the more comfortable, both keeping every '
+                     'limit (the cost of one gain set for every road): '
+                     + '; '.join(f'{controller_label(c)} on {", ".join(r)}'
+                                 for c, r in better) + '.')
     return failures
 
 
