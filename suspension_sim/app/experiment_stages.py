@@ -15,7 +15,7 @@ their sections into its report.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 import sys
 import time
@@ -24,8 +24,9 @@ from typing import Any, Callable, Sequence
 from suspension_control.registry import controller_names
 from suspension_sim.app.progress import Progress
 from suspension_sim.app.study import dask_client, run_study
+from suspension_sim.app.study_analysis import Answer, Claim
 from suspension_sim.app.study_config import load_study, StudyConfig
-from suspension_sim.app.study_report import atlas_section
+from suspension_sim.app.study_report import answers_section, atlas_section
 from suspension_sim.app.tune import tune_controller, TuneResult, write_outputs
 from suspension_sim.app.tune_config import load_tune, TuneConfig
 from suspension_sim.evaluation.gain_comparison import compare_gains, GainPair
@@ -61,19 +62,37 @@ class TuneStage:
 
 @dataclass
 class AtlasStage:
-    """What the atlas stage found: the study's rows (with comfort) and its figures."""
+    """
+    What the atlas stage found: the study's rows (with comfort), verdicts and figures.
+
+    ``answers``: per condition, who wins, by how much, how sure
+    (:class:`~suspension_sim.app.study_analysis.Answer`, Holm-corrected with ``claims``);
+    :meth:`answers_section` renders them for the top of a report, :meth:`section` the rest.
+    """
 
     config: StudyConfig
     rows: list[dict[str, Any]]
     figures: list[Path]
     gains: str           # which gains the study ran with, for the report
     seconds: float
+    answers: list[Answer] = field(default_factory=list)
+    claims: list[Claim] = field(default_factory=list)
 
-    def section(self, doc: Document) -> None:
-        """Return the report section of the stage."""
-        atlas_section(doc, self.rows, self.config, self.figures, prefix=f'{STUDY_DIR}/')
+    def answers_section(self, doc: Document, heading: int = 2) -> None:
+        """Write the answers: one row per condition (the experiment's report opens with them)."""
+        answers_section(doc, self.answers, self.config, heading=heading)
+
+    def section(self, doc: Document, with_answers: bool = True) -> None:
+        """
+        Return the report section of the stage.
+
+        ``with_answers=False`` leaves the answers out, for a report that opens with
+        :meth:`answers_section`.
+        """
+        atlas_section(doc, self.rows, self.config, self.figures, prefix=f'{STUDY_DIR}/',
+                      found=self.answers, claims=self.claims, with_answers=with_answers)
         doc.para(f'Gains: {self.gains}. Files: `{STUDY_DIR}/results.csv` (one row per run, '
-                 f'its settings, seeds and scores) and `{STUDY_DIR}/study.md`.')
+                 f'its settings, seeds and whole-run scores), `{STUDY_DIR}/study.md`.')
 
 
 def _say(text: str) -> None:
@@ -140,14 +159,22 @@ def _tune_all(names, config, roads, plant, scheduler) -> list[TuneResult]:
 def atlas_stage(out: Path, quick: bool, gains_file: Path | None,
                 scheduler: str | None = None,
                 on_task: Callable[[int, Any], None] | None = None) -> AtlasStage:
-    """Run ``study.yaml``'s study (``quick``: its quick sweep) into ``atlas/`` with the gains."""
+    """
+    Run ``study.yaml``'s atlas (``quick``: its quick sweep) into ``atlas/`` with the gains.
+
+    ``gains_file``: a gains file as ``suspension tune`` writes it (its ``mass_estimate``
+    too), for the controllers it has a section for; the shared settings take TDANNC's
+    Lambda_p, Lambda_d and M_bar from the same gains. The result's ``answers`` are the
+    per-condition verdicts for the top of the report.
+    """
     config = load_study(quick=quick)
     folder = out / STUDY_DIR
     if (folder / 'study.json').exists():
         # A previous experiment's study may have other gains: this run studies anew.
         for path in folder.iterdir():
             path.unlink()
-    _say(f'robustness atlas: {len(config.controllers)} controllers ...')
+    _say(f'robustness atlas: {len(config.labels)} controllers, {config.replicates} road seeds '
+         'per condition ...')
     started = time.monotonic()
     written = run_study(config, folder, scheduler, None, on_task=on_task,
                         gains_file=gains_file)
@@ -160,7 +187,8 @@ def atlas_stage(out: Path, quick: bool, gains_file: Path | None,
         gains = f'tuned by the tune stage above (`{TUNE_DIR}/gains.yaml`)'
     else:
         gains = f'those of `{gains_file}` for the controllers it has, else printed'
-    return AtlasStage(config, written['rows'], written['figures'], gains, seconds)
+    return AtlasStage(config, written['rows'], written['figures'], gains, seconds,
+                      written['answers'], written['claims'])
 
 
 __all__ = ['AtlasStage', 'STUDY_DIR', 'TUNE_DIR', 'TuneStage', 'atlas_stage', 'tune_stage']

@@ -37,11 +37,13 @@ from suspension_control.registry import gains_over_printed, load_gains
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.app.dask_config import load_dask_settings
 from suspension_sim.app.progress import Progress
-from suspension_sim.app.study_config import (AXES, fingerprint, load_study, plan_study,
+from suspension_sim.app.study_config import (AXES, fingerprint, law_of, load_study,
+                                             plan_study, SHARED_GAINS, shared_label,
                                              StudyConfig, tasks)
 from suspension_sim.app.study_report import write_report
-from suspension_sim.evaluation.study_runs import (columns, NOISY_SENSORS, run_task, SCORE_COLUMNS,
-                                                  Task)
+from suspension_sim.evaluation.criteria import load_criteria
+from suspension_sim.evaluation.study_runs import (columns, INTEGER_COLUMNS, NOISY_SENSORS,
+                                                  run_task, SCORE_COLUMNS, Task)
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
 from suspension_sim.sensors import load_sensors
@@ -94,20 +96,29 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
 def study_gains(config: StudyConfig, path: str | os.PathLike | None = None,
                 ) -> dict[str, dict]:
     """
-    Return each controller's gains: those of ``path`` where it has a section, else printed.
+    Return each controller label's gains: those of ``path`` where it has a section, else printed.
 
     ``path`` is a gains file as ``suspension tune`` writes it (``--gains``); a controller
-    without a section there keeps the gains of ``controllers.yaml``.
+    without a section there keeps the gains of ``controllers.yaml``. A shared setting
+    (``tdc_shared``) is its law's gains with ``shared_from``'s Lambda_p, Lambda_d and M_bar
+    (:data:`SHARED_GAINS`) from the same source: the paper's setting of its comparison.
     """
     chosen = gains_over_printed(path) if path is not None else {}
-    return {name: chosen[name] if name in chosen else load_gains(name)
-            for name in config.controllers}
+    gains = {name: chosen[name] if name in chosen else load_gains(name)
+             for name in config.controllers}
+    donor = gains.get(config.shared_from, {})
+    for law in config.shared:
+        taken = {k: donor[k] for k in SHARED_GAINS if k in donor and k in gains[law]}
+        gains[shared_label(law)] = dict(gains[law], **taken)
+    return gains
 
 
 def _digest(config: StudyConfig, gains: dict[str, dict]) -> str:
     """Return the fingerprint of the study plus the plant, gains, loop and sensors it uses."""
-    plant = load_plant()
-    text = (fingerprint(config) + repr(plant) + json.dumps(gains, sort_keys=True, default=list)
+    criteria = load_criteria()
+    plant = criteria.plant(load_plant())
+    text = (fingerprint(config) + repr(plant) + repr(criteria)
+            + json.dumps(gains, sort_keys=True, default=list)
             + repr(load_loop(plant.step)) + repr(load_sensors(NOISY_SENSORS)))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -119,8 +130,7 @@ def _format(value: Any) -> str:
 def _parse(name: str, text: str) -> Any:
     if name in ('controller', 'road_class'):
         return text
-    if name in ('index', 'condition', 'replicate', 'road_seed', 'saturated_steps',
-                'controller_faults', 'actuator_delay'):
+    if name in INTEGER_COLUMNS:
         return int(text)
     return float(text)
 
@@ -198,10 +208,12 @@ def pending_tasks(config: StudyConfig, done: dict[int, dict],
                   gains: dict[str, dict]) -> list[Task]:
     """Return the tasks with a run not yet in ``results.csv``, as picklable :class:`Task`."""
     scenario = load_scenario(BASE_SCENARIO)
-    plant = load_plant()
+    criteria = load_criteria()
+    plant = criteria.plant(load_plant())
     sensors = load_sensors(NOISY_SENSORS)
     return [Task(batch[0].controller, tuple(batch), scenario, plant, config.duration,
-                 config.seed, sensors, gains[batch[0].controller])
+                 config.seed, sensors, gains[batch[0].controller], criteria,
+                 law_of(batch[0].controller))
             for batch in tasks(config, plan_study(config))
             if any(run.index not in done for run in batch)]
 

@@ -1,10 +1,15 @@
 """
 ``config/study.yaml`` and the plan of a study: its conditions, runs and tasks.
 
-A condition is one value per axis (:data:`AXES`); a run is a condition, a replicate and a
-controller, numbered by :func:`plan_study` in a fixed order; a task is a batch of runs of
-one controller. Run ``i`` always has the same settings and seeds, whatever runs first or
-where: that is what makes a study independent of its number of workers and resumable.
+A condition is one value per axis (:data:`AXES`); a run is a condition, a replicate (a road
+seed) and a controller, numbered by :func:`plan_study` in a fixed order; a task is a batch
+of runs of one controller. Run ``i`` always has the same settings and seeds, whatever runs
+first or where: that is what makes a study independent of its number of workers and
+resumable.
+
+A controller of a study is a law name, or a law with the gains of another law
+(:func:`shared_label`: ``tdc_shared`` is TDC with TDANNC's Lambda_p, Lambda_d and M_bar, the
+paper's setting of its comparison).
 """
 
 from __future__ import annotations
@@ -17,25 +22,28 @@ from pathlib import Path
 from typing import Any
 
 from suspension_control.registry import controller_names
-from suspension_msgs_py.config import (check_integer, config_dir, ConfigError, Fields, Invalid,
-                                       load_yaml)
+from suspension_msgs_py.config import config_dir, ConfigError, Fields, load_yaml
 from suspension_sim.params import ACTUATOR_BANDWIDTH_MAX, ACTUATOR_DELAY_MAX, load_plant
 from suspension_sim.roads import ISO_CLASSES
 
 #: The sweep axes, with their unit; each one's effect is in ``study_runs.apply_condition``.
 AXES = {
-    'mass_estimate_ratio': '-',   # M_bar / nominal m_c
+    'mass_estimate_ratio': '-',   # x each law's own M_bar (its gains' mass_estimate)
     'sprung_mass': 'kg',
     'parameter_spread': '-',      # +/- fraction on k_s, C_s, k_t, friction
     'road_class': 'ISO 8608',
     'speed': 'm/s',
-    'sensor_noise': '-',          # x the realistic sensors' noise densities; 0 = ideal sensors
+    'accel_noise_density': 'ug/sqrt(Hz)',  # body accelerometer; 0 = ideal sensors
     'actuator_bandwidth': 'Hz',   # first-order lag; 0 = none (the plant's off value)
-    'actuator_delay': 'samples',  # pure delay between command and actuator
+    'actuator_delay': 'ms',       # pure delay between command and actuator
 }
-#: The largest ``sensor_noise``: a hundred times the data sheet's density is past any part
-#: a car would be fitted with.
-SENSOR_NOISE_MAX = 100.0
+#: The largest ``accel_noise_density`` (ug/sqrt(Hz)): 10 mg/sqrt(Hz) is ten times the
+#: poorest MEMS part a car would be fitted with.
+ACCEL_NOISE_MAX = 1.0e4
+#: The suffix of a controller run with another law's gains (:func:`shared_label`).
+SHARED = '_shared'
+#: The gains a shared setting takes from the law it shares with.
+SHARED_GAINS = ('lp', 'ld', 'mass_estimate')
 
 
 @dataclass(frozen=True)
@@ -43,6 +51,8 @@ class StudyConfig:
     """The validated content of ``study.yaml`` (see the file for each field's meaning)."""
 
     controllers: tuple[str, ...]
+    shared: tuple[str, ...]   # laws also run with the gains of ``shared_from``
+    shared_from: str
     duration: float
     replicates: int
     seed: int
@@ -53,7 +63,23 @@ class StudyConfig:
     batch_size: int
     retries: int
     timeout: float
+    relevant_change: float = 0.02
     source: str = ''
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Every controller of the study: the laws, then the shared settings."""
+        return self.controllers + tuple(shared_label(n) for n in self.shared)
+
+
+def shared_label(law: str) -> str:
+    """Return the label of ``law`` run with the shared gains (``tdc`` -> ``tdc_shared``)."""
+    return law + SHARED
+
+
+def law_of(label: str) -> str:
+    """Return the law a controller label runs (``tdc_shared`` -> ``tdc``)."""
+    return label[:-len(SHARED)] if label.endswith(SHARED) else label
 
 
 @dataclass(frozen=True)
@@ -73,11 +99,6 @@ def _axis_value(fields: Fields, axis: str, name: str, value: Any) -> Any:
         if not isinstance(value, str) or value.upper() not in ISO_CLASSES:
             raise fields.fail(name, 'road class must be one of A-H', value)
         return value.upper()
-    if axis == 'actuator_delay':
-        try:
-            return check_integer(value, minimum=0, maximum=ACTUATOR_DELAY_MAX)
-        except Invalid as exc:
-            raise fields.fail(name, f'{axis} (samples): {exc.problem}', value) from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise fields.fail(name, f'{axis} values must be numbers', value)
     value = float(value)
@@ -85,14 +106,25 @@ def _axis_value(fields: Fields, axis: str, name: str, value: Any) -> Any:
     bounds = {'mass_estimate_ratio': (1e-3, 2.0 * plant.sprung_mass_min / plant.sprung_mass),
               'sprung_mass': (plant.sprung_mass_min, plant.sprung_mass_max),
               'parameter_spread': (0.0, 0.9), 'speed': (0.1, 100.0),
-              'sensor_noise': (0.0, SENSOR_NOISE_MAX),
-              'actuator_bandwidth': (0.0, ACTUATOR_BANDWIDTH_MAX)}[axis]
+              'accel_noise_density': (0.0, ACCEL_NOISE_MAX),
+              'actuator_bandwidth': (0.0, ACTUATOR_BANDWIDTH_MAX),
+              'actuator_delay': (0.0, 1e3 * ACTUATOR_DELAY_MAX * plant.step)}[axis]
     if not bounds[0] <= value <= bounds[1] or (axis == 'mass_estimate_ratio'
                                                and value >= bounds[1]):
         raise fields.fail(name, f'{axis} must lie in [{bounds[0]:g}, {bounds[1]:g}]'
                                 + (' (M_bar < 2 m_c)' if axis == 'mass_estimate_ratio'
                                    else ''), value)
+    if axis == 'actuator_delay':
+        samples = value * 1e-3 / plant.step
+        if abs(samples - round(samples)) > 1e-9:
+            raise fields.fail(name, f'{axis} (ms) must be a whole number of plant steps '
+                                    f'({1e3 * plant.step:g} ms)', value)
     return value
+
+
+def delay_samples(delay_ms: float, step: float) -> int:
+    """Return the ``actuator_delay`` axis value (ms) in samples of ``step`` (s)."""
+    return int(round(delay_ms * 1e-3 / step))
 
 
 def _values(fields: Fields, axis: str, name: str) -> tuple:
@@ -125,13 +157,26 @@ def _sweep(fields: Fields) -> dict[str, Any]:
             'axes': axes, 'map_axes': map_axes, 'map_values': map_values}
 
 
+def _laws(fields: Fields, name: str, allow_empty: bool = False) -> tuple[str, ...]:
+    names = fields.raw(name)
+    if (not isinstance(names, list) or (not names and not allow_empty)
+            or not all(n in controller_names() for n in names) or len(set(names)) < len(names)):
+        raise fields.fail(name, f'expected a list of distinct names among '
+                                f'{", ".join(controller_names())}', names)
+    return tuple(names)
+
+
 def parse_study(fields: Fields, quick: bool = False) -> StudyConfig:
     """Build :class:`StudyConfig` (``quick``: with the ``quick`` section's sweep)."""
-    names = fields.raw('controllers')
-    if (not isinstance(names, list) or not names
-            or not all(n in controller_names() for n in names)):
-        raise fields.fail('controllers', f'expected a list of {", ".join(controller_names())}',
-                          names)
+    names = _laws(fields, 'controllers')
+    shared = _laws(fields, 'shared', allow_empty=True)
+    shared_from = fields.string('shared_from', choices=controller_names())
+    for law in (*shared, shared_from):
+        if law not in names:
+            raise fields.fail('shared' if law in shared else 'shared_from',
+                              f'{law} is not among the controllers', law)
+    if shared_from in shared:
+        raise fields.fail('shared', f'{shared_from} cannot share its own gains', shared_from)
     nominal_fields = fields.section('nominal')
     nominal = {axis: _axis_value(nominal_fields, axis, axis, nominal_fields.raw(axis))
                for axis in AXES}
@@ -141,7 +186,8 @@ def parse_study(fields: Fields, quick: bool = False) -> StudyConfig:
     short = _sweep(quick_fields)
     quick_fields.reject_unknown()
     config = StudyConfig(
-        controllers=tuple(names), nominal=nominal,
+        controllers=names, shared=shared, shared_from=shared_from, nominal=nominal,
+        relevant_change=fields.number('relevant_change', positive=True, maximum=1.0),
         seed=fields.integer('seed', minimum=0, maximum=2**31 - 1),
         batch_size=fields.integer('batch_size', minimum=1, maximum=100000),
         retries=fields.integer('retries', minimum=0, maximum=100),
@@ -158,8 +204,8 @@ def load_study(path: str | os.PathLike | None = None, quick: bool = False) -> St
 
 
 def conditions(config: StudyConfig) -> list[dict[str, Any]]:
-    """Every distinct condition: each axis moved alone from the nominal, then the map grid."""
-    found: list[dict[str, Any]] = []
+    """Every distinct condition: the nominal, each axis moved alone from it, the map grid."""
+    found: list[dict[str, Any]] = [dict(config.nominal)]
     for axis, values in config.axes.items():
         for value in values:
             found.append(dict(config.nominal, **{axis: value}))
@@ -178,7 +224,7 @@ def plan_study(config: StudyConfig) -> list[Run]:
     for c, condition in enumerate(conditions(config)):
         settings = tuple(condition[axis] for axis in AXES)
         for r in range(config.replicates):
-            for name in config.controllers:
+            for name in config.labels:
                 runs.append(Run(len(runs), c, r, name, tuple(zip(AXES, settings))))
     return runs
 
@@ -193,7 +239,7 @@ def tasks(config: StudyConfig, runs: list[Run]) -> list[list[Run]]:
     the batching (each member of a batch is simulated on its own).
     """
     out = []
-    for name in config.controllers:
+    for name in config.labels:
         mine = [run for run in runs if run.controller == name]
         if not mine:
             continue
@@ -209,10 +255,12 @@ def tasks(config: StudyConfig, runs: list[Run]) -> list[list[Run]]:
 
 def fingerprint(config: StudyConfig) -> str:
     """Return a digest of everything that decides the runs' results (not the workers, timeout)."""
-    decisive = replace(config, batch_size=0, retries=0, timeout=0.0, source='')
+    decisive = replace(config, batch_size=0, retries=0, timeout=0.0, relevant_change=0.0,
+                       source='')
     text = json.dumps(decisive.__dict__, sort_keys=True, default=list)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-__all__ = ['AXES', 'ConfigError', 'Run', 'StudyConfig', 'conditions', 'fingerprint',
-           'load_study', 'parse_study', 'plan_study', 'tasks']
+__all__ = ['AXES', 'ConfigError', 'Run', 'SHARED', 'SHARED_GAINS', 'StudyConfig', 'conditions',
+           'delay_samples', 'fingerprint', 'law_of', 'load_study', 'parse_study', 'plan_study',
+           'shared_label', 'tasks']

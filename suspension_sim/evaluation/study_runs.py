@@ -2,51 +2,71 @@
 The runs of a robustness study as batched simulations (plain numpy, no scheduler).
 
 :func:`run_task` takes a picklable task (a list of runs of one controller and the study's
-settings) and returns one row per run: its settings, seeds, drawn plant factors and scores.
-Everything random in a run is derived from the study seed and the run's replicate, so a
-run gives the same row on any worker, in any order, and every controller meets the same
-roads, plants and sensor noise (common random numbers: a paired comparison).
+settings) and returns one row per run: its settings, seeds, drawn plant factors and its
+whole-run scores on the testbed's plant (:mod:`suspension_sim.evaluation.criteria`), with
+the normalised constraints and whether the run kept every limit. Everything random in a
+run is derived from the study seed and the run's replicate, so a run gives the same row on
+any worker, in any order, and every controller meets the same roads, plants and sensor
+noise (common random numbers: a paired comparison).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+import math
 from typing import Any, Sequence
 
 import numpy as np
 from suspension_control.estimators import load_loop, LoopSettings
 from suspension_control.registry import load_gains
+from suspension_sim.evaluation import criteria as testbed
 from suspension_sim.evaluation.batch import Member, run_batch
 from suspension_sim.evaluation.batch_roads import road_from_spec
 from suspension_sim.params import MassSchedule, PlantParams
 from suspension_sim.scenario import Scenario
-from suspension_sim.sensors import CHANNELS, SensorConfig
+from suspension_sim.sensors import noise_std, SensorConfig
 
-#: The sensor set whose noise densities the ``sensor_noise`` axis scales.
+#: The sensor set the ``accel_noise_density`` axis fits (its body accelerometer's density
+#: replaced by the axis value; its other stages and the deflection sensor kept).
 NOISY_SENSORS = 'realistic'
+#: One micro-g in m/s^2 (the unit of the ``accel_noise_density`` axis is ug/sqrt(Hz)).
+MICRO_G = 9.80665e-6
 
 #: The plant parameters the ``parameter_spread`` axis perturbs, grouped by draw: the
 #: damper's two rates move together, and so do the two friction forces.
 UNCERTAIN = (('spring_linear',), ('damping_extension', 'damping_compression'),
              ('tire_stiffness',), ('friction_suspension_force', 'friction_body_force'))
 
-#: Score columns of a row (SI units; ratios dimensionless).
-SCORE_COLUMNS = ('acc_rms', 'acc_max', 'acc_min', 'defl_max', 'fdyn_rms', 'fdyn_max',
-                 'travel_ratio', 'tire_ratio', 'saturated_steps', 'controller_faults')
+#: The whole-run scores of a row (criteria.WHOLE_RUN_SCORES but ``samples``).
+WHOLE_RUN = tuple(name for name in testbed.WHOLE_RUN_SCORES if name != 'samples')
+#: Score columns of a row: the whole-run scores, the normalised constraints ``g_*``, their
+#: total violation, ``feasible`` (1: every limit kept) and the controller's faults.
+SCORE_COLUMNS = (WHOLE_RUN + tuple(f'g_{name}' for name in testbed.CONSTRAINTS)
+                 + ('violation', 'feasible', 'controller_faults'))
+#: Columns read back as integers.
+INTEGER_COLUMNS = ('index', 'condition', 'replicate', 'road_seed', 'airborne_samples',
+                   'stop_contacts', 'feasible', 'controller_faults')
 
 
 @dataclass(frozen=True)
 class Task:
     """What a worker needs to run a batch of study runs (picklable)."""
 
-    controller: str
+    controller: str        # the label of the runs (a law, or <law>_shared)
     runs: tuple            # of study_config.Run
-    scenario: Scenario     # the random road scenario: its road spec, window, mass
-    plant: PlantParams
+    scenario: Scenario     # the random road scenario: its road spec, mass
+    plant: PlantParams     # the testbed's plant (criteria.plant: lift-off, bump stops)
     duration: float
     seed: int
     sensors: SensorConfig  # NOISY_SENSORS, read where the study is planned
-    gains: dict | None = None  # the controller's gains; None: those of controllers.yaml
+    gains: dict | None = None  # the label's gains; None: the law's in controllers.yaml
+    criteria: testbed.Criteria = testbed.Criteria()
+    law: str = ''          # the law run; '' = ``controller``
+
+    @property
+    def law_name(self) -> str:
+        """Return the registered law the runs use."""
+        return self.law or self.controller
 
 
 def draws(seed: int, replicate: int) -> np.ndarray:
@@ -54,25 +74,39 @@ def draws(seed: int, replicate: int) -> np.ndarray:
     return np.random.default_rng([seed, replicate]).uniform(-1.0, 1.0, len(UNCERTAIN))
 
 
-def sensing(task: Task, noise: float, seed: int) -> tuple[SensorConfig, LoopSettings]:
+def accel_noise_rms(density: float, sensors: SensorConfig, step: float) -> float:
     """
-    Return the sensors and loop of a run at ``sensor_noise`` = ``noise``.
+    Return the rms (m/s^2) of the body accelerometer's noise at ``density`` ug/sqrt(Hz).
+
+    White noise of one-sided density N sampled at ``step`` has variance N^2 / (2 step); the
+    sensor's first-order low-pass (``y += alpha (x - y)``) keeps alpha / (2 - alpha) of it.
+    """
+    sigma = noise_std(density * MICRO_G, step)
+    bandwidth = sensors.body_acceleration.bandwidth
+    if bandwidth <= 0.0:
+        return sigma
+    alpha = 1.0 - math.exp(-2.0 * math.pi * bandwidth * step)
+    return sigma * math.sqrt(alpha / (2.0 - alpha))
+
+
+def sensing(task: Task, density: float, seed: int) -> tuple[SensorConfig, LoopSettings]:
+    """
+    Return the sensors and loop of a run at ``accel_noise_density`` = ``density``.
 
     0: ideal sensors and the loop of ``controllers.yaml``. Otherwise the task's sensor set
-    (every stage: bias, low-pass, range, resolution, delay) with each noise density times
-    ``noise`` and its generators seeded with ``seed``, and the law reading its estimated
-    measurement, as the experiment's ``--realistic`` runs do: behind real sensors no law
-    has the true body position.
+    (every stage: bias, low-pass, range, resolution, delay) with the body accelerometer's
+    noise density ``density`` ug/sqrt(Hz) (the deflection sensor keeps its own), its
+    generators seeded with ``seed``, and the law reading its estimated measurement, as the
+    experiment's ``--realistic`` runs do: behind real sensors no law has the true body
+    position.
     """
     loop = load_loop(task.plant.step)
-    if noise == 0.0:
+    if density == 0.0:
         return SensorConfig(), loop
-    scaled = {name: replace(getattr(task.sensors, name),
-                            noise_density=noise * getattr(task.sensors, name).noise_density)
-              for name in CHANNELS}
-    sensors = replace(task.sensors, seed=seed, **scaled)
+    body = replace(task.sensors.body_acceleration, noise_density=density * MICRO_G)
+    sensors = replace(task.sensors, seed=seed, body_acceleration=body)
     return sensors, replace(loop, measurement={**loop.measurement,
-                                               task.controller: 'estimated'})
+                                               task.law_name: 'estimated'})
 
 
 def apply_condition(task: Task, settings: dict[str, Any], replicate: int):
@@ -82,17 +116,20 @@ def apply_condition(task: Task, settings: dict[str, Any], replicate: int):
     changes = {name: getattr(task.plant, name) * f
                for group, f in zip(UNCERTAIN, factors) for name in group}
     # The actuator axes replace plant.yaml's values: 0 is the plant's ideal actuator.
+    # The delay axis is in ms, a whole number of plant steps (study_config checks it).
+    delay = int(round(settings['actuator_delay'] * 1e-3 / task.plant.step))
     plant = replace(task.plant, actuator_bandwidth=settings['actuator_bandwidth'],
-                    actuator_delay=settings['actuator_delay'], **changes)
+                    actuator_delay=delay, **changes)
     mass = settings['sprung_mass']
-    gains = dict(task.gains) if task.gains is not None else load_gains(task.controller)
+    gains = dict(task.gains) if task.gains is not None else load_gains(task.law_name)
     if 'mass_estimate' in gains:
-        gains['mass_estimate'] = settings['mass_estimate_ratio'] * task.plant.sprung_mass
+        # Each law's own M_bar (the tuner may have tuned it) times the axis value.
+        gains['mass_estimate'] = settings['mass_estimate_ratio'] * gains['mass_estimate']
     road_seed = task.seed + replicate
     road = road_from_spec(task.scenario.road_spec, road_class=settings['road_class'],
                           speed=settings['speed'], seed=road_seed)
     # The sensors' noise is seeded with the road's seed: it too is the same for every law.
-    sensors, loop = sensing(task, settings['sensor_noise'], road_seed)
+    sensors, loop = sensing(task, settings['accel_noise_density'], road_seed)
     member = Member(gains=gains, plant=plant, mass=MassSchedule('constant', mass, mass),
                     road=road, sensors=sensors, loop=loop)
     return member, factors, road_seed
@@ -108,26 +145,30 @@ def run_task(task: Task) -> list[dict[str, Any]]:
         member, factors, road_seed = apply_condition(task, settings, run.replicate)
         members.append(member)
         extra.append((settings, factors, road_seed))
-    result = run_batch(scenario, task.controller, members)
-    return [_row(run, settings, factors, road_seed, result, i, task.plant)
-            for i, (run, (settings, factors, road_seed)) in enumerate(zip(task.runs, extra))]
+    result = run_batch(scenario, task.law_name, members, record=testbed.RECORDED)
+    static = [(settings['sprung_mass'] + task.plant.unsprung_mass) * task.plant.gravity
+              for settings, _, _ in extra]
+    scores = testbed.batch_scores(result, task.plant.step, static, task.plant.travel_limit,
+                                  task.criteria)
+    random_road = testbed.is_random(task.scenario.road_spec['kind'])
+    g = testbed.constraints(scores, random_road, task.criteria)
+    total = testbed.violation(g)
+    rows = []
+    for i, (run, (settings, factors, road_seed)) in enumerate(zip(task.runs, extra)):
+        row = {'index': run.index, 'condition': run.condition, 'replicate': run.replicate,
+               'controller': run.controller, **settings, 'road_seed': road_seed}
+        row.update({f'factor_{group[0]}': float(f) for group, f in zip(UNCERTAIN, factors)})
+        row.update({name: _plain(name, scores[name][i]) for name in WHOLE_RUN})
+        row.update({f'g_{name}': float(g[name][i]) for name in testbed.CONSTRAINTS})
+        row['violation'] = float(total[i])
+        row['feasible'] = int(total[i] <= 0.0)
+        row['controller_faults'] = int(result.controller_faults[i])
+        rows.append(row)
+    return rows
 
 
-def _row(run, settings, factors, road_seed, result, i: int,
-         plant: PlantParams) -> dict[str, Any]:
-    scores = {name: float(result.scores[name][i]) for name in
-              ('acc_rms', 'acc_max', 'acc_min', 'defl_max', 'fdyn_rms', 'fdyn_max')}
-    scores['travel_ratio'] = scores['defl_max'] / plant.travel_limit
-    # Eq. 9's bound is the static wheel load of the run's own sprung mass.
-    static_load = (settings['sprung_mass'] + plant.unsprung_mass) * plant.gravity
-    scores['tire_ratio'] = scores['fdyn_rms'] / static_load
-    scores['saturated_steps'] = int(result.saturated_steps[i])
-    scores['controller_faults'] = int(result.controller_faults[i])
-    row = {'index': run.index, 'condition': run.condition, 'replicate': run.replicate,
-           'controller': run.controller, **settings, 'road_seed': road_seed}
-    row.update({f'factor_{group[0]}': float(f) for group, f in zip(UNCERTAIN, factors)})
-    row.update(scores)
-    return row
+def _plain(name: str, value: Any) -> Any:
+    return int(value) if name in INTEGER_COLUMNS else float(value)
 
 
 def columns(axes: Sequence[str]) -> list[str]:
