@@ -70,22 +70,22 @@ batch_size: 48
 retries: 2
 # Wall-time limit of a whole study, s: a hung cluster fails the study instead of waiting.
 timeout: 3600.0
-# --quick (make test): the same axes with fewer values, 4 replicates and short runs. Too few
-# seeds for a verdict; the report says so.
+# --quick (make test): every axis off the nominal once (M_bar both ways), 3 replicates and
+# short runs: the whole pipeline in seconds. Too few seeds for a verdict; the report says so.
 quick:
   duration: 0.5
-  replicates: 4
+  replicates: 3
   axes:
     mass_estimate_ratio: [0.6, 1.6]
     sprung_mass: [154.3]
     parameter_spread: [0.3]
-    road_class: [A, D]
-    speed: [5.0, 30.0]
-    accel_noise_density: [0.0, 1000.0]
-    actuator_bandwidth: [0.0, 10.0]
-    actuator_delay: [0.0, 10.0]
+    road_class: [D]
+    speed: [30.0]
+    accel_noise_density: [1000.0]
+    actuator_bandwidth: [10.0]
+    actuator_delay: [10.0]
   map:
     x: road_class
     x_values: [A, B]
     y: speed
-    y_values: [20.0, 30.0]
+    y_values: [20.0]

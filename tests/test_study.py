@@ -206,6 +206,26 @@ def test_shared_setting_takes_the_donor_gains_and_m_bar_scales_each_laws_own(tmp
         assert member.gains['lp'] == gains[label]['lp']
 
 
+def test_a_run_whose_gains_the_law_refuses_is_not_run_and_counts_as_infeasible(tmp_path):
+    # Tuned M_bar 150 kg x 1.6 = 240 kg is past 2 m_c for the lightest body (the TDC
+    # estimate's stability bound): that run is refused, the others of the batch run.
+    config = replace(load_study(quick=True), controllers=('passive', 'tdc', 'tdannc'),
+                     shared=(), duration=0.1)
+    runs = tuple(run for run in plan_study(config) if run.controller == 'tdc'
+                 and run.replicate == 0 and dict(run.settings)['mass_estimate_ratio'] != 1.0)
+    gains = dict(load_gains('tdc'), mass_estimate=150.0)
+    testbed = criteria.load_criteria()
+    task = Task('tdc', runs, load_scenario(BASE_SCENARIO), testbed.plant(load_plant()),
+                config.duration, config.seed, load_sensors(NOISY_SENSORS), gains, testbed)
+    rows = run_task(task)
+    assert [r['index'] for r in rows] == [r.index for r in runs]
+    for row in rows:
+        high = row['mass_estimate_ratio'] * 150.0 >= 2.0 * load_plant().sprung_mass_min
+        assert row['refused'] == int(high)
+        assert np.isnan(row['acc_wk_rms']) == high and (not high or row['feasible'] == 0)
+    assert {r['refused'] for r in rows} == {0, 1}
+
+
 def test_noise_rms_of_the_axis_matches_the_sensor_it_builds():
     # The rms the report gives for a density is that of the noise the run's sensor adds.
     from suspension_sim.sensors import Channel

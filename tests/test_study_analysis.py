@@ -121,3 +121,18 @@ def test_win_map_marks_unsure_and_infeasible_cells(config):
     for row in rows:
         row['feasible'] = 0
     assert all(cell == 'none' for line in win_map(rows, config) for cell in line)
+
+
+def test_a_shared_setting_identical_to_the_tuned_one_is_tested_once(config):
+    # With the printed gains TDC already has TDANNC's Lambda and M_bar: tdc_shared's runs
+    # are TDC's, and the difference in differences is not counted twice in the family.
+    rows = make_rows(config)
+    tdc = {(r['condition'], r['replicate']): r['acc_wk_rms'] for r in rows
+           if r['controller'] == 'tdc'}
+    for r in rows:
+        if r['controller'] == 'tdc_shared':
+            r['acc_wk_rms'] = tdc[(r['condition'], r['replicate'])]
+    found, claims = verdicts(rows, config)
+    assert claims and {c.setting for c in claims} == {'tuned'}
+    _, before = verdicts(make_rows(config), config)
+    assert len(before) == 2 * len(claims)

@@ -130,7 +130,7 @@ def _format(value: Any) -> str:
 def _parse(name: str, text: str) -> Any:
     if name in ('controller', 'road_class'):
         return text
-    if name in INTEGER_COLUMNS:
+    if name in INTEGER_COLUMNS and text != 'nan':   # a refused run has no counts
         return int(text)
     return float(text)
 

@@ -180,7 +180,8 @@ def _claims(atlas: Atlas) -> list[Claim]:
     if not {'tdc', 'tdannc'} <= set(config.controllers):
         return []
     settings = [('tuned', 'tdc')] + ([('shared', shared_label('tdc'))]
-                                     if 'tdc' in config.shared else [])
+                                     if 'tdc' in config.shared and not same_runs(
+                                         atlas, 'tdc', shared_label('tdc')) else [])
     nominal = atlas.index(config.nominal)
     out = []
     for axis in UNCERTAINTY_AXES:
@@ -194,6 +195,17 @@ def _claims(atlas: Atlas) -> list[Claim]:
                 out.append(Claim(axis, value, setting, difference_in_differences(a, a0, b, b0),
                                  paired(a, a0), paired(b, b0)))
     return out
+
+
+def same_runs(atlas: Atlas, a: str, b: str) -> bool:
+    """
+    Return True when labels ``a`` and ``b`` gave the same Wk rms in every run.
+
+    So it is with the printed gains, where TDC already has TDANNC's Lambda and M_bar: the
+    shared setting is then not tested a second time (nor counted twice in the family).
+    """
+    return all(atlas.values(c, a, 'acc_wk_rms') == atlas.values(c, b, 'acc_wk_rms')
+               for c in range(len(atlas.conditions)))
 
 
 def verdicts(rows: Sequence[dict[str, Any]],
@@ -286,4 +298,4 @@ def inert_axes(rows: Sequence[dict[str, Any]],
 
 
 __all__ = ['Answer', 'Atlas', 'Claim', 'UNCERTAINTY_AXES', 'answers', 'changes', 'inert_axes',
-           'verdicts', 'win_map', 'with_comfort']
+           'same_runs', 'verdicts', 'win_map', 'with_comfort']

@@ -111,6 +111,12 @@ def _axis_tables(doc: Document, atlas: Atlas, inert: dict[str, tuple[bool, str]]
         if axis == 'accel_noise_density':
             _noise_note(doc, config)
         doc.para(('Inert: ' if flag else 'Not inert: ') + reason + '.')
+        refused = [f'{name} at {value}: {count}' for value in values for name in config.labels
+                   for count in [sum(int(r.get('refused', 0) == 1) for r in atlas.cells.get(
+                       (atlas.on_axis(axis, value), name), {}).values())] if count]
+        if refused:
+            doc.para("Runs the law's own gain check refused (not run; counted as outside the "
+                     'limits, no comfort): ' + '; '.join(refused) + '.')
         rows = []
         for name in config.labels:
             cells = []
@@ -118,7 +124,7 @@ def _axis_tables(doc: Document, atlas: Atlas, inert: dict[str, tuple[bool, str]]
                 c = atlas.on_axis(axis, value)
                 ok, n = atlas.feasible(c, name)
                 cells.append(atlas.estimate(c, name, 'comfort').text()
-                             + ('' if ok == n else f' ({n - ok} out)'))
+                             + ('' if ok == n else f' ({n - ok} of {n} out)'))
             rows.append([name, *cells])
         doc.table(['controller', *(str(v) for v in values)], rows)
 
@@ -132,6 +138,9 @@ def _claim_table(doc: Document, claims: Sequence[Claim], config: StudyConfig) ->
              'less. Two settings of TDC: fully tuned (the gains in use), and "shared": the '
              "paper's, with TDANNC's Lambda_p, Lambda_d and M_bar. Verdicts Holm-corrected "
              'with every other verdict of the atlas. ' + _seeds_note(config))
+    if config.shared and not any(c.setting == 'shared' for c in claims):
+        doc.para('The shared setting ran exactly as TDC fully tuned (the gains in use give TDC '
+                 "TDANNC's Lambda_p, Lambda_d and M_bar already): it is tested once.")
     doc.table(['axis', 'value', 'TDC setting', 'TDANNC change', 'TDC change',
                'difference in differences', 'Holm p', 'verdict'],
               [[c.axis, str(c.value), c.setting, c.tdannc.text(), c.tdc.text(), c.did.text(),

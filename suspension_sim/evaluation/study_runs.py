@@ -17,8 +17,9 @@ import math
 from typing import Any, Sequence
 
 import numpy as np
+from suspension_control.base import GainError, PlantContext
 from suspension_control.estimators import load_loop, LoopSettings
-from suspension_control.registry import load_gains
+from suspension_control.registry import controller_class, load_gains
 from suspension_sim.evaluation import criteria as testbed
 from suspension_sim.evaluation.batch import Member, run_batch
 from suspension_sim.evaluation.batch_roads import road_from_spec
@@ -40,12 +41,14 @@ UNCERTAIN = (('spring_linear',), ('damping_extension', 'damping_compression'),
 #: The whole-run scores of a row (criteria.WHOLE_RUN_SCORES but ``samples``).
 WHOLE_RUN = tuple(name for name in testbed.WHOLE_RUN_SCORES if name != 'samples')
 #: Score columns of a row: the whole-run scores, the normalised constraints ``g_*``, their
-#: total violation, ``feasible`` (1: every limit kept) and the controller's faults.
+#: total violation, ``feasible`` (1: every limit kept), the controller's faults and
+#: ``refused`` (1: the law refused the run's gains, e.g. an M_bar outside (0, 2 m_c) after the
+#: mass-estimate axis: not run, NaN scores, counted as outside the limits).
 SCORE_COLUMNS = (WHOLE_RUN + tuple(f'g_{name}' for name in testbed.CONSTRAINTS)
-                 + ('violation', 'feasible', 'controller_faults'))
+                 + ('violation', 'feasible', 'controller_faults', 'refused'))
 #: Columns read back as integers.
 INTEGER_COLUMNS = ('index', 'condition', 'replicate', 'road_seed', 'airborne_samples',
-                   'stop_contacts', 'feasible', 'controller_faults')
+                   'stop_contacts', 'feasible', 'controller_faults', 'refused')
 
 
 @dataclass(frozen=True)
@@ -89,7 +92,8 @@ def accel_noise_rms(density: float, sensors: SensorConfig, step: float) -> float
     return sigma * math.sqrt(alpha / (2.0 - alpha))
 
 
-def sensing(task: Task, density: float, seed: int) -> tuple[SensorConfig, LoopSettings]:
+def sensing(task: Task, density: float, seed: int,
+            loop: LoopSettings | None = None) -> tuple[SensorConfig, LoopSettings]:
     """
     Return the sensors and loop of a run at ``accel_noise_density`` = ``density``.
 
@@ -98,9 +102,10 @@ def sensing(task: Task, density: float, seed: int) -> tuple[SensorConfig, LoopSe
     noise density ``density`` ug/sqrt(Hz) (the deflection sensor keeps its own), its
     generators seeded with ``seed``, and the law reading its estimated measurement, as the
     experiment's ``--realistic`` runs do: behind real sensors no law has the true body
-    position.
+    position. ``loop``: ``controllers.yaml``'s loop, read once per task by the caller
+    (parsing the file for every run cost more than a 4 s run's simulation).
     """
-    loop = load_loop(task.plant.step)
+    loop = load_loop(task.plant.step) if loop is None else loop
     if density == 0.0:
         return SensorConfig(), loop
     body = replace(task.sensors.body_acceleration, noise_density=density * MICRO_G)
@@ -109,7 +114,8 @@ def sensing(task: Task, density: float, seed: int) -> tuple[SensorConfig, LoopSe
                                                task.law_name: 'estimated'})
 
 
-def apply_condition(task: Task, settings: dict[str, Any], replicate: int):
+def apply_condition(task: Task, settings: dict[str, Any], replicate: int,
+                    loop: LoopSettings | None = None):
     """``(member, factors, road seed)`` of one run: plant, mass, gains, road and sensors."""
     spread = settings['parameter_spread']
     factors = 1.0 + spread * draws(task.seed, replicate)
@@ -129,42 +135,71 @@ def apply_condition(task: Task, settings: dict[str, Any], replicate: int):
     road = road_from_spec(task.scenario.road_spec, road_class=settings['road_class'],
                           speed=settings['speed'], seed=road_seed)
     # The sensors' noise is seeded with the road's seed: it too is the same for every law.
-    sensors, loop = sensing(task, settings['accel_noise_density'], road_seed)
+    sensors, loop = sensing(task, settings['accel_noise_density'], road_seed, loop)
     member = Member(gains=gains, plant=plant, mass=MassSchedule('constant', mass, mass),
                     road=road, sensors=sensors, loop=loop)
     return member, factors, road_seed
 
 
 def run_task(task: Task) -> list[dict[str, Any]]:
-    """Run the task's runs as one batch; one row per run, in the task's order."""
+    """
+    Run the task's runs as one batch; one row per run, in the task's order.
+
+    A run whose gains the law refuses (its own check, as on the scalar path) is not run: its
+    row has NaN scores, ``refused`` 1 and counts as outside the limits.
+    """
     scenario = replace(task.scenario, duration=task.duration, score_start=0.0,
                        score_end=task.duration)
-    members, extra = [], []
+    law = controller_class(task.law_name)
+    loop = load_loop(task.plant.step)
+    gains = task.gains if task.gains is not None else load_gains(task.law_name)
+    task = replace(task, gains=gains)           # read once, not once per run
+    members, extra, refused = [], [], []
     for run in task.runs:
         settings = dict(run.settings)
-        member, factors, road_seed = apply_condition(task, settings, run.replicate)
+        member, factors, road_seed = apply_condition(task, settings, run.replicate, loop)
+        try:
+            law.validate(member.gains, PlantContext.of(member.plant))
+        except GainError:
+            refused.append((run, settings, factors, road_seed))
+            continue
         members.append(member)
-        extra.append((settings, factors, road_seed))
-    result = run_batch(scenario, task.law_name, members, record=testbed.RECORDED)
-    static = [(settings['sprung_mass'] + task.plant.unsprung_mass) * task.plant.gravity
-              for settings, _, _ in extra]
-    scores = testbed.batch_scores(result, task.plant.step, static, task.plant.travel_limit,
-                                  task.criteria)
-    random_road = testbed.is_random(task.scenario.road_spec['kind'])
-    g = testbed.constraints(scores, random_road, task.criteria)
-    total = testbed.violation(g)
-    rows = []
-    for i, (run, (settings, factors, road_seed)) in enumerate(zip(task.runs, extra)):
-        row = {'index': run.index, 'condition': run.condition, 'replicate': run.replicate,
-               'controller': run.controller, **settings, 'road_seed': road_seed}
-        row.update({f'factor_{group[0]}': float(f) for group, f in zip(UNCERTAIN, factors)})
-        row.update({name: _plain(name, scores[name][i]) for name in WHOLE_RUN})
-        row.update({f'g_{name}': float(g[name][i]) for name in testbed.CONSTRAINTS})
-        row['violation'] = float(total[i])
-        row['feasible'] = int(total[i] <= 0.0)
-        row['controller_faults'] = int(result.controller_faults[i])
-        rows.append(row)
-    return rows
+        extra.append((run, settings, factors, road_seed))
+    rows = {run.index: _refused_row(run, settings, factors, road_seed)
+            for run, settings, factors, road_seed in refused}
+    if members:
+        result = run_batch(scenario, task.law_name, members, record=testbed.RECORDED)
+        static = [(settings['sprung_mass'] + task.plant.unsprung_mass) * task.plant.gravity
+                  for _, settings, _, _ in extra]
+        scores = testbed.batch_scores(result, task.plant.step, static,
+                                      task.plant.travel_limit, task.criteria)
+        random_road = testbed.is_random(task.scenario.road_spec['kind'])
+        g = testbed.constraints(scores, random_road, task.criteria)
+        total = testbed.violation(g)
+        for i, (run, settings, factors, road_seed) in enumerate(extra):
+            row = _head(run, settings, factors, road_seed)
+            row.update({name: _plain(name, scores[name][i]) for name in WHOLE_RUN})
+            row.update({f'g_{name}': float(g[name][i]) for name in testbed.CONSTRAINTS})
+            row['violation'] = float(total[i])
+            row['feasible'] = int(total[i] <= 0.0)
+            row['controller_faults'] = int(result.controller_faults[i])
+            row['refused'] = 0
+            rows[run.index] = row
+    return [rows[run.index] for run in task.runs]
+
+
+def _head(run, settings, factors, road_seed) -> dict[str, Any]:
+    row = {'index': run.index, 'condition': run.condition, 'replicate': run.replicate,
+           'controller': run.controller, **settings, 'road_seed': road_seed}
+    row.update({f'factor_{group[0]}': float(f) for group, f in zip(UNCERTAIN, factors)})
+    return row
+
+
+def _refused_row(run, settings, factors, road_seed) -> dict[str, Any]:
+    row = _head(run, settings, factors, road_seed)
+    row.update({name: math.nan for name in SCORE_COLUMNS})
+    row.update(violation=math.inf, feasible=0, controller_faults=0, refused=1)
+    return row
 
 
 def _plain(name: str, value: Any) -> Any:
