@@ -90,6 +90,7 @@ def curves_figure(atlas: Atlas, score: str, ylabel: str, path: Path, title: str,
             ax.axhline(limit, color='k', lw=0.8, ls='--')
         ax.set_xticks(xs, [f'{v:g}' if isinstance(v, float) else str(v) for v in values],
                       fontsize=7)
+        ax.set_xlim(-0.5, len(values) - 0.5)
         ax.set_xlabel(f'{axis} ({AXES[axis]})', fontsize=8)
         ax.set_ylabel(ylabel, fontsize=8)
         ax.tick_params(labelsize=7)
@@ -153,6 +154,7 @@ def claim_figure(atlas: Atlas, claims: Sequence[Claim], path: Path) -> Path | No
         ax.axhline(0.0, color='k', lw=0.8)
         ax.set_xticks(xs, [f'{v:g}' if isinstance(v, float) else str(v) for v in values],
                       fontsize=7)
+        ax.set_xlim(-0.5, len(values) - 0.5)
         ax.set_xlabel(f'{axis} ({AXES[axis]})', fontsize=8)
         ax.set_ylabel('DiD of comfort', fontsize=8)
         ax.tick_params(labelsize=7)
