@@ -22,7 +22,7 @@ import re
 from typing import Any, Callable, Sequence
 
 import numpy as np
-from suspension_sim.app.study_report import mean_ci
+from suspension_sim.evaluation.paired_statistics import mean_ci
 from suspension_sim.evaluation.report.markup import Document
 from suspension_sim.evaluation.report.runs import controller_label, SCENARIO_TITLES
 
@@ -87,7 +87,8 @@ def holdout_answers(holdout: Any) -> list[Answer]:
         runner = feasible[1] if winner and len(feasible) > 1 else None
         margin, ci = math.nan, math.nan
         if runner is not None:
-            margin, _, ci, _ = mean_ci(list(comfort[runner] - comfort[winner]))
+            estimate = mean_ci(list(comfort[runner] - comfort[winner]))
+            margin, ci = estimate.mean, estimate.half
         answers.append(Answer(condition, len(rows), winner, runner,
                               float(np.mean(comfort[winner])) if winner else math.nan,
                               margin, ci, feasible, infeasible, passive_ok))
@@ -102,11 +103,14 @@ def answers_section(answers: Sequence[Answer], more: Draw | None = None) -> Draw
 
     def draw(doc: Document) -> None:
         doc.heading(2, 'The answers')
-        doc.para('Which controller to use, on roads the tuner never saw, with every '
-                 'controller tuned the same way (Part 2 below); comfort is the Wk-weighted '
-                 "rms body acceleration over the passive car's (lower is better), and only "
-                 'controllers that keep every limit on every road of a condition can win. '
-                 '± is a 95 % confidence interval (Student t over paired road seeds).')
+        if answers:
+            doc.heading(3, 'Every controller tuned, on roads the tuner never saw')
+            doc.para('Which controller to use, on roads the tuner never saw, with every '
+                     'controller tuned the same way (Part 2 below); comfort is the '
+                     "Wk-weighted rms body acceleration over the passive car's (lower is "
+                     'better), and only controllers that keep every limit on every road of a '
+                     'condition can win. ± is a 95 % confidence interval (Student t over '
+                     'paired road seeds).')
         for a in answers:
             title = f'{condition_title(a.condition)} ({a.roads} road'
             title += 's)' if a.roads > 1 else ')'

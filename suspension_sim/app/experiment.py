@@ -32,7 +32,8 @@ from suspension_control.registry import controller_names, gains_over_printed
 from suspension_msgs_py.bag import BagError
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app.answers import answers_section, holdout_answers
-from suspension_sim.app.experiment_stages import atlas_stage, tune_stage
+from suspension_sim.app.experiment_stages import (atlas_stage, AtlasStage, tune_stage,
+                                                  TuneStage)
 from suspension_sim.app.external import EXTERNAL, parse_external
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.analysis import load_run
@@ -354,15 +355,39 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                      + ', '.join(incomplete))
     if failed:
         notes.insert(0, f'FAILED runs (not in the tables): {", ".join(failed)}')
-    summary = (answers_section(holdout_answers(stages[0].holdout)) if tune and stages
-               else None)
+    summary, sections = _answers_first(stages)
     written = write_report(out, report_runs, title='TDANNC active suspension: the paper '
                            'experiment on the ROS 2 node graph', notes=notes, meta=meta,
-                           sections=[stage.section for stage in stages], summary=summary)
+                           sections=sections, summary=summary)
     if not keep_bags:
         shutil.rmtree(bags)
     _say(f'report: {out / "report.md"} and {out / "report.html"} ({wall:.0f} s)')
     return {'runs': len(runs), 'failed': failed, 'deviations': deviations, **written}
+
+
+def _answers_first(stages: list) -> tuple:
+    """
+    Return the report's opening answers and its Part 2 sections.
+
+    The answers: the held-out check of the tune stage (every controller tuned, on roads the
+    tuner never saw), then the atlas's per-condition answers; the atlas's own section then
+    leaves its answers out.
+    """
+    tuned = next((s for s in stages if isinstance(s, TuneStage)), None)
+    atlas = next((s for s in stages if isinstance(s, AtlasStage)), None)
+    sections = [tuned.section] if tuned else []
+    if atlas is None:
+        more = None
+    else:
+        sections.append(lambda doc: atlas.section(doc, with_answers=False))
+
+        def more(doc):
+            atlas.answers_section(doc, heading=3)
+    if tuned is not None:
+        return answers_section(holdout_answers(tuned.holdout), more), sections
+    if more is not None:
+        return answers_section([], more), sections
+    return None, sections
 
 
 REPORT_NOTES = (
