@@ -26,13 +26,16 @@ nav:
   - Home: index.md
   - User guide: user-guide.md
   - Controller contract: controller-contract.md
+  - Checking a controller: check-controller.md
   - ROS interfaces: ros-interfaces.md
+  - ROS conventions: ros-conventions.md
   - Experiment:
       - The experiment: experiment.md
       - The committed report: experiment/report.md
       - Tuned gains: experiment/tuned/tune.md
       - Robustness atlas: experiment/atlas/study.md
   - Tuning and studies: tuning-and-studies.md
+  - Robustness atlas: atlas.md
   - Sensors and plant limits: sensors.md
   - Real time: realtime.md
   - Bags: bags.md
