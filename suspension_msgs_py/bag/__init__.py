@@ -17,7 +17,14 @@ One job per module: :mod:`~.layout` (names, :class:`BagError`, the message and t
 records), :mod:`~.msgdefs` (message definitions and type hashes), :mod:`~.qos_yaml` (QoS
 profiles as rosbag2 writes them), :mod:`~.writer` (:class:`BagWriter`, ``metadata.yaml``),
 :mod:`~.scan` (reading a file record by record), :mod:`~.chunks` (bulk reading through
-the message indexes), :mod:`~.reader` (:class:`BagReader`) and :mod:`~.repair`.
+the message indexes), :mod:`~.integrity` (the CRC and index checks of every chunk, and what
+damage is called), :mod:`~.reader` (:class:`BagReader`) and :mod:`~.repair`.
+
+Damage: every chunk read is checked (its CRC, its size, its index entry), the summary
+against its CRC, the data section against its CRC where the writer computed one. A
+damaged part is refused in one line naming the file, the byte offset and chunk, and what
+to do (:class:`BagDamaged`); ``BagReader(..., salvage=True)`` reads every intact chunk
+instead and lists what it skipped, and :func:`repair` rewrites the bag from them.
 
 Crash safety: each completed chunk goes to the operating system at once, so a process killed
 while recording loses only the chunk it was filling. Such a file has no summary and no
@@ -26,6 +33,7 @@ from every message of the completed chunks, keeping the original as a backup.
 """
 
 from suspension_msgs_py.bag.chunks import TopicData
+from suspension_msgs_py.bag.integrity import BagDamaged, Damage
 from suspension_msgs_py.bag.layout import (BagError, BagMessage, DEFAULT_CHUNK_SIZE,
                                            TopicInfo)
 from suspension_msgs_py.bag.msgdefs import message_definition, share_directories, type_hash
@@ -37,7 +45,7 @@ from suspension_msgs_py.bag.writer import BagWriter
 # The recorder stamps what it writes with it.
 from suspension_msgs_py.cdr import cdr_stamp_ns
 
-__all__ = ['BagError', 'BagMessage', 'BagReader', 'BagWriter', 'DEFAULT_CHUNK_SIZE',
+__all__ = ['BagDamaged', 'BagError', 'Damage', 'BagMessage', 'BagReader', 'BagWriter', 'DEFAULT_CHUNK_SIZE',
            'INFINITE_DURATION', 'RepairReport', 'TopicData', 'TopicInfo', 'cdr_stamp_ns',
            'message_definition', 'parse_qos_profiles', 'qos_profiles_yaml', 'repair',
            'share_directories', 'type_hash']

@@ -2,7 +2,9 @@
 Bulk reading of an indexed MCAP file, payloads gathered with array indexing.
 
 Chunks are found through the summary's chunk index, records through each chunk's message
-index.
+index. Each chunk is checked as :mod:`~suspension_msgs_py.bag.integrity` checks it (fields
+against its index, size, CRC); anything that does not check sends the caller to the
+chunk-by-chunk reading, which names the damage.
 
 What :meth:`~suspension_msgs_py.bag.reader.BagReader.read_topics` uses on the files the
 writer closed: each chunk holding a wanted topic is decompressed once, the topic's message
@@ -20,16 +22,14 @@ from pathlib import Path
 import struct
 from typing import Iterator, Mapping, NamedTuple, Sequence
 
-import lz4.frame
 from mcap.records import ChunkIndex
 import numpy as np
+from suspension_msgs_py.bag.integrity import check_crc, ChunkError, decompress, parse_chunk
 from suspension_msgs_py.bag.layout import BagMessage
-import zstandard
 
 # MCAP records inside a chunk (https://mcap.dev/spec): opcode, record length, then for a
 # Message channel id (u16), sequence (u32), log time and publish time (u64): 22 bytes.
 _OPCODE_MESSAGE = 0x05
-_OPCODE_CHUNK = 0x06
 _OPCODE_MESSAGE_INDEX = 0x07
 _RECORD_HEAD = 9
 _MESSAGE_HEAD = 22
@@ -92,7 +92,7 @@ def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
                                    timed[wanted.topic], order):
                         return None
                     order += len(entries)
-    except (OSError, ValueError, struct.error, _Unreadable):
+    except (OSError, ValueError, IndexError, OverflowError, struct.error, _Unreadable):
         return None
     if any(indexed[cid] != counts.get(cid, 0) for cid in channels):
         return None         # some messages are not in indexed chunks
@@ -148,39 +148,33 @@ _LENGTH_BYTES = np.arange(1, 9)
 _CHANNEL_BYTES = np.arange(_RECORD_HEAD, _RECORD_HEAD + 2)
 
 
-def _decompress(compression: str, data: bytes, size: int) -> bytes | None:
-    if compression == '':
-        return data
-    try:
-        if compression == 'zstd':
-            return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-        if compression == 'lz4':
-            return lz4.frame.decompress(data)
-    except Exception:   # noqa: BLE001 - a bad chunk: the caller reads the slow way
-        return None
-    return None
+def _read_chunk(stream, chunk_index: ChunkIndex) -> tuple[str, bytes, int, int] | None:
+    """
+    Return the compression, compressed records, their size and CRC of a chunk; None if bad.
 
-
-def _read_chunk(stream, chunk_index: ChunkIndex) -> tuple[str, bytes, int] | None:
-    """Return the compression, compressed records and their size of a chunk; None if bad."""
+    Its fields must agree with ``chunk_index``.
+    """
     stream.seek(chunk_index.chunk_start_offset)
     raw = stream.read(chunk_index.chunk_length)
-    if len(raw) != chunk_index.chunk_length or raw[0] != _OPCODE_CHUNK:
+    try:
+        chunk = parse_chunk(raw, chunk_index)
+    except ChunkError:
         return None
-    position = _RECORD_HEAD + 8 + 8                     # start and end times
-    uncompressed_size, _crc, name_length = struct.unpack_from('<QII', raw, position)
-    position += 16
-    compression = raw[position:position + name_length].decode('utf-8')
-    position += name_length
-    (size,) = struct.unpack_from('<Q', raw, position)
-    position += 8
-    return compression, raw[position:position + size], uncompressed_size
+    return chunk.compression, chunk.data, chunk.uncompressed_size, chunk.uncompressed_crc
 
 
-def _records(compression: str, data: bytes, uncompressed_size: int) -> np.ndarray | None:
-    """Return a chunk's decompressed records as uint8; None if they do not decompress."""
-    records = _decompress(compression, data, uncompressed_size)
-    if records is None or len(records) != uncompressed_size:
+def _records(compression: str, data: bytes, uncompressed_size: int,
+             crc: int) -> np.ndarray | None:
+    """
+    Return a chunk's decompressed records as uint8; None unless they check.
+
+    Their size and CRC: the CRC is computed here, in the decompressing thread (zlib
+    releases the GIL too).
+    """
+    try:
+        records = decompress(compression, data, uncompressed_size)
+        check_crc(records, crc)
+    except ChunkError:
         return None
     return np.frombuffer(records, np.uint8)
 
@@ -219,10 +213,10 @@ def _gather(records: np.ndarray, entries: np.ndarray, cid: int, wanted: WantedCh
     offsets = entries[:, 1].astype(np.int64)
     if offsets.size == 0:
         return True
-    if offsets.max() + _RECORD_HEAD + _MESSAGE_HEAD > records.size:
+    if offsets.min() < 0 or offsets.max() + _RECORD_HEAD + _MESSAGE_HEAD > records.size:
         return False
-    if not np.all(records[offsets] == _OPCODE_MESSAGE):
-        return False
+    if np.any(np.diff(offsets) <= 0) or not np.all(records[offsets] == _OPCODE_MESSAGE):
+        return False        # the writer indexes each record once, in file order
     lengths = records[offsets[:, None] + _LENGTH_BYTES].view('<u8').ravel()
     channels = records[offsets[:, None] + _CHANNEL_BYTES].view('<u2').ravel()
     if not np.all(channels == cid) or np.any(lengths < _MESSAGE_HEAD):

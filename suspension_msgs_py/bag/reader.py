@@ -13,12 +13,16 @@ import heapq
 import io
 import os
 from pathlib import Path
+import struct
 from typing import Iterable, Iterator
 
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
-from mcap.records import Channel, Header
+from mcap.records import Channel, Header, Message
 from suspension_msgs_py.bag.chunks import read_indexed, TopicData, WantedChannel
+from suspension_msgs_py.bag.integrity import (chunk_label, ChunkError, Damage, damaged,
+                                              data_crc, data_end, read_indexed_chunk,
+                                              summary_crc_ok)
 from suspension_msgs_py.bag.layout import (BagError, BagMessage, MAGIC, MESSAGE_ENCODING,
                                            METADATA_FILE, PROFILE, STORAGE_IDENTIFIER, TopicInfo)
 from suspension_msgs_py.bag.scan import Scan, scan_file
@@ -28,15 +32,31 @@ _FOOTER_SIZE = 1 + 8 + 20       # opcode, record length, summary start / offset 
 
 
 class McapFile:
-    """One MCAP file of a bag: channels, counts and messages, via its summary if it has one."""
+    """
+    One MCAP file of a bag: channels, counts and messages, via its summary if it has one.
 
-    def __init__(self, path: Path) -> None:
+    Every chunk read is checked (:mod:`~suspension_msgs_py.bag.integrity`); so are the
+    summary's CRC at opening and, where the writer computed it, the data section's. Damage
+    found is listed in :attr:`damage`; unless ``salvage``, the first raises
+    :class:`~suspension_msgs_py.bag.integrity.BagDamaged` (one line).
+    """
+
+    def __init__(self, path: Path, *, salvage: bool = False,
+                 directory: Path | None = None) -> None:
         self.path = path
+        self.directory = directory or path.parent
+        self.salvage = salvage
         self.size = path.stat().st_size
         self.scan: Scan | None = None
+        self.damage: list[Damage] = []
+        self.indexes_trusted = True
         summary = self._read_summary()
+        if summary is not None and not summary[4] and sum(summary[3].channel_message_counts
+                                                          .values()):
+            summary = None          # messages outside chunks: read record by record
         if summary is None:
             self.scan = scan_file(path)
+            self.damage.extend(self.scan.damages)
             header = self.scan.header
             schemas, channels = self.scan.schemas, self.scan.channels
             self.counts = {cid: 0 for cid in channels}
@@ -55,6 +75,10 @@ class McapFile:
             self.has_summary = True
         self._check_ros2(header, schemas, channels)
         self.schemas, self.channels = schemas, channels
+        if self.has_summary:
+            self._check_data_section()
+        if self.damage and not salvage:
+            raise damaged(self.damage[0], self.directory)
 
     @property
     def truncated(self) -> bool:
@@ -64,7 +88,8 @@ class McapFile:
         """
         Read what the summary section holds, or None.
 
-        (header, schemas, channels, statistics, chunk indexes).
+        (header, schemas, channels, statistics, chunk indexes). A summary that fails its
+        CRC or does not decode is damage (the file is then read record by record).
         """
         with open(self.path, 'rb') as stream:
             head = stream.read(len(MAGIC))
@@ -74,17 +99,61 @@ class McapFile:
             tail = stream.read()
             if tail[-len(MAGIC):] != MAGIC or tail[0] != Opcode.FOOTER:
                 return None
+            summary_start, _, crc = struct.unpack_from('<QQI', tail, 9)
+            footer_at = self.size - len(MAGIC) - _FOOTER_SIZE
+            if summary_start == 0:
+                return None         # no summary written
+            if not len(MAGIC) <= summary_start <= footer_at:
+                self.damage.append(Damage(self.path, footer_at, (
+                    f'the footer places the summary at byte {summary_start}, outside the '
+                    f'file; the file is read record by record')))
+                return None
+            stream.seek(summary_start)
+            if not summary_crc_ok(tail[:_FOOTER_SIZE - 4],
+                                  stream.read(footer_at - summary_start), crc):
+                self.damage.append(Damage(self.path, summary_start, (
+                    'the summary section fails its CRC; the file is read record by record')))
+                return None
             try:
                 stream.seek(0)
                 reader = make_reader(stream)
                 summary = reader.get_summary()
-                if summary is None or summary.statistics is None:
-                    return None
                 header = reader.get_header()
             except Exception:   # noqa: BLE001 - a summary that does not decode: scan
+                self.damage.append(Damage(self.path, summary_start, (
+                    'the summary section does not decode; the file is read record by '
+                    'record')))
+                return None
+            if summary is None or summary.statistics is None:
                 return None
         return (header, summary.schemas, summary.channels, summary.statistics,
                 summary.chunk_indexes)
+
+    def _check_data_section(self) -> None:
+        """
+        Check the data section's CRC where the writer computed one.
+
+        A mismatch is located: each chunk that fails its own checks is damage; when all
+        pass, the damage is outside the chunks' records (a message index, a record between
+        chunks) and the message indexes are no longer used.
+        """
+        with open(self.path, 'rb') as stream:
+            stream.seek(-(len(MAGIC) + _FOOTER_SIZE - 9), io.SEEK_END)
+            (summary_start,) = struct.unpack('<Q', stream.read(8))
+            found = data_end(stream, self.size, summary_start)
+            if found is None or found[1] == 0:
+                return
+            end, expected = found
+            actual = data_crc(stream, end)
+        if actual == expected:
+            return
+        self.indexes_trusted = False
+        before = len(self.damage)
+        self.verify()
+        if len(self.damage) == before:
+            self.damage.append(Damage(self.path, 0, (
+                f'the data section (bytes 0..{end}) fails its CRC, yet every chunk passes '
+                f'its own: a message index or a record between chunks is damaged')))
 
     def _check_ros2(self, header: Header | None, schemas, channels) -> None:
         if header is not None and header.profile != PROFILE:
@@ -100,32 +169,86 @@ class McapFile:
     def type_of(self, channel_id: int) -> str:
         return self.schemas[self.channels[channel_id].schema_id].name
 
+    def _chunk(self, stream, number: int, chunk_index) -> list | None:
+        """
+        Return the records of one indexed chunk; None (damage noted) if it is damaged.
+
+        Raises BagDamaged for damage unless salvaging.
+        """
+        try:
+            return read_indexed_chunk(stream, number, chunk_index, self.size, self.channels)
+        except ChunkError as exc:
+            damage = Damage(self.path, chunk_index.chunk_start_offset,
+                            f'{chunk_label(number, chunk_index)}: {exc}',
+                            chunk_index.message_start_time, chunk_index.message_end_time,
+                            chunk_index.chunk_length)
+            if all(d.offset != damage.offset for d in self.damage):
+                self.damage.append(damage)
+            if not self.salvage:
+                raise damaged(damage, self.directory) from None
+            return None
+
+    def verify(self) -> list[Damage]:
+        """Check every chunk (each decompressed once); return all the damage found."""
+        if self.scan is None:
+            with open(self.path, 'rb') as stream:
+                salvage, self.salvage = self.salvage, True
+                try:
+                    for number, chunk_index in enumerate(self.chunk_indexes):
+                        self._chunk(stream, number, chunk_index)
+                finally:
+                    self.salvage = salvage
+        return list(self.damage)
+
     def messages(self, topics: set[str] | None) -> Iterator[BagMessage]:
         """Yield this file's messages in log-time order (file order among equal times)."""
         def wanted(channel: Channel) -> bool:
             return topics is None or channel.topic in topics
 
         if self.scan is not None:
-            chosen = [m for m in self.scan.messages if wanted(self.channels[m.channel_id])]
+            chosen = [m for m in self.scan.messages
+                      if m.channel_id in self.channels and wanted(self.channels[m.channel_id])]
             chosen.sort(key=lambda m: m.log_time)          # stable: file order kept
             for m in chosen:
                 channel = self.channels[m.channel_id]
                 yield BagMessage(channel.topic, self.type_of(m.channel_id), m.log_time,
                                  m.publish_time, m.data)
             return
+        cids = {cid for cid, channel in self.channels.items() if wanted(channel)}
+        order = sorted(enumerate(self.chunk_indexes),
+                       key=lambda item: (item[1].message_start_time, item[0]))
+        pending: list[tuple[int, int, Message]] = []
+        sequence = 0
         with open(self.path, 'rb') as stream:
-            reader = make_reader(stream)
-            names = None if topics is None else sorted(topics)
-            for schema, channel, m in reader.iter_messages(topics=names, log_time_order=True):
-                yield BagMessage(channel.topic, schema.name, m.log_time, m.publish_time,
-                                 m.data)
+            following = 0
+            while following < len(order) or pending:
+                # Load every chunk that may hold a message as early as the next pending one.
+                while following < len(order) and (
+                        not pending or order[following][1].message_start_time <= pending[0][0]):
+                    number, chunk_index = order[following]
+                    following += 1
+                    if not cids.intersection(chunk_index.message_index_offsets):
+                        continue
+                    for record in self._chunk(stream, number, chunk_index) or ():
+                        if isinstance(record, Message) and record.channel_id in cids:
+                            heapq.heappush(pending, (record.log_time, sequence, record))
+                            sequence += 1
+                if pending:
+                    _, _, m = heapq.heappop(pending)
+                    channel = self.channels[m.channel_id]
+                    yield BagMessage(channel.topic, self.type_of(m.channel_id), m.log_time,
+                                     m.publish_time, m.data)
 
     def read_indexed(self, topics: set[str], rows: set[str]) -> dict[str, TopicData] | None:
         """
         Read this file's messages of ``topics`` through its chunk index, or None.
 
-        See :func:`~suspension_msgs_py.bag.chunks.read_indexed`.
+        See :func:`~suspension_msgs_py.bag.chunks.read_indexed`. None as well for a file
+        with damage found, or whose message indexes are not to be trusted: those are read
+        chunk by chunk, each checked.
         """
+        if self.damage or not self.indexes_trusted:
+            return None
         wanted = {cid: WantedChannel(channel.topic, self.type_of(cid), channel.topic in rows)
                   for cid, channel in self.channels.items() if channel.topic in topics}
         return read_indexed(self.path, self.chunk_indexes, wanted, self.counts)
@@ -160,23 +283,44 @@ class BagReader:
     ------
     BagError
         One line: no such directory or file, not an MCAP file, an MCAP file that is not a
-        rosbag2 (``ros2`` profile, ``cdr`` channels) bag, or a truncated file.
+        rosbag2 (``ros2`` profile, ``cdr`` channels) bag, or a truncated file;
+        :class:`~suspension_msgs_py.bag.integrity.BagDamaged` (naming the file, the byte
+        offset and chunk, and what to do) for damage, at opening or when the damaged
+        chunk is read.
 
-    A bag is never modified by reading it.
+    salvage : bool
+        Read what a damaged file still holds instead of raising: every message of its
+        intact chunks (a truncated file too). :attr:`damage` then lists what was skipped,
+        as it is found (:meth:`verify` finds it all at once).
+
+    A bag is never modified by reading it. Every chunk read is checked against its CRC
+    and its index; the summary against its CRC; the data section against its CRC where
+    the writer computed one (:mod:`~suspension_msgs_py.bag.integrity`).
 
     """
 
-    def __init__(self, path: str | os.PathLike, *, allow_truncated: bool = False) -> None:
+    def __init__(self, path: str | os.PathLike, *, allow_truncated: bool = False,
+                 salvage: bool = False) -> None:
         self.path = Path(path)
         self.directory, self.files, self.metadata = locate(self.path)
-        self._files = [McapFile(p) for p in self.files]
+        self.salvage = salvage
+        self._files = [_open_file(p, salvage, self.directory) for p in self.files]
         cut = [f.scan for f in self._files if f.truncated]
         self.truncation = None
         if cut:
             self.truncation = cut[0].truncation(self.directory)
-            if not allow_truncated:
+            if not (allow_truncated or salvage):
                 raise BagError(self.truncation)
         self.summary_present = all(f.has_summary for f in self._files)
+
+    @property
+    def damage(self) -> list[Damage]:
+        """Damage found so far (at opening, and in the chunks read since), file by file."""
+        return [damage for f in self._files for damage in f.damage]
+
+    def verify(self) -> list[Damage]:
+        """Check every chunk of every file; return all the damage (empty: intact)."""
+        return [damage for f in self._files for damage in f.verify()]
 
     def __enter__(self) -> 'BagReader':
         return self
@@ -268,6 +412,14 @@ class BagReader:
         for message in self.messages(chosen):
             found[message.topic].messages.append(message)
         return found
+
+
+def _open_file(path: Path, salvage: bool, directory: Path) -> McapFile:
+    """Open one file of a bag; a file that cannot be read is one line naming it."""
+    try:
+        return McapFile(path, salvage=salvage, directory=directory)
+    except OSError as exc:
+        raise BagError(f'{path}: cannot read ({exc.strerror or exc})') from None
 
 
 def _merged(parts: list[TopicData]) -> TopicData:

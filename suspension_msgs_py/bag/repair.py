@@ -1,16 +1,19 @@
 """
-Repairing a bag cut short by a killed recorder.
+Repairing a bag cut short by a killed recorder, or damaged in the middle.
 
-Such a file has no summary and no footer; :func:`repair` rewrites a complete file from
-every message of its completed chunks, keeping the original as a backup.
+A cut file has no summary and no footer; a damaged one has chunks that fail their checks
+(:mod:`~suspension_msgs_py.bag.integrity`). :func:`repair` rewrites a complete file, with a
+fresh summary, from every message of its intact chunks, keeping the original as a backup,
+and says what it dropped.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import os
 from pathlib import Path
 
+from suspension_msgs_py.bag.integrity import Damage
 from suspension_msgs_py.bag.layout import BACKUP_SUFFIX
 from suspension_msgs_py.bag.reader import files_to_rewrite, McapFile
 from suspension_msgs_py.bag.writer import (bag_metadata, BagWriter, FileSummary, RecordedTopic,
@@ -25,7 +28,8 @@ class RepairReport:
 
     ``kept`` holds the messages of the repaired bag by topic; ``repaired`` the
     (file, backup) pairs rewritten; ``dropped_bytes`` what followed the last complete
-    record in the originals (the unfinished chunk); ``end_ns`` the last kept log time.
+    record in the originals (the unfinished chunk) and the bytes of damaged parts;
+    ``end_ns`` the last kept log time; ``dropped`` the damaged parts left out.
     """
 
     path: Path
@@ -34,32 +38,37 @@ class RepairReport:
     dropped_bytes: int = 0
     end_ns: int = 0
     wrote_metadata: bool = False
+    dropped: list[Damage] = field(default_factory=list)
 
     @property
     def message_count(self) -> int:
         return sum(self.kept.values())
 
     def lines(self) -> list[str]:
-        """Return the report in one or two lines."""
+        """Return the report: one or two lines, and one per damaged part dropped."""
         per_topic = ', '.join(f'{name} {count}' for name, count in self.kept.items())
         if not self.repaired:
             what = 'wrote metadata.yaml' if self.wrote_metadata else 'nothing to repair'
             return [f'{self.path}: intact, {self.message_count} messages; {what}']
         backups = ', '.join(b.name for _, b in self.repaired)
-        cut = f', dropped {self.dropped_bytes} bytes of a cut record' if self.dropped_bytes else ''
-        return [f'repaired {self.path}: kept {self.message_count} messages of completed '
+        what = 'a cut record' if not self.dropped else (
+            f'{len(self.dropped)} damaged part(s) and any cut record')
+        cut = f', dropped {self.dropped_bytes} bytes of {what}' if self.dropped_bytes else ''
+        return [f'repaired {self.path}: kept {self.message_count} messages of intact '
                 f'chunks up to log time {self.end_ns / NS_PER_S:.3f} s{cut}; original kept '
                 f'as {backups}',
-                f'kept per topic: {per_topic or "none"}']
+                f'kept per topic: {per_topic or "none"}',
+                *(f'dropped: {damage.describe()}' for damage in self.dropped)]
 
 
 def repair(path: str | os.PathLike) -> RepairReport:
     """
-    Make a bag cut short by a killed recorder complete again.
+    Make a bag cut short by a killed recorder, or damaged in the middle, complete again.
 
-    Every truncated MCAP file of the bag directory ``path`` is rewritten, complete with
-    summary and footer, from every message of its completed chunks; the original is kept
-    as ``<file>.mcap.orig``. ``metadata.yaml`` is rewritten from the files' contents.
+    Every truncated or damaged MCAP file of the bag directory ``path`` (every chunk is
+    checked) is rewritten, complete with a fresh summary and footer, from every message of
+    its intact chunks; the original is kept as ``<file>.mcap.orig``, and the report lists
+    each damaged part dropped. ``metadata.yaml`` is rewritten from the files' contents.
     An intact bag is left alone (a missing ``metadata.yaml`` is written).
 
     Raises
@@ -70,12 +79,16 @@ def repair(path: str | os.PathLike) -> RepairReport:
 
     """
     directory, files, metadata = files_to_rewrite(path, BACKUP_SUFFIX, 'repair')
-    opened = [McapFile(p) for p in files]
+    opened = [McapFile(p, salvage=True, directory=directory) for p in files]
     report = RepairReport(directory, {}, [])
     summaries = []
     for mcap_file in opened:
-        if mcap_file.truncated:
-            report.dropped_bytes += mcap_file.size - mcap_file.scan.good_end
+        damage = mcap_file.verify()
+        if mcap_file.truncated or damage:
+            if mcap_file.truncated:
+                report.dropped_bytes += mcap_file.size - mcap_file.scan.good_end
+            report.dropped_bytes += sum(d.lost_bytes for d in damage)
+            report.dropped.extend(damage)
             summaries.append(_rewrite(directory, mcap_file, report))
         else:
             summaries.append(_summary_of(mcap_file))
@@ -113,9 +126,13 @@ def _rewrite(directory: Path, mcap_file: McapFile, report: RepairReport) -> File
                              channel.metadata.get('offered_qos_profiles', ''),
                              type_description_hash=channel.metadata.get('topic_type_hash', ''),
                              definition=schema.data.decode('utf-8'))
-        for m in mcap_file.scan.messages:
-            writer.write(mcap_file.channels[m.channel_id].topic, m.data, m.log_time,
-                         m.publish_time)
+        if mcap_file.scan is not None:
+            for m in mcap_file.scan.messages:
+                writer.write(mcap_file.channels[m.channel_id].topic, m.data, m.log_time,
+                             m.publish_time)
+        else:           # every message of the intact chunks, in log-time order
+            for m in mcap_file.messages(None):
+                writer.write(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
         summary = writer._file_summary()
         summary.relative_path = original.name
         writer._finish_file(bag_metadata([summary]))

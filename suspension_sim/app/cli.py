@@ -6,7 +6,7 @@ scenario in-process (no ROS) and prints its scores; ``suspension graph`` runs th
 road, plant and controller node processes (:mod:`suspension_sim.app.graph`);
 ``suspension bag info DIR``, ``suspension bag repair DIR`` and ``suspension bag upgrade DIR``
 inspect, repair and upgrade (schemas as rosbag2 writes them) a recorded bag, without ROS
-(:mod:`suspension_msgs_py.bag`); ``suspension score BAG...`` scores recorded runs
+(:mod:`suspension_sim.app.bag_cli`); ``suspension score BAG...`` scores recorded runs
 (:mod:`suspension_sim.evaluation.bag_scores`). A user error (unknown name, bad value) prints
 one line and exits with status 2; it never shows a traceback.
 """
@@ -162,59 +162,6 @@ def cmd_graph(args: argparse.Namespace) -> int:
     return status
 
 
-def format_bag_info(reader) -> str:
-    """``suspension bag info``: files, messages, duration, summary, then one line per topic."""
-    size = sum(path.stat().st_size for path in reader.files)
-    files = f'{len(reader.files)} file' + ('s' if len(reader.files) != 1 else '')
-    summary = 'summary present' if reader.summary_present else 'summary missing'
-    lines = [f'bag {reader.directory}: {files}, {size} bytes, {summary}',
-             f'{reader.count()} messages, duration {reader.duration_ns / 1e9:.3f} s '
-             f'(log time {reader.start_ns / 1e9:.3f} to {reader.end_ns / 1e9:.3f} s)']
-    info = reader.topic_info()
-    width = max([len(name) for name in info] + [5])
-    type_width = max([len(t.type_name) for t in info.values()] + [4])
-    lines.append(f'{"topic":<{width}} {"type":<{type_width}} {"messages":>8}')
-    for name, topic in info.items():
-        lines.append(f'{name:<{width}} {topic.type_name:<{type_width}} '
-                     f'{topic.message_count:>8}')
-    if reader.truncation:
-        lines.append(reader.truncation)
-    return '\n'.join(lines)
-
-
-def states_coverage_line(path: str, reader) -> str:
-    """``suspension bag info``'s line on the run's states: expected, present, gaps, time."""
-    from suspension_msgs_py.bag import BagError
-    from suspension_msgs_py.topics import STATE
-    from suspension_sim.evaluation.analysis import load_run
-
-    if STATE not in reader.topics():
-        return f'{STATE}: none (not a recorded run)'
-    try:
-        return f"{STATE}: {load_run(path).meta['coverage'].describe()}"
-    except BagError as exc:
-        return f'{STATE}: cannot count the samples ({exc})'
-
-
-def cmd_bag(args: argparse.Namespace) -> int:
-    # Imported here: reading a bag needs neither rclpy nor the simulation.
-    from suspension_msgs_py.bag import BagError, BagReader, repair
-    from suspension_msgs_py.bag.upgrade import upgrade
-
-    try:
-        if args.bag_command == 'info':
-            reader = BagReader(args.path, allow_truncated=True)
-            print(format_bag_info(reader))
-            print(states_coverage_line(args.path, reader))
-            return 1 if reader.truncation else 0
-        action = upgrade if args.bag_command == 'upgrade' else repair
-        print('\n'.join(action(args.path).lines()))
-        return 0
-    except BagError as exc:
-        print(f'suspension bag {args.bag_command}: error: {exc}', file=sys.stderr)
-        return EXIT_USAGE
-
-
 def cmd_score(args: argparse.Namespace) -> int:
     # Imported here: scoring bags needs neither rclpy nor the node graph.
     from suspension_msgs_py.bag import BagError
@@ -225,7 +172,8 @@ def cmd_score(args: argparse.Namespace) -> int:
 
     failures: list[tuple[str, str]] = []
     try:
-        runs = score_bags(args.bags, failures=failures, window=parse_window(args.window))
+        runs = score_bags(args.bags, failures=failures, window=parse_window(args.window),
+                          salvage=args.salvage)
         written = write_scores(runs, args.out) if args.out and runs else []
     except BagError as exc:
         print(f'suspension score: error: {exc}', file=sys.stderr)
@@ -346,24 +294,6 @@ def _add_graph(commands) -> None:
     graph.set_defaults(handler=cmd_graph)
 
 
-def _add_bag(commands) -> None:
-    """Add the ``bag`` subcommand."""
-    bag = commands.add_parser('bag', help='inspect, repair or upgrade a recorded bag '
-                                          '(rosbag2, MCAP)')
-    actions = bag.add_subparsers(dest='bag_command', required=True, metavar='ACTION')
-    info = actions.add_parser('info', help='topics, types, counts, duration and whether the '
-                                           'MCAP summary is present (status 1: truncated)')
-    info.add_argument('path', metavar='DIR', help='the bag directory (or an .mcap file)')
-    fix = actions.add_parser('repair', help='rewrite a bag cut short by a killed recorder '
-                                            'from its completed chunks (keeps a .orig backup)')
-    fix.add_argument('path', metavar='DIR', help='the bag directory')
-    lift = actions.add_parser('upgrade', help="rewrite an older bag's schemas as rosbag2 "
-                                              'writes them (Foxglove reads them), messages '
-                                              'unchanged (keeps a .pre-upgrade backup)')
-    lift.add_argument('path', metavar='DIR', help='the bag directory')
-    bag.set_defaults(handler=cmd_bag)
-
-
 def _add_score(commands) -> None:
     """Add the ``score`` subcommand."""
     score = commands.add_parser(
@@ -378,6 +308,10 @@ def _add_score(commands) -> None:
                        help='also write scores.json and scores.csv (one row per run) there')
     score.add_argument('--window', default=None, metavar='A:B',
                        help="score over A..B s instead of the scenario's scoring window")
+    score.add_argument('--salvage', action='store_true',
+                       help='score what a damaged bag still holds: its intact chunks, over '
+                            'the longest stretch without a gap, flagged PARTIAL with the '
+                            'missing time ranges (default: refuse a damaged bag)')
     score.set_defaults(handler=cmd_score)
 
 
@@ -457,7 +391,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_simulate(commands)
     _add_graph(commands)
-    _add_bag(commands)
+    from suspension_sim.app import bag_cli
+
+    bag_cli.add_parser(commands)
     _add_score(commands)
     _add_plot(commands)
     _add_param(commands)

@@ -90,10 +90,10 @@ def _details(event: dict | None) -> dict[str, str]:
     return {k: v for k, v in event.items() if k not in ('t', 'node', 'kind', 'level')}
 
 
-def _open(path: Path) -> BagReader:
+def _open(path: Path, salvage: bool = False) -> BagReader:
     """Open the bag; refuse it unless it holds the state topic (both topics of their types)."""
     try:
-        reader = BagReader(path)
+        reader = BagReader(path, salvage=salvage)
     except BagError as exc:
         raise AnalysisError(str(exc)) from None
     types = reader.topics()
@@ -119,6 +119,8 @@ def _decode(path: Path, reader: BagReader,
         decoder.add_messages([m.data for m in found[topics.STATE].messages])
         t_ns, channels = decoder.result()
         events = [e for m in found[topics.EVENTS].messages for e in decode_events(m.data)]
+    except BagError as exc:         # damage found in a chunk read: its own one line
+        raise AnalysisError(str(exc)) from None
     except (ValueError, UnicodeDecodeError) as exc:
         raise AnalysisError(f'{path}: {topics.STATE} or {topics.EVENTS}: {exc}') from None
     if t_ns.size == 0:
@@ -169,7 +171,8 @@ def _controller_label(law: str | None, switches: list[dict]) -> str:
     return text
 
 
-def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
+def load_run(path: str | os.PathLike, *, indexed: bool = True,
+             salvage: bool = False) -> RunRecord:
     """
     Read and decode a recorded run.
 
@@ -180,6 +183,9 @@ def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
     indexed : bool
         Gather the states from the MCAP chunks through their message index (default);
         False reads every message through ``BagReader.messages`` (the same result).
+    salvage : bool
+        Read every intact chunk of a damaged bag instead of refusing it
+        (``BagReader(..., salvage=True)``); ``meta['damage']`` lists what was skipped.
 
     Returns
     -------
@@ -206,7 +212,7 @@ def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
 
     """
     path = Path(path)
-    reader = _open(path)
+    reader = _open(path, salvage)
     decoder, t_ns, channels, events = _decode(path, reader, indexed)
     t_ns, channels = _one_per_stamp(path, t_ns, channels)
     started = _first(events, 'started', 'plant')
@@ -230,4 +236,5 @@ def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
               'switches': switches,
               't_ns': t_ns, 'topic_counts': reader.counts(), 'started': started,
               'finished': None if finished is None else _details(finished),
-              'vectorised': decoder.vectorised, 'parsed': decoder.parsed})
+              'vectorised': decoder.vectorised, 'parsed': decoder.parsed,
+              'damage': reader.damage})

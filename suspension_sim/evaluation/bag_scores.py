@@ -21,6 +21,7 @@ import numpy as np
 from suspension_sim.evaluation.analysis import AnalysisError, load_run, scenario_of
 from suspension_sim.evaluation.coverage import Coverage
 from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.evaluation.salvage import partial_scoring, partial_windows
 from suspension_sim.evaluation.scores import (acceleration_spectrum, full_scores,
                                               performance_gains, record_signals, sampling_rate,
                                               window_mask)
@@ -33,7 +34,8 @@ FFT_MAX_HZ = 10.0
 
 def score_run(run: RunRecord, plant: PlantParams | None = None,
               scenario: Scenario | None = None,
-              window: tuple[float, float] | None = None) -> dict[str, Any]:
+              window: tuple[float, float] | None = None,
+              salvage: bool = False) -> dict[str, Any]:
     """
     Every score of one run, over its scenario's scoring window.
 
@@ -48,6 +50,11 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
         loaded from the configuration.
     window : (float, float), optional
         The scoring window (s, s) instead of the scenario's (``score --window A:B``).
+    salvage : bool
+        Score a run with samples missing between others (a damaged middle) over the
+        longest stretch without a gap inside the window (and the whole-run scores over the
+        longest stretch of the run), flagged in ``partial``; otherwise such a run is
+        refused (:func:`~suspension_sim.evaluation.salvage.partial_scoring`).
 
     Returns
     -------
@@ -61,7 +68,8 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
         and last sample scored, narrower than the window when samples are missing;
         ``sampling_rate`` (Hz); ``samples`` scored; ``states`` in the bag; ``counts``:
         messages per topic; ``coverage``: the run's
-        :class:`~suspension_sim.evaluation.coverage.Coverage`.
+        :class:`~suspension_sim.evaluation.coverage.Coverage`; ``partial``: None, or what
+        the scores lack (:func:`~suspension_sim.evaluation.salvage.partial_scoring`).
 
     Raises
     ------
@@ -75,13 +83,14 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
         window = (scenario.score_start, scenario.score_end)
     acc = run['body_acceleration']
     signals = (run.t, acc, run['deflection'], run['tire_load'])
+    scored_window, whole = partial_windows(run, window, salvage)
     try:
-        mask = window_mask(run.t, window)
-        scores = full_scores(*signals, window, plant, **record_signals(run))
+        mask = window_mask(run.t, scored_window)
+        scores = full_scores(*signals, scored_window, plant, **record_signals(run))
         # A window holding every sample (a random road scored over the whole run) gives
         # the whole run's scores: computed once, not twice (the weighting is two FFTs).
         full_run = (dict(scores) if mask.all()
-                    else full_scores(*signals, None, plant, **record_signals(run)))
+                    else full_scores(*signals, whole, plant, **record_signals(run)))
         fs = sampling_rate(run.t[mask])
         frequency, magnitude = acceleration_spectrum(acc[mask], fs, FFT_MAX_HZ)
     except ValueError as exc:
@@ -92,7 +101,8 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
             'fft': {'frequency': frequency, 'magnitude': magnitude},
             'window': window, 'scored_span': (float(scored[0]), float(scored[-1])),
             'sampling_rate': fs, 'samples': int(mask.sum()), 'states': int(run.t.size),
-            'counts': dict(run.meta['topic_counts']), 'coverage': run.meta.get('coverage')}
+            'counts': dict(run.meta['topic_counts']), 'coverage': run.meta.get('coverage'),
+            'partial': partial_scoring(run, window, scored_window, whole, int(mask.sum()))}
 
 
 @dataclass
@@ -127,6 +137,7 @@ class RunScore:
     scored_span: tuple[float, float] = (0.0, 0.0)
     coverage: Coverage | None = None
     full_run: dict[str, Any] = field(default_factory=dict)
+    partial: dict[str, Any] | None = None
 
 
 def _is_passive(run: RunRecord) -> bool:
@@ -153,13 +164,14 @@ def _run_score(run: RunRecord, scenario: Scenario, scored: dict, gains: dict | N
         (scored['fft']['frequency'], scored['fft']['magnitude']), reference,
         scored['window'], scored['sampling_rate'], scored['samples'], scored['states'],
         scored['counts'], run.meta['finished'], run.controller, run.meta['controller_gains'],
-        scored['scored_span'], scored['coverage'], scored['full_run'])
+        scored['scored_span'], scored['coverage'], scored['full_run'], scored['partial'])
 
 
 def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = None,
                *, indexed: bool = True,
                failures: list[tuple[str, str]] | None = None,
-               window: tuple[float, float] | None = None) -> list[RunScore]:
+               window: tuple[float, float] | None = None,
+               salvage: bool = False) -> list[RunScore]:
     """
     Score every bag of ``paths``, with gains against a passive partner among them.
 
@@ -168,6 +180,8 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
     sample, over the scoring window: the same road and the same mass schedule. The
     gains are :func:`~suspension_sim.evaluation.scores.performance_gains` of the two score
     sets. ``window`` (s, s), when given, replaces every scenario's scoring window.
+    ``salvage`` reads the intact chunks of damaged bags and scores runs with a gap over
+    their longest intact stretch, flagged in ``RunScore.partial`` (see :func:`score_run`).
 
     ``failures``, if given, collects ``(path, one-line reason)`` of each bag that cannot
     be read or scored, and the others are scored; otherwise the first such bag raises.
@@ -184,11 +198,11 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
     scenarios: dict[str, Scenario] = {}
     for path in paths:
         try:
-            run = load_run(path, indexed=indexed)
+            run = load_run(path, indexed=indexed, salvage=salvage)
             if run.scenario not in scenarios:
                 scenarios[run.scenario] = scenario_of(run)
             scenario = scenarios[run.scenario]
-            runs.append((run, scenario, score_run(run, plant, scenario, window)))
+            runs.append((run, scenario, score_run(run, plant, scenario, window, salvage)))
         except AnalysisError as exc:
             if failures is None:
                 raise

@@ -35,6 +35,10 @@ class Coverage:
         First and last stamp present (s).
     known_length : bool
         Whether ``expected`` comes from the plant (True) or only from the stamps present.
+    missing_ranges : tuple of (float, float)
+        Each gap as the stamps (s) of its first and last missing sample.
+    step : float
+        The plant's step (s).
 
     """
 
@@ -44,6 +48,8 @@ class Coverage:
     gaps: int
     covered: tuple[float, float]
     known_length: bool
+    missing_ranges: tuple[tuple[float, float], ...] = ()
+    step: float = 0.0
 
     @property
     def complete(self) -> bool:
@@ -57,7 +63,54 @@ class Coverage:
         if self.complete:
             return text + ', complete'
         length = '' if self.known_length else ' (run length unknown: no started event)'
-        return text + f'; INCOMPLETE: {self.missing} missing in {self.gaps} gaps{length}'
+        return (text + f'; INCOMPLETE: {self.missing} missing in {self.gaps} gaps{length}'
+                f' ({self.describe_ranges()})')
+
+    def describe_ranges(self, most: int = 4) -> str:
+        """Return the missing time ranges as text (``'0.271..0.543 s, 2.9..3 s'``)."""
+        shown = [f'{lo:.6g}..{hi:.6g} s' for lo, hi in self.missing_ranges[:most]]
+        more = len(self.missing_ranges) - most
+        return ', '.join(shown + ([f'and {more} more'] if more > 0 else [])) or 'none'
+
+    def interior_gaps(self) -> tuple[tuple[float, float], ...]:
+        """Return the gaps between two samples present (scoring across one is wrong)."""
+        lo, hi = self.covered
+        return tuple((a, b) for a, b in self.missing_ranges if a > lo and b < hi)
+
+    def expected_in(self, window: tuple[float, float]) -> int:
+        """Return the samples the run should have with stamps inside ``window`` (s)."""
+        if not self.step > 0:
+            return 0
+        first, last = self._index_span()
+        lo = max(first, int(np.ceil(window[0] / self.step - 1e-6)))
+        hi = min(last, int(np.floor(window[1] / self.step + 1e-6)))
+        return max(0, hi - lo + 1)
+
+    def _index_span(self) -> tuple[int, int]:
+        if self.known_length:
+            return 0, self.expected - 1
+        lo = int(round(self.covered[0] / self.step))
+        return lo, lo + self.expected - 1
+
+
+def longest_stretch(t: np.ndarray, step: float,
+                    window: tuple[float, float] | None = None) -> tuple[float, float] | None:
+    """
+    Return the first and last stamp (s) of the longest run of samples without a gap.
+
+    Among the samples ``t`` (s, increasing) inside ``window`` (all without one); a gap is
+    a spacing above 1.5 ``step``. The earliest of equally long runs; None without samples.
+    """
+    t = np.asarray(t, dtype=float)
+    if window is not None:
+        t = t[(t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)]
+    if t.size == 0:
+        return None
+    breaks = np.flatnonzero(np.diff(t) > 1.5 * step)
+    starts = np.concatenate(([0], breaks + 1))
+    ends = np.concatenate((breaks, [t.size - 1]))
+    best = int(np.argmax(ends - starts))
+    return float(t[starts[best]]), float(t[ends[best]])
 
 
 def coverage(t_ns: np.ndarray, step_ns: int, steps: int | None = None) -> Coverage:
@@ -91,7 +144,11 @@ def coverage(t_ns: np.ndarray, step_ns: int, steps: int | None = None) -> Covera
     # A gap is a missing run: between two present samples, or before the first / after the
     # last present one.
     bounds = np.concatenate(([first - 1], index, [last + 1]))
-    gaps = int(np.count_nonzero(np.diff(bounds) > 1))
+    jumps = np.flatnonzero(np.diff(bounds) > 1)
+    step = step_ns / NS_PER_S
+    ranges = tuple(((int(bounds[i]) + 1) * step, (int(bounds[i + 1]) - 1) * step)
+                   for i in jumps.tolist())
     covered = ((float(t_ns[0]) / NS_PER_S, float(t_ns[-1]) / NS_PER_S) if t_ns.size
                else (0.0, 0.0))
-    return Coverage(expected, present, expected - present, gaps, covered, steps is not None)
+    return Coverage(expected, present, expected - present, int(jumps.size), covered,
+                    steps is not None, ranges, step)

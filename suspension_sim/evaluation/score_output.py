@@ -51,7 +51,9 @@ def run_document(run: RunScore) -> dict:
         'coverage': None if run.coverage is None else {
             'expected_samples': run.coverage.expected, 'present_samples': run.coverage.present,
             'missing_samples': run.coverage.missing, 'gaps': run.coverage.gaps,
-            'covered': list(run.coverage.covered), 'complete': run.coverage.complete}})
+            'covered': list(run.coverage.covered), 'complete': run.coverage.complete,
+            'missing_ranges': [list(r) for r in run.coverage.missing_ranges]},
+        'partial': run.partial})
 
 
 def scores_document(runs: Sequence[RunScore]) -> list[dict]:
@@ -75,6 +77,9 @@ def format_run(run: RunScore) -> str:
     lines = [title, '-' * len(title)]
     if run.coverage is not None:
         lines.append(f'recording: {run.coverage.describe()}')
+    if run.partial is not None:
+        lines.append(run.partial['text'])
+        lines.extend(f'skipped: {line}' for line in run.partial['damage'])
     gains = run.gains or {}
     lines.append(f'{"score":<22} {"value":>12} {"unit":<6} {"gain":>8}  description')
     for name, value in run.scores.items():
