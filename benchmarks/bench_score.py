@@ -14,7 +14,9 @@ serialization). Then, in this one run:
 
 (a) ``suspension_sim.evaluation.analysis.load_run`` + ``bag_scores.score_run`` over the whole
     bag (every score, spectrum included), through the MCAP message index
-    (default) and through ``BagReader.messages``;
+    (default), the same with the chunk CRCs checked instead of the data section's (a bag
+    written without one) and with no check at all, to show their cost (the three
+    alternating, best of three), and through ``BagReader.messages``;
 (b) independent readers decoding the same bag's state topic into arrays: ``rosbags``
     (``rosbags.rosbag2.Reader`` + the Jazzy typestore's ``deserialize_cdr``) and
     ``mcap_ros2``'s ``DecoderFactory`` through ``mcap.reader.make_reader``.
@@ -27,6 +29,7 @@ per second) and each time over the message-index path's. Nothing is asserted.
 from __future__ import annotations
 
 import argparse
+import contextlib
 from dataclasses import replace
 import datetime
 import os
@@ -209,6 +212,41 @@ def score(path: Path, scenario, plant, indexed: bool):
     return run, scored, (loaded - start, time.perf_counter() - loaded)
 
 
+@contextlib.contextmanager
+def integrity_checks(mode: str):
+    """
+    Score with the reader's integrity checks as ``mode`` says; only to measure their cost.
+
+    ``'on'``: as the package reads (this bag has a data section CRC: it is checked, and
+    covers the chunks); ``'chunk CRCs'``: as for a bag without one (the reference bags of
+    ``bags/``): every chunk's CRC; ``'off'``: neither, as the reader did before it checked
+    (the chunk fields are still compared with the index: nothing measurable).
+    """
+    from suspension_msgs_py.bag import chunks, reader
+
+    saved = chunks.check_crc, reader.data_end
+    if mode != 'on':
+        reader.data_end = lambda *args: None    # no data section CRC found
+    if mode == 'off':
+        chunks.check_crc = lambda records, crc: None
+    try:
+        yield
+    finally:
+        chunks.check_crc, reader.data_end = saved
+
+
+def score_checked(path: Path, scenario, plant, mode: str):
+    with integrity_checks(mode):
+        return score(path, scenario, plant, True)
+
+
+#: The integrity modes timed (alternating, best of ``REPEAT``: the machine's speed drifts).
+MODES = {'on': 'load_run + score_run (message index)',
+         'chunk CRCs': 'the same, chunk CRCs (a bag without data CRC)',
+         'off': 'the same, integrity checks off'}
+REPEAT = 3
+
+
 def read_rosbags(path: Path) -> tuple[np.ndarray, np.ndarray]:
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import get_typestore, Stores
@@ -270,8 +308,15 @@ def main() -> None:
         scenario = replace(base, duration=steps / 1000, score_start=0.0,
                            score_end=steps / 1000)
         rows = []
-        t_fast, (run, scored, split) = timed(lambda: score(path, scenario, plant, True))
-        rows.append(('load_run + score_run (message index)', t_fast, count, run.t.size, ''))
+        best = dict.fromkeys(MODES, float('inf'))
+        for _ in range(REPEAT):
+            for mode in MODES:
+                seconds, found = timed(lambda: score_checked(path, scenario, plant, mode))
+                best[mode] = min(best[mode], seconds)
+                if mode == 'on':
+                    run, scored, split = found
+        t_fast = best['on']
+        rows.extend((MODES[mode], best[mode], count, run.t.size, '') for mode in MODES)
         t_plain, (_, _, plain_split) = timed(lambda: score(path, scenario, plant, False))
         rows.append(('load_run + score_run (BagReader.messages)', t_plain, count, run.t.size,
                      ''))

@@ -24,6 +24,30 @@ gravity: 9.81                 # m/s^2
 step: 0.001                   # fixed integration step, s (1 kHz)
 substeps: 1                   # RK4 sub-steps per step (1: error < 4e-7 m on the bump, see README)
 
+# Upper bounds every value of a physical scale above and below is checked against: beyond
+# one, the file is refused in one line naming the field. Each is far beyond any road
+# vehicle, so only a typo or a unit slip reaches it (a body friction of 1e30 N once ran to
+# non-finite scores). A value within them can still be too stiff for the step; such a run
+# ends with status 1 naming the likely field (suspension_sim/evaluation/nonfinite.py).
+upper_bounds:
+  mass: 1.0e4                 # kg, every sprung mass (nominal, bounds, schedules): a quarter
+                              # of a 40 t truck
+  unsprung_mass: 2.0e3        # kg: 4x a heavy truck's wheel end (about 500 kg)
+  spring_linear: 1.0e7        # N/m: 50x a heavy truck's suspension spring (about 2e5)
+  spring_cubic: 1.0e10        # N/m^3: 1.25 MN at 5 cm, far past any progressive spring
+  damping: 1.0e5              # N s/m, damping_extension and damping_compression: 10x a
+                              # heavy truck's damper
+  tire_stiffness: 1.0e7       # N/m: 5x a heavy truck tire (about 2e6)
+  tire_damping: 1.0e5         # N s/m: 1000x a tire's own damping
+  friction_force: 1.0e4       # N, both friction terms: 10x the body's weight; friction that
+                              # strong locks any suspension
+  friction_scaling: 1.0e5     # s/m, both: tanh reaches 0.76 at 10 um/s, a step at rest
+  actuator_force_limit: 1.0e5 # N: 10 t at 1 g, beyond any vehicle actuator
+  actuator_rate_limit: 1.0e9  # N/s: 1e5 N in 0.1 ms, faster than any actuator
+  bump_stop_stiffness: 1.0e7  # N/m: 5x a truck tire; stiffer is a rigid stop
+  bump_stop_damping: 1.0e5    # N s/m: as the suspension dampers
+  gravity: 100.0              # m/s^2: 10 g; this plant runs on the Earth (9.81)
+
 # Beyond the paper (README, "Real sensors, a real actuator and plant limits"): every option
 # below is off by default, the paper's ideal case, and every result is then unchanged.
 actuator:                     # command -> delay -> saturation -> rate limit -> lag -> force

@@ -9,6 +9,11 @@ from pathlib import Path
 from suspension_msgs_py.config import config_dir, ConfigError, Fields, load_yaml
 
 MASS_KINDS = ('constant', 'step', 'ramp')
+#: The ``upper_bounds`` of plant.yaml: each is read from the file, with its reason there.
+UPPER_BOUNDS = ('mass', 'unsprung_mass', 'spring_linear', 'spring_cubic', 'damping',
+                'tire_stiffness', 'tire_damping', 'friction_force', 'friction_scaling',
+                'actuator_force_limit', 'actuator_rate_limit', 'bump_stop_stiffness',
+                'bump_stop_damping', 'gravity')
 #: Upper bounds of the actuator's lag bandwidth (Hz) and pure delay (samples), wherever set.
 ACTUATOR_BANDWIDTH_MAX = 1.0e4
 ACTUATOR_DELAY_MAX = 1000
@@ -75,6 +80,7 @@ class PlantParams:
     ``actuator_rate_limit`` (N/s; 0 = none), ``actuator_delay`` (samples), the elastic stop
     beyond ``travel_limit`` when ``bump_stop`` (``bump_stop_stiffness`` N/m and
     ``bump_stop_damping`` N s/m) and ``tire_liftoff`` (the tire pushes but cannot pull).
+    ``upper_bounds`` are the file's bounds of those values (:data:`UPPER_BOUNDS`).
     """
 
     sprung_mass: float = 94.38
@@ -104,6 +110,7 @@ class PlantParams:
     bump_stop_damping: float = 500.0
     tire_liftoff: bool = False
     mass_schedules: dict = field(default_factory=dict, compare=False, hash=False)
+    upper_bounds: dict = field(default_factory=dict, compare=False, hash=False)
 
     @property
     def static_wheel_load(self) -> float:
@@ -121,6 +128,25 @@ class PlantParams:
 
     def without_friction(self) -> 'PlantParams':
         return replace(self, friction_suspension_force=0.0, friction_body_force=0.0)
+
+
+def parse_upper_bounds(fields: Fields) -> dict[str, float]:
+    """Read the ``upper_bounds`` section: every bound of :data:`UPPER_BOUNDS`, positive."""
+    section = fields.section('upper_bounds')
+    bounds = {name: section.number(name, positive=True) for name in UPPER_BOUNDS}
+    section.reject_unknown()
+    return bounds
+
+
+def bounded(fields: Fields, name: str, bounds: dict[str, float], key: str, *args,
+            **checks) -> float:
+    """Return the number ``name`` (``checks`` as ``Fields.number``), at most ``bounds[key]``."""
+    value = fields.number(name, *args, **checks)
+    if value > bounds[key]:
+        raise fields.fail(name, f'above its upper bound upper_bounds.{key} = '
+                                f'{bounds[key]:g} (the reason is beside it in plant.yaml)',
+                          value)
+    return value
 
 
 def parse_mass_schedule(fields: Fields, mass_min: float, mass_max: float) -> MassSchedule:
@@ -149,23 +175,31 @@ def parse_mass_schedule(fields: Fields, mass_min: float, mass_max: float) -> Mas
     return MassSchedule(kind, start, end, t_start, t_end)
 
 
-def parse_limits(fields: Fields) -> dict:
-    """Read the optional ``actuator``, ``bump_stop`` and ``tire`` sections (default: off)."""
+def parse_limits(fields: Fields, bounds: dict[str, float] | None = None) -> dict:
+    """
+    Read the optional ``actuator``, ``bump_stop`` and ``tire`` sections (default: off).
+
+    ``bounds`` are the plant file's ``upper_bounds``; default those of ``plant.yaml``.
+    """
+    if bounds is None:
+        bounds = load_plant().upper_bounds
     actuator = fields.section('actuator', {})
     bump_stop = fields.section('bump_stop', {})
     tire = fields.section('tire', {})
     values = {
         'actuator_bandwidth': actuator.number('bandwidth', 0.0, nonnegative=True,
                                               maximum=ACTUATOR_BANDWIDTH_MAX),
-        'actuator_rate_limit': actuator.number('rate_limit', 0.0, nonnegative=True),
+        'actuator_rate_limit': bounded(actuator, 'rate_limit', bounds, 'actuator_rate_limit',
+                                       0.0, nonnegative=True),
         'actuator_delay': actuator.integer('delay', 0, minimum=0, maximum=ACTUATOR_DELAY_MAX),
         'tire_liftoff': tire.boolean('liftoff', False),
     }
     values['bump_stop'] = bump_stop.boolean('enabled', False)
-    values['bump_stop_stiffness'] = bump_stop.number('stiffness', PlantParams.bump_stop_stiffness,
-                                                     positive=True, maximum=1.0e7)
-    values['bump_stop_damping'] = bump_stop.number('damping', PlantParams.bump_stop_damping,
-                                                   nonnegative=True, maximum=1.0e5)
+    values['bump_stop_stiffness'] = bounded(bump_stop, 'stiffness', bounds,
+                                            'bump_stop_stiffness',
+                                            PlantParams.bump_stop_stiffness, positive=True)
+    values['bump_stop_damping'] = bounded(bump_stop, 'damping', bounds, 'bump_stop_damping',
+                                          PlantParams.bump_stop_damping, nonnegative=True)
     for section in (actuator, bump_stop, tire):
         section.reject_unknown()
     return values
@@ -173,8 +207,9 @@ def parse_limits(fields: Fields) -> dict:
 
 def parse_plant(fields: Fields) -> PlantParams:
     """Build :class:`PlantParams` from the fields of a plant file."""
-    mass_min = fields.number('sprung_mass_min', positive=True)
-    mass_max = fields.number('sprung_mass_max', positive=True)
+    bounds = parse_upper_bounds(fields)
+    mass_min = bounded(fields, 'sprung_mass_min', bounds, 'mass', positive=True)
+    mass_max = bounded(fields, 'sprung_mass_max', bounds, 'mass', positive=True)
     if mass_max < mass_min:
         raise fields.fail('sprung_mass_max', f'must not be below sprung_mass_min '
                                              f'({mass_min:g} kg)', mass_max)
@@ -184,35 +219,43 @@ def parse_plant(fields: Fields) -> PlantParams:
                                          f'[{mass_min:g}, {mass_max:g}] kg', nominal)
     values = {
         'sprung_mass': nominal, 'sprung_mass_min': mass_min, 'sprung_mass_max': mass_max,
-        'unsprung_mass': fields.number('unsprung_mass', positive=True),
-        'spring_linear': fields.number('spring_linear', positive=True),
-        'spring_cubic': fields.number('spring_cubic', nonnegative=True),
-        'damping_extension': fields.number('damping_extension', nonnegative=True),
-        'damping_compression': fields.number('damping_compression', nonnegative=True),
-        'tire_stiffness': fields.number('tire_stiffness', positive=True),
-        'tire_damping': fields.number('tire_damping', nonnegative=True),
-        'actuator_force_limit': fields.number('actuator_force_limit', positive=True),
+        'unsprung_mass': bounded(fields, 'unsprung_mass', bounds, 'unsprung_mass',
+                                 positive=True),
+        'spring_linear': bounded(fields, 'spring_linear', bounds, 'spring_linear',
+                                 positive=True),
+        'spring_cubic': bounded(fields, 'spring_cubic', bounds, 'spring_cubic',
+                                nonnegative=True),
+        'damping_extension': bounded(fields, 'damping_extension', bounds, 'damping',
+                                     nonnegative=True),
+        'damping_compression': bounded(fields, 'damping_compression', bounds, 'damping',
+                                       nonnegative=True),
+        'tire_stiffness': bounded(fields, 'tire_stiffness', bounds, 'tire_stiffness',
+                                  positive=True),
+        'tire_damping': bounded(fields, 'tire_damping', bounds, 'tire_damping',
+                                nonnegative=True),
+        'actuator_force_limit': bounded(fields, 'actuator_force_limit', bounds,
+                                        'actuator_force_limit', positive=True),
         'travel_limit': fields.number('travel_limit', positive=True),
-        'gravity': fields.number('gravity', positive=True),
+        'gravity': bounded(fields, 'gravity', bounds, 'gravity', positive=True),
         'step': fields.number('step', positive=True, maximum=0.1),
         'substeps': fields.integer('substeps', minimum=1, maximum=1000),
     }
     for term in ('suspension', 'body'):
         friction = fields.section(f'friction_{term}')
         enabled = friction.boolean('enabled')
-        force = friction.number('force', nonnegative=True)
-        scaling = friction.number('scaling', positive=True)
+        force = bounded(friction, 'force', bounds, 'friction_force', nonnegative=True)
+        scaling = bounded(friction, 'scaling', bounds, 'friction_scaling', positive=True)
         friction.reject_unknown()
         values[f'friction_{term}_force'] = force if enabled else 0.0
         values[f'friction_{term}_scaling'] = scaling
-    values.update(parse_limits(fields))
+    values.update(parse_limits(fields, bounds))
     schedules = {}
     if fields.has('mass_schedules'):
         section = fields.section('mass_schedules')
         for name in section.keys():
             schedules[name] = parse_mass_schedule(section.section(name), mass_min, mass_max)
     fields.reject_unknown()
-    return PlantParams(mass_schedules=schedules, **values)
+    return PlantParams(mass_schedules=schedules, upper_bounds=bounds, **values)
 
 
 def load_plant(path: str | os.PathLike | None = None) -> PlantParams:

@@ -45,7 +45,8 @@ from suspension_msgs_py.bag.writer import BagWriter
 # The recorder stamps what it writes with it.
 from suspension_msgs_py.cdr import cdr_stamp_ns
 
-__all__ = ['BagDamaged', 'BagError', 'Damage', 'BagMessage', 'BagReader', 'BagWriter', 'DEFAULT_CHUNK_SIZE',
+__all__ = ['BagDamaged', 'BagError', 'BagMessage', 'BagReader', 'BagWriter', 'Damage',
+           'DEFAULT_CHUNK_SIZE',
            'INFINITE_DURATION', 'RepairReport', 'TopicData', 'TopicInfo', 'cdr_stamp_ns',
            'message_definition', 'parse_qos_profiles', 'qos_profiles_yaml', 'repair',
            'share_directories', 'type_hash']

@@ -61,11 +61,14 @@ class WantedChannel(NamedTuple):
 
 def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
                  channels: Mapping[int, WantedChannel],
-                 counts: Mapping[int, int]) -> dict[str, TopicData] | None:
+                 counts: Mapping[int, int], *, check_crcs: bool = True
+                 ) -> dict[str, TopicData] | None:
     """
     Return the messages of ``channels`` (channel id -> what to read) of an indexed MCAP file.
 
-    ``counts`` are the file's messages per channel (its statistics). None when the file
+    ``counts`` are the file's messages per channel (its statistics). ``check_crcs``: check
+    each chunk's CRC (False only where the data section's CRC, checked, covers the chunks'
+    bytes already). None when the file
     does not allow bulk reading (no chunk index, messages outside chunks, an unknown
     compression, a record that does not decode): the caller then reads the messages one
     by one.
@@ -79,7 +82,8 @@ def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
     try:
         with open(path, 'rb') as stream, ThreadPoolExecutor(1) as pool:
             for chunk_index, cids, records, index_bytes in _chunks(stream, chunk_indexes,
-                                                                   channels, pool):
+                                                                   channels, pool,
+                                                                   check_crcs):
                 for cid in cids:
                     position = (chunk_index.message_index_offsets[cid]
                                 - chunk_index.chunk_start_offset - chunk_index.chunk_length)
@@ -110,7 +114,7 @@ class _Unreadable(Exception):
 
 
 def _chunks(stream, chunk_indexes: Sequence[ChunkIndex], channels: Mapping[int, WantedChannel],
-            pool: ThreadPoolExecutor) -> Iterator[tuple]:
+            pool: ThreadPoolExecutor, check_crcs: bool) -> Iterator[tuple]:
     """
     Yield ``(chunk index, wanted channel ids, records, message index bytes)`` per chunk.
 
@@ -128,7 +132,10 @@ def _chunks(stream, chunk_indexes: Sequence[ChunkIndex], channels: Mapping[int, 
             raise _Unreadable(chunk_index.chunk_start_offset)
         stream.seek(chunk_index.chunk_start_offset + chunk_index.chunk_length)
         index_bytes = stream.read(chunk_index.message_index_length)
-        pending.append((chunk_index, cids, pool.submit(_records, *compressed), index_bytes))
+        compression, data, size, crc = compressed
+        pending.append((chunk_index, cids,
+                        pool.submit(_records, compression, data, size, crc if check_crcs else 0),
+                        index_bytes))
         if len(pending) > _AHEAD:
             yield _finished(pending.popleft())
     while pending:

@@ -135,7 +135,7 @@ def parse_chunk(raw: bytes | memoryview, chunk_index: ChunkIndex | None = None) 
                     chunk_index.uncompressed_size, chunk_index.compression,
                     chunk_index.compressed_size)
         if (start, end, size, compression, compressed) != expected:
-            raise ChunkError('its fields disagree with the summary\'s chunk index')
+            raise ChunkError("its fields disagree with the summary's chunk index")
     return Chunk(compression=compression, data=bytes(raw[position:]), message_start_time=start,
                  message_end_time=end, uncompressed_crc=crc, uncompressed_size=size)
 
@@ -158,7 +158,7 @@ def decompress(compression: str, data: bytes, size: int) -> bytes:
 
 
 def check_crc(records: bytes, crc: int) -> None:
-    """ChunkError unless ``records`` have the CRC-32 ``crc`` (0: none was written)."""
+    """Raise ChunkError unless ``records`` have the CRC-32 ``crc`` (0: none was written)."""
     if crc != 0:
         actual = zlib.crc32(records)
         if actual != crc:
@@ -299,4 +299,3 @@ def find_next_chunk(data: bytes, start: int) -> int | None:
                     pass
         position = data.find(b'\x06', position + 1)
     return None
-

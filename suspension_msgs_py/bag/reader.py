@@ -9,6 +9,7 @@ messages of a few topics are read in bulk through the chunks' message indexes
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 import heapq
 import io
 import os
@@ -50,6 +51,8 @@ class McapFile:
         self.scan: Scan | None = None
         self.damage: list[Damage] = []
         self.indexes_trusted = True
+        self.data_verified = False      # the data section's CRC was there and matched
+        self.data_section: tuple[int, int] | None = None    # its (end, CRC), if written
         summary = self._read_summary()
         if summary is not None and not summary[4] and sum(summary[3].channel_message_counts
                                                           .values()):
@@ -76,7 +79,7 @@ class McapFile:
         self._check_ros2(header, schemas, channels)
         self.schemas, self.channels = schemas, channels
         if self.has_summary:
-            self._check_data_section()
+            self.data_section = self._find_data_end()
         if self.damage and not salvage:
             raise damaged(self.damage[0], self.directory)
 
@@ -129,31 +132,47 @@ class McapFile:
         return (header, summary.schemas, summary.channels, summary.statistics,
                 summary.chunk_indexes)
 
-    def _check_data_section(self) -> None:
-        """
-        Check the data section's CRC where the writer computed one.
-
-        A mismatch is located: each chunk that fails its own checks is damage; when all
-        pass, the damage is outside the chunks' records (a message index, a record between
-        chunks) and the message indexes are no longer used.
-        """
+    def _find_data_end(self) -> tuple[int, int] | None:
+        """Return (end, CRC) of the data section where the writer computed its CRC."""
         with open(self.path, 'rb') as stream:
             stream.seek(-(len(MAGIC) + _FOOTER_SIZE - 9), io.SEEK_END)
             (summary_start,) = struct.unpack('<Q', stream.read(8))
             found = data_end(stream, self.size, summary_start)
-            if found is None or found[1] == 0:
-                return
-            end, expected = found
-            actual = data_crc(stream, end)
-        if actual == expected:
-            return
+        return None if found is None or found[1] == 0 else found
+
+    def _data_crc(self) -> int:
+        with open(self.path, 'rb') as stream:
+            return data_crc(stream, self.data_section[0])
+
+    def _check_data_section(self, actual: int | None = None) -> bool:
+        """
+        Check the data section's CRC (``actual``, computed here if None); True if it matches.
+
+        A mismatch is located: each chunk that fails its own checks is damage; when all
+        pass, the damage is outside the chunks' records (a message index, a record between
+        chunks) and the message indexes are no longer used. Raises BagDamaged unless
+        salvaging.
+        """
+        if self.data_section is None or self.data_verified:
+            return True
+        end, expected = self.data_section
+        if (self._data_crc() if actual is None else actual) == expected:
+            self.data_verified = True
+            return True
         self.indexes_trusted = False
         before = len(self.damage)
-        self.verify()
+        salvage, self.salvage = self.salvage, True
+        try:
+            self._verify_chunks()
+        finally:
+            self.salvage = salvage
         if len(self.damage) == before:
             self.damage.append(Damage(self.path, 0, (
                 f'the data section (bytes 0..{end}) fails its CRC, yet every chunk passes '
                 f'its own: a message index or a record between chunks is damaged')))
+        if not salvage:
+            raise damaged(self.damage[before], self.directory)
+        return False
 
     def _check_ros2(self, header: Header | None, schemas, channels) -> None:
         if header is not None and header.profile != PROFILE:
@@ -189,16 +208,24 @@ class McapFile:
             return None
 
     def verify(self) -> list[Damage]:
-        """Check every chunk (each decompressed once); return all the damage found."""
+        """Check every chunk (each decompressed once) and the data section's CRC; all damage."""
         if self.scan is None:
-            with open(self.path, 'rb') as stream:
-                salvage, self.salvage = self.salvage, True
-                try:
-                    for number, chunk_index in enumerate(self.chunk_indexes):
-                        self._chunk(stream, number, chunk_index)
-                finally:
-                    self.salvage = salvage
+            self._verify_chunks()
+            salvage, self.salvage = self.salvage, True
+            try:
+                self._check_data_section()
+            finally:
+                self.salvage = salvage
         return list(self.damage)
+
+    def _verify_chunks(self) -> None:
+        with open(self.path, 'rb') as stream:
+            salvage, self.salvage = self.salvage, True
+            try:
+                for number, chunk_index in enumerate(self.chunk_indexes):
+                    self._chunk(stream, number, chunk_index)
+            finally:
+                self.salvage = salvage
 
     def messages(self, topics: set[str] | None) -> Iterator[BagMessage]:
         """Yield this file's messages in log-time order (file order among equal times)."""
@@ -251,7 +278,19 @@ class McapFile:
             return None
         wanted = {cid: WantedChannel(channel.topic, self.type_of(cid), channel.topic in rows)
                   for cid, channel in self.channels.items() if channel.topic in topics}
-        return read_indexed(self.path, self.chunk_indexes, wanted, self.counts)
+        if self.data_section is None or self.data_verified:
+            return read_indexed(self.path, self.chunk_indexes, wanted, self.counts,
+                                check_crcs=self.data_section is None)
+        # The data section's CRC covers every chunk's bytes, at a fifth of the cost of their
+        # own CRCs (over the uncompressed records): computed beside the reading, and what
+        # was read is kept only if it matches.
+        with ThreadPoolExecutor(1) as pool:
+            actual = pool.submit(self._data_crc)
+            found = read_indexed(self.path, self.chunk_indexes, wanted, self.counts,
+                                 check_crcs=False)
+            if not self._check_data_section(actual.result()):
+                return None
+        return found
 
 
 class BagReader:

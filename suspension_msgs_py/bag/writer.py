@@ -141,8 +141,10 @@ class BagWriter:
         except OSError as exc:
             raise BagError(f'{mcap_path}: cannot create ({exc.strerror})') from None
         self._stream = _FlushingStream(self._file)
+        # The data section's CRC too (the MCAP library leaves it out by default): readers
+        # then find damage outside the chunks' own CRCs, in a message index for instance.
         self._writer = Writer(self._stream, chunk_size=chunk_size,
-                              compression=COMPRESSIONS[compression])
+                              compression=COMPRESSIONS[compression], enable_data_crcs=True)
         self._in_memory = 0     # messages of the chunk being filled
         self._writer.start(profile=PROFILE,
                            library=f'active_suspension suspension_msgs_py.bag, '

@@ -13,6 +13,12 @@ from __future__ import annotations
 import argparse
 import sys
 
+from suspension_msgs_py.bag import BagError, BagReader, repair
+from suspension_msgs_py.bag.integrity import advice
+from suspension_msgs_py.bag.upgrade import upgrade
+from suspension_msgs_py.topics import STATE
+from suspension_sim.evaluation.analysis import load_run
+
 EXIT_USAGE = 2
 
 
@@ -38,10 +44,6 @@ def format_bag_info(reader) -> str:
 
 def states_coverage_line(path: str, reader) -> str:
     """``suspension bag info``'s line on the run's states: expected, present, gaps, time."""
-    from suspension_msgs_py.bag import BagError
-    from suspension_msgs_py.topics import STATE
-    from suspension_sim.evaluation.analysis import load_run
-
     if STATE not in reader.topics():
         return f'{STATE}: none (not a recorded run)'
     try:
@@ -51,9 +53,6 @@ def states_coverage_line(path: str, reader) -> str:
 
 
 def _info(path: str) -> int:
-    from suspension_msgs_py.bag import BagReader
-    from suspension_msgs_py.bag.integrity import advice
-
     reader = BagReader(path, allow_truncated=True, salvage=True)
     damage = reader.verify()
     print(format_bag_info(reader))
@@ -69,10 +68,7 @@ def _info(path: str) -> int:
 
 
 def cmd_bag(args: argparse.Namespace) -> int:
-    # Imported here: reading a bag needs neither rclpy nor the simulation.
-    from suspension_msgs_py.bag import BagError, repair
-    from suspension_msgs_py.bag.upgrade import upgrade
-
+    """Run ``suspension bag ACTION DIR``; status 2 with one line for a bad bag."""
     try:
         if args.bag_command == 'info':
             return _info(args.path)

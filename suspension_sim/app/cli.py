@@ -63,6 +63,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from suspension_sim.params import load_plant
     from suspension_sim.scenario import load_scenario
     from suspension_sim.evaluation.scores import score_result
+    from suspension_sim.evaluation.nonfinite import diagnose
     from suspension_sim.evaluation.simulate import run
 
     scenario = load_scenario(args.scenario)
@@ -78,6 +79,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         loop = replace(loop, measurement={**loop.measurement, args.controller: 'estimated'})
     result = run(scenario, args.controller, gains, plant=plant, mass=mass,
                  sensors=args.sensors, loop=loop)
+    diverged = diagnose(result.t, result.channels, plant, args.controller)
+    if diverged is not None:        # never scores of NaN and inf with status 0
+        print(f'suspension simulate: error: {diverged}', file=sys.stderr)
+        return 1
     scores = score_result(result)
     report = {
         'scenario': scenario.name,
@@ -167,8 +172,10 @@ def cmd_score(args: argparse.Namespace) -> int:
     from suspension_msgs_py.bag import BagError
     from suspension_sim.app.plot import parse_window
     from suspension_sim.evaluation.bag_scores import score_bags
+    from suspension_sim.evaluation.nonfinite import non_finite_scores
     from suspension_sim.evaluation.score_output import (format_scores, scores_document,
                                                         write_scores)
+    from suspension_sim.evaluation.scores import BASIC_SCORES
 
     failures: list[tuple[str, str]] = []
     try:
@@ -187,7 +194,12 @@ def cmd_score(args: argparse.Namespace) -> int:
     if written:
         print(f"wrote {', '.join(str(p) for p in written)}",
               file=sys.stderr if args.json else sys.stdout)
-    return EXIT_USAGE if failures else 0
+    diverged = [(run.path, names) for run in runs
+                if (names := non_finite_scores(run.scores, BASIC_SCORES))]
+    for path, names in diverged:    # a run gone non-finite never passes as scored
+        print(f"suspension score: error: {path}: {', '.join(names)} not finite: the recorded "
+              f'states went non-finite (the run diverged)', file=sys.stderr)
+    return EXIT_USAGE if failures else 1 if diverged else 0
 
 
 def cmd_plot(args: argparse.Namespace) -> int:

@@ -38,6 +38,7 @@ from suspension_sim.app.inputs import check_gains, check_road_bag, resolve_scena
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes, StopRequests
 from suspension_sim.evaluation.coverage import coverage
+from suspension_sim.evaluation.nonfinite import diagnose
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.params import load_plant
@@ -110,7 +111,8 @@ class GraphResult:
     def ok(self) -> bool:
         """Tell whether the plant finished, every node exited 0, no timeout, nothing foreign."""
         return (self.finished is not None and not self.timed_out and not self.interrupted
-                and not self.failed_nodes and not self.untrusted)
+                and not self.failed_nodes and not self.untrusted
+                and not self.record.meta.get('diverged'))
 
     @property
     def untrusted(self) -> list[str]:
@@ -461,6 +463,8 @@ def _explain(result: GraphResult, processes: Mapping[str, NodeProcess]) -> None:
     if result.finished is None and processes['plant'].stopped_with is None \
             and 'plant' not in result.failed_nodes:
         _say('the plant exited without its finished event')
+    if result.record.meta.get('diverged'):
+        _say(result.record.meta['diverged'])
     if result.untrusted:
         _say('the plant got inputs from outside this run (' + ', '.join(result.untrusted)
              + "): its scores are not this run's")
@@ -548,7 +552,9 @@ def _result(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Moni
     t = states.pop('t')
     record = RunRecord(plan.scenario.name, plan.controller, plan.mass_text, t, states,
                        plan.window, 'graph', events=list(monitor.events))
-    if record.window_mask().any():
+    # States gone non-finite: no scores of NaN and inf from an ok run (status 1, one line).
+    record.meta['diverged'] = diagnose(t, states, load_plant(), plan.controller)
+    if record.window_mask().any() and not record.meta['diverged']:
         record.scores = score_result(record)
     started = monitor.event('started')
     covered = coverage(np.round(t * timebase.NS_PER_S).astype(np.int64),

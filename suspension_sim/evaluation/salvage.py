@@ -65,7 +65,7 @@ def partial_scoring(run: RunRecord, window: tuple[float, float],
     scored. The dict holds ``scored`` (s, s), ``whole_run`` (s, s or None), ``samples``,
     ``expected`` (samples the window should hold), ``fraction`` (samples / expected),
     ``missing`` (the gaps, (s, s) each, that touch the window), ``damage`` (one line per
-    damaged part of the bag skipped) and ``text`` (all of it in one line).
+    damaged part of the bag found) and ``text`` (all of it in one line).
     """
     covered = run.meta.get('coverage')
     damage = [d.describe() for d in run.meta.get('damage') or ()]
@@ -82,6 +82,6 @@ def partial_scoring(run: RunRecord, window: tuple[float, float],
     if whole is not None:
         text += f'; whole-run scores over {whole[0]:.6g}..{whole[1]:.6g} s only'
     if damage:
-        text += f'; {len(damage)} damaged part(s) of the bag skipped'
+        text += f'; {len(damage)} damaged part(s) of the bag found (listed)'
     return {'scored': scored, 'whole_run': whole, 'samples': samples, 'expected': expected,
             'fraction': fraction, 'missing': missing, 'damage': damage, 'text': text}

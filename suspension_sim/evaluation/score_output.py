@@ -79,7 +79,7 @@ def format_run(run: RunScore) -> str:
         lines.append(f'recording: {run.coverage.describe()}')
     if run.partial is not None:
         lines.append(run.partial['text'])
-        lines.extend(f'skipped: {line}' for line in run.partial['damage'])
+        lines.extend(f'damaged: {line}' for line in run.partial['damage'])
     gains = run.gains or {}
     lines.append(f'{"score":<22} {"value":>12} {"unit":<6} {"gain":>8}  description')
     for name, value in run.scores.items():
