@@ -16,7 +16,7 @@ serialization). Then, in this one run:
     bag (every score, spectrum included), through the MCAP message index
     (default), the same with the chunk CRCs checked instead of the data section's (a bag
     written without one) and with no check at all, to show their cost (the three
-    alternating, best of three), and through ``BagReader.messages``;
+    alternating, best of three, wall and CPU time), and through ``BagReader.messages``;
 (b) independent readers decoding the same bag's state topic into arrays: ``rosbags``
     (``rosbags.rosbag2.Reader`` + the Jazzy typestore's ``deserialize_cdr``) and
     ``mcap_ros2``'s ``DecoderFactory`` through ``mcap.reader.make_reader``.
@@ -222,17 +222,17 @@ def integrity_checks(mode: str):
     ``bags/``): every chunk's CRC; ``'off'``: neither, as the reader did before it checked
     (the chunk fields are still compared with the index: nothing measurable).
     """
-    from suspension_msgs_py.bag import chunks, reader
+    from suspension_msgs_py.bag import chunks, mcapfile
 
-    saved = chunks.check_crc, reader.data_end
+    saved = chunks.check_crc, mcapfile.data_end
     if mode != 'on':
-        reader.data_end = lambda *args: None    # no data section CRC found
+        mcapfile.data_end = lambda *args: None  # no data section CRC found
     if mode == 'off':
         chunks.check_crc = lambda records, crc: None
     try:
         yield
     finally:
-        chunks.check_crc, reader.data_end = saved
+        chunks.check_crc, mcapfile.data_end = saved
 
 
 def score_checked(path: Path, scenario, plant, mode: str):
@@ -309,9 +309,12 @@ def main() -> None:
                            score_end=steps / 1000)
         rows = []
         best = dict.fromkeys(MODES, float('inf'))
+        cpu = dict.fromkeys(MODES, float('inf'))
         for _ in range(REPEAT):
             for mode in MODES:
+                cpu_start = time.process_time()     # every thread of this process
                 seconds, found = timed(lambda: score_checked(path, scenario, plant, mode))
+                cpu[mode] = min(cpu[mode], time.process_time() - cpu_start)
                 best[mode] = min(best[mode], seconds)
                 if mode == 'on':
                     run, scored, split = found
@@ -334,6 +337,9 @@ def main() -> None:
         print(f'of which load_run (reading, decoding) {split[0]:.2f} s and score_run '
               f'{split[1]:.2f} s; through BagReader.messages {plain_split[0]:.2f} s and '
               f'{plain_split[1]:.2f} s')
+        print('integrity checks, CPU seconds of load_run + score_run (all threads, best of '
+              f'{REPEAT}; less noisy than wall time on a shared machine): '
+              + ', '.join(f'{mode} {cpu[mode]:.2f}' for mode in MODES))
         print()
         print(f'| {"what":<48} | {"time (s)":>8} | {"bag messages/s":>14} | '
               f'{"state messages/s":>16} | {"time / ours":>13} | check |')

@@ -141,7 +141,7 @@ def test_a_bag_with_lost_states_is_not_scored_and_says_so(tmp_path, capsys):
     assert [run.controller for run in report_runs] == ['passive']
     assert [entry['label'] for entry in saved] == ['bump_passive']
     assert len(failed) == 1 and failed[0].startswith('bump_tdannc (not scored: ')
-    assert 'not uniformly spaced' in failed[0] and 'not scored' in capsys.readouterr().err
+    assert 'missing between others' in failed[0] and 'not scored' in capsys.readouterr().err
 
 
 def test_lost_states_counts_what_the_bag_lacks_of_the_plants_steps(tmp_path):

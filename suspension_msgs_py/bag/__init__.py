@@ -18,7 +18,8 @@ records), :mod:`~.msgdefs` (message definitions and type hashes), :mod:`~.qos_ya
 profiles as rosbag2 writes them), :mod:`~.writer` (:class:`BagWriter`, ``metadata.yaml``),
 :mod:`~.scan` (reading a file record by record), :mod:`~.chunks` (bulk reading through
 the message indexes), :mod:`~.integrity` (the CRC and index checks of every chunk, and what
-damage is called), :mod:`~.reader` (:class:`BagReader`) and :mod:`~.repair`.
+damage is called), :mod:`~.mcapfile` (one file of a bag), :mod:`~.reader`
+(:class:`BagReader`) and :mod:`~.repair`.
 
 Damage: every chunk read is checked (its CRC, its size, its index entry), the summary
 against its CRC, the data section against its CRC where the writer computed one. A

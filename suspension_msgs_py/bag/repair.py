@@ -15,7 +15,8 @@ from pathlib import Path
 
 from suspension_msgs_py.bag.integrity import Damage
 from suspension_msgs_py.bag.layout import BACKUP_SUFFIX
-from suspension_msgs_py.bag.reader import files_to_rewrite, McapFile
+from suspension_msgs_py.bag.mcapfile import McapFile
+from suspension_msgs_py.bag.reader import files_to_rewrite
 from suspension_msgs_py.bag.writer import (bag_metadata, BagWriter, FileSummary, RecordedTopic,
                                            write_metadata_file)
 from suspension_msgs_py.timebase import NS_PER_S

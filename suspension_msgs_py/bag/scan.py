@@ -80,19 +80,21 @@ def scan_file(path: Path) -> Scan:
             raise BagError(f'{path}: byte {position}: the first record is not an MCAP header '
                            f'(not an MCAP file, or its start is damaged)')
         if end > len(data):
-            reason = f'a record of {length} bytes at byte {position} runs past the file'
+            reason = f'a record of {length} bytes runs past the end of the file'
         else:
             try:
                 reason = None
                 footer = _take_record(scan, opcode, length, data[position:end], summary)
+            except ChunkError as exc:
+                reason = str(exc)
             except Exception as exc:   # noqa: BLE001 - any failure to decode is damage here
-                reason = ' '.join(str(exc).split()) or 'does not decode'
-                reason = f'record at byte {position} (opcode 0x{opcode:02x}): {reason}'
+                detail = ' '.join(str(exc).split()) or 'no reason given'
+                reason = f'a record (opcode 0x{opcode:02x}) does not decode ({detail})'
         if reason is not None:
             following = None if summary else find_next_chunk(data, position + 1)
             if following is None:
                 scan.damage = (f'cut at byte {len(data)} inside a record' if end > len(data)
-                               else reason)
+                               else f'byte {position}: {reason}')
                 return scan
             scan.damages.append(Damage(path, position, f'{reason}; bytes {position}..'
                                        f'{following} skipped', lost_bytes=following - position))

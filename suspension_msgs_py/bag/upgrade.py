@@ -23,8 +23,9 @@ import os
 from pathlib import Path
 
 from suspension_msgs_py.bag.layout import BagError, SCHEMA_ENCODING
+from suspension_msgs_py.bag.mcapfile import McapFile
 from suspension_msgs_py.bag.msgdefs import _split_type, compose_definition, DEFINITION_SEPARATOR
-from suspension_msgs_py.bag.reader import files_to_rewrite, McapFile
+from suspension_msgs_py.bag.reader import files_to_rewrite
 from suspension_msgs_py.bag.scan import scan_file
 from suspension_msgs_py.bag.writer import bag_metadata, BagWriter
 

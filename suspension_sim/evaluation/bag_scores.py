@@ -74,7 +74,8 @@ def score_run(run: RunRecord, plant: PlantParams | None = None,
     Raises
     ------
     AnalysisError
-        If the scenario is unknown or the window holds no uniformly spaced samples.
+        If the scenario is unknown, the window holds no uniformly spaced samples, or
+        (unless ``salvage``) samples are missing between others.
 
     """
     plant = plant or load_plant()
