@@ -1,5 +1,6 @@
 """Plant values with physical scales have upper bounds; a run gone non-finite is status 1."""
 
+from pathlib import Path
 import shutil
 
 import numpy as np
@@ -94,3 +95,35 @@ def test_the_diagnosis_names_the_law_when_no_plant_rate_is_beyond_rk4():
     assert "the tdc law's output" in text and '2000 N' in text
     assert diagnose(t[:2], {'body_position': channels['body_position'][:2]}, plant,
                     'tdc') is None
+
+
+def test_score_of_a_bag_whose_states_go_non_finite_is_status_1_in_one_line(tmp_path, capsys):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+    from suspension_msgs_py import topics
+    from suspension_msgs_py.bag import BagReader, BagWriter
+
+    source = Path(__file__).resolve().parents[1] / 'bags' / 'bump_tdannc'
+    reader = BagReader(source)
+    target = tmp_path / 'diverged'
+    writer = BagWriter(target)
+    for name, topic in reader.topic_info().items():
+        writer.add_topic(name, topic.type_name, topic.offered_qos_profiles,
+                         type_description_hash=topic.type_description_hash)
+    states = 0
+    for m in reader.messages():
+        data = m.data
+        if m.topic == topics.STATE:
+            states += 1
+            if states == 500:       # 0.5 s, inside the scoring window
+                msg = deserialize_message(data, JointState)
+                values = list(msg.position)
+                values[list(msg.name).index('body_acceleration')] = float('inf')
+                msg.position = values
+                data = serialize_message(msg)
+        writer.write(m.topic, data, m.log_time_ns, m.publish_time_ns)
+    writer.close()
+    assert cli.main(['score', str(target)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert '\n' not in err and str(target) in err and 'acc_max' in err
+    assert 'not finite' in err

@@ -19,6 +19,7 @@ from importlib import metadata
 import json
 import sys
 from typing import Any, Sequence
+import warnings
 
 from suspension_control.base import GainError
 from suspension_control.registry import controller_names
@@ -179,8 +180,12 @@ def cmd_score(args: argparse.Namespace) -> int:
 
     failures: list[tuple[str, str]] = []
     try:
-        runs = score_bags(args.bags, failures=failures, window=parse_window(args.window),
-                          salvage=args.salvage)
+        # Non-finite states make numpy warn on every operation; such a run is said in one
+        # line below instead (status 1).
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', RuntimeWarning)
+            runs = score_bags(args.bags, failures=failures, window=parse_window(args.window),
+                              salvage=args.salvage)
         written = write_scores(runs, args.out) if args.out and runs else []
     except BagError as exc:
         print(f'suspension score: error: {exc}', file=sys.stderr)
