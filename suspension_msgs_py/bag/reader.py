@@ -1,134 +1,25 @@
 """
 Reading a rosbag2 bag directory (or one ``.mcap`` file) written with MCAP storage.
 
-A file with its summary is read through it; a file without one (a recorder killed
-mid-write) through a record-by-record scan (:mod:`suspension_msgs_py.bag.scan`). Many
-messages of a few topics are read in bulk through the chunks' message indexes
-(:mod:`suspension_msgs_py.bag.chunks`).
+Each file through :class:`~suspension_msgs_py.bag.mcapfile.McapFile`: through its summary
+if it has one, else record by record; many messages of a few topics in bulk through the
+chunks' message indexes; every chunk checked, and damage refused in one line or, when
+salvaging, skipped and listed.
 """
 
 from __future__ import annotations
 
 import heapq
-import io
 import os
 from pathlib import Path
 from typing import Iterable, Iterator
 
-from mcap.opcode import Opcode
-from mcap.reader import make_reader
-from mcap.records import Channel, Header
-from suspension_msgs_py.bag.chunks import read_indexed, TopicData, WantedChannel
-from suspension_msgs_py.bag.layout import (BagError, BagMessage, MAGIC, MESSAGE_ENCODING,
-                                           METADATA_FILE, PROFILE, STORAGE_IDENTIFIER, TopicInfo)
-from suspension_msgs_py.bag.scan import Scan, scan_file
+from suspension_msgs_py.bag.chunks import TopicData
+from suspension_msgs_py.bag.integrity import Damage
+from suspension_msgs_py.bag.layout import (BagError, BagMessage, METADATA_FILE,
+                                           STORAGE_IDENTIFIER, TopicInfo)
+from suspension_msgs_py.bag.mcapfile import McapFile
 import yaml
-
-_FOOTER_SIZE = 1 + 8 + 20       # opcode, record length, summary start / offset start / crc
-
-
-class McapFile:
-    """One MCAP file of a bag: channels, counts and messages, via its summary if it has one."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.size = path.stat().st_size
-        self.scan: Scan | None = None
-        summary = self._read_summary()
-        if summary is None:
-            self.scan = scan_file(path)
-            header = self.scan.header
-            schemas, channels = self.scan.schemas, self.scan.channels
-            self.counts = {cid: 0 for cid in channels}
-            for message in self.scan.messages:
-                self.counts[message.channel_id] = self.counts.get(message.channel_id, 0) + 1
-            times = [m.log_time for m in self.scan.messages]
-            self.start_ns, self.end_ns = (min(times), max(times)) if times else (0, 0)
-            self.has_summary = False
-            self.chunk_indexes = []
-        else:
-            header, schemas, channels, statistics, self.chunk_indexes = summary
-            self.counts = {cid: statistics.channel_message_counts.get(cid, 0)
-                           for cid in channels}
-            self.start_ns = statistics.message_start_time
-            self.end_ns = statistics.message_end_time
-            self.has_summary = True
-        self._check_ros2(header, schemas, channels)
-        self.schemas, self.channels = schemas, channels
-
-    @property
-    def truncated(self) -> bool:
-        return self.scan is not None and not self.scan.complete
-
-    def _read_summary(self):
-        """
-        Read what the summary section holds, or None.
-
-        (header, schemas, channels, statistics, chunk indexes).
-        """
-        with open(self.path, 'rb') as stream:
-            head = stream.read(len(MAGIC))
-            if head != MAGIC or self.size < 2 * len(MAGIC) + _FOOTER_SIZE:
-                return None
-            stream.seek(-(len(MAGIC) + _FOOTER_SIZE), io.SEEK_END)
-            tail = stream.read()
-            if tail[-len(MAGIC):] != MAGIC or tail[0] != Opcode.FOOTER:
-                return None
-            try:
-                stream.seek(0)
-                reader = make_reader(stream)
-                summary = reader.get_summary()
-                if summary is None or summary.statistics is None:
-                    return None
-                header = reader.get_header()
-            except Exception:   # noqa: BLE001 - a summary that does not decode: scan
-                return None
-        return (header, summary.schemas, summary.channels, summary.statistics,
-                summary.chunk_indexes)
-
-    def _check_ros2(self, header: Header | None, schemas, channels) -> None:
-        if header is not None and header.profile != PROFILE:
-            raise BagError(f'{self.path}: MCAP profile {header.profile!r}, not {PROFILE!r}: '
-                           f'not a rosbag2 bag')
-        for channel in channels.values():
-            if channel.message_encoding != MESSAGE_ENCODING:
-                raise BagError(f'{self.path}: topic {channel.topic} is encoded as '
-                               f'{channel.message_encoding!r}, not {MESSAGE_ENCODING!r}')
-            if channel.schema_id not in schemas:
-                raise BagError(f'{self.path}: topic {channel.topic} has no schema')
-
-    def type_of(self, channel_id: int) -> str:
-        return self.schemas[self.channels[channel_id].schema_id].name
-
-    def messages(self, topics: set[str] | None) -> Iterator[BagMessage]:
-        """Yield this file's messages in log-time order (file order among equal times)."""
-        def wanted(channel: Channel) -> bool:
-            return topics is None or channel.topic in topics
-
-        if self.scan is not None:
-            chosen = [m for m in self.scan.messages if wanted(self.channels[m.channel_id])]
-            chosen.sort(key=lambda m: m.log_time)          # stable: file order kept
-            for m in chosen:
-                channel = self.channels[m.channel_id]
-                yield BagMessage(channel.topic, self.type_of(m.channel_id), m.log_time,
-                                 m.publish_time, m.data)
-            return
-        with open(self.path, 'rb') as stream:
-            reader = make_reader(stream)
-            names = None if topics is None else sorted(topics)
-            for schema, channel, m in reader.iter_messages(topics=names, log_time_order=True):
-                yield BagMessage(channel.topic, schema.name, m.log_time, m.publish_time,
-                                 m.data)
-
-    def read_indexed(self, topics: set[str], rows: set[str]) -> dict[str, TopicData] | None:
-        """
-        Read this file's messages of ``topics`` through its chunk index, or None.
-
-        See :func:`~suspension_msgs_py.bag.chunks.read_indexed`.
-        """
-        wanted = {cid: WantedChannel(channel.topic, self.type_of(cid), channel.topic in rows)
-                  for cid, channel in self.channels.items() if channel.topic in topics}
-        return read_indexed(self.path, self.chunk_indexes, wanted, self.counts)
 
 
 class BagReader:
@@ -160,23 +51,44 @@ class BagReader:
     ------
     BagError
         One line: no such directory or file, not an MCAP file, an MCAP file that is not a
-        rosbag2 (``ros2`` profile, ``cdr`` channels) bag, or a truncated file.
+        rosbag2 (``ros2`` profile, ``cdr`` channels) bag, or a truncated file;
+        :class:`~suspension_msgs_py.bag.integrity.BagDamaged` (naming the file, the byte
+        offset and chunk, and what to do) for damage, at opening or when the damaged
+        chunk is read.
 
-    A bag is never modified by reading it.
+    salvage : bool
+        Read what a damaged file still holds instead of raising: every message of its
+        intact chunks (a truncated file too). :attr:`damage` then lists what was skipped,
+        as it is found (:meth:`verify` finds it all at once).
+
+    A bag is never modified by reading it. Every chunk read is checked against its CRC
+    and its index; the summary against its CRC; the data section against its CRC where
+    the writer computed one (:mod:`~suspension_msgs_py.bag.integrity`).
 
     """
 
-    def __init__(self, path: str | os.PathLike, *, allow_truncated: bool = False) -> None:
+    def __init__(self, path: str | os.PathLike, *, allow_truncated: bool = False,
+                 salvage: bool = False) -> None:
         self.path = Path(path)
         self.directory, self.files, self.metadata = locate(self.path)
-        self._files = [McapFile(p) for p in self.files]
+        self.salvage = salvage
+        self._files = [_open_file(p, salvage, self.directory) for p in self.files]
         cut = [f.scan for f in self._files if f.truncated]
         self.truncation = None
         if cut:
             self.truncation = cut[0].truncation(self.directory)
-            if not allow_truncated:
+            if not (allow_truncated or salvage):
                 raise BagError(self.truncation)
         self.summary_present = all(f.has_summary for f in self._files)
+
+    @property
+    def damage(self) -> list[Damage]:
+        """Damage found so far (at opening, and in the chunks read since), file by file."""
+        return [damage for f in self._files for damage in f.damage]
+
+    def verify(self) -> list[Damage]:
+        """Check every chunk of every file; return all the damage (empty: intact)."""
+        return [damage for f in self._files for damage in f.verify()]
 
     def __enter__(self) -> 'BagReader':
         return self
@@ -268,6 +180,14 @@ class BagReader:
         for message in self.messages(chosen):
             found[message.topic].messages.append(message)
         return found
+
+
+def _open_file(path: Path, salvage: bool, directory: Path) -> McapFile:
+    """Open one file of a bag; a file that cannot be read is one line naming it."""
+    try:
+        return McapFile(path, salvage=salvage, directory=directory)
+    except OSError as exc:
+        raise BagError(f'{path}: cannot read ({exc.strerror or exc})') from None
 
 
 def _merged(parts: list[TopicData]) -> TopicData:
