@@ -20,8 +20,11 @@ limits:
   # above zero about 99.7 % of the time for a Gaussian load); eq. 9's bound of 1 is three
   # times looser.
   fdyn_rms_ratio_max: 0.3333333333333333
-  # Lift-off: the percentage of samples with the tire off the road, at most this (%).
-  airborne_percent_max: 0.0
+  # Lift-off: the percentage of samples with the tire off the road, at most this (%). The
+  # one-sided 3-sigma tail of a Gaussian load, 0.135 %: the lift-off that the road-holding
+  # limit above itself admits (rms F_dyn a third of the static load). Zero would judge a
+  # tail event: on ISO class B at 20 m/s the passive car lifts off on 2 of 10 road seeds.
+  airborne_percent_max: 0.135
   # Travel: max |x_c - x_w| on discrete events (bump, sine) and travel_sigma times its rms
   # on random roads, over plant.yaml's travel_limit, at most this (dimensionless).
   travel_ratio_max: 1.0
@@ -29,3 +32,9 @@ limits:
   travel_sigma: 3.0
   # Actuator: the fraction of samples with the force at its limit, at most this.
   saturated_fraction_max: 0.01
+
+# The tuner asks more than the verdict: no lift-off at all on its roads (a tail event
+# pushed to its limit on a few road seeds is crossed on others), besides the margin of
+# tune.yaml on every other limit.
+tuning:
+  airborne_percent_max: 0.0

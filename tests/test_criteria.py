@@ -36,7 +36,7 @@ def test_whole_run_scores_on_a_hand_computed_run():
 
 
 def test_constraints_are_normalised_and_the_violation_sums_the_broken_ones():
-    criteria = C.Criteria()
+    criteria = C.Criteria(airborne_percent_max=0.0)
     scores = {'fdyn_rms_ratio': 0.5, 'airborne_percent': 2.0, 'fdyn_lift_ratio': 1.0,
               'travel_peak_ratio': 0.5, 'travel_sigma_ratio': 1.5, 'saturated_fraction': 0.005}
     event = C.constraints(scores, False, criteria)
@@ -49,12 +49,16 @@ def test_constraints_are_normalised_and_the_violation_sums_the_broken_ones():
     random = C.constraints(scores, True, criteria)
     assert random['travel'] == pytest.approx(0.5)     # 3 sigma on a random road
     assert C.broken(random) == ['road_holding', 'lift_off', 'travel']
-    # A margin tightens every limit, lift-off's too: a tire that came within 3 % of
-    # leaving the road is feasible, and infeasible with a 5 % margin.
-    near = dict(scores, fdyn_rms_ratio=0.32, airborne_percent=0.0, fdyn_lift_ratio=0.97)
+    # A margin tightens every limit.
+    near = dict(scores, fdyn_rms_ratio=0.32)
     loose, tight = (C.constraints(near, False, criteria, margin=m) for m in (0.0, 0.05))
     assert tight['road_holding'] > 0 > loose['road_holding']
-    assert tight['lift_off'] == pytest.approx(0.97 / 0.95 - 1.0) and loose['lift_off'] <= 0
+    # A lift-off limit above zero is normalised like the others; the tuner's own limit
+    # (none at all) judges the same run infeasible.
+    verdict = C.Criteria(airborne_percent_max=0.135, tuning_airborne_percent_max=0.0)
+    rare = dict(scores, airborne_percent=0.1)
+    assert C.constraints(rare, False, verdict)['lift_off'] == pytest.approx(0.1 / 0.135 - 1)
+    assert C.constraints(rare, False, verdict, tuning=True)['lift_off'] == pytest.approx(0.1)
     # A NaN score is a violation, never feasible.
     assert math.isinf(float(C.violation(C.constraints(dict(scores, fdyn_rms_ratio=math.nan),
                                                       False, criteria))))

@@ -8,18 +8,17 @@ bump stops on), with the limits of the active-suspension literature:
 - comfort: the ISO 2631-1 Wk-weighted rms body acceleration ``a_w`` (m/s^2), the unweighted
   rms beside it;
 - road holding: ``rms(F_dyn) / F_static <= fdyn_rms_ratio_max`` (a third) with
-  ``F_static = (m_c + m_w) g``, and no lift-off (``airborne_percent_max``);
+  ``F_static = (m_c + m_w) g``, and the tire off the road in at most
+  ``airborne_percent_max`` of the samples (the 3-sigma tail of that third; the tuner asks
+  for none at all);
 - travel: ``max|x_c - x_w| / travel_limit <= travel_ratio_max`` on discrete events (bump,
   sine) and ``travel_sigma rms(x_c - x_w) / travel_limit`` on random roads;
 - actuator: saturated in at most ``saturated_fraction_max`` of the samples.
 
 Every limit is also a normalised constraint ``g`` (feasible when ``g <= 0``):
-``g = measure / limit - 1`` for the ratios and the saturated fraction. Lift-off takes the
-larger of ``percent - airborne_percent_max`` (percentage points, since its limit is 0) and
-``max(F_dyn) / F_static - 1``, how near the tire came to leaving the road (at most 0 with
-lift-off modelled, since F_dyn stops at the static load): the second term gives a margin
-a meaning for a limit of zero. The total violation ``sum_i max(0, g_i)`` ranks infeasible
-candidates in the tuner.
+``g = measure / limit - 1`` for the ratios, the lift-off percentage and the saturated
+fraction; a zero limit (the tuner's lift-off: none at all) takes the percentage itself.
+The total violation ``sum_i max(0, g_i)`` ranks infeasible candidates in the tuner.
 
 :func:`whole_run_scores` takes signals along their last axis, so one run (1-D) and a batch
 (2-D, one row per member) are scored by the same code.
@@ -74,6 +73,7 @@ class Criteria:
     travel_ratio_max: float = 1.0
     travel_sigma: float = 3.0
     saturated_fraction_max: float = 0.01
+    tuning_airborne_percent_max: float = 0.0
     source: str = ''
 
     def plant(self, plant: PlantParams) -> PlantParams:
@@ -86,6 +86,7 @@ def load_criteria(path: str | os.PathLike | None = None) -> Criteria:
     fields = load_yaml(Path(path) if path is not None else config_dir() / 'criteria.yaml')
     plant = fields.section('plant')
     limits = fields.section('limits')
+    tuning = fields.section('tuning')
     criteria = Criteria(
         tire_liftoff=plant.boolean('tire_liftoff'), bump_stop=plant.boolean('bump_stop'),
         fdyn_rms_ratio_max=limits.number('fdyn_rms_ratio_max', positive=True, maximum=10.0),
@@ -95,8 +96,10 @@ def load_criteria(path: str | os.PathLike | None = None) -> Criteria:
         travel_sigma=limits.number('travel_sigma', positive=True, maximum=10.0),
         saturated_fraction_max=limits.number('saturated_fraction_max', nonnegative=True,
                                              maximum=1.0),
+        tuning_airborne_percent_max=tuning.number('airborne_percent_max', nonnegative=True,
+                                                  maximum=100.0),
         source=fields.source)
-    for section in (plant, limits, fields):
+    for section in (plant, limits, tuning, fields):
         section.reject_unknown()
     return criteria
 
@@ -173,7 +176,7 @@ def is_random(road_kind: str) -> bool:
 
 
 def constraints(scores: Mapping[str, Any], random_road, criteria: Criteria,
-                margin: float = 0.0) -> dict[str, np.ndarray]:
+                margin: float = 0.0, tuning: bool = False) -> dict[str, np.ndarray]:
     """
     Return the normalised constraints ``g`` of whole-run scores (feasible where ``g <= 0``).
 
@@ -188,6 +191,8 @@ def constraints(scores: Mapping[str, Any], random_road, criteria: Criteria,
     margin : float
         A fraction (0 <= margin < 1) taken off every limit: the tuner keeps a margin so
         that a candidate at the edge on its tuning roads still holds on other roads.
+    tuning : bool
+        Judge lift-off by the tuner's own limit (``tuning.airborne_percent_max``).
 
     Returns
     -------
@@ -202,14 +207,19 @@ def constraints(scores: Mapping[str, Any], random_road, criteria: Criteria,
     out = {
         'road_holding': np.asarray(scores['fdyn_rms_ratio'])
         / (keep * criteria.fdyn_rms_ratio_max) - 1.0,
-        'lift_off': np.maximum(
-            np.asarray(scores['airborne_percent']) - criteria.airborne_percent_max,
-            np.asarray(scores['fdyn_lift_ratio']) / keep - 1.0),
+        'lift_off': _lift_off(np.asarray(scores['airborne_percent']), keep,
+                              criteria.tuning_airborne_percent_max if tuning
+                              else criteria.airborne_percent_max),
         'travel': travel / (keep * criteria.travel_ratio_max) - 1.0,
         'actuator': (saturated / (keep * criteria.saturated_fraction_max) - 1.0
                      if criteria.saturated_fraction_max > 0 else 100.0 * saturated),
     }
     return {name: out[name] for name in CONSTRAINTS}
+
+
+def _lift_off(percent: np.ndarray, keep: float, limit: float) -> np.ndarray:
+    """Return the lift-off constraint: normalised by its limit, or in points for a zero one."""
+    return percent / (keep * limit) - 1.0 if limit > 0 else percent
 
 
 def violation(g: Mapping[str, Any]) -> np.ndarray:

@@ -122,7 +122,8 @@ def validate(gains: Mapping[str, Mapping[str, Mapping[str, Any]]], roads: Sequen
     ``gains[controller]`` maps ``'printed'`` and ``'tuned'`` to a gain set; ``plant`` is
     the paper's plant (the runs use ``criteria.plant(plant)``).
     """
-    held_out = road_set(roads, plant, criteria, margin=0.0, require_feasible=False)
+    held_out = road_set(roads, plant, criteria, margin=0.0, require_feasible=False,
+                        tuning=False)
     g = constraints(held_out.passive, held_out.random, criteria)
     passive_ok = np.array([violation({k: v[r] for k, v in g.items()}) <= 0
                            for r in range(len(roads))])

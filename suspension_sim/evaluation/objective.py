@@ -54,6 +54,7 @@ class RoadSet:
     passive: dict[str, np.ndarray]
     random: np.ndarray
     margin: float = 0.0
+    tuning: bool = True
 
     @property
     def names(self) -> list[str]:
@@ -63,20 +64,21 @@ class RoadSet:
 
 def road_set(scenarios: Sequence[Scenario], plant: PlantParams, criteria: Criteria,
              margin: float = 0.0, require_feasible: bool = True,
-             source: str = 'tune.yaml') -> RoadSet:
+             source: str = 'tune.yaml', tuning: bool = True) -> RoadSet:
     """
     Run the passive suspension on every road (one batch) and keep its scores.
 
     ``plant`` is the paper's plant; the roads run on ``criteria.plant(plant)``. With
     ``require_feasible``, a road where the passive car breaks a limit is refused with a
-    :class:`ConfigError` naming ``source``, the road and the limit.
+    :class:`ConfigError` naming ``source``, the road and the limit. ``tuning``: the roads
+    judge lift-off by the tuner's limit (none at all), else by the verdict's.
     """
     testbed = criteria.plant(plant)
     random = np.array([is_random(s.road_spec.get('kind', '')) for s in scenarios])
     passive = _scores(run_batch(None, 'passive', [Member(scenario=s) for s in scenarios],
                                 plant=testbed, record=RECORDED), testbed, criteria)
     if require_feasible:
-        g = constraints(passive, random, criteria)
+        g = constraints(passive, random, criteria, tuning=tuning)
         for r, scenario in enumerate(scenarios):
             one = {name: float(v[r]) for name, v in g.items()}
             if violation(one) > 0:
@@ -85,7 +87,7 @@ def road_set(scenarios: Sequence[Scenario], plant: PlantParams, criteria: Criter
                     f'{source}: road {scenario.name!r}: the passive car breaks the limits '
                     f'there ({describe_broken(scores, one, bool(random[r]), criteria)}); tune '
                     'only on roads where the passive car is feasible')
-    return RoadSet(tuple(scenarios), testbed, criteria, passive, random, margin)
+    return RoadSet(tuple(scenarios), testbed, criteria, passive, random, margin, tuning)
 
 
 def _scores(result, plant: PlantParams, criteria: Criteria) -> dict[str, np.ndarray]:
@@ -127,7 +129,7 @@ def evaluate(controller: str, candidates: Sequence[Mapping[str, Any]],
         for name, values in _scores(result, roads.plant, roads.criteria).items():
             scores[name][chosen] = values.reshape(chosen.size, count)
     comfort = scores['acc_wk_rms'] / roads.passive['acc_wk_rms']
-    g = constraints(scores, roads.random[None, :], roads.criteria, roads.margin)
+    g = constraints(scores, roads.random[None, :], roads.criteria, roads.margin, roads.tuning)
     return {'comfort': comfort, 'scores': scores, 'g': g, 'valid': valid}
 
 
