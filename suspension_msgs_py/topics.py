@@ -56,6 +56,10 @@ STATE_CHANNELS = (
 #: ``frame_id`` of every stamped message of the graph.
 FRAME = 'suspension'
 
+#: The interface every listening socket of a run binds to (the Foxglove server, the embedded
+#: Dask cluster and its dashboard) unless an explicit option names another.
+LOCALHOST = '127.0.0.1'
+
 #: N: the force of the passive suspension (no actuator force), and the fail-safe command of
 #: every controller and of the plant's watchdog.
 PASSIVE_FORCE = 0.0

@@ -150,7 +150,9 @@ def cmd_graph(args: argparse.Namespace) -> int:
                            duration=args.duration, timeout=args.timeout, bag=args.bag,
                            road_from=args.road_from, sensors=args.sensors,
                            controller_cmd=args.controller_cmd, foxglove_port=args.foxglove,
-                           extra_params=extra)
+                           extra_params=extra,
+                           **({'foxglove_host': args.foxglove_host} if args.foxglove_host
+                              else {}))
         status = 0 if result.ok else 1
     except GraphInterrupted as exc:
         result, status = exc.result, 130
@@ -339,6 +341,9 @@ def _add_graph(commands) -> None:
                        metavar='PORT',
                        help='stream every topic live to Foxglove on ws://127.0.0.1:PORT '
                             '(default port 8765)')
+    graph.add_argument('--foxglove-host', default=None, metavar='HOST',
+                       help='the interface the Foxglove server listens on (default: '
+                            '127.0.0.1, this machine only)')
     graph.add_argument('--gains', default=None, metavar='FILE',
                        help="the controller's gains from this file (as suspension tune "
                             "writes), set as the controller node's parameters")

@@ -289,7 +289,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
               log_dir: str | os.PathLike | None = None, bag: str | None = None,
               road_from: str | None = None, composed: bool = False,
               sensors: str | None = None, controller_cmd: str | None = None,
-              foxglove_port: int | None = None) -> GraphResult:
+              foxglove_port: int | None = None,
+              foxglove_host: str = topics.LOCALHOST) -> GraphResult:
     """
     Run road, plant and controller as processes until the plant finishes; score it.
 
@@ -329,6 +330,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     foxglove_port : int, optional
         Stream every topic live to Foxglove on ``ws://127.0.0.1:PORT``
         (:mod:`suspension_sim.app.live`; needs the ``foxglove-sdk`` package).
+    foxglove_host : str
+        The interface the Foxglove server listens on: localhost unless given.
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
@@ -363,7 +366,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
         if on_monitor is not None:
             on_monitor(monitor.node)
         watch = None if plan.external is None else ExternalWatch(monitor.node, plan.external)
-        live = None if foxglove_port is None else _live_view(monitor.node, foxglove_port)
+        live = (None if foxglove_port is None
+                else _live_view(monitor.node, foxglove_port, foxglove_host))
     except BaseException:
         executor.shutdown()
         context.try_shutdown()
@@ -396,12 +400,12 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     return result
 
 
-def _live_view(node: Node, port: int):
+def _live_view(node: Node, port: int, host: str = topics.LOCALHOST):
     # Imported here: foxglove-sdk is an optional dependency of this one option.
     from suspension_sim.app.live import LiveView
 
-    view = LiveView(node, port)
-    _say(f'Foxglove: open a Foxglove WebSocket connection to ws://127.0.0.1:{view.port}')
+    view = LiveView(node, port, host)
+    _say(f'Foxglove: open a Foxglove WebSocket connection to ws://{host}:{view.port}')
     return view
 
 

@@ -22,7 +22,7 @@ from suspension_msgs_py.ros import qos
 from suspension_msgs_py.ros.convert import message_class
 
 DEFAULT_PORT = 8765
-LOCALHOST = '127.0.0.1'
+LOCALHOST = topics.LOCALHOST
 
 
 class LiveView:

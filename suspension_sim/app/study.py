@@ -34,6 +34,7 @@ from typing import Any, Callable, Iterator
 
 from suspension_control.estimators import load_loop
 from suspension_control.registry import gains_over_printed, load_gains
+from suspension_msgs_py import topics
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.app.dask_config import load_dask_settings
 from suspension_sim.app.progress import Progress
@@ -56,14 +57,39 @@ class StudyError(RuntimeError):
     """The study could not finish (timeout, a task that kept failing); one-line message."""
 
 
+#: The only interface the embedded cluster listens on: nothing is reachable from the network.
+LOCALHOST = topics.LOCALHOST
+
+
+def dashboard_address(text: str | None) -> str:
+    """
+    Return the Dask dashboard address of ``--dashboard [HOST:]PORT``.
+
+    Left out, ``127.0.0.1:0``: localhost, a free port. (The scheduler always serves its
+    HTTP routes; with no address Dask would take port 8787, and with a bare port every
+    interface.) A port alone listens on localhost too; another interface only when it is
+    named.
+    """
+    if text is None:
+        return f'{LOCALHOST}:0'
+    host, sep, port = str(text).rpartition(':')
+    host = host if sep and host else LOCALHOST
+    if not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise ConfigError(f'--dashboard {text}: expected [HOST:]PORT with PORT in 0..65535')
+    return f'{host}:{int(port)}'
+
+
 @contextlib.contextmanager
 def embedded_cluster(workers: int | None = None,
-                     settings_file: str | os.PathLike | None = None) -> Iterator[Any]:
+                     settings_file: str | os.PathLike | None = None,
+                     dashboard: str | None = None) -> Iterator[Any]:
     """
     Start a LocalCluster of ``workers`` one-thread processes (default: one per core).
 
     It runs under ``config/dask.yaml``'s settings (:func:`load_dask_settings`: Dask's
     background diagnostics off or slowed, for the cores the workers need); closed on exit.
+    The scheduler, the workers and the dashboard listen on localhost only, the dashboard on
+    another interface only when ``dashboard`` names it (:func:`dashboard_address`).
     """
     import dask
     from distributed import LocalCluster
@@ -72,14 +98,34 @@ def embedded_cluster(workers: int | None = None,
     # The workers are spawned inside the block, so they inherit the settings too.
     with dask.config.set(settings), \
             LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                         processes=True, dashboard_address=':0',
+                         processes=True, host=LOCALHOST,
+                         dashboard_address=dashboard_address(dashboard),
                          silence_logs=logging.ERROR) as cluster:
         yield cluster
 
 
+def _retire_workers(client: Any) -> None:
+    """
+    Close the workers through the scheduler while it still runs (before the cluster closes).
+
+    A LocalCluster stopping its scheduler while a worker's heartbeat is on its way makes the
+    worker log "Failed to communicate with scheduler during heartbeat" and a CommClosedError
+    traceback. Retired by the scheduler, each worker finishes and closes on its own, and
+    nothing is left to talk to a closed scheduler.
+    """
+    with contextlib.suppress(Exception):   # a worker already gone: the cluster closes it
+        client.retire_workers(close_workers=True, remove=True)
+
+
 @contextlib.contextmanager
-def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
-    """Return a Dask client: to ``scheduler``, or to an :func:`embedded_cluster` closed on exit."""
+def dask_client(scheduler: str | None, workers: int | None,
+                dashboard: str | None = None) -> Iterator[Any]:
+    """
+    Return a Dask client: to ``scheduler``, or to an :func:`embedded_cluster` closed on exit.
+
+    The embedded cluster closes in order: its workers (retired by the scheduler), the
+    client, then the scheduler.
+    """
     # Dask is imported here: only study needs it, and it takes a while to import.
     from distributed import Client
 
@@ -87,8 +133,12 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
         with Client(scheduler, timeout='30s') as client:
             yield client
         return
-    with embedded_cluster(workers) as cluster, Client(cluster) as client:
-        yield client
+    with embedded_cluster(workers, dashboard=dashboard) as cluster:
+        with Client(cluster) as client:
+            try:
+                yield client
+            finally:
+                _retire_workers(client)
 
 
 def study_gains(config: StudyConfig, path: str | os.PathLike | None = None,
@@ -210,14 +260,16 @@ def run_study(config: StudyConfig, out: str | os.PathLike, scheduler: str | None
               workers: int | None = None, show_progress: bool = True,
               on_task: Callable[[int, Any], None] | None = None,
               report: bool = True,
-              gains_file: str | os.PathLike | None = None) -> dict[str, Any]:
+              gains_file: str | os.PathLike | None = None,
+              dashboard: str | None = None) -> dict[str, Any]:
     """
     Run (or resume) the study into ``out``; return what was written.
 
     ``on_task(done, client)`` is called after each finished task (tests use it to kill a
     worker or interrupt the study mid-way); ``report=False`` writes ``results.csv`` only;
     ``gains_file``: the controllers it has a section for run with its gains
-    (:func:`study_gains`), part of the study's fingerprint.
+    (:func:`study_gains`), part of the study's fingerprint; ``dashboard``: the embedded
+    cluster's dashboard address (:func:`dashboard_address`; default localhost).
     """
     out = Path(out)
     gains = study_gains(config, gains_file)
@@ -228,7 +280,7 @@ def run_study(config: StudyConfig, out: str | os.PathLike, scheduler: str | None
         if show_progress else None
     started = time.monotonic()
     if pending:
-        _schedule(config, pending, out / RESULTS, names, (scheduler, workers),
+        _schedule(config, pending, out / RESULTS, names, (scheduler, workers, dashboard),
                   _digest(config, gains), progress, on_task)
     rows = read_rows(out / RESULTS, names)
     missing = total - len(rows)
@@ -269,9 +321,11 @@ def cmd_study(args: argparse.Namespace) -> int:
     config = load_study(args.config, quick=args.quick)
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f'--workers {args.workers}: must be at least 1')
+    if args.dashboard is not None:
+        dashboard_address(args.dashboard)       # refused before the cluster starts
     try:
         written = run_study(config, args.out, args.scheduler, args.workers,
-                            gains_file=args.gains)
+                            gains_file=args.gains, dashboard=args.dashboard)
     except StudyError as exc:
         print(f'suspension study: {exc}', file=sys.stderr)
         return 1
@@ -296,6 +350,9 @@ def add_parser(commands: Any, handler: Callable | None = None) -> argparse.Argum
                        help='an existing Dask scheduler (default: an embedded LocalCluster)')
     study.add_argument('--workers', type=int, default=None,
                        help='LocalCluster worker processes (default: one per core)')
+    study.add_argument('--dashboard', default=None, metavar='[HOST:]PORT',
+                       help="the embedded cluster's Dask dashboard (default: 127.0.0.1 on a "
+                            'free port; another interface only when HOST names it)')
     study.add_argument('--config', default=None, metavar='FILE',
                        help='study settings (default: config/study.yaml)')
     study.add_argument('--gains', default=None, metavar='FILE',
@@ -308,5 +365,5 @@ def add_parser(commands: Any, handler: Callable | None = None) -> argparse.Argum
     return study
 
 
-__all__ = ['SCORE_COLUMNS', 'StudyError', 'dask_client', 'embedded_cluster', 'pending_tasks',
-           'read_rows', 'run_study']
+__all__ = ['LOCALHOST', 'SCORE_COLUMNS', 'StudyError', 'dashboard_address', 'dask_client',
+           'embedded_cluster', 'pending_tasks', 'read_rows', 'run_study']
