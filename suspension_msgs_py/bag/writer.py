@@ -2,14 +2,18 @@
 Writing a rosbag2 bag directory: the MCAP file and ``metadata.yaml``.
 
 Crash safety: each completed chunk goes to the operating system at once, so a process killed
-while recording loses only the chunk it was filling.
+while recording loses only the chunk it was filling. A full disk (or a file-size limit) is
+the same: the first write that fails ends the bag where it is, with every complete chunk
+kept (:class:`BagFullError` says so in one line), for :func:`~.repair.repair` to finish.
 """
 
 from __future__ import annotations
 
+from contextlib import suppress
 from dataclasses import dataclass
 import os
 from pathlib import Path
+import shutil
 from typing import Sequence
 
 from mcap.writer import LIBRARY_IDENTIFIER, Writer
@@ -50,6 +54,18 @@ class _FlushingStream:
 
     def close(self) -> None:
         self._file.close()
+
+
+class BagFullError(BagError):
+    """A write failed (disk full, file too large); the bag keeps its complete chunks."""
+
+
+def _bytes_text(count: int) -> str:
+    for unit in ('bytes', 'kB', 'MB', 'GB'):
+        if count < 1000 or unit == 'GB':
+            return f'{count:.0f} {unit}' if unit == 'bytes' else f'{count:.1f} {unit}'
+        count /= 1000
+    return f'{count} bytes'
 
 
 @dataclass
@@ -144,9 +160,17 @@ class BagWriter:
         self._writer = Writer(self._stream, chunk_size=chunk_size,
                               compression=COMPRESSIONS[compression])
         self._in_memory = 0     # messages of the chunk being filled
-        self._writer.start(profile=PROFILE,
-                           library=f'active_suspension suspension_msgs_py.bag, '
-                                   f'{LIBRARY_IDENTIFIER}')
+        self._kept = 0          # messages in complete chunks on disk
+        self._kept_end_ns = 0   # the latest log time among them
+        self.failure: BagFullError | None = None
+        try:
+            self._writer.start(profile=PROFILE,
+                               library=f'active_suspension suspension_msgs_py.bag, '
+                                       f'{LIBRARY_IDENTIFIER}')
+        except OSError as exc:
+            with suppress(OSError):
+                self._file.close()
+            raise BagError(f'{mcap_path}: cannot write ({exc.strerror})') from None
 
     # -- context manager -------------------------------------------------------------------
     def __enter__(self) -> 'BagWriter':
@@ -222,15 +246,65 @@ class BagWriter:
         if log_time_ns < 0 or publish_time_ns < 0:
             raise BagError(f'topic {topic}: negative time ({log_time_ns}, {publish_time_ns})')
         writes = self._stream.writes
-        self._writer.add_message(known.channel_id, log_time=log_time_ns, data=bytes(data),
-                                 publish_time=publish_time_ns)
+        try:
+            self._writer.add_message(known.channel_id, log_time=log_time_ns, data=bytes(data),
+                                     publish_time=publish_time_ns)
+        except OSError as exc:
+            # The chunk (this message included) may have reached the disk before its
+            # message index failed: then its messages are kept.
+            if self._stream.writes != writes:
+                self._count_message(known, log_time_ns)
+                self._chunk_written()
+            raise self._fail(exc) from None
+        self._count_message(known, log_time_ns)
         # The writer emits a chunk (this message included) when it is full.
-        self._in_memory = 0 if self._stream.writes != writes else self._in_memory + 1
+        if self._stream.writes != writes:
+            self._chunk_written()
+        else:
+            self._in_memory += 1
+
+    def _count_message(self, known: RecordedTopic, log_time_ns: int) -> None:
         known.count += 1
         self._count += 1
         if self._start_ns is None or log_time_ns < self._start_ns:
             self._start_ns = log_time_ns
         self._end_ns = max(self._end_ns, log_time_ns)
+
+    def _chunk_written(self) -> None:
+        self._in_memory = 0
+        self._kept, self._kept_end_ns = self._count, self._end_ns
+
+    def _fail(self, exc: OSError) -> BagFullError:
+        """
+        End the bag after a failed write: the file closed as it is, no metadata.yaml.
+
+        What reached the disk is every complete chunk and perhaps part of the next; a
+        reader stops before that part and ``bag repair`` rewrites the rest.
+        """
+        self._closed = True
+        with suppress(OSError):     # the buffer's rest cannot be written either
+            self._file.close()
+        try:
+            free = _bytes_text(shutil.disk_usage(self.path).free) + ' free on its device'
+        except OSError:
+            free = 'free space unknown'
+        self.failure = BagFullError(
+            f'{self.path}: cannot write ({exc.strerror or exc}); recording stopped. The bag '
+            f'keeps the {self._kept} messages of its complete chunks, up to log time '
+            f'{self._kept_end_ns / 1e9:.3f} s ({_bytes_text(self._file_size())} on disk, '
+            f'{free}); run suspension bag repair {self.path}')
+        return self.failure
+
+    def _file_size(self) -> int:
+        try:
+            return self.mcap_path.stat().st_size
+        except OSError:
+            return 0
+
+    @property
+    def kept(self) -> int:
+        """Messages in complete chunks on disk: what a kill or a full disk leaves."""
+        return self._kept
 
     @property
     def pending(self) -> int:
@@ -246,10 +320,18 @@ class BagWriter:
         """
         self._check_open()
         if self._in_memory:
-            self._writer.flush()
-            self._in_memory = 0
+            writes = self._stream.writes
+            try:
+                self._writer.flush()
+            except OSError as exc:
+                if self._stream.writes != writes:   # the chunk is out, its index is not
+                    self._chunk_written()
+                raise self._fail(exc) from None
+            self._chunk_written()
 
     def _check_open(self) -> None:
+        if self.failure is not None:
+            raise self.failure
         if self._closed:
             raise BagError(f'{self.path}: the bag is closed')
 
@@ -268,12 +350,26 @@ class BagWriter:
             self._file.close()
 
     def close(self) -> None:
-        """Finish the MCAP file (summary, footer) and write ``metadata.yaml``; idempotent."""
+        """
+        Finish the MCAP file (summary, footer) and write ``metadata.yaml``; idempotent.
+
+        Raises :class:`BagFullError` when the disk has no room for the end of the file (the
+        bag then stays as after a kill: complete chunks, no summary, no metadata.yaml).
+        """
         if self._closed:
             return
-        self.metadata = bag_metadata([self._file_summary()])
-        self._finish_file(self.metadata)
-        write_metadata_file(self.path, self.metadata)
+        # The last chunk first, on its own: its messages count as kept once it is written.
+        self.flush()
+        metadata = bag_metadata([self._file_summary()])
+        try:
+            self._finish_file(metadata)
+        except OSError as exc:
+            raise self._fail(exc) from None
+        self.metadata = metadata
+        try:
+            write_metadata_file(self.path, self.metadata)
+        except OSError as exc:
+            raise self._fail(exc) from None
 
 
 def bag_metadata(files: Sequence[FileSummary]) -> dict:

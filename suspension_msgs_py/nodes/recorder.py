@@ -8,7 +8,9 @@ the first), ``publish_time`` the message's own stamp. Once every subscription ha
 publisher the node announces ``recorder_ready`` on the events topic (a plant started with
 ``wait_for_recorders`` waits for it before step 0); it ends by itself once the plant's
 ``finished`` event is recorded and the topics have been quiet for a moment. SIGINT and
-SIGTERM close the bag properly; a SIGKILL loses at most the chunk being filled.
+SIGTERM close the bag properly; a SIGKILL loses at most the chunk being filled. A full disk
+(or a file-size limit) ends the node with one error line naming the bag and what it keeps
+(every complete chunk; ``suspension bag repair`` finishes it) and exit status 1.
 """
 
 from __future__ import annotations
@@ -24,9 +26,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from suspension_msgs_py import bag, timebase, topics
+from suspension_msgs_py.bag.writer import BagFullError
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos
-from suspension_msgs_py.ros.runner import run_node, StartupError
+from suspension_msgs_py.ros.runner import EXIT_FAILED, run_node, StartupError
 from suspension_sim.params import load_plant
 
 #: Topics stamped once per plant step: consecutive stamps must be exactly one step apart
@@ -49,6 +52,7 @@ class RecorderNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('recorder', **kwargs)
         self.done = False
+        self.exit_status = 0
         self.summary: dict | None = None
         self.writer: bag.BagWriter | None = None
         declare = self.declare_parameter
@@ -123,7 +127,10 @@ class RecorderNode(Node):
         stamp = bag.cdr_stamp_ns(data)
         if topic == topics.CLOCK:
             self.sim_ns = stamp
-        self.writer.write(topic, data, self.sim_ns, stamp)
+        try:
+            self.writer.write(topic, data, self.sim_ns, stamp)
+        except BagFullError as exc:
+            return self._full(exc)
         self.last_message_at = time.monotonic()
         if topic in self.gaps:
             self._check_step(topic, stamp)
@@ -173,12 +180,21 @@ class RecorderNode(Node):
             self.chunk_started_at = now
         elif now - self.chunk_started_at >= FLUSH_PERIOD:
             # Slow topics (events, a paused plant) would otherwise keep minutes in memory.
-            self.writer.flush()
+            try:
+                self.writer.flush()
+            except BagFullError as exc:
+                return self._full(exc)
             self.chunk_started_at = now
         if self.finished is not None and not self.done \
                 and now - self.last_message_at >= FINISH_GRACE:
             self.close()
             self.done = True
+
+    def _full(self, exc: BagFullError) -> None:
+        """Say in one line that the disk is full; end the node with status 1."""
+        self.get_logger().error(str(exc))
+        self.done = True
+        self.exit_status = EXIT_FAILED
 
     def _event(self, kind: str, level: str, **details) -> None:
         self.events_pub.publish(convert.event_msg(self.sim_ns, 'recorder', kind, level,
@@ -202,7 +218,10 @@ class RecorderNode(Node):
         """Finish the bag (summary, metadata.yaml) and set ``summary``; idempotent."""
         if self.writer is None or self.writer.closed:
             return
-        self.writer.close()
+        try:
+            self.writer.close()
+        except BagFullError as exc:
+            return self._full(exc)
         counts = self.writer.counts()
         missing = self._missing_tail()
         self.summary = {
