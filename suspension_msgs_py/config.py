@@ -130,6 +130,16 @@ def load_yaml(path: str | os.PathLike) -> 'Fields':
         text = path.read_text(encoding='utf-8')
     except OSError as exc:
         raise ConfigError(f'{path}: cannot read: {exc.strerror or exc}') from None
+    return parse_yaml(text, path)
+
+
+def parse_yaml(text: str, source: str | os.PathLike) -> 'Fields':
+    """
+    Return the YAML mapping of ``text`` as :class:`Fields`; ``source`` names it in errors.
+
+    For a configuration file carried elsewhere than in a file (one a bag holds).
+    """
+    path = source
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

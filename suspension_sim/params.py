@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, replace
 import os
 from pathlib import Path
 
-from suspension_msgs_py.config import config_dir, ConfigError, Fields, load_yaml
+from suspension_msgs_py.config import config_dir, ConfigError, Fields, load_yaml, parse_yaml
 
 MASS_KINDS = ('constant', 'step', 'ramp')
 #: Upper bounds of the actuator's lag bandwidth (Hz) and pure delay (samples), wherever set.
@@ -219,3 +219,8 @@ def load_plant(path: str | os.PathLike | None = None) -> PlantParams:
     """Load ``plant.yaml`` (default: the one in :func:`config_dir`)."""
     path = Path(path) if path is not None else config_dir() / 'plant.yaml'
     return parse_plant(load_yaml(path))
+
+
+def plant_from_text(text: str, source: str) -> PlantParams:
+    """Parse and validate a ``plant.yaml`` text (one a bag carries); ``source`` names it."""
+    return parse_plant(parse_yaml(text, source))

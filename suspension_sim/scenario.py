@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import os
 from pathlib import Path
 
-from suspension_msgs_py.config import config_dir, ConfigError, load_yaml
+from suspension_msgs_py.config import config_dir, ConfigError, Fields, load_yaml, parse_yaml
 from suspension_sim.roads import parse_road, Road
 
 
@@ -60,8 +60,21 @@ def scenario_path(name_or_path: str, directory: str | os.PathLike | None = None)
 def load_scenario(name_or_path: str, directory: str | os.PathLike | None = None) -> Scenario:
     """Load and validate a scenario by name or path."""
     path = scenario_path(name_or_path, directory)
-    fields = load_yaml(path)
-    name = fields.string('name', path.stem)
+    return parse_scenario(load_yaml(path), path.stem, str(path))
+
+
+def scenario_from_text(text: str, source: str, stem: str) -> Scenario:
+    """
+    Parse and validate a scenario file's ``text`` (one a bag carries), as :func:`load_scenario`.
+
+    ``source`` names it in errors; ``stem`` is the name when the file gives none.
+    """
+    return parse_scenario(parse_yaml(text, source), stem, source)
+
+
+def parse_scenario(fields: Fields, stem: str, source: str) -> Scenario:
+    """Build the :class:`Scenario` of a scenario file's fields (ConfigError naming the field)."""
+    name = fields.string('name', stem)
     description = fields.string('description', '')
     road_fields = fields.section('road')
     road_spec = dict(road_fields._data)
@@ -83,4 +96,4 @@ def load_scenario(name_or_path: str, directory: str | os.PathLike | None = None)
     if mass is not None and not isinstance(mass, str):
         raise fields.fail('mass', 'expected the name of a mass schedule in plant.yaml', mass)
     fields.reject_unknown()
-    return Scenario(name, description, road, road_spec, duration, start, end, mass, str(path))
+    return Scenario(name, description, road, road_spec, duration, start, end, mass, source)

@@ -407,7 +407,10 @@ def test_a_bad_bag_is_one_line_the_others_are_scored_and_status_2(bad_bags, caps
     captured = capsys.readouterr()
     assert captured.out.startswith(f'{BUMP_PASSIVE}: bump / passive')
     assert f'\n{BUMP_TDANNC}: bump / tdannc' in captured.out
-    (line,) = captured.err.strip().splitlines()
+    # The reference bags predate the run configuration in the bag: each says so in a note.
+    notes = [n for n in captured.err.splitlines() if n.startswith('suspension score: note: ')]
+    assert len(notes) == 2 and 'no run configuration in the bag' in notes[0]
+    (line,) = [n for n in captured.err.strip().splitlines() if n not in notes]
     assert line.startswith('suspension score: error: ') and words in line
     assert str(bad_bags / name) in line
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import os
 from pathlib import Path
 
+from suspension_msgs_py.bag.attachments import file_attachments
 from suspension_msgs_py.bag.layout import BACKUP_SUFFIX
 from suspension_msgs_py.bag.reader import files_to_rewrite, McapFile
 from suspension_msgs_py.bag.writer import (bag_metadata, BagWriter, FileSummary, RecordedTopic,
@@ -107,6 +108,8 @@ def _rewrite(directory: Path, mcap_file: McapFile, report: RepairReport) -> File
     temporary.unlink(missing_ok=True)
     writer = BagWriter._into_file(directory, temporary)
     try:
+        for found in file_attachments(original):     # the run's configuration, kept
+            writer.add_attachment(found.name, found.data, found.media_type, found.log_time)
         for cid, channel in mcap_file.channels.items():
             schema = mcap_file.schemas[channel.schema_id]
             writer.add_topic(channel.topic, schema.name,

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import os
 from pathlib import Path
 
+from suspension_msgs_py.bag.attachments import file_attachments
 from suspension_msgs_py.bag.layout import BagError, SCHEMA_ENCODING
 from suspension_msgs_py.bag.msgdefs import _split_type, compose_definition, DEFINITION_SEPARATOR
 from suspension_msgs_py.bag.reader import files_to_rewrite, McapFile
@@ -163,6 +164,8 @@ def _rewrite(directory: Path, scan, texts: dict[int, str]) -> tuple[Path, Path]:
     temporary.unlink(missing_ok=True)
     writer = BagWriter._into_file(directory, temporary)
     try:
+        for found in file_attachments(original):     # the run's configuration, kept
+            writer.add_attachment(found.name, found.data, found.media_type, found.log_time)
         for cid in sorted(scan.channels):
             channel = scan.channels[cid]
             schema = scan.schemas[channel.schema_id]

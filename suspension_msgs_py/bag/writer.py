@@ -236,6 +236,21 @@ class BagWriter:
         self._topics[name] = RecordedTopic(channel_id, type_name, qos_profiles_yaml,
                                            type_description_hash)
 
+    def add_attachment(self, name: str, data: bytes, media_type: str,
+                       log_time_ns: int = 0) -> None:
+        """
+        Attach a file to the bag (an MCAP attachment): on disk at once, outside any chunk.
+
+        For what a reader needs beside the messages, the run's configuration above all; it
+        survives a kill or a full disk as the complete chunks do.
+        """
+        self._check_open()
+        try:
+            self._writer.add_attachment(create_time=0, log_time=int(log_time_ns), name=name,
+                                        media_type=media_type, data=bytes(data))
+        except OSError as exc:
+            raise self._fail(exc) from None
+
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
         """Append one serialized (CDR) message; times are integer nanoseconds (>= 0)."""
         self._check_open()

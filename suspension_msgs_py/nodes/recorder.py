@@ -16,6 +16,7 @@ SIGTERM close the bag properly; a SIGKILL loses at most the chunk being filled. 
 from __future__ import annotations
 
 from functools import partial
+from pathlib import Path
 import shutil
 import sys
 import time
@@ -26,6 +27,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from suspension_msgs_py import bag, timebase, topics
+from suspension_msgs_py.bag.attachments import RUN_CONFIG, YAML_MEDIA_TYPE
 from suspension_msgs_py.bag.writer import BagFullError
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos
@@ -63,6 +65,8 @@ class RecorderNode(Node):
         declare('chunk_size', bag.DEFAULT_CHUNK_SIZE,
                 _param('uncompressed bytes per MCAP chunk: the most a kill can lose'))
         declare('config_dir', '', _param("configuration directory ('' = default lookup)"))
+        declare('run_config', '', _param("the run's configuration (a YAML file), attached to "
+                                         "the bag so that it stands alone ('' = none)"))
         get = self.get_parameter
         path = str(get('bag').value).strip()
         if not path:
@@ -72,6 +76,7 @@ class RecorderNode(Node):
         if unknown or not names:
             raise StartupError(f'topics: must be some of {", ".join(topics.ALL_TOPIC_TYPES)} '
                                f'(got {unknown or names!r})')
+        run_config = self._read_run_config(str(get('run_config').value).strip())
         chunk_size = int(get('chunk_size').value)
         if chunk_size < 1:
             raise StartupError(f'chunk_size: must be positive (got {chunk_size})')
@@ -100,6 +105,8 @@ class RecorderNode(Node):
                 self.writer.add_topic(name, topics.ALL_TOPIC_TYPES[name],
                                       bag.qos_profiles_yaml(
                                           [qos.offered_qos(qos.TOPIC_QOS[name])]))
+            if run_config is not None:
+                self.writer.add_attachment(RUN_CONFIG, run_config, YAML_MEDIA_TYPE)
         except bag.BagError as exc:
             if self.writer is not None:
                 # Created here a moment ago and holding nothing: leave no half bag behind.
@@ -119,6 +126,15 @@ class RecorderNode(Node):
         self.create_timer(CHECK_PERIOD, self._on_timer,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording {len(names)} topics into {self.writer.mcap_path}')
+
+    @staticmethod
+    def _read_run_config(path: str) -> bytes | None:
+        if not path:
+            return None
+        try:
+            return Path(path).read_bytes()
+        except OSError as exc:
+            raise StartupError(f'run_config: {path}: cannot read ({exc.strerror})') from None
 
     # -- messages --------------------------------------------------------------------------
     def _on_message(self, topic: str, data: bytes) -> None:

@@ -184,6 +184,21 @@ def format_bag_info(reader) -> str:
     return '\n'.join(lines)
 
 
+def run_config_lines(path: str, reader) -> str:
+    """``suspension bag info``'s lines on the run configuration the bag carries."""
+    from suspension_msgs_py.bag import BagError
+    from suspension_sim.evaluation.analysis import bag_run_config
+
+    try:
+        config = bag_run_config(path, reader)
+    except BagError as exc:
+        return f'run configuration: cannot be used ({exc})'
+    if config is None:
+        return ('run configuration: none in the bag (recorded before bags carried one); '
+                'score and plot take the scenario and plant.yaml from the configuration folder')
+    return '\n'.join(config.describe())
+
+
 def states_coverage_line(path: str, reader) -> str:
     """``suspension bag info``'s line on the run's states: expected, present, gaps, time."""
     from suspension_msgs_py.bag import BagError
@@ -207,6 +222,7 @@ def cmd_bag(args: argparse.Namespace) -> int:
         if args.bag_command == 'info':
             reader = BagReader(args.path, allow_truncated=True)
             print(format_bag_info(reader))
+            print(run_config_lines(args.path, reader))
             print(states_coverage_line(args.path, reader))
             return 1 if reader.truncation else 0
         action = upgrade if args.bag_command == 'upgrade' else repair
@@ -234,6 +250,9 @@ def cmd_score(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     for _, reason in failures:      # each unreadable bag in one line; the others scored
         print(f'suspension score: error: {reason}', file=sys.stderr)
+    for run in runs:                # an older bag: scored with today's configuration folder
+        if run.config_note:
+            print(f'suspension score: note: {run.config_note}', file=sys.stderr)
     if args.json:
         print(json.dumps(scores_document(runs), indent=2))
     else:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+import sys
 from typing import Sequence
 
 from suspension_msgs_py.config import ConfigError
@@ -39,6 +40,8 @@ def plot_bags(paths: Sequence[str | os.PathLike], out: str | os.PathLike,
     """Draw the figures of the runs in ``paths`` into ``out``; return the files written."""
     runs = []
     for score in score_bags(paths, window=window):
+        if score.config_note:       # an older bag: drawn with today's configuration folder
+            print(f'suspension plot: note: {score.config_note}', file=sys.stderr)
         run = load_run(score.path)
         run.window = score.window
         run.scores = score.scores

@@ -19,9 +19,11 @@ import numpy as np
 from suspension_msgs_py import topics
 from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.cdr import decode_events, StateDecoder
+from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.timebase import NS_PER_S, seconds_to_ns
 from suspension_sim.evaluation.coverage import coverage
 from suspension_sim.evaluation.record import REQUIRED_CHANNELS, RunRecord
+from suspension_sim.evaluation.run_config import read_run_config, RunConfig
 from suspension_sim.params import load_plant, MassSchedule
 from suspension_sim.scenario import load_scenario, Scenario
 
@@ -62,7 +64,10 @@ def describe_mass(t, mass) -> str:
 
 def scenario_of(run: RunRecord) -> Scenario:
     """
-    Return the scenario a recorded run names, loaded from the configuration.
+    Return the scenario of a recorded run: the bag's own, else the configuration folder's.
+
+    A bag with its run configuration (:mod:`~suspension_sim.evaluation.run_config`) gives
+    the scenario file it ran; an older bag only names it, and it is loaded by that name.
 
     Raises
     ------
@@ -70,6 +75,9 @@ def scenario_of(run: RunRecord) -> Scenario:
         If the bag names no scenario or the configuration has no valid one of that name.
 
     """
+    config = run.meta.get('run_config')
+    if config is not None:
+        return config.scenario
     if run.scenario == UNKNOWN_SCENARIO:
         raise AnalysisError(f'{run.source}: no started event of the plant: the scenario (and '
                             f'so the scoring window) is unknown')
@@ -150,8 +158,11 @@ def _one_per_stamp(path: Path, t_ns: np.ndarray, channels: dict[str, np.ndarray]
     return t_ns[keep], {name: values[keep] for name, values in channels.items()}
 
 
-def _window(scenario: str | None, t: np.ndarray) -> tuple[float, float]:
+def _window(scenario: str | None, t: np.ndarray,
+            config: RunConfig | None = None) -> tuple[float, float]:
     """Return the scenario's scoring window; the whole run when the scenario is unknown."""
+    if config is not None:
+        return config.scenario.score_start, config.scenario.score_end
     if scenario is not None:
         try:
             loaded = load_scenario(scenario)
@@ -191,7 +202,9 @@ def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
         without its ``controller_active`` event), ``controller_gains`` (``<law>.<gain>`` ->
         text), ``switches`` (``controller_switch`` events: ``from``, ``to``, ``t`` in s),
         ``t_ns`` (the stamps, int64), ``topic_counts`` (messages per topic), ``started`` and
-        ``finished`` (the plant's events, as dicts or None), ``vectorised`` and ``parsed``
+        ``finished`` (the plant's events, as dicts or None), ``run_config`` (the
+    :class:`~suspension_sim.evaluation.run_config.RunConfig` the bag carries, None for an
+    older bag: its scenario window and plant come from it), ``vectorised`` and ``parsed``
         (states decoded through the array view and one by one), ``coverage`` (a
         :class:`~suspension_sim.evaluation.coverage.Coverage`: samples expected from the
         ``started`` event against those present, gaps, time covered); ``counts`` has
@@ -207,6 +220,7 @@ def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
     """
     path = Path(path)
     reader = _open(path)
+    config = bag_run_config(path, reader)
     decoder, t_ns, channels, events = _decode(path, reader, indexed)
     t_ns, channels = _one_per_stamp(path, t_ns, channels)
     started = _first(events, 'started', 'plant')
@@ -217,17 +231,39 @@ def load_run(path: str | os.PathLike, *, indexed: bool = True) -> RunRecord:
     scenario = _details(started).get('scenario')
     t = t_ns / NS_PER_S
     steps = _details(started).get('steps')
-    covered = coverage(t_ns, seconds_to_ns(load_plant().step),
-                       None if steps is None else int(steps))
+    plant = config.plant if config is not None else load_plant()
+    covered = coverage(t_ns, seconds_to_ns(plant.step), None if steps is None else int(steps))
     return RunRecord(
         scenario=UNKNOWN_SCENARIO if scenario is None else scenario,
         controller=_controller_label(law, switches),
         mass=describe_mass(t, channels['sprung_mass']), t=t, channels=channels,
-        window=_window(scenario, t), source=str(path), events=events,
+        window=_window(scenario, t, config), source=str(path), events=events,
         counts={'expected_samples': covered.expected, 'missing_samples': covered.missing,
                 'gaps': covered.gaps},
         meta={'coverage': covered, 'path': path, 'law': law, 'controller_gains': gains,
               'switches': switches,
               't_ns': t_ns, 'topic_counts': reader.counts(), 'started': started,
               'finished': None if finished is None else _details(finished),
-              'vectorised': decoder.vectorised, 'parsed': decoder.parsed})
+              'vectorised': decoder.vectorised, 'parsed': decoder.parsed,
+              'run_config': config})
+
+
+def bag_run_config(path: str | os.PathLike, reader: BagReader) -> RunConfig | None:
+    """Return the run configuration the bag carries (None: an older bag); AnalysisError."""
+    try:
+        return read_run_config(reader.files, path)
+    except ConfigError as exc:
+        raise AnalysisError(str(exc)) from None
+
+
+def config_note(run: RunRecord) -> str | None:
+    """
+    Say where an older bag's configuration came from (None for a bag carrying its own).
+
+    A bag recorded before bags carried their configuration is scored with the scenario and
+    ``plant.yaml`` of today's configuration folder, which may differ from those it ran.
+    """
+    if run.meta.get('run_config') is not None:
+        return None
+    return (f'{run.source}: no run configuration in the bag (recorded before bags carried '
+            f'one): scenario {run.scenario!r} and plant.yaml taken from {config_dir()}')

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-from suspension_sim.evaluation.analysis import AnalysisError, load_run, scenario_of
+from suspension_sim.evaluation.analysis import AnalysisError, config_note, load_run, scenario_of
 from suspension_sim.evaluation.coverage import Coverage
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import (acceleration_spectrum, full_scores,
@@ -127,6 +127,7 @@ class RunScore:
     scored_span: tuple[float, float] = (0.0, 0.0)
     coverage: Coverage | None = None
     full_run: dict[str, Any] = field(default_factory=dict)
+    config_note: str | None = None
 
 
 def _is_passive(run: RunRecord) -> bool:
@@ -153,7 +154,7 @@ def _run_score(run: RunRecord, scenario: Scenario, scored: dict, gains: dict | N
         (scored['fft']['frequency'], scored['fft']['magnitude']), reference,
         scored['window'], scored['sampling_rate'], scored['samples'], scored['states'],
         scored['counts'], run.meta['finished'], run.controller, run.meta['controller_gains'],
-        scored['scored_span'], scored['coverage'], scored['full_run'])
+        scored['scored_span'], scored['coverage'], scored['full_run'], config_note(run))
 
 
 def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = None,
@@ -167,7 +168,9 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
     of the same scenario whose road height and sprung mass equal the run's, sample for
     sample, over the scoring window: the same road and the same mass schedule. The
     gains are :func:`~suspension_sim.evaluation.scores.performance_gains` of the two score
-    sets. ``window`` (s, s), when given, replaces every scenario's scoring window.
+    sets. ``window`` (s, s), when given, replaces every scenario's scoring window. A bag's
+    scenario and plant are those it carries; an older bag's are the configuration folder's
+    (its :attr:`RunScore.config_note` says so). ``plant``, when given, replaces both.
 
     ``failures``, if given, collects ``(path, one-line reason)`` of each bag that cannot
     be read or scored, and the others are scored; otherwise the first such bag raises.
@@ -179,16 +182,23 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
         ``failures`` collects them.
 
     """
-    plant = plant or load_plant()
     runs: list[tuple[RunRecord, Scenario, dict]] = []
     scenarios: dict[str, Scenario] = {}
+    folder_plant = None
     for path in paths:
         try:
             run = load_run(path, indexed=indexed)
-            if run.scenario not in scenarios:
-                scenarios[run.scenario] = scenario_of(run)
-            scenario = scenarios[run.scenario]
-            runs.append((run, scenario, score_run(run, plant, scenario, window)))
+            config = run.meta['run_config']
+            if config is not None:
+                # The bag's own scenario and plant: it scores as it ran, wherever it is.
+                scenario, run_plant = config.scenario, plant or config.plant
+            else:
+                if run.scenario not in scenarios:
+                    scenarios[run.scenario] = scenario_of(run)
+                scenario = scenarios[run.scenario]
+                folder_plant = folder_plant or plant or load_plant()
+                run_plant = folder_plant
+            runs.append((run, scenario, score_run(run, run_plant, scenario, window)))
         except AnalysisError as exc:
             if failures is None:
                 raise

@@ -1,0 +1,177 @@
+"""
+A run's configuration, carried in its bag so that the bag stands alone.
+
+The graph writes it (:func:`run_config_document`) and the recorder attaches it to the bag
+(``suspension/run_config.yaml``, an MCAP attachment written before the first message): the
+text of the scenario file, of ``plant.yaml`` and of the sensor set as they were when the
+run started, the mass schedule and the duration and scoring window run, the controller and
+its gains. ``suspension score``, ``plot`` and ``bag info`` read it first
+(:func:`read_run_config`); only an older bag without it is scored with the configuration
+folder's files, and they say so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from suspension_msgs_py.bag.attachments import attachment, RUN_CONFIG
+from suspension_msgs_py.config import ConfigError
+from suspension_sim.params import plant_from_text, PlantParams
+from suspension_sim.scenario import Scenario, scenario_from_text
+import yaml
+
+#: The layout of the document; a reader refuses another.
+FORMAT = 1
+
+
+class _Dumper(yaml.SafeDumper):
+    """Multi-line texts (the files) as YAML block scalars: readable as they were."""
+
+
+def _text(dumper: yaml.SafeDumper, value: str) -> yaml.Node:
+    style = '|' if '\n' in value and not any(c in value for c in '\t\r') else None
+    return dumper.represent_scalar('tag:yaml.org,2002:str', value, style=style)
+
+
+_Dumper.add_representer(str, _text)
+
+
+def _file(path: str | os.PathLike) -> dict[str, str]:
+    path = Path(path)
+    try:
+        return {'source': str(path.resolve()), 'file': path.read_text(encoding='utf-8')}
+    except OSError as exc:
+        raise ConfigError(f'{path}: cannot read: {exc.strerror or exc}') from None
+
+
+def run_config_document(scenario: Scenario, plant_file: str | os.PathLike,
+                        mass: str | None, mass_text: str, duration: float,
+                        window: Sequence[float], controller: str,
+                        gains: Mapping[str, Any] | None,
+                        sensors: tuple[str, str | os.PathLike] | None = None,
+                        mode: str = 'lockstep', road_from: str | None = None) -> str:
+    """
+    Return the YAML text of a run's configuration.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario as loaded (its ``source`` is the file whose text is kept).
+    plant_file : path-like
+        The ``plant.yaml`` the plant node reads.
+    mass, mass_text : str
+        The mass schedule's name (None: the nominal mass) and its description.
+    duration : float
+        s of sim time the plant runs.
+    window : (float, float)
+        s, s: the scoring window of the run (the scenario's, cut at ``duration``).
+    controller : str
+        The law the controller node runs.
+    gains : mapping or None
+        The gains it runs with (None for a controller of the user's own).
+    sensors : (str, path-like), optional
+        The sensor set's name and file, when the sensors node runs.
+    mode, road_from : str
+        lockstep or realtime; the bag the road is replayed from, if any.
+
+    """
+    document = {
+        'format': FORMAT,
+        'scenario': {'name': scenario.name, **_file(scenario.source),
+                     'duration': float(duration),
+                     'score_window': [float(window[0]), float(window[1])]},
+        'plant': {**_file(plant_file), 'mass': mass, 'mass_schedule': mass_text},
+        'sensors': None if sensors is None else {'name': sensors[0], **_file(sensors[1])},
+        'controller': {'name': controller,
+                       'gains': None if gains is None else {str(k): _plain(v)
+                                                            for k, v in gains.items()}},
+        'mode': mode, 'road_from': None if road_from is None else str(road_from),
+    }
+    return yaml.dump(document, Dumper=_Dumper, sort_keys=False, allow_unicode=True)
+
+
+def _plain(value: Any) -> Any:
+    """Return a gain as YAML can hold it (numpy scalars and tuples to Python)."""
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, 'item'):
+        return value.item()
+    return value
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """
+    The configuration a bag carries, parsed and validated.
+
+    ``scenario`` and ``plant`` are built from the file texts the run used, exactly as from
+    the files; ``document`` is the whole YAML mapping.
+    """
+
+    source: str
+    document: dict
+    scenario: Scenario
+    plant: PlantParams
+
+    @property
+    def controller(self) -> str:
+        return str(self.document['controller']['name'])
+
+    @property
+    def gains(self) -> dict | None:
+        return self.document['controller']['gains']
+
+    def describe(self) -> list[str]:
+        """``suspension bag info``'s lines on the configuration."""
+        doc = self.document
+        scene = doc['scenario']
+        sensors = doc.get('sensors')
+        gains = self.gains
+        gain_text = ('none known (a controller of its own)' if gains is None else
+                     ', '.join(f'{k} {v}' for k, v in gains.items()) or 'none')
+        return [f'run configuration (in the bag, {RUN_CONFIG}):',
+                f'  scenario {scene["name"]} from {scene["source"]}: {scene["duration"]:g} s, '
+                f'scored {scene["score_window"][0]:g}..{scene["score_window"][1]:g} s',
+                f'  plant from {doc["plant"]["source"]}: sprung mass '
+                f'{doc["plant"]["mass_schedule"]}',
+                f'  sensors: {"none (the plant state)" if not sensors else sensors["name"]}',
+                f'  controller {self.controller} ({doc["mode"]}): {gain_text}']
+
+
+def read_run_config(files: Sequence[Path], bag: str | os.PathLike) -> RunConfig | None:
+    """
+    Return the configuration attached to a bag's MCAP ``files``; None for an older bag.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the bag and the part that is wrong, when the attachment is there
+        but cannot be used (not this format, a file text that no longer validates).
+
+    """
+    found = attachment(list(files), RUN_CONFIG)
+    if found is None:
+        return None
+    where = f'{bag}: {RUN_CONFIG}'
+    try:
+        document = yaml.safe_load(found.data.decode('utf-8'))
+    except (UnicodeDecodeError, yaml.YAMLError):
+        raise ConfigError(f'{where}: not valid YAML') from None
+    if not isinstance(document, dict) or document.get('format') != FORMAT:
+        got = document.get('format') if isinstance(document, dict) else None
+        raise ConfigError(f'{where}: format {got!r}, this version reads {FORMAT}')
+    try:
+        scene, plant = document['scenario'], document['plant']
+        scenario = scenario_from_text(scene['file'], f'{where} (scenario {scene["name"]})',
+                                      str(scene['name']))
+        params = plant_from_text(plant['file'], f'{where} (plant)')
+        document['controller']['name']
+    except (KeyError, TypeError) as exc:
+        raise ConfigError(f'{where}: incomplete ({exc} missing)') from None
+    return RunConfig(str(bag), document, scenario, params)
+
+
+__all__ = ['FORMAT', 'RUN_CONFIG', 'RunConfig', 'read_run_config', 'run_config_document']

@@ -1,0 +1,111 @@
+"""
+Bags that stand alone: the run's configuration travels in the bag.
+
+A graph run on a scenario file of the user's own is recorded, the file is deleted, and the
+bag is scored, plotted and described from what it carries; its scores equal the graph's
+own. The configuration survives a recorder killed mid-run (``bag repair`` keeps it), and
+a bag recorded before bags carried one is scored from the configuration folder, saying so.
+"""
+
+from pathlib import Path
+import shutil
+
+import pytest
+from suspension_msgs_py.bag import BagReader, BagWriter, repair
+from suspension_msgs_py.bag.attachments import RUN_CONFIG, YAML_MEDIA_TYPE
+from suspension_sim.app.cli import main
+from suspension_sim.app.graph import run_graph
+from suspension_sim.evaluation.analysis import AnalysisError, bag_run_config, load_run
+from suspension_sim.evaluation.bag_scores import score_bags
+
+pytestmark = pytest.mark.e2e
+
+REFERENCE = Path(__file__).resolve().parent.parent / 'bags' / 'bump_passive'
+USER_SCENARIO = """\
+name: my_b
+description: ISO 8608 class B at 20 m/s, a road of the user's own
+road:
+  kind: iso8608
+  class: B
+  speed: 20.0
+  n0: 0.1
+  n00: 0.011
+  seed: 7
+  sample_interval: 0.001
+  noise_convention: one_sided
+duration: 1.2
+score_window: [0.3, 1.2]
+"""
+
+
+@pytest.fixture(scope='module')
+def recorded(tmp_path_factory):
+    """Record a run of a user's scenario file; return the bag and the graph's scores."""
+    folder = tmp_path_factory.mktemp('user')
+    scenario = folder / 'my_road.yaml'
+    scenario.write_text(USER_SCENARIO)
+    bag = folder / 'bag'
+    result = run_graph(str(scenario), 'tdannc', timeout=120, progress=False, bag=str(bag))
+    assert result.ok, result.report()
+    scenario.unlink()
+    return bag, result.record.scores
+
+
+def test_a_bag_scores_with_its_scenario_file_deleted(recorded, capsys):
+    bag, graph_scores = recorded
+    [scored] = score_bags([bag])
+    assert scored.scenario == 'my_b'
+    assert scored.window == (0.3, 1.2)
+    assert scored.config_note is None
+    for name, value in graph_scores.items():
+        assert scored.scores[name] == pytest.approx(value, rel=1e-12, abs=1e-12), name
+    assert main(['score', str(bag)]) == 0
+    captured = capsys.readouterr()
+    assert 'my_b' in captured.out and 'note:' not in captured.err
+
+
+def test_bag_info_and_plot_use_the_configuration_in_the_bag(recorded, tmp_path, capsys):
+    bag, _ = recorded
+    assert main(['bag', 'info', str(bag)]) == 0
+    out = capsys.readouterr().out
+    assert f'run configuration (in the bag, {RUN_CONFIG})' in out
+    assert 'scenario my_b' in out and 'scored 0.3..1.2 s' in out
+    assert 'controller tdannc' in out and 'xi ' in out
+    assert main(['plot', str(bag), '--out', str(tmp_path / 'fig')]) == 0
+    assert 'note:' not in capsys.readouterr().err
+    config = load_run(bag).meta['run_config']
+    assert config.scenario.road_spec['class'] == 'B'
+    assert config.document['plant']['mass_schedule']
+
+
+def test_a_repaired_bag_keeps_its_configuration(recorded, tmp_path):
+    bag, _ = recorded
+    cut = tmp_path / 'cut'
+    shutil.copytree(bag, cut)
+    (cut / 'metadata.yaml').unlink()
+    mcap = cut / 'bag_0.mcap'
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[:len(data) * 2 // 3])      # as a recorder killed mid-run leaves it
+    repair(cut)
+    run = load_run(cut)
+    assert run.meta['run_config'] is not None
+    assert run.meta['run_config'].scenario.name == 'my_b'
+
+
+def test_an_older_bag_is_scored_from_the_configuration_folder_and_says_so(capsys):
+    [scored] = score_bags([REFERENCE])
+    assert scored.config_note is not None and 'no run configuration' in scored.config_note
+    assert main(['score', str(REFERENCE)]) == 0
+    err = capsys.readouterr().err
+    assert 'note:' in err and 'no run configuration in the bag' in err
+    assert main(['bag', 'info', str(REFERENCE)]) == 0
+    assert 'run configuration: none in the bag' in capsys.readouterr().out
+
+
+def test_a_configuration_of_another_format_is_refused_in_one_line(tmp_path):
+    bag = tmp_path / 'other'
+    with BagWriter(bag) as writer:
+        writer.add_attachment(RUN_CONFIG, b'format: 99\n', YAML_MEDIA_TYPE)
+        writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    with pytest.raises(AnalysisError, match=r'other: suspension/run_config.yaml: format 99'):
+        bag_run_config(bag, BagReader(bag))
