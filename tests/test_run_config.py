@@ -109,3 +109,13 @@ def test_a_configuration_of_another_format_is_refused_in_one_line(tmp_path):
         writer.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
     with pytest.raises(AnalysisError, match=r'other: suspension/run_config.yaml: format 99'):
         bag_run_config(bag, BagReader(bag))
+
+
+def test_a_road_bag_replays_with_its_scenario_file_deleted(recorded):
+    bag, _ = recorded
+    result = run_graph(None, 'passive', duration=0.5, timeout=120, progress=False,
+                       road_from=str(bag))
+    assert result.ok, result.report()
+    assert result.record.scenario == 'my_b'
+    recorded_road = load_run(bag)['road_height'][:501]
+    assert list(result.record['road_height'][:501]) == list(recorded_road)

@@ -338,7 +338,17 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
 
     """
-    scenario = resolve_scenario(scenario, road_from)
+    # A road bag's own scenario file (the run configuration it carries) is written here.
+    with tempfile.TemporaryDirectory(prefix='suspension-scenario-', dir=LOGS_PARENT) as held:
+        return _run_graph(resolve_scenario(scenario, road_from, held), controller, mass, mode,
+                          duration, timeout, extra_params, progress, on_progress, on_monitor,
+                          log_dir, bag, road_from, composed, sensors, controller_cmd,
+                          foxglove_port, foxglove_host)
+
+
+def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params, progress,
+               on_progress, on_monitor, log_dir, bag, road_from, composed, sensors,
+               controller_cmd, foxglove_port, foxglove_host) -> GraphResult:
     plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from,
                       sensors, controller_cmd)
     # The sensors node and a user's controller are processes of their own: not composed.

@@ -7,6 +7,9 @@ so that ``suspension graph`` never starts nodes it would have to stop with a lon
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from suspension_control.base import GainError, PlantContext
@@ -16,6 +19,7 @@ from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.cdr import decode_events
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert
+from suspension_sim.evaluation.run_config import read_run_config, RunConfig
 from suspension_sim.scenario import load_scenario
 
 
@@ -44,20 +48,37 @@ def check_road_bag(path: str, duration: float, step: float, substeps: int) -> No
                           f'{duration:g} s')
 
 
-def resolve_scenario(scenario: str | None, road_from: str | None) -> str:
+def resolve_scenario(scenario: str | None, road_from: str | None,
+                     folder: str | os.PathLike | None = None) -> str:
     """
     Return the scenario to run: ``scenario``, or the road bag's when left out (else bump).
 
     A road bag recorded under another scenario than ``scenario`` is refused: its road is
-    not the scenario's, and the run would be labelled and scored as what it is not.
+    not the scenario's, and the run would be labelled and scored as what it is not. A road
+    bag that carries its run configuration gives its own scenario file (written into
+    ``folder``, and its path returned), so that it replays with that file gone.
     """
     recorded = None if road_from is None else road_bag_scenario(road_from)
+    if road_from is not None and folder is not None and (scenario in (None, recorded)):
+        config = road_bag_config(road_from)
+        if config is not None:
+            path = Path(folder) / f'{config.scenario.name}.yaml'
+            path.write_text(config.document['scenario']['file'], encoding='utf-8')
+            return str(path)
     if scenario is None:
         return recorded or 'bump'
     if recorded is not None and load_scenario(scenario).name != recorded:
         raise ConfigError(f'{road_from}: the road was recorded for scenario {recorded!r}, '
                           f'not {scenario!r}; leave --scenario out to run {recorded!r}')
     return scenario
+
+
+def road_bag_config(path: str) -> RunConfig | None:
+    """Return the run configuration a road bag carries (None: an older bag); ConfigError."""
+    try:
+        return read_run_config(BagReader(path).files, path)
+    except BagError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def road_bag_scenario(path: str) -> str | None:
