@@ -114,7 +114,14 @@ def _retire_workers(client: Any) -> None:
     nothing is left to talk to a closed scheduler.
     """
     with contextlib.suppress(Exception):   # a worker already gone: the cluster closes it
+        # Each worker logs an INFO line as its stream from the scheduler closes: no news.
+        client.run(_quiet_shutdown)
         client.retire_workers(close_workers=True, remove=True)
+
+
+def _quiet_shutdown() -> None:
+    """In a worker about to be retired: its closing connections log from warnings up."""
+    logging.getLogger('distributed.core').setLevel(logging.WARNING)
 
 
 @contextlib.contextmanager

@@ -1,0 +1,183 @@
+"""
+Soak: memory of long runs, bag size per simulated minute, and scoring the long bag.
+
+Run: ``.venv/bin/python benchmarks/bench_soak.py [--duration 3600] [--realtime 1800]
+[--study full|quick|none] [--out FILE]`` (the defaults are the issue's soak: an hour of
+lockstep, half an hour in real time, the study of ``study.yaml``; hours of wall time).
+``--duration 5 --realtime 0 --study quick`` is the short version ``tests/test_bench_soak.py``
+runs.
+
+Measures, on this machine:
+
+- a lockstep graph run of ``--duration`` s of sim time on the random road with TDANNC,
+  recorded: the resident set size (RSS) of the supervisor (this process, which runs
+  :func:`~suspension_sim.app.graph.run_graph`) and of every node process at 10 % and at
+  100 % of the sim time (read from ``/proc`` through psutil as the states arrive), the
+  bag's size per simulated minute;
+- ``suspension score`` of that bag as a user runs it (a subprocess): wall time and peak
+  RSS (``ru_maxrss`` of the child, from ``wait4``);
+- with ``--realtime S``: the same in real time with the recorder, plus the plant's missed
+  and late steps over the whole run (its ``finished`` event; they are not split per
+  minute here);
+- with ``--study``: a study through the embedded Dask cluster, the client's (this
+  process's) RSS after 10 % and 100 % of its tasks.
+
+Nothing is asserted; the figures are printed as a markdown table (and written to
+``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+import os
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import time
+
+import psutil
+
+REPO = Path(__file__).resolve().parents[1]
+MB = 1024 * 1024
+
+
+def rss(pid: int | None = None) -> int | None:
+    """Return the RSS of ``pid`` (default: this process) in bytes; None if it is gone."""
+    try:
+        return psutil.Process(pid).memory_info().rss
+    except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess):
+        return None
+
+
+def graph_soak(duration: float, mode: str, folder: Path) -> dict:
+    """Run the recorded graph; return its RSS samples, the bag and the plant's counts."""
+    from suspension_sim.app.graph import run_graph
+
+    samples: dict[str, dict[str, int | None]] = {'10 %': {}, '100 %': {}}
+
+    def sample(which: str, processes) -> None:
+        samples[which]['supervisor'] = rss()
+        for name, process in processes.items():
+            samples[which][name] = rss(process.pid)
+
+    def on_progress(sim_time: float, processes) -> None:
+        if not samples['10 %'] and sim_time >= 0.1 * duration:
+            sample('10 %', processes)
+        # The last look before the plant ends: 99.9 % or later of the sim time.
+        if sim_time >= 0.999 * duration - 0.002:
+            sample('100 %', processes)
+
+    bag = folder / f'soak_{mode}'
+    started = time.monotonic()
+    result = run_graph('random_d', 'tdannc', mode=mode, duration=duration,
+                       timeout=duration * 20 + 600, progress=False, on_progress=on_progress,
+                       bag=str(bag))
+    wall = time.monotonic() - started
+    size = sum(p.stat().st_size for p in bag.iterdir())
+    return {'mode': mode, 'duration': duration, 'ok': result.ok, 'wall': wall,
+            'samples': samples, 'bag': bag, 'bag_bytes': size,
+            'bag_mb_per_min': size / MB / (duration / 60.0),
+            'finished': result.finished or {}}
+
+
+def score_soak(bag: Path) -> dict:
+    """Score ``bag`` with ``suspension score`` in a child process: wall time, peak RSS."""
+    command = [str(Path(sys.executable).with_name('suspension')), 'score', str(bag), '--json']
+    started = time.monotonic()
+    child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(child.pid, 0)
+    wall = time.monotonic() - started
+    child.returncode = os.waitstatus_to_exitcode(status)
+    error = child.stderr.read().decode(errors='replace').strip()
+    child.stderr.close()
+    return {'seconds': wall, 'peak_rss_mb': usage.ru_maxrss / 1024.0,
+            'status': child.returncode, 'stderr': error}
+
+
+def study_soak(which: str, folder: Path) -> dict:
+    """Run a study on the embedded cluster; the client's RSS after 10 % and 100 % of tasks."""
+    from suspension_sim.app.study import pending_tasks, run_study, study_gains
+    from suspension_sim.app.study_config import load_study, plan_study
+
+    config = load_study(quick=which == 'quick')
+    if which == 'quick':
+        config = replace(config, duration=min(config.duration, 1.0))
+    tasks = len(pending_tasks(config, {}, study_gains(config)))
+    seen: dict[str, int | None] = {}
+
+    def on_task(done: int, client) -> None:
+        if '10 %' not in seen and done >= 0.1 * tasks:
+            seen['10 %'] = rss()
+        if done >= tasks:
+            seen['100 %'] = rss()
+
+    started = time.monotonic()
+    run_study(config, folder / f'study_{which}', show_progress=False, report=False,
+              on_task=on_task)
+    return {'runs': len(plan_study(config)), 'tasks': tasks,
+            'seconds': time.monotonic() - started, 'rss': seen}
+
+
+def _mb(value: int | None) -> str:
+    return '-' if value is None else f'{value / MB:.1f}'
+
+
+def report(graphs: list[dict], scores: list[dict], study: dict | None) -> str:
+    lines = ['| run | process | RSS at 10 % (MB) | RSS at 100 % (MB) | growth (MB) |',
+             '|---|---|---:|---:|---:|']
+    for run in graphs:
+        label = f"{run['mode']} {run['duration']:g} s"
+        first, last = run['samples']['10 %'], run['samples']['100 %']
+        for name in last or first:
+            a, b = first.get(name), last.get(name)
+            growth = '-' if a is None or b is None else f'{(b - a) / MB:+.1f}'
+            lines.append(f'| {label} | {name} | {_mb(a)} | {_mb(b)} | {growth} |')
+    if study is not None:
+        a, b = study['rss'].get('10 %'), study['rss'].get('100 %')
+        growth = '-' if a is None or b is None else f'{(b - a) / MB:+.1f}'
+        lines.append(f"| study {study['runs']} runs ({study['tasks']} tasks, "
+                     f"{study['seconds']:.0f} s) | client | {_mb(a)} | {_mb(b)} | {growth} |")
+    lines += ['', '| run | ok | wall (s) | bag (MB) | bag per sim minute (MB) | score (s) | '
+              'score peak RSS (MB) | missed / late steps |',
+              '|---|---|---:|---:|---:|---:|---:|---|']
+    for run, scored in zip(graphs, scores):
+        finished = run['finished']
+        lines.append(
+            f"| {run['mode']} {run['duration']:g} s | {run['ok']} | {run['wall']:.1f} | "
+            f"{run['bag_bytes'] / MB:.2f} | {run['bag_mb_per_min']:.2f} | "
+            f"{scored['seconds']:.2f} | {scored['peak_rss_mb']:.1f} | "
+            f"{finished.get('missed', '-')} / {finished.get('late', '-')} |")
+    return '\n'.join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
+    parser.add_argument('--duration', type=float, default=3600.0,
+                        help='s of sim time of the lockstep run (default 3600)')
+    parser.add_argument('--realtime', type=float, default=1800.0,
+                        help='s of the real-time run with the recorder (0: none; default 1800)')
+    parser.add_argument('--study', choices=('full', 'quick', 'none'), default='full',
+                        help="study.yaml's study, its quick sweep, or none (default full)")
+    parser.add_argument('--out', default=None, help='also write the tables to this file')
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix='bench-soak-') as folder:
+        folder = Path(folder)
+        graphs = [graph_soak(args.duration, 'lockstep', folder)]
+        if args.realtime > 0:
+            graphs.append(graph_soak(args.realtime, 'realtime', folder))
+        scores = [score_soak(run['bag']) for run in graphs]
+        study = None if args.study == 'none' else study_soak(args.study, folder)
+    text = report(graphs, scores, study)
+    print(text)
+    for scored in scores:
+        if scored['status'] != 0:
+            print(f"score exited with {scored['status']}: {scored['stderr']}", file=sys.stderr)
+    if args.out:
+        Path(args.out).write_text(text + '\n', encoding='utf-8')
+    return 0 if all(g['ok'] for g in graphs) and all(s['status'] == 0 for s in scores) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
