@@ -28,22 +28,22 @@ import rclpy
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from suspension_control.registry import controller_class, load_gains
+from suspension_control.registry import controller_class
 from suspension_msgs_py import timebase, topics
-from suspension_msgs_py.config import config_dir, ConfigError
+from suspension_msgs_py.config import ConfigError
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app import composed as composed_loop
 from suspension_sim.app.external import ExternalController, ExternalWatch, parse_external
-from suspension_sim.app.inputs import check_gains, check_road_bag, resolve_scenario
+from suspension_sim.app.inputs import (check_gains, check_road_bag, resolve_scenario,
+                                       run_config_text)
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes, StopRequests
 from suspension_sim.evaluation.coverage import coverage
 from suspension_sim.evaluation.record import RunRecord
-from suspension_sim.evaluation.run_config import run_config_document
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
-from suspension_sim.sensors import load_sensors, sensors_path
+from suspension_sim.sensors import load_sensors
 from suspension_sim.supervisor import MODES
 
 NODES = ('road', 'plant', 'controller')
@@ -364,7 +364,7 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
     if plan.bag:
         # The recorder attaches the run's configuration: the bag is scored without it.
         config_file = run_dir / 'run_config.yaml'
-        config_file.write_text(_run_config(plan, params), encoding='utf-8')
+        config_file.write_text(run_config_text(plan, params), encoding='utf-8')
         params['recorder']['run_config'] = str(config_file)
     processes = {name: NodeProcess(name, plan.command(name, params[name]),
                                    run_dir / f'{name}.log')
@@ -414,21 +414,6 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
     if interrupted:
         raise GraphInterrupted(result)
     return result
-
-
-def _run_config(plan: GraphPlan, params: Mapping[str, Mapping[str, Any]]) -> str:
-    """Return the YAML of the run's configuration, as the nodes get it, for the bag."""
-    gains = None
-    if plan.external is None:
-        prefix = f'{plan.controller}.'
-        gains = dict(load_gains(plan.controller))
-        gains.update({k[len(prefix):]: v for k, v in params['controller'].items()
-                      if k.startswith(prefix)})
-    sensors = None if plan.sensors is None else (plan.sensors, sensors_path(plan.sensors))
-    return run_config_document(
-        plan.scenario, config_dir() / 'plant.yaml', plan.mass_name or plan.scenario.mass,
-        plan.mass_text, plan.duration, plan.window, plan.controller, gains, sensors,
-        plan.mode, plan.road_from)
 
 
 def _live_view(node: Node, port: int, host: str = topics.LOCALHOST):

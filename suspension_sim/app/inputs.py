@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any, Mapping
 
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -19,8 +20,9 @@ from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.cdr import decode_events
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert
-from suspension_sim.evaluation.run_config import read_run_config, RunConfig
+from suspension_sim.evaluation.run_config import read_run_config, run_config_document, RunConfig
 from suspension_sim.scenario import load_scenario
+from suspension_sim.sensors import sensors_path
 
 
 def check_road_bag(path: str, duration: float, step: float, substeps: int) -> None:
@@ -103,3 +105,18 @@ def check_gains(controller: str, plant) -> None:
         law.validate(load_gains(controller), PlantContext.of(plant))
     except GainError as exc:
         raise GainError(f"{config_dir() / 'controllers.yaml'}: {controller}.{exc}") from None
+
+
+def run_config_text(plan, params: Mapping[str, Mapping[str, Any]]) -> str:
+    """Return the YAML of a graph run's configuration (``plan``: its GraphPlan), for the bag."""
+    gains = None
+    if plan.external is None:
+        prefix = f'{plan.controller}.'
+        gains = dict(load_gains(plan.controller))
+        gains.update({k[len(prefix):]: v for k, v in params['controller'].items()
+                      if k.startswith(prefix)})
+    sensors = None if plan.sensors is None else (plan.sensors, sensors_path(plan.sensors))
+    return run_config_document(
+        plan.scenario, config_dir() / 'plant.yaml', plan.mass_name or plan.scenario.mass,
+        plan.mass_text, plan.duration, plan.window, plan.controller, gains, sensors,
+        plan.mode, plan.road_from)
