@@ -506,7 +506,7 @@ def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monit
     reported_exits: set[str] = set()
     while True:
         executor.spin_once(timeout_sec=SPIN_TIMEOUT)
-        count = len(monitor.raw_states)
+        count = monitor.count
         now = time.monotonic()
         if count - checked >= STAMP_EVERY or (count > checked and now - last_poll > POLL_PERIOD):
             checked = count
@@ -582,7 +582,7 @@ def _result(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Moni
         finished = {k: _typed(v) if isinstance(v, str) else v for k, v in finished.items()
                     if k not in ('node', 'kind', 'level')}
     steps = record.samples - 1
-    loop = monitor.last_at - monitor.first_at if monitor.raw_states else 0.0
+    loop = monitor.last_at - monitor.first_at if monitor.count else 0.0
     rate = steps / loop if steps > 0 and loop > 0 else 0.0
     return GraphResult(
         record=record, mode=plan.mode, duration=plan.duration, finished=finished,

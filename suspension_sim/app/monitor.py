@@ -1,4 +1,10 @@
-"""The graph supervisor's own node: it keeps the plant's states (serialized) and all events."""
+"""
+The graph supervisor's own node: it keeps the plant's states and all events.
+
+The states arrive serialized and are decoded in batches of :data:`DECODE_BATCH` into the
+arrays of the state channels: about 100 bytes a step instead of a Python bytes object of
+several hundred. (They are still kept, one sample per step, for the scores at the end.)
+"""
 
 from __future__ import annotations
 
@@ -14,13 +20,19 @@ from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.cdr import decode_states
 from suspension_msgs_py.ros import convert, qos
 
+DECODE_BATCH = 5000     # states decoded at once: a few ms, every 5 s of sim time at 1 kHz
+
 
 class Monitor:
-    """A node of this process keeping the plant's states (serialized) and all events."""
+    """A node of this process keeping the plant's states (decoded in batches) and all events."""
 
     def __init__(self, context: Context) -> None:
         self.node = rclpy.create_node('graph_monitor', context=context)
-        self.raw_states: list[bytes] = []
+        self.raw_states: list[bytes] = []       # received, not decoded yet
+        self.count = 0                          # every state received
+        self._batches: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
+        self._kept_raw: list[bytes] = []        # batches that did not decode: decoded at the end
+        self._last: bytes | None = None
         self.first_at: float | None = None
         self.last_at: float | None = None
         self.events: list[dict] = []
@@ -37,26 +49,46 @@ class Monitor:
             self.first_at = now
         self.last_at = now
         self.raw_states.append(data)
+        self._last = data
+        self.count += 1
+        if len(self.raw_states) >= DECODE_BATCH:
+            self._decode_batch()
+
+    def _decode_batch(self) -> None:
+        batch, self.raw_states = self.raw_states, []
+        try:
+            t_ns, channels = decode_states(batch)
+            self._batches.append((t_ns, {name: channels[name]
+                                         for name in topics.STATE_CHANNELS}))
+        except (ValueError, KeyError):
+            # A foreign message: decoded again at the end, where it is refused as before.
+            self._kept_raw.extend(batch)
 
     def _on_event(self, msg: DiagnosticArray) -> None:
         self.events.extend(convert.event_from_msg(msg))
 
     def latest_ns(self) -> int | None:
-        if not self.raw_states:
+        if self._last is None:
             return None
-        return convert.stamp_ns(deserialize_message(self.raw_states[-1], JointState).header.stamp)
+        return convert.stamp_ns(deserialize_message(self._last, JointState).header.stamp)
 
     def event(self, kind: str, node: str = 'plant') -> dict | None:
         return next((e for e in self.events if e['kind'] == kind and e['node'] == node), None)
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Channels by name and ``t`` (s), one sample per stamp (sample 0 may come twice)."""
-        if not self.raw_states:
+        if not self.count:
             arrays = {name: np.empty(0) for name in topics.STATE_CHANNELS}
             arrays['t'] = np.empty(0)
             return arrays
-        t_ns, channels = decode_states(self.raw_states)
+        parts = list(self._batches)
+        rest = self._kept_raw + self.raw_states
+        if rest:
+            t_rest, channels = decode_states(rest)
+            parts.append((t_rest, {name: channels[name] for name in topics.STATE_CHANNELS}))
+        t_ns = np.concatenate([t for t, _ in parts])
         stamps, first = np.unique(t_ns, return_index=True)   # sorted; the first of each
-        arrays = {name: channels[name][first] for name in topics.STATE_CHANNELS}
+        arrays = {name: np.concatenate([c[name] for _, c in parts])[first]
+                  for name in topics.STATE_CHANNELS}
         arrays['t'] = stamps / timebase.NS_PER_S
         return arrays
