@@ -15,7 +15,7 @@ Measures, on this machine:
   100 % of the sim time (read from ``/proc`` through psutil as the states arrive), the
   bag's size per simulated minute;
 - ``suspension score`` of that bag as a user runs it (a subprocess): wall time and peak
-  RSS (``ru_maxrss`` of the child, from ``wait4``);
+  RSS (the child's ``VmHWM``, read every 10 ms while it runs);
 - with ``--realtime S``: the same in real time with the recorder, plus the plant's missed
   and late steps over the whole run (its ``finished`` event; they are not split per
   minute here);
@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
-import os
 from pathlib import Path
 import subprocess
 import sys
@@ -82,18 +81,37 @@ def graph_soak(duration: float, mode: str, folder: Path) -> dict:
             'finished': result.finished or {}}
 
 
+def _high_water(pid: int) -> int | None:
+    """Return the peak RSS (``VmHWM``, bytes) of a running ``pid``; None once it is gone."""
+    try:
+        with open(f'/proc/{pid}/status') as status:
+            for line in status:
+                if line.startswith('VmHWM:'):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
+
+
 def score_soak(bag: Path) -> dict:
-    """Score ``bag`` with ``suspension score`` in a child process: wall time, peak RSS."""
+    """
+    Score ``bag`` with ``suspension score`` in a child process: wall time, peak RSS.
+
+    The peak is the child's ``VmHWM`` read every 10 ms while it runs (the last reading
+    before it exits; ``ru_maxrss`` of a child counts the parent's memory at the fork).
+    """
     command = [str(Path(sys.executable).with_name('suspension')), 'score', str(bag), '--json']
     started = time.monotonic()
     child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(child.pid, 0)
+    peak = 0
+    while child.poll() is None:
+        peak = max(peak, _high_water(child.pid) or 0)
+        time.sleep(0.01)
     wall = time.monotonic() - started
-    child.returncode = os.waitstatus_to_exitcode(status)
     error = child.stderr.read().decode(errors='replace').strip()
     child.stderr.close()
-    return {'seconds': wall, 'peak_rss_mb': usage.ru_maxrss / 1024.0,
-            'status': child.returncode, 'stderr': error}
+    return {'seconds': wall, 'peak_rss_mb': peak / MB, 'status': child.returncode,
+            'stderr': error}
 
 
 def study_soak(which: str, folder: Path) -> dict:
