@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import os
 from pathlib import Path
 
+from suspension_msgs_py.bag.attachments import file_attachments
 from suspension_msgs_py.bag.integrity import Damage
 from suspension_msgs_py.bag.layout import BACKUP_SUFFIX
 from suspension_msgs_py.bag.mcapfile import McapFile
@@ -121,6 +122,8 @@ def _rewrite(directory: Path, mcap_file: McapFile, report: RepairReport) -> File
     temporary.unlink(missing_ok=True)
     writer = BagWriter._into_file(directory, temporary)
     try:
+        for found in file_attachments(original):     # the run's configuration, kept
+            writer.add_attachment(found.name, found.data, found.media_type, found.log_time)
         for cid, channel in mcap_file.channels.items():
             schema = mcap_file.schemas[channel.schema_id]
             writer.add_topic(channel.topic, schema.name,

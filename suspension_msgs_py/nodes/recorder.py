@@ -8,12 +8,15 @@ the first), ``publish_time`` the message's own stamp. Once every subscription ha
 publisher the node announces ``recorder_ready`` on the events topic (a plant started with
 ``wait_for_recorders`` waits for it before step 0); it ends by itself once the plant's
 ``finished`` event is recorded and the topics have been quiet for a moment. SIGINT and
-SIGTERM close the bag properly; a SIGKILL loses at most the chunk being filled.
+SIGTERM close the bag properly; a SIGKILL loses at most the chunk being filled. A full disk
+(or a file-size limit) ends the node with one error line naming the bag and what it keeps
+(every complete chunk; ``suspension bag repair`` finishes it) and exit status 1.
 """
 
 from __future__ import annotations
 
 from functools import partial
+from pathlib import Path
 import shutil
 import sys
 import time
@@ -24,9 +27,11 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from suspension_msgs_py import bag, timebase, topics
+from suspension_msgs_py.bag.attachments import RUN_CONFIG, YAML_MEDIA_TYPE
+from suspension_msgs_py.bag.writer import BagFullError
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos, realtime_node
-from suspension_msgs_py.ros.runner import run_node, StartupError
+from suspension_msgs_py.ros.runner import EXIT_FAILED, run_node, StartupError
 from suspension_sim.params import load_plant
 
 #: Topics stamped once per plant step: consecutive stamps must be exactly one step apart
@@ -53,6 +58,7 @@ class RecorderNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('recorder', **kwargs)
         self.done = False
+        self.exit_status = 0
         self.summary: dict | None = None
         self.writer: bag.BagWriter | None = None
         declare = self.declare_parameter
@@ -63,6 +69,8 @@ class RecorderNode(Node):
         declare('chunk_size', bag.DEFAULT_CHUNK_SIZE,
                 _param('uncompressed bytes per MCAP chunk: the most a kill can lose'))
         declare('config_dir', '', _param("configuration directory ('' = default lookup)"))
+        declare('run_config', '', _param("the run's configuration (a YAML file), attached to "
+                                         "the bag so that it stands alone ('' = none)"))
         # Real time: kept off the loop's core (suspension_sim/app/placement.py).
         realtime_node.declare(self, enabled=False)
         get = self.get_parameter
@@ -78,6 +86,7 @@ class RecorderNode(Node):
         if unknown or not names:
             raise StartupError(f'topics: must be some of {", ".join(topics.ALL_TOPIC_TYPES)} '
                                f'(got {unknown or names!r})')
+        run_config = self._read_run_config(str(get('run_config').value).strip())
         chunk_size = int(get('chunk_size').value)
         if chunk_size < 1:
             raise StartupError(f'chunk_size: must be positive (got {chunk_size})')
@@ -107,6 +116,8 @@ class RecorderNode(Node):
                 self.writer.add_topic(name, topics.ALL_TOPIC_TYPES[name],
                                       bag.qos_profiles_yaml(
                                           [qos.offered_qos(qos.TOPIC_QOS[name])]))
+            if run_config is not None:
+                self.writer.add_attachment(RUN_CONFIG, run_config, YAML_MEDIA_TYPE)
         except bag.BagError as exc:
             if self.writer is not None:
                 # Created here a moment ago and holding nothing: leave no half bag behind.
@@ -129,6 +140,15 @@ class RecorderNode(Node):
         if hygiene.enabled:
             realtime_node.setup(self, self.events_pub, hygiene, 'recorder')
 
+    @staticmethod
+    def _read_run_config(path: str) -> bytes | None:
+        if not path:
+            return None
+        try:
+            return Path(path).read_bytes()
+        except OSError as exc:
+            raise StartupError(f'run_config: {path}: cannot read ({exc.strerror})') from None
+
     # -- messages --------------------------------------------------------------------------
     def _on_message(self, topic: str, data: bytes) -> None:
         if self.writer is None or self.writer.closed:
@@ -136,7 +156,10 @@ class RecorderNode(Node):
         stamp = bag.cdr_stamp_ns(data)
         if topic == topics.CLOCK:
             self.sim_ns = stamp
-        self.writer.write(topic, data, self.sim_ns, stamp)
+        try:
+            self.writer.write(topic, data, self.sim_ns, stamp)
+        except BagFullError as exc:
+            return self._full(exc)
         self.last_message_at = time.monotonic()
         if topic in self.gaps:
             self._check_step(topic, stamp)
@@ -187,13 +210,22 @@ class RecorderNode(Node):
             self.chunk_started_at = now
         elif now - self.chunk_started_at >= FLUSH_PERIOD:
             # Slow topics (events, a paused plant) would otherwise keep minutes in memory.
-            self.writer.flush()
+            try:
+                self.writer.flush()
+            except BagFullError as exc:
+                return self._full(exc)
             self.chunk_started_at = now
         if self.finished is not None and not self.done \
                 and now - self.last_message_at >= FINISH_GRACE \
                 and (not self._missing_tail() or now - self.finished_at >= TAIL_WAIT):
             self.close()
             self.done = True
+
+    def _full(self, exc: BagFullError) -> None:
+        """Say in one line that the disk is full; end the node with status 1."""
+        self.get_logger().error(str(exc))
+        self.done = True
+        self.exit_status = EXIT_FAILED
 
     def _event(self, kind: str, level: str, **details) -> None:
         self.events_pub.publish(convert.event_msg(self.sim_ns, 'recorder', kind, level,
@@ -217,7 +249,10 @@ class RecorderNode(Node):
         """Finish the bag (summary, metadata.yaml) and set ``summary``; idempotent."""
         if self.writer is None or self.writer.closed:
             return
-        self.writer.close()
+        try:
+            self.writer.close()
+        except BagFullError as exc:
+            return self._full(exc)
         counts = self.writer.counts()
         missing = self._missing_tail()
         self.summary = {

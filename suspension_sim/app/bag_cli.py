@@ -17,7 +17,7 @@ from suspension_msgs_py.bag import BagError, BagReader, repair
 from suspension_msgs_py.bag.integrity import advice
 from suspension_msgs_py.bag.upgrade import upgrade
 from suspension_msgs_py.topics import STATE
-from suspension_sim.evaluation.analysis import load_run
+from suspension_sim.evaluation.analysis import bag_run_config, load_run
 
 EXIT_USAGE = 2
 
@@ -52,12 +52,25 @@ def states_coverage_line(path: str, reader) -> str:
         return f'{STATE}: cannot count the samples ({exc})'
 
 
+def run_config_lines(path: str, reader) -> str:
+    """``suspension bag info``'s lines on the run configuration the bag carries."""
+    try:
+        config = bag_run_config(path, reader)
+    except BagError as exc:
+        return f'run configuration: cannot be used ({exc})'
+    if config is None:
+        return ('run configuration: none in the bag (recorded before bags carried one); '
+                'score and plot take the scenario and plant.yaml from the configuration folder')
+    return '\n'.join(config.describe())
+
+
 def _info(path: str) -> int:
     reader = BagReader(path, allow_truncated=True, salvage=True)
     damage = reader.verify()
     print(format_bag_info(reader))
     for part in damage:
         print(f'damaged: {part.describe()}')
+    print(run_config_lines(path, reader))
     print(states_coverage_line(path, reader))
     if damage:
         more = f' (and {len(damage) - 1} more damaged parts)' if len(damage) > 1 else ''

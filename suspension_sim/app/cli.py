@@ -182,7 +182,9 @@ def cmd_graph(args: argparse.Namespace) -> int:
                            duration=args.duration, timeout=args.timeout, bag=args.bag,
                            road_from=args.road_from, sensors=args.sensors,
                            controller_cmd=args.controller_cmd, foxglove_port=args.foxglove,
-                           extra_params=extra, composed=args.composed)
+                           extra_params=extra, composed=args.composed,
+                           **({'foxglove_host': args.foxglove_host} if args.foxglove_host
+                              else {}))
         status = 0 if result.ok else 1
     except GraphInterrupted as exc:
         result, status = exc.result, 130
@@ -218,6 +220,9 @@ def cmd_score(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     for _, reason in failures:      # each unreadable bag in one line; the others scored
         print(f'suspension score: error: {reason}', file=sys.stderr)
+    for run in runs:                # an older bag: scored with today's configuration folder
+        if run.config_note:
+            print(f'suspension score: note: {run.config_note}', file=sys.stderr)
     if args.json:
         print(json.dumps(scores_document(runs), indent=2))
     else:
@@ -353,6 +358,9 @@ def _add_graph(commands) -> None:
                        metavar='PORT',
                        help='stream every topic live to Foxglove on ws://127.0.0.1:PORT '
                             '(default port 8765)')
+    graph.add_argument('--foxglove-host', default=None, metavar='HOST',
+                       help='the interface the Foxglove server listens on (default: '
+                            '127.0.0.1, this machine only)')
     graph.add_argument('--gains', default=None, metavar='FILE',
                        help="the controller's gains from this file (as suspension tune "
                             "writes), set as the controller node's parameters")

@@ -34,7 +34,8 @@ from suspension_msgs_py.config import ConfigError
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app import composed as composed_loop
 from suspension_sim.app.external import ExternalController, ExternalWatch, parse_external
-from suspension_sim.app.inputs import check_gains, check_road_bag, resolve_scenario
+from suspension_sim.app.inputs import (check_gains, check_road_bag, resolve_scenario,
+                                       run_config_text)
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.placement import realtime_parameters
 from suspension_sim.app.processes import NodeProcess, param_arg, stop_processes, StopRequests
@@ -300,7 +301,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
               log_dir: str | os.PathLike | None = None, bag: str | None = None,
               road_from: str | None = None, composed: bool = False,
               sensors: str | None = None, controller_cmd: str | None = None,
-              foxglove_port: int | None = None) -> GraphResult:
+              foxglove_port: int | None = None,
+              foxglove_host: str = topics.LOCALHOST) -> GraphResult:
     """
     Run road, plant and controller as processes until the plant finishes; score it.
 
@@ -340,12 +342,24 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     foxglove_port : int, optional
         Stream every topic live to Foxglove on ``ws://127.0.0.1:PORT``
         (:mod:`suspension_sim.app.live`; needs the ``foxglove-sdk`` package).
+    foxglove_host : str
+        The interface the Foxglove server listens on: localhost unless given.
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
 
     """
-    scenario = resolve_scenario(scenario, road_from)
+    # A road bag's own scenario file (the run configuration it carries) is written here.
+    with tempfile.TemporaryDirectory(prefix='suspension-scenario-', dir=LOGS_PARENT) as held:
+        return _run_graph(resolve_scenario(scenario, road_from, held), controller, mass, mode,
+                          duration, timeout, extra_params, progress, on_progress, on_monitor,
+                          log_dir, bag, road_from, composed, sensors, controller_cmd,
+                          foxglove_port, foxglove_host)
+
+
+def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params, progress,
+               on_progress, on_monitor, log_dir, bag, road_from, composed, sensors,
+               controller_cmd, foxglove_port, foxglove_host) -> GraphResult:
     plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from,
                       sensors, controller_cmd)
     # The sensors node and a user's controller are processes of their own: not composed.
@@ -363,6 +377,11 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     run_dir = Path(tempfile.mkdtemp(prefix='suspension-graph-', dir=LOGS_PARENT)
                    if temporary else log_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    if plan.bag:
+        # The recorder attaches the run's configuration: the bag is scored without it.
+        config_file = run_dir / 'run_config.yaml'
+        config_file.write_text(run_config_text(plan, params), encoding='utf-8')
+        params['recorder']['run_config'] = str(config_file)
     processes = {name: NodeProcess(name, plan.command(name, params[name]),
                                    run_dir / f'{name}.log')
                  for name in plan.nodes}
@@ -379,7 +398,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
         if on_monitor is not None:
             on_monitor(monitor.node)
         watch = None if plan.external is None else ExternalWatch(monitor.node, plan.external)
-        live = None if foxglove_port is None else _live_view(monitor.node, foxglove_port)
+        live = (None if foxglove_port is None
+                else _live_view(monitor.node, foxglove_port, foxglove_host))
     except BaseException:
         executor.shutdown()
         context.try_shutdown()
@@ -412,12 +432,12 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
     return result
 
 
-def _live_view(node: Node, port: int):
+def _live_view(node: Node, port: int, host: str = topics.LOCALHOST):
     # Imported here: foxglove-sdk is an optional dependency of this one option.
     from suspension_sim.app.live import LiveView
 
-    view = LiveView(node, port)
-    _say(f'Foxglove: open a Foxglove WebSocket connection to ws://127.0.0.1:{view.port}')
+    view = LiveView(node, port, host)
+    _say(f'Foxglove: open a Foxglove WebSocket connection to ws://{host}:{view.port}')
     return view
 
 
@@ -504,7 +524,7 @@ def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monit
     reported_exits: set[str] = set()
     while True:
         executor.spin_once(timeout_sec=SPIN_TIMEOUT)
-        count = len(monitor.raw_states)
+        count = monitor.count
         now = time.monotonic()
         if count - checked >= STAMP_EVERY or (count > checked and now - last_poll > POLL_PERIOD):
             checked = count
@@ -582,7 +602,7 @@ def _result(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Moni
         finished = {k: _typed(v) if isinstance(v, str) else v for k, v in finished.items()
                     if k not in ('node', 'kind', 'level')}
     steps = record.samples - 1
-    loop = monitor.last_at - monitor.first_at if monitor.raw_states else 0.0
+    loop = monitor.last_at - monitor.first_at if monitor.count else 0.0
     rate = steps / loop if steps > 0 and loop > 0 else 0.0
     return GraphResult(
         record=record, mode=plan.mode, duration=plan.duration, finished=finished,

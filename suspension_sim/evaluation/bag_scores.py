@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-from suspension_sim.evaluation.analysis import AnalysisError, load_run, scenario_of
+from suspension_sim.evaluation.analysis import AnalysisError, config_note, load_run, scenario_of
 from suspension_sim.evaluation.coverage import Coverage
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.salvage import partial_scoring, partial_windows
@@ -139,6 +139,7 @@ class RunScore:
     coverage: Coverage | None = None
     full_run: dict[str, Any] = field(default_factory=dict)
     partial: dict[str, Any] | None = None
+    config_note: str | None = None
 
 
 def _is_passive(run: RunRecord) -> bool:
@@ -165,7 +166,8 @@ def _run_score(run: RunRecord, scenario: Scenario, scored: dict, gains: dict | N
         (scored['fft']['frequency'], scored['fft']['magnitude']), reference,
         scored['window'], scored['sampling_rate'], scored['samples'], scored['states'],
         scored['counts'], run.meta['finished'], run.controller, run.meta['controller_gains'],
-        scored['scored_span'], scored['coverage'], scored['full_run'], scored['partial'])
+        scored['scored_span'], scored['coverage'], scored['full_run'], scored['partial'],
+        config_note(run))
 
 
 def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = None,
@@ -180,7 +182,9 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
     of the same scenario whose road height and sprung mass equal the run's, sample for
     sample, over the scoring window: the same road and the same mass schedule. The
     gains are :func:`~suspension_sim.evaluation.scores.performance_gains` of the two score
-    sets. ``window`` (s, s), when given, replaces every scenario's scoring window.
+    sets. ``window`` (s, s), when given, replaces every scenario's scoring window. A bag's
+    scenario and plant are those it carries; an older bag's are the configuration folder's
+    (its :attr:`RunScore.config_note` says so). ``plant``, when given, replaces both.
     ``salvage`` reads the intact chunks of damaged bags and scores runs with a gap over
     their longest intact stretch, flagged in ``RunScore.partial`` (see :func:`score_run`).
 
@@ -194,16 +198,23 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
         ``failures`` collects them.
 
     """
-    plant = plant or load_plant()
     runs: list[tuple[RunRecord, Scenario, dict]] = []
     scenarios: dict[str, Scenario] = {}
+    folder_plant = None
     for path in paths:
         try:
             run = load_run(path, indexed=indexed, salvage=salvage)
-            if run.scenario not in scenarios:
-                scenarios[run.scenario] = scenario_of(run)
-            scenario = scenarios[run.scenario]
-            runs.append((run, scenario, score_run(run, plant, scenario, window, salvage)))
+            config = run.meta['run_config']
+            if config is not None:
+                # The bag's own scenario and plant: it scores as it ran, wherever it is.
+                scenario, run_plant = config.scenario, plant or config.plant
+            else:
+                if run.scenario not in scenarios:
+                    scenarios[run.scenario] = scenario_of(run)
+                scenario = scenarios[run.scenario]
+                folder_plant = folder_plant or plant or load_plant()
+                run_plant = folder_plant
+            runs.append((run, scenario, score_run(run, run_plant, scenario, window, salvage)))
         except AnalysisError as exc:
             if failures is None:
                 raise
