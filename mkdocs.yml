@@ -39,6 +39,7 @@ nav:
   - Sensors and plant limits: sensors.md
   - Real time: realtime.md
   - Bags: bags.md
+  - Long runs: long_runs.md
   - Benchmarks: benchmarks.md
   - Reliability: reliability.md
   - Model: model.md
