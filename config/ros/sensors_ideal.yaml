@@ -6,23 +6,23 @@ sensors:
     config: ideal
     seed: 0
     body_acceleration:
-      noise_density: 0
-      bias: 0
-      bandwidth: 0
-      range: 0
-      resolution: 0
+      noise_density: 0.0
+      bias: 0.0
+      bandwidth: 0.0
+      range: 0.0
+      resolution: 0.0
       delay: 0
     deflection:
-      noise_density: 0
-      bias: 0
-      bandwidth: 0
-      range: 0
-      resolution: 0
+      noise_density: 0.0
+      bias: 0.0
+      bandwidth: 0.0
+      range: 0.0
+      resolution: 0.0
       delay: 0
     wheel_acceleration:
-      noise_density: 0
-      bias: 0
-      bandwidth: 0
-      range: 0
-      resolution: 0
+      noise_density: 0.0
+      bias: 0.0
+      bandwidth: 0.0
+      range: 0.0
+      resolution: 0.0
       delay: 0

@@ -14,15 +14,15 @@ sensors:
       delay: 1
     deflection:
       noise_density: 2.0e-06
-      bias: 0
-      bandwidth: 0
+      bias: 0.0
+      bandwidth: 0.0
       range: 0.1
       resolution: 4.8828e-05
       delay: 0
     wheel_acceleration:
-      noise_density: 0
-      bias: 0
-      bandwidth: 0
-      range: 0
-      resolution: 0
+      noise_density: 0.0
+      bias: 0.0
+      bandwidth: 0.0
+      range: 0.0
+      resolution: 0.0
       delay: 0

@@ -115,7 +115,7 @@ def holdout_tables(doc: Document, holdout: Any) -> list[str]:
                  "controller's tuned gains keep them too; where the printed gains also keep "
                  'them on every such road, the tuned ones are at least as comfortable on the '
                  'mean over those roads, and elsewhere they rank above the printed ones by '
-                 'feasibility (the tuner\'s own rule).')
+                 "feasibility (the tuner's own rule).")
         better = [(c, holdout.names_where_printed_is_better(c)) for c in shown]
         better = [(c, roads) for c, roads in better if roads]
         if better:
