@@ -44,6 +44,7 @@ def file_attachments(path: str | os.PathLike) -> Iterator[BagAttachment]:
     A file that is not MCAP, or is cut inside a record, just ends the walk there.
     """
     with open(path, 'rb') as stream:
+        size = os.fstat(stream.fileno()).st_size
         if stream.read(len(MAGIC)) != MAGIC:
             return
         while True:
@@ -53,12 +54,11 @@ def file_attachments(path: str | os.PathLike) -> Iterator[BagAttachment]:
             opcode, length = _RECORD_HEAD.unpack(head)
             if opcode == Opcode.FOOTER:
                 return
+            # A damaged length can point past the file, or past what seek takes at all.
+            if length > size - stream.tell():
+                return
             if opcode != Opcode.ATTACHMENT:
-                here = stream.tell()
-                if stream.seek(length, io.SEEK_CUR) > os.fstat(stream.fileno()).st_size:
-                    return
-                if stream.tell() != here + length:
-                    return
+                stream.seek(length, io.SEEK_CUR)
                 continue
             body = stream.read(length)
             if len(body) < length:
