@@ -124,6 +124,12 @@ def test_score_of_a_bag_whose_states_go_non_finite_is_status_1_in_one_line(tmp_p
         writer.write(m.topic, data, m.log_time_ns, m.publish_time_ns)
     writer.close()
     assert cli.main(['score', str(target)]) == 1
-    err = capsys.readouterr().err.strip()
-    assert '\n' not in err and str(target) in err and 'acc_max' in err
+    # One error line; beside it only the note that this copied bag carries no run
+    # configuration of its own (it is scored with the configuration folder's).
+    lines = capsys.readouterr().err.strip().splitlines()
+    errors = [line for line in lines if line.startswith('suspension score: error:')]
+    assert len(errors) == 1 and all(line.startswith('suspension score: note:')
+                                    for line in lines if line not in errors)
+    err = errors[0]
+    assert str(target) in err and 'acc_max' in err
     assert 'not finite' in err
