@@ -106,9 +106,11 @@ def test_study_listens_on_localhost_only_and_ends_without_a_traceback(tmp_path):
 
 def test_tune_listens_on_localhost_only(tmp_path):
     status, output, seen = run_watched(
-        ['tune', '--controller', 'pid', '--roads', 'bump', '--budget', '8', '--population',
-         '4', '--out', str(tmp_path / 'tune')], tmp_path)
+        ['tune', '--controller', 'all', '--quick', '--generations', '1', '--population', '4',
+         '--seeds', '1', '--out', str(tmp_path / 'tune')], tmp_path)
     assert status == 0, output
+    # Every controller on the embedded Dask cluster: its scheduler, dashboard and workers.
+    assert len(seen) >= 3, seen
     assert not_loopback(seen) == [], output
     assert 'Traceback' not in output
 
