@@ -1,28 +1,28 @@
 # Gains tuned by suspension tune (a controllers.yaml section per controller);
 # use with: suspension simulate --controller NAME --gains FILE.
-# passive: comfort objective 1.78158 (printed gains 1.78158), 0 evaluations
-# pid: comfort objective 1.57304 (printed gains 1.75337), 384 evaluations
-# tdc: comfort objective 20.9155 (printed gains 27.4085), 384 evaluations
-# nnc: comfort objective 1.45735 (printed gains 3.56308), 384 evaluations
-# tdannc: comfort objective 27.5948 (printed gains 30.4727), 384 evaluations
-# skyhook: comfort objective 1.62501 (printed gains 2.60625), 384 evaluations
+# passive: J 1 (feasible; printed gains 1), 0 evaluations
+# pid: J 0.855458 (feasible; printed gains 0.986872), 1600 evaluations
+# tdc: J 0.908346 (feasible; printed gains 0.185174), 1536 evaluations
+# nnc: J 0.916066 (feasible; printed gains 1.02887), 992 evaluations
+# tdannc: J 0.928866 (feasible; printed gains 0.508418), 1984 evaluations
+# skyhook: J 0.915116 (feasible; printed gains 0.936507), 1120 evaluations
 passive: {}
 pid:
-  kp: 0.10005954824335339
-  ki: 1.0381594065462605
-  kd: 0.00017445163500698298
+  kp: 27.933210730965502
+  ki: 0.9248041050876006
+  kd: 0.11552132086181327
   error_signal: velocity
   mass_estimate: 94.38
   output_limit: 2000.0
 tdc:
-  lp: 1741.8460866379244
-  ld: 1.7066477439037433
-  mass_estimate: 94.38
+  lp: 4.024937773448509
+  ld: 0.1127434235881315
+  mass_estimate: 2.586821560136082
 nnc:
-  lp: 12.946986513673338
-  ld: 0.15912399885084066
-  mass_estimate: 94.38
-  xi: 324.0330730916536
+  lp: 0.46787423954073
+  ld: 85.83599227378757
+  mass_estimate: 29.853390598245017
+  xi: 14.414718337739625
   gamma_preset: project
   gamma:
   - 1.0
@@ -39,10 +39,10 @@ nnc:
   width: 1.0
   weight_limit: 2.0
 tdannc:
-  lp: 111.68912346522399
-  ld: 4.917358529308008
-  mass_estimate: 94.38
-  xi: 184.7573566876371
+  lp: 5.345162845087921
+  ld: 1.8996275320794702
+  mass_estimate: 2.5773297121501413
+  xi: 1.1123982948097975
   gamma_preset: project
   gamma:
   - 100.0
@@ -59,4 +59,4 @@ tdannc:
   width: 1.0
   weight_limit: 2.0
 skyhook:
-  c_sky: 201.91329366544133
+  c_sky: 2583.293799091983
