@@ -29,6 +29,10 @@ run: $(RUN_STAMP)
 test: $(TEST_STAMP) $(FOXGLOVE_STAMP)
 	$(VENV)/bin/pytest
 
+# The ament linters alone (flake8, pep257), as make test runs them.
+lint: $(TEST_STAMP)
+	$(VENV)/bin/pytest -q -m linter
+
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 
