@@ -27,5 +27,7 @@ def test_a_short_soak_reports_every_process_the_bag_and_the_score(tmp_path):
     [run] = [line for line in text.splitlines() if line.startswith('| lockstep 2 s | True |')]
     cells = [c.strip() for c in run.split('|')[1:-1]]
     bag_mb, per_minute, score_s, score_rss = (float(c) for c in cells[3:7])
-    assert bag_mb > 0 and per_minute == pytest.approx(bag_mb * 30, rel=0.01)
+    # Both printed to 0.01 MB: the size per simulated minute (x 30 for a 2 s run) agrees
+    # with the size to within that rounding, times 30.
+    assert bag_mb > 0 and abs(per_minute - bag_mb * 30) <= 0.005 * 30 + 0.005
     assert score_s > 0 and score_rss > 10
