@@ -411,6 +411,9 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
         timed_out, interrupted, notes = _supervise(
             plan, processes, monitor, executor, run_dir, started_at + timeout, progress,
             _with_watch(watch, on_progress))
+        if watch is not None:
+            # A short run can end before the controller's node name was discovered.
+            watch.poll()
     finally:
         if live is not None:
             live.close()
