@@ -37,7 +37,8 @@ from suspension_sim.app.study import dask_client
 from suspension_sim.app.tune_config import load_tune, TuneConfig
 from suspension_sim.app.tune_search import Evaluator, run_swarms, SeedRun
 from suspension_sim.evaluation.criteria import CONSTRAINTS, load_criteria
-from suspension_sim.evaluation.objective import objective, rank, road_set, RoadSet
+from suspension_sim.evaluation.objective import (objective, rank, road_set, RoadSet,
+                                                 total_violation)
 from suspension_sim.evaluation.report.markup import Document
 from suspension_sim.evaluation.report.tuned import (convergence_figure, pareto_figure,
                                                     tune_tables)
@@ -129,7 +130,7 @@ def tune_controller(controller: str, config: TuneConfig, plant: PlantParams | No
     evaluation = evaluator.evaluation(candidates)
     values, limits = objective(evaluation, config.failure_value)
     best = int(rank(values, limits)[0])
-    cvs = np.maximum(limits, 0.0).sum(axis=1)
+    cvs = total_violation(limits)
 
     def pick(i):
         return {'comfort': evaluation['comfort'][i:i + 1],
