@@ -53,8 +53,7 @@ class Holdout:
     def feasible(self, controller: str, which: str) -> np.ndarray:
         """Return, per road, whether that gain set keeps every limit."""
         g = self.results[controller][which]['g']
-        return np.array([violation({k: v[0, r] for k, v in g.items()}) <= 0
-                         for r in range(len(self.roads.scenarios))])
+        return violation({k: v[0] for k, v in g.items()}) <= 0
 
     def broken(self, controller: str, which: str, road: int) -> list[str]:
         """Return the limits that gain set breaks on road ``road``."""
@@ -125,8 +124,7 @@ def validate(gains: Mapping[str, Mapping[str, Mapping[str, Any]]], roads: Sequen
     held_out = road_set(roads, plant, criteria, margin=0.0, require_feasible=False,
                         tuning=False)
     g = constraints(held_out.passive, held_out.random, criteria)
-    passive_ok = np.array([violation({k: v[r] for k, v in g.items()}) <= 0
-                           for r in range(len(roads))])
+    passive_ok = violation(g) <= 0
     results = {}
     for controller, sets in gains.items():
         both = evaluate(controller, [sets[which] for which in WHICH], held_out)
