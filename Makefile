@@ -18,6 +18,8 @@ TEST_STAMP := $(VENV)/.stamp-test
 FOXGLOVE := tests/foxglove
 FOXGLOVE_STAMP := $(if $(shell command -v npm 2>/dev/null),$(FOXGLOVE)/node_modules/.stamp-npm)
 OUT ?= results
+# make test's workers: one test file per worker at a time, each in a ROS domain of its own.
+TEST_WORKERS ?= 2
 
 .PHONY: install run test docs bench lint clean reference-bags ros-params
 
@@ -27,7 +29,7 @@ run: $(RUN_STAMP)
 	$(VENV)/bin/suspension experiment --out $(OUT)
 
 test: $(TEST_STAMP) $(FOXGLOVE_STAMP)
-	$(VENV)/bin/pytest
+	$(VENV)/bin/pytest -n $(TEST_WORKERS) --dist loadfile
 
 # The ament linters alone (flake8, pep257), as make test runs them.
 lint: $(TEST_STAMP)

@@ -4,7 +4,10 @@ Test-wide isolation: every test run gets its own ROS domain, discovery on localh
 Set before anything imports rclpy, so parallel runs on one machine never see each other:
 the domain is one that no other test run or benchmark on this machine holds
 (suspension_msgs_py/ros/domains.py), unless
-ROS_DOMAIN_ID is set already. The node logs of graph runs go into the session's own
+ROS_DOMAIN_ID is set already. Under pytest-xdist (``make test`` runs two workers) each
+worker claims a domain of its own: the workers inherit the environment of the process that
+started them, and two workers sharing one domain would see each other's graphs. A
+ROS_DOMAIN_ID the user set is then used by no worker (it cannot serve two). The node logs of graph runs go into the session's own
 temporary folder, removed with it: a failed (or fault-injected) run keeps its logs there,
 not in the system's temp folder.
 """
@@ -14,7 +17,7 @@ import os
 import pytest
 from suspension_msgs_py.ros.domains import claim_domain
 
-if 'ROS_DOMAIN_ID' not in os.environ:
+if 'ROS_DOMAIN_ID' not in os.environ or 'PYTEST_XDIST_WORKER' in os.environ:
     os.environ['ROS_DOMAIN_ID'] = str(claim_domain())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')

@@ -9,7 +9,7 @@ import sys
 import pytest
 from suspension_msgs_py import bag, topics
 from suspension_sim.app import experiment
-from suspension_sim.app.experiment import _score_all, lost_states, plan, PlannedRun
+from suspension_sim.app.experiment import _recorded, _score_all, lost_states, plan, PlannedRun
 from suspension_sim.app.experiment_stages import experiment_laws
 from suspension_sim.app.study import read_rows, RESULTS
 from suspension_sim.app.study_config import AXES, load_study, plan_study
@@ -155,9 +155,40 @@ def test_lost_states_counts_what_the_bag_lacks_of_the_plants_steps(tmp_path):
     class Finished:
         finished = {'steps': 3000}
     copy_without_states(BAGS / 'bump_tdannc', tmp_path / 'gap', 500_000_000, 700_000_000)
-    assert lost_states(Finished(), BAGS / 'bump_tdannc') == 0
-    assert lost_states(Finished(), tmp_path / 'gap') == 200
-    assert lost_states(Finished(), tmp_path / 'nowhere') == 3001
+    assert lost_states(Finished(), _recorded(BAGS / 'bump_tdannc')) == 0
+    assert lost_states(Finished(), _recorded(tmp_path / 'gap')) == 200
+    assert _recorded(tmp_path / 'nowhere') is None
+    assert lost_states(Finished(), None) == 3001
+
+
+class FakeResult:
+    def __init__(self, ok: bool):
+        self.ok = ok
+        self.finished = {'steps': 3000} if ok else None
+
+
+@pytest.mark.parametrize('outcomes, runs', [((False, True), 2), ((False, False), 2),
+                                            ((True,), 1)])
+def test_a_failed_run_is_made_once_more_and_a_second_failure_is_kept(tmp_path, monkeypatch,
+                                                                     capsys, outcomes, runs):
+    # On a busy machine the graph's monitor can miss the plant's last event: the run is
+    # deterministic, so the experiment makes it again once; a run failing twice stays failed.
+    made = []
+
+    def fake_run_graph(*args, bag, **kwargs):
+        assert not Path(bag).exists(), 'the recorder needs a new bag directory'
+        made.append(bag)
+        shutil.copytree(BAGS / 'bump_tdannc', bag)
+        return FakeResult(outcomes[len(made) - 1])
+
+    monkeypatch.setattr(experiment, 'run_graph', fake_run_graph)
+    bag = tmp_path / 'bump_tdannc'
+    result, recorded = experiment._run_recorded(PlannedRun('bump', 'tdannc'), bag, '[1/1]',
+                                                False, {})
+    assert len(made) == runs and result.ok == outcomes[-1]
+    assert recorded.samples == 3001
+    said = capsys.readouterr().err
+    assert ('the run failed; running it again' in said) == (not outcomes[0])
 
 
 def test_a_run_whose_recorder_lost_states_is_run_again_into_a_fresh_bag(tmp_path, monkeypatch,
@@ -179,7 +210,8 @@ def test_a_run_whose_recorder_lost_states_is_run_again_into_a_fresh_bag(tmp_path
 
     monkeypatch.setattr(experiment, 'run_graph', fake_run_graph)
     bag_dir = tmp_path / 'bump_tdannc'
-    result = experiment._run_recorded(PlannedRun('bump', 'tdannc'), bag_dir, '[1/1]', True, {})
+    result, recorded = experiment._run_recorded(PlannedRun('bump', 'tdannc'), bag_dir, '[1/1]',
+                                                True, {})
     assert result.ok and len(calls) == 2
-    assert lost_states(result, bag_dir) == 0
+    assert lost_states(result, recorded) == 0
     assert 'kept 200 states fewer than the plant stepped' in capsys.readouterr().err

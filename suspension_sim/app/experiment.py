@@ -173,11 +173,14 @@ def tuned_gains(path: str | os.PathLike | None) -> dict[str, dict]:
 def _run_recorded(planned: PlannedRun, bag: Path, tag: str, composed: bool,
                   params: dict):
     """
-    Run one planned run on the graph into ``bag``; again if the recorder lost states.
+    Run one planned run on the graph into ``bag``; again if it failed or lost states.
 
-    A recorder starved on a busy machine loses states (:func:`lost_states`); the run is
-    deterministic, so its bag is removed and the run made once more, up to
-    :data:`RECORDING_RETRIES` times. Return the last :class:`GraphResult`.
+    On a busy machine a run can fail for want of CPU alone: a recorder starved of it loses
+    states (:func:`lost_states`), and the graph's own monitor can miss the plant's last
+    event when the plant exits first. The run is deterministic, so its bag is removed and
+    the run made once more, up to :data:`RECORDING_RETRIES` times (a run that fails for a
+    reason of its own fails again, and is reported). Return the last :class:`GraphResult`
+    and the bag's record (None when the bag cannot be read).
     """
     for attempt in range(1 + RECORDING_RETRIES):
         result = run_graph(planned.scenario, planned.controller,
@@ -187,20 +190,34 @@ def _run_recorded(planned: PlannedRun, bag: Path, tag: str, composed: bool,
                            controller_cmd=planned.command,
                            composed=composed and planned.sensors is None
                            and planned.command is None)
-        lost = lost_states(result, bag) if result.ok else 0
-        if not lost:
-            return result
+        recorded = _recorded(bag)
+        lost = lost_states(result, recorded) if result.ok else 0
+        if result.ok and not lost:
+            return result, recorded
+        why = (f'the recorder kept {lost} states fewer than the plant stepped (a busy '
+               'machine)' if result.ok else 'the run failed')
         again = attempt < RECORDING_RETRIES
-        _say(f'{tag} {planned.label}: the recorder kept {lost} states fewer than the plant '
-             f'stepped (a busy machine)' + ('; running it again' if again else ''))
-        if again:
+        _say(f'{tag} {planned.label}: {why}' + ('; running it again' if again else ''))
+        if again and bag.exists():
             shutil.rmtree(bag)     # the recorder writes a new bag directory
-    return result
+    return result, recorded
+
+
+def _recorded(bag: Path):
+    """Return the bag's record, or None when it cannot be read."""
+    try:
+        return load_run(bag)
+    except (BagError, OSError, ValueError):     # AnalysisError is a BagError
+        return None
 
 
 def _run_all(runs: list[PlannedRun], bags: Path, tuned: dict[str, dict],
              composed: bool) -> tuple[dict[str, float], list[str]]:
-    """Run every planned graph run into ``bags``; return the deviations and the failed runs."""
+    """
+    Run every planned graph run into ``bags``; return the deviations and the failed runs.
+
+    A run's deviation is its bag's against ``simulate``: the bag is what the report scores.
+    """
     deviations: dict[str, float] = {}
     failed: list[str] = []
     for i, planned in enumerate(runs, 1):
@@ -208,40 +225,37 @@ def _run_all(runs: list[PlannedRun], bags: Path, tuned: dict[str, dict],
         gains = tuned.get(planned.controller)
         params = {**planned.controller_params,
                   **{f'{planned.controller}.{k}': v for k, v in (gains or {}).items()}}
-        result = _run_recorded(planned, bags / planned.label, f'[{i:2d}/{len(runs)}]',
-                               composed, params)
-        if not result.ok:
+        result, recorded = _run_recorded(planned, bags / planned.label,
+                                         f'[{i:2d}/{len(runs)}]', composed, params)
+        if not result.ok or recorded is None:
             failed.append(planned.label)
             _say(f'[{i:2d}/{len(runs)}] {planned.label}: FAILED (exit codes '
                  f'{result.exit_codes}; {", ".join(result.untrusted) or "inputs its own"}; '
                  f'logs in {result.log_dir})')
             continue
+        scores = score_result(recorded)
         if planned.command:
             check = f'external: {result.record.controller}, no in-process reference'
         else:
-            deviation = reference_deviation(planned, result.record.scores, gains)
-            deviations[planned.label] = deviation
-            check = f'graph vs simulate: {deviations[planned.label]:.1e}'
+            deviations[planned.label] = reference_deviation(planned, scores, gains)
+            check = f'bag vs simulate: {deviations[planned.label]:.1e}'
         _say(f'[{i:2d}/{len(runs)}] {planned.label:<24} {time.monotonic() - tic:5.1f} s, '
              f'{result.steps_per_second:6.0f} steps/s, acc_rms '
-             f'{result.record.scores["acc_rms"]:.4f} m/s^2 ({check})')
+             f'{scores["acc_rms"]:.4f} m/s^2 ({check})')
     return deviations, failed
 
 
-def lost_states(result, bag: Path) -> int:
+def lost_states(result, recorded) -> int:
     """
-    Return how many of the plant's states the bag lacks (0: it has them all).
+    Return how many of the plant's states the bag's record lacks (0: it has them all).
 
     A lockstep run paces the plant by the controller, not the recorder: a recorder starved
     of CPU on a busy machine falls behind by more than its topics' queue and loses states
-    (and says so). The run itself is deterministic, so the experiment runs it again.
+    (and says so). ``recorded``: the bag's record, None when the bag cannot be read.
     """
     expected = int((result.finished or {}).get('steps', -1)) + 1
-    try:
-        recorded = load_run(bag).samples
-    except (BagError, OSError, ValueError):     # AnalysisError is a BagError
-        recorded = 0
-    return max(expected - recorded, 0)
+    samples = recorded.samples if recorded is not None else 0
+    return max(expected - samples, 0)
 
 
 def _score_all(runs: list[PlannedRun], bags: Path, failed: list[str],
