@@ -3,11 +3,11 @@ Test-wide isolation: every test run gets its own ROS domain, discovery on localh
 
 Set before anything imports rclpy, so parallel runs on one machine never see each other:
 the domain is one that no other test run or benchmark on this machine holds
-(suspension_msgs_py/ros/domains.py), unless
-ROS_DOMAIN_ID is set already. Under pytest-xdist (``make test`` runs two workers) each
-worker claims a domain of its own: the workers inherit the environment of the process that
-started them, and two workers sharing one domain would see each other's graphs. A
-ROS_DOMAIN_ID the user set is then used by no worker (it cannot serve two). The node logs of graph runs go into the session's own
+(suspension_msgs_py/ros/domains.py), unless ROS_DOMAIN_ID is set already. Under
+pytest-xdist (``make test`` runs two workers) each worker claims a domain of its own: the
+workers inherit the environment of the process that started them, and two workers sharing
+one domain would see each other's graphs. A ROS_DOMAIN_ID the user set is then used by no
+worker (it cannot serve two). The node logs of graph runs go into the session's own
 temporary folder, removed with it: a failed (or fault-injected) run keeps its logs there,
 not in the system's temp folder.
 """
