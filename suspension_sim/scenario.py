@@ -23,7 +23,9 @@ class Scenario:
     ``duration`` (s) is how long the plant runs; scores are taken over
     ``[score_start, score_end]`` (s). ``mass`` names a schedule of ``plant.yaml``
     (None: the nominal mass). ``road_spec`` keeps the road's mapping so a node in another
-    process can build the identical road.
+    process can build the identical road. ``speed`` (m/s) is the vehicle's speed along the
+    road where the road's own parameters do not give it (a sine in time): a model with
+    several tracks needs it to delay its rear track (:attr:`vehicle_speed`).
     """
 
     name: str
@@ -35,6 +37,12 @@ class Scenario:
     score_end: float
     mass: str | None = None
     source: str = ''
+    speed: float | None = None
+
+    @property
+    def vehicle_speed(self) -> float | None:
+        """Return the vehicle's speed (m/s): the road's ``speed``, else the scenario's."""
+        return self.road_spec.get('speed', self.speed)
 
 
 def scenario_names(directory: str | os.PathLike | None = None) -> list[str]:
@@ -95,5 +103,10 @@ def parse_scenario(fields: Fields, stem: str, source: str) -> Scenario:
     mass = fields.raw('mass', None)
     if mass is not None and not isinstance(mass, str):
         raise fields.fail('mass', 'expected the name of a mass schedule in plant.yaml', mass)
+    speed = fields.number('speed', None, positive=True) if fields.has('speed') else None
+    if speed is not None and 'speed' in road_spec and speed != road_spec['speed']:
+        raise fields.fail('speed', f"differs from the road's speed ({road_spec['speed']!r} "
+                                   'm/s); give it once', speed)
     fields.reject_unknown()
-    return Scenario(name, description, road, road_spec, duration, start, end, mass, source)
+    return Scenario(name, description, road, road_spec, duration, start, end, mass, source,
+                    speed)

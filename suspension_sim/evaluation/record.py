@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from suspension_msgs_py.topics import STATE_CHANNELS
 from suspension_sim.evaluation.scores import window_mask
+from suspension_sim.models.registry import model_class
 
 #: Channels every record has (the report and the scores need them).
 REQUIRED_CHANNELS = ('body_acceleration', 'deflection', 'tire_load', 'road_height',
@@ -66,6 +67,10 @@ class RunRecord:
         The controller's diagnostics at every sample, when asked for (simulate).
     meta : dict
         Whatever else the producer knows (gains, switches, bag counts, exit codes).
+    model : str
+        The vehicle model run (``half_car``); empty for the quarter car of the contract,
+        which needs :data:`REQUIRED_CHANNELS` only (a bag may lack others). Any other model's
+        record has every channel of the model.
 
     """
 
@@ -81,11 +86,13 @@ class RunRecord:
     events: list[dict] = field(default_factory=list)
     diagnostics: list[dict[str, float]] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
+    model: str = ''
 
     def __post_init__(self) -> None:
         self.t = np.asarray(self.t, dtype=float)
         self.channels = {name: np.asarray(x, dtype=float) for name, x in self.channels.items()}
-        missing = [name for name in REQUIRED_CHANNELS if name not in self.channels]
+        required = model_class(self.model).CHANNELS if self.model else REQUIRED_CHANNELS
+        missing = [name for name in required if name not in self.channels]
         if missing:
             raise ValueError(f'{self.name}: channels lack {", ".join(missing)}')
         wrong = [name for name, x in self.channels.items() if x.shape != self.t.shape]

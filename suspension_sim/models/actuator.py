@@ -46,6 +46,27 @@ class ForceCommand:
     clipped: bool = False
 
 
+@dataclass(frozen=True)
+class ActuatorSettings:
+    """
+    One actuator's settings where no :class:`~suspension_sim.params.PlantParams` holds them.
+
+    The fields (and their meaning) are those :class:`Actuator` reads from a plant: the
+    force limit (N) and the plant's step (s); by default an ideal active actuator (no delay,
+    lag or rate limit), as each corner of a half car has.
+    """
+
+    actuator_force_limit: float
+    step: float
+    actuator_bandwidth: float = 0.0
+    actuator_rate_limit: float = 0.0
+    actuator_delay: int = 0
+    actuator_kind: str = 'active'
+    damper_response_time: float = 0.0
+    damper_damping_min: float = 0.0
+    damper_damping_max: float = 0.0
+
+
 def saturate(command, limit, ops):
     """
     Return ``(applied, saturated, rejected)``: ``command`` (N) clipped to ``+/- limit``.
@@ -129,7 +150,7 @@ def damper_force(target, travel_rate, previous, damping_min, damping_max, beta, 
     return ops.clip(force, -limit, limit), clipped, damping, over
 
 
-def _constants(params: PlantParams) -> tuple:
+def _constants(params: PlantParams | ActuatorSettings) -> tuple:
     """
     Return one actuator's constants.
 
@@ -164,14 +185,15 @@ class Actuator:
 
     Parameters
     ----------
-    params : PlantParams or sequence of PlantParams
+    params : PlantParams or ActuatorSettings, or a sequence of them
         The plant of one run (floats), or one per member of a batch (arrays of shape
         ``(N,)``; a value every member shares stays a float).
 
     """
 
-    def __init__(self, params: PlantParams | Sequence[PlantParams]) -> None:
-        single = isinstance(params, PlantParams)
+    def __init__(self, params: PlantParams | ActuatorSettings
+                 | Sequence[PlantParams | ActuatorSettings]) -> None:
+        single = isinstance(params, (PlantParams, ActuatorSettings))
         members = [params] if single else list(params)
         self.ops = SCALAR if single else ARRAY
         pick = (lambda values, kind=float: values[0]) if single else shared_or_array

@@ -13,9 +13,9 @@ reads them here.
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, is_dataclass, replace
 from types import SimpleNamespace
-from typing import Sequence
+from typing import Any, Sequence
 
 from suspension_msgs_py.arrayops import shared_or_array
 
@@ -33,6 +33,27 @@ class Track:
 
     name: str
     offset_field: str = ''
+
+
+@dataclass(frozen=True)
+class Corner:
+    """
+    One corner of a model seen as a quarter car: what a decentralised controller runs on.
+
+    ``name`` names the corner in scores (``'front'``); ``prefix`` is the one of its channels
+    (``'front_'``: ``front_deflection``; ``''`` for the quarter car, whose channels are the
+    quarter car's). Corner ``i`` has actuator ``i`` and road track ``i``. ``mass_share`` is
+    the fraction of the sprung mass the corner carries (the lever rule: ``b / L`` on the
+    front of a half car, 1 for the quarter car); ``suspension`` holds the corner's
+    ``unsprung_mass`` (kg), ``spring_linear`` (N/m), ``damping_extension`` and
+    ``damping_compression`` (N s/m), ``tire_stiffness`` (N/m), ``tire_damping`` (N s/m),
+    ``actuator_force_limit`` (N) and ``travel_limit`` (m).
+    """
+
+    name: str
+    prefix: str
+    mass_share: Any
+    suspension: Any
 
 
 class VehicleModel(abc.ABC):
@@ -54,6 +75,9 @@ class VehicleModel(abc.ABC):
         them (every channel but the time).
     CONFIG : str
         The model's parameter file in ``config/`` (``plant.yaml``).
+    COMFORT_CHANNELS : tuple of str
+        The body's accelerations the comfort scores weight (m/s^2, or rad/s^2 for a
+        rotation).
 
     """
 
@@ -63,6 +87,7 @@ class VehicleModel(abc.ABC):
     TRACKS: tuple[Track, ...] = ()
     CHANNELS: tuple[str, ...] = ()
     CONFIG: str = ''
+    COMFORT_CHANNELS: tuple[str, ...] = ()
 
     @staticmethod
     @abc.abstractmethod
@@ -83,6 +108,20 @@ class VehicleModel(abc.ABC):
     @abc.abstractmethod
     def static_tire_loads(params, sprung_mass) -> tuple:
         """Return each tire's static load (N), one per track, at ``sprung_mass`` (kg)."""
+
+    @staticmethod
+    @abc.abstractmethod
+    def corners(params) -> tuple[Corner, ...]:
+        """Return each corner as a quarter car (:class:`Corner`), one per actuator, in order."""
+
+    @staticmethod
+    @abc.abstractmethod
+    def actuator_settings(params) -> tuple:
+        """
+        Return each actuator's settings for :class:`~suspension_sim.models.actuator.Actuator`.
+
+        One per actuator, in the order of :attr:`ACTUATORS`, for one member's ``params``.
+        """
 
     @classmethod
     def rest(cls) -> tuple:
@@ -116,3 +155,24 @@ def member_params(members: Sequence) -> SimpleNamespace:
         else:
             out[f.name] = shared_or_array([getattr(m, f.name) for m in members], kind)
     return SimpleNamespace(**out)
+
+
+def stack_members(members: Sequence) -> Any:
+    """
+    Return a batch's parameters as one object of the members' own dataclass.
+
+    Every number field becomes a float where all members share it, else an ``(N,)`` array of
+    one value per member, and a nested dataclass (a half car's corner) is stacked the same
+    way, so that the model's functions and the dataclass's methods run on the batch. Other
+    fields (tables, bounds) are the first member's.
+    """
+    first = members[0]
+    values = {}
+    for f in fields(first):
+        value = getattr(first, f.name)
+        column = [getattr(m, f.name) for m in members]
+        if is_dataclass(value):
+            values[f.name] = stack_members(column)
+        elif isinstance(value, (bool, int, float)):
+            values[f.name] = shared_or_array(column, type(value))
+    return replace(first, **values)

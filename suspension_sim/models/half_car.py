@@ -28,7 +28,8 @@ pitch inertia follows a load schedule with the radius of gyration fixed
 from __future__ import annotations
 
 from suspension_msgs_py.arrayops import ops_for
-from suspension_sim.models.base import Track, VehicleModel
+from suspension_sim.models.actuator import ActuatorSettings
+from suspension_sim.models.base import Corner, Track, VehicleModel
 from suspension_sim.models.half_car_params import CONFIG_FILE, CornerParams, CORNERS
 
 #: Each corner's measured channels, prefixed by the corner's name (``front_deflection``).
@@ -81,6 +82,7 @@ class HalfCarModel(VehicleModel):
                 + tuple(f'{corner}_{name}' for corner in CORNERS for name in CORNER_CHANNELS)
                 + ('sprung_mass',))
     CONFIG = CONFIG_FILE
+    COMFORT_CHANNELS = ('heave_acceleration', 'pitch_acceleration')
 
     @staticmethod
     def dynamics(x: tuple, u: tuple, road: tuple, params, sprung_mass) -> tuple:
@@ -137,3 +139,22 @@ class HalfCarModel(VehicleModel):
         g = params.gravity
         return ((sprung_mass * params.cg_to_rear / wheelbase + params.front.unsprung_mass) * g,
                 (sprung_mass * params.cg_to_front / wheelbase + params.rear.unsprung_mass) * g)
+
+    @staticmethod
+    def corners(params) -> tuple[Corner, ...]:
+        """
+        Return the front and rear corners as quarter cars.
+
+        Each carries its lever-rule share of the body, ``b / L`` on the front and ``a / L``
+        on the rear, on its own suspension, wheel and tire.
+        """
+        wheelbase = params.wheelbase
+        shares = (params.cg_to_rear / wheelbase, params.cg_to_front / wheelbase)
+        return tuple(Corner(name, f'{name}_', share, getattr(params, name))
+                     for name, share in zip(CORNERS, shares))
+
+    @staticmethod
+    def actuator_settings(params) -> tuple:
+        """Return each corner's actuator: ideal (no delay or lag), saturated at its limit."""
+        return tuple(ActuatorSettings(getattr(params, name).actuator_force_limit, params.step)
+                     for name in CORNERS)

@@ -34,7 +34,7 @@ member has it on. ``ops`` is picked from the state unless given.
 from __future__ import annotations
 
 from suspension_msgs_py.arrayops import ops_for
-from suspension_sim.models.base import Track, VehicleModel
+from suspension_sim.models.base import Corner, Track, VehicleModel
 
 
 def bump_stop_force(deflection, deflection_rate, limit, stiffness, damping, ops=None):
@@ -96,6 +96,7 @@ class QuarterCarModel(VehicleModel):
                 'deflection', 'tire_load', 'road_height', 'road_velocity',
                 'applied_force', 'sprung_mass')
     CONFIG = 'plant.yaml'
+    COMFORT_CHANNELS = ('body_acceleration',)
 
     @staticmethod
     def dynamics(x, u, road, params, sprung_mass, ops=None):
@@ -160,3 +161,13 @@ class QuarterCarModel(VehicleModel):
     def static_tire_loads(params, sprung_mass):
         """Return the tire's static load ``((m_c + m_w) g,)`` (N) at ``sprung_mass`` (kg)."""
         return ((sprung_mass + params.unsprung_mass) * params.gravity,)
+
+    @staticmethod
+    def corners(params) -> tuple[Corner, ...]:
+        """Return the one corner: the whole quarter car, its channels unprefixed."""
+        return (Corner('corner', '', 1.0, params),)
+
+    @staticmethod
+    def actuator_settings(params) -> tuple:
+        """Return the one actuator's settings: the plant's own (delay, lag, semi-active)."""
+        return (params,)
