@@ -59,6 +59,10 @@ def format_table(title: str, scores: dict[str, float]) -> str:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    if args.model != 'quarter_car':
+        from suspension_sim.app.model_cli import simulate_model
+
+        return simulate_model(args)
     from suspension_control.estimators import load_loop
     from suspension_control.registry import load_gains
     from suspension_sim.params import load_plant
@@ -301,6 +305,9 @@ def _add_simulate(commands) -> None:
     simulate.add_argument('--scenario', default='bump',
                           help='scenario name in config/scenarios or a YAML path '
                                '(default: bump)')
+    simulate.add_argument('--model', default='quarter_car',
+                          help='vehicle model: quarter_car (default) or half_car, whose '
+                               'corners each run the controller (docs/half-car.md)')
     simulate.add_argument('--controller', default='passive',
                           help=f'one of {", ".join(controller_names())} (default: passive)')
     simulate.add_argument('--mass', default=None,

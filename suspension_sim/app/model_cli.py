@@ -1,0 +1,71 @@
+"""
+``suspension simulate --model NAME``: a vehicle model other than the quarter car, in-process.
+
+Each corner runs its own instance of the controller
+(:mod:`suspension_sim.evaluation.corners`); the scores are those of
+:mod:`suspension_sim.evaluation.model_scores`. The quarter car's options that the model
+runner does not have (sensor models, the estimated measurement, the testbed plant) are
+refused rather than ignored.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+from suspension_msgs_py.config import ConfigError
+
+#: The quarter car's simulate options the model runner does not take: option -> its attribute.
+QUARTER_CAR_ONLY = {'--sensors': 'sensors', '--estimated': 'estimated', '--testbed': 'testbed'}
+
+
+def simulate_model(args: argparse.Namespace) -> int:
+    """Run ``args.scenario`` on ``args.model`` with ``args.controller`` per corner; print the scores."""
+    from suspension_control.registry import load_gains
+    from suspension_sim.app.cli import parse_assignment
+    from suspension_sim.evaluation.model_run import run_model
+    from suspension_sim.evaluation.model_scores import model_scores, score_units
+    from suspension_sim.models.registry import load_model_params, model_class
+    from suspension_sim.scenario import load_scenario
+
+    model = model_class(args.model)
+    given = [option for option, name in QUARTER_CAR_ONLY.items() if getattr(args, name)]
+    if given:
+        raise ConfigError(f'--model {model.NAME}: {", ".join(given)} only run on the quarter '
+                          'car (the model runner reads ideal sensors)')
+    scenario = load_scenario(args.scenario)
+    params = load_model_params(model.NAME, args.plant)
+    overrides = load_gains(args.controller, args.gains) if args.gains else {}
+    overrides.update(parse_assignment(item) for item in args.set)
+    mass = args.mass or scenario.mass
+    try:
+        record = run_model(model, scenario, args.controller, overrides, params, mass)
+    except ValueError as exc:  # a mass or speed the model cannot run with
+        raise ConfigError(f'--model {model.NAME}: {exc}') from None
+    bad = [name for name, values in record.channels.items() if not np.isfinite(values).all()]
+    if bad:
+        print(f'suspension simulate: error: {model.NAME} / {args.controller}: channels '
+              f'{", ".join(bad)} are not finite (the loop diverged)', file=sys.stderr)
+        return 1
+    scores = model_scores(record, model, params)
+    units = score_units(model, params)
+    if args.json:
+        print(json.dumps({'model': model.NAME, 'scenario': scenario.name,
+                          'controller': args.controller, 'mass': record.mass,
+                          'score_window': list(record.window), **record.meta,
+                          'counts': record.counts, 'scores': scores}, indent=2))
+        return 0
+    title = (f'{model.NAME} / {scenario.name} / {args.controller} per corner (mass '
+             f'{record.mass}, {record.meta["speed"]:g} m/s, scored over '
+             f'{record.window[0]:g}..{record.window[1]:g} s)')
+    print(title)
+    print('-' * len(title))
+    for name, value in scores.items():
+        unit, description = units[name]
+        print(f'{name:<28} {value:>12.5g} {unit:<8} {description}')
+    if record.counts['saturated_steps']:
+        print(f"actuators saturated on {record.counts['saturated_steps']} actuator-steps "
+              f'of {record.t.size - 1} steps')
+    return 0
