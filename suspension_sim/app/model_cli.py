@@ -15,21 +15,20 @@ import json
 import sys
 
 import numpy as np
+from suspension_control.registry import load_gains
 from suspension_msgs_py.config import ConfigError
+from suspension_sim.app.cli import parse_assignment
+from suspension_sim.evaluation.model_run import run_model
+from suspension_sim.evaluation.model_scores import model_scores, score_units
+from suspension_sim.models.registry import load_model_params, model_class
+from suspension_sim.scenario import load_scenario
 
 #: The quarter car's simulate options the model runner does not take: option -> its attribute.
 QUARTER_CAR_ONLY = {'--sensors': 'sensors', '--estimated': 'estimated', '--testbed': 'testbed'}
 
 
 def simulate_model(args: argparse.Namespace) -> int:
-    """Run ``args.scenario`` on ``args.model`` with ``args.controller`` per corner; print the scores."""
-    from suspension_control.registry import load_gains
-    from suspension_sim.app.cli import parse_assignment
-    from suspension_sim.evaluation.model_run import run_model
-    from suspension_sim.evaluation.model_scores import model_scores, score_units
-    from suspension_sim.models.registry import load_model_params, model_class
-    from suspension_sim.scenario import load_scenario
-
+    """Run ``args.scenario`` on ``args.model``, ``args.controller`` per corner; print scores."""
     model = model_class(args.model)
     given = [option for option, name in QUARTER_CAR_ONLY.items() if getattr(args, name)]
     if given:

@@ -18,7 +18,7 @@ from typing import Any, Mapping, Sequence
 
 from suspension_control.base import GainError, PlantContext
 from suspension_control.estimators import ControlLoop, load_loop, LoopSettings
-from suspension_control.measurement import Measurement, MEASURED
+from suspension_control.measurement import MEASURED, Measurement
 from suspension_control.registry import (controller_class, create_controller,
                                          create_controller_batch, load_gains)
 from suspension_sim.models.base import Corner
@@ -46,7 +46,7 @@ def corner_context(corner: Corner, params) -> PlantContext:
 def corner_gains(controller: str, context: PlantContext,
                  overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """
-    Return a corner's gains: ``controllers.yaml``'s, the mass estimate the corner's, then ``overrides``.
+    Return a corner's gains: the file's, its own mass estimate, then ``overrides``.
 
     The file's values are the quarter car's; all but the mass estimate are kept (a law's
     gains are per unit mass or per unit of its signals, not of one vehicle).
