@@ -43,15 +43,15 @@ def corner_context(corner: Corner, params) -> PlantContext:
         s.tire_stiffness, s.tire_damping, s.travel_limit)
 
 
-def corner_gains(controller: str, context: PlantContext,
+def corner_gains(defaults: Mapping[str, Any], context: PlantContext,
                  overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """
-    Return a corner's gains: the file's, its own mass estimate, then ``overrides``.
+    Return a corner's gains: ``defaults``, the corner's own mass estimate, then ``overrides``.
 
-    The file's values are the quarter car's; all but the mass estimate are kept (a law's
-    gains are per unit mass or per unit of its signals, not of one vehicle).
+    ``defaults`` are a law's gains of ``controllers.yaml``, the quarter car's: all but the
+    mass estimate are kept (the others are per unit mass or per unit of a law's signals).
     """
-    gains = load_gains(controller)
+    gains = dict(defaults)
     if MASS_GAIN in gains:
         gains[MASS_GAIN] = context.mass_nominal
     gains.update(overrides or {})
@@ -116,6 +116,7 @@ def corner_laws(controller: str, corners_of_members: Sequence[Sequence[Corner]],
 
     """
     law_class = controller_class(controller)  # an unknown name lists the known ones
+    defaults = load_gains(controller)
     count = len(corners_of_members[0])
     per_corner = [_per_corner(gains, count) for gains in gains_of_members]
     step = params_of_members[0].step
@@ -126,7 +127,7 @@ def corner_laws(controller: str, corners_of_members: Sequence[Sequence[Corner]],
                     for corners, p in zip(corners_of_members, params_of_members)]
         name = corners_of_members[0][i].name
         try:
-            member_gains = [corner_gains(controller, c, overrides[i])
+            member_gains = [corner_gains(defaults, c, overrides[i])
                             for c, overrides in zip(contexts, per_corner)]
             if batch:
                 law = create_controller_batch(controller, member_gains, contexts)

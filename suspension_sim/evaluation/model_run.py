@@ -164,21 +164,27 @@ def run_model(model: type[VehicleModel] | str, scenario: Scenario | str,
         (:func:`command_column`), at every sample; counts per actuator.
 
     """
-    batch = run_model_batch(model, scenario, controller, [ModelMember(params, mass, gains)],
-                            speed, loop, _single=True)
-    return batch.records()[0]
+    return _run(model, scenario, controller, [ModelMember(params, mass, gains)], speed, loop,
+                single=True).records()[0]
 
 
 def run_model_batch(model: type[VehicleModel] | str, scenario: Scenario | str,
                     controller: str, members: Sequence[ModelMember],
-                    speed: float | None = None, loop: LoopSettings | None = None,
-                    _single: bool = False) -> ModelBatch:
+                    speed: float | None = None,
+                    loop: LoopSettings | None = None) -> ModelBatch:
     """
     Run every member at once on ``(N,)`` arrays; see :func:`run_model` for the arguments.
 
     The members share the scenario and law, and need the same step and sub-steps; each may
     differ in parameters (and so in its rear track's delay), mass schedule and gains.
     """
+    return _run(model, scenario, controller, members, speed, loop, single=False)
+
+
+def _run(model: type[VehicleModel] | str, scenario: Scenario | str, controller: str,
+         members: Sequence[ModelMember], speed: float | None, loop: LoopSettings | None,
+         single: bool) -> ModelBatch:
+    """Run the members: on floats (``single``, one member) or on ``(N,)`` arrays."""
     model = model_class(model) if isinstance(model, str) else model
     scenario = load_scenario(scenario) if isinstance(scenario, str) else scenario
     if not members:
@@ -199,22 +205,22 @@ def run_model_batch(model: type[VehicleModel] | str, scenario: Scenario | str,
     steps = int(round(scenario.duration / step))
     per_step = 2 * substeps
     interval = grid_interval(step, substeps)
-    tables = _tables(scenario.road, delays, per_step * steps + 1, interval, _single)
+    tables = _tables(scenario.road, delays, per_step * steps + 1, interval, single)
     corners = [model.corners(p) for p in params]
     loops = corner_laws(controller, corners, params, [m.gains for m in members], loop,
-                        batch=not _single)
+                        batch=not single)
     for i, control in enumerate(loops):
         if control.preview:  # the road ahead of the corner's own wheel
             heights = np.asarray(tables[i][0])
-            if not _single and heights.ndim == 1:
+            if not single and heights.ndim == 1:
                 heights = np.repeat(heights[:, None], len(params), axis=1)
             control.road = RoadAhead.of_table(heights, per_step)
     settings = [model.actuator_settings(p) for p in params]
-    actuators = [Actuator(s[0] if _single else list(s))
+    actuators = [Actuator(s[0] if single else list(s))
                  for s in zip(*settings)]
-    size = None if _single else len(params)
-    loop_parts = _Parts(model, params[0] if _single else stack_members(params),
-                        masses[0] if _single else MemberMasses(masses), tables,
+    size = None if single else len(params)
+    loop_parts = _Parts(model, params[0] if single else stack_members(params),
+                        masses[0] if single else MemberMasses(masses), tables,
                         [CornerView(model.CHANNELS, c) for c in corners[0]], loops, actuators,
                         step, substeps)
     columns, counts = _loop(loop_parts, steps, size)
