@@ -7,6 +7,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 from suspension_control.base import GainError
+from suspension_control.registry import controller_names
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.app import cli
 from suspension_sim.evaluation.corners import corner_context
@@ -97,6 +98,17 @@ def test_each_corner_s_law_improves_heave_comfort_over_passive_on_the_bump(bump_
         # Every corner worked: each actuator pushed.
         assert scores[law]['front_force_rms'] > 0.0 and scores[law]['rear_force_rms'] > 0.0
     assert passive['front_force_rms'] == 0.0 == passive['rear_force_rms']
+
+
+@pytest.mark.parametrize('law', controller_names())
+def test_every_registered_law_runs_on_each_corner(bump, law):
+    start = replace(bump, duration=0.4)
+    record = run_model(MODEL, start, law)
+    assert all(np.isfinite(values).all() for values in record.channels.values())
+    assert record.counts['controller_faults'] == 0
+    if law != 'passive':
+        assert np.abs(record['force_front']).max() > 0.0
+        assert np.abs(record['force_rear']).max() > 0.0
 
 
 def test_the_force_computed_at_a_sample_is_held_over_the_next_step(bump_runs):
