@@ -3,7 +3,7 @@
 from dataclasses import replace
 import json
 
-from suspension_sim.app.semi_active_stage import CARS, semi_active_stage, SEMI_ACTIVE_DIR
+from suspension_sim.app.semi_active_stage import CARS, SEMI_ACTIVE_DIR, semi_active_stage
 from suspension_sim.evaluation.report.markup import Document
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run

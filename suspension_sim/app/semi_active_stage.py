@@ -47,13 +47,13 @@ class SemiActiveStage:
         doc.heading(2, 'Semi-active dampers: what each law loses')
         doc.para(
             'Each law with the gains of the tables above, through a force actuator '
-            '(`active`), through a semi-active damper beside the car\'s passive one '
+            '(`active`), through a semi-active damper beside the passive one of the car '
             '(`beside`: the damper can only add damping) and through a damper in place of '
             'the passive one (`replacing`, 200-3000 N s/m: the production layout). '
             '`passive` on `replacing` is the damper at its soft end, a softer car than the '
             'passive one. Clipped: the share of the samples where the damper could not give '
             'the command (`passive` asks for 0 N, which a damper in place of the passive one '
-            'gives only at rest). Single runs (`simulate`, the scenario\'s scoring window).')
+            'gives only at rest). Single runs (`simulate`, over each scenario scoring window).')
         for road in self.roads:
             rows = []
             for law in self.laws:
