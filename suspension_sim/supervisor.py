@@ -107,6 +107,11 @@ class SupervisorSettings:
         State subscribers needed before step 0.
     wait_for_recorders : int
         ``recorder_ready`` events needed before step 0.
+    wait_for_controller_name : bool
+        Step 0 waits for the controller's name too (an external controller, named by the
+        graph's ``controller_active``): a run under another name is not the user's. Not
+        named ``startup_timeout`` s after the plant's creation while a controller is
+        matched, the run ends (``controller_unnamed``).
     clock_every : int
         Publish /clock every this many steps (>= 1).
 
@@ -118,6 +123,7 @@ class SupervisorSettings:
     startup_timeout: float = 30.0
     wait_for_subscribers: int = 1
     wait_for_recorders: int = 0
+    wait_for_controller_name: bool = False
     clock_every: int = 10
 
     def __post_init__(self) -> None:
@@ -176,6 +182,7 @@ class PlantSupervisor:
         self.zero_offers = 0        # times sample 0 was offered (re-offers until answered)
         self.aborted = False        # the run was ended by an error: the node exits failing
         self.recorders_ready = 0
+        self.controller_named = False
         self.created_at = self.sent_at = self.last_command_at = now
         self.started_at = now       # wall time of sample 0: set again at the start
         self.first_command_seen = False
@@ -277,6 +284,10 @@ class PlantSupervisor:
         """Count ``count`` recorders that have matched every topic."""
         self.recorders_ready += count
 
+    def on_controller_named(self) -> None:
+        """Take the graph's word that the controller's node name is known (and recorded)."""
+        self.controller_named = True
+
     def on_tick(self, now: float, deadline: float | None = None) -> list:
         """
         Handle a tick of the node's loop: start, step in real time, or watch the inputs.
@@ -309,11 +320,22 @@ class PlantSupervisor:
     def _gate_start(self, now: float) -> None:
         settings = self.settings
         subscribers, controllers = self.peers()
+        named = self.controller_named or not settings.wait_for_controller_name
         if (self.stepper.road_ready() and self.recorders_ready >= settings.wait_for_recorders
-                and subscribers >= settings.wait_for_subscribers and controllers >= 1):
+                and subscribers >= settings.wait_for_subscribers and controllers >= 1
+                and named):
             self._start(now)
         elif now - self.created_at > settings.startup_timeout:
-            if self.stepper.road_ready():
+            if controllers >= 1 and not named:
+                # A run under no name, or under the name of a node that did not drive it,
+                # would be scored as what it is not: ended, as a silent controller's is.
+                self._emit('controller_unnamed', 'error', topic=topics.absolute(topics.FORCE),
+                           waited_s=f'{settings.startup_timeout:g}', action='run ended',
+                           reason='no controller_active event named the node publishing '
+                           'the force (the graph learns it from ROS discovery)')
+                self.aborted = True
+                self.done = True
+            elif self.stepper.road_ready():
                 self._emit('startup_timeout', 'error', subscribers=subscribers,
                            controllers=controllers)
                 self._start(now)

@@ -125,6 +125,33 @@ def test_startup_timeout_without_a_controller_starts_passive():
     assert sup.counts['passive_steps'] == sup.counts['steps'] == FAILSAFE_BATCH
 
 
+def test_step_0_waits_for_the_controllers_name_when_asked():
+    sup = supervisor(wait_for_controller_name=True)
+    road(sup, 10)
+    assert sup.on_tick(T0 + 0.01) == [] and not sup.started   # a controller, no name
+    sup.on_controller_named()
+    assert kinds(sup.on_tick(T0 + 0.02)) == ['started']
+
+
+@pytest.mark.faults
+def test_a_controller_never_named_ends_the_run_at_the_startup_timeout():
+    sup = supervisor(wait_for_controller_name=True, startup_timeout=2.0)
+    road(sup, 1000)
+    assert sup.on_tick(T0 + 1.9) == []
+    out = sup.on_tick(T0 + 2.1)
+    assert kinds(out) == ['controller_unnamed'] and sup.done and sup.aborted
+    assert out[0].details['waited_s'] == '2' and out[0].details['action'] == 'run ended'
+    assert not sup.started and sup.on_tick(T0 + 3.0) == [] and sup.stepper.k == 0
+
+
+def test_with_no_controller_at_all_a_wait_for_its_name_still_starts_passive():
+    sup = supervisor(graph=Graph(controllers=0), wait_for_controller_name=True,
+                     startup_timeout=2.0)
+    road(sup, 1000)
+    out = sup.on_tick(T0 + 2.1)
+    assert kinds(out) == ['startup_timeout', 'started', 'controller_timeout']
+
+
 def test_startup_timeout_without_a_road_says_so_once_and_waits():
     sup = supervisor(startup_timeout=2.0)
     out = sup.on_tick(T0 + 2.1)

@@ -68,6 +68,7 @@ class PlantNode(Node):
                 startup_timeout=float(get('startup_timeout').value),
                 wait_for_subscribers=int(get('wait_for_subscribers').value),
                 wait_for_recorders=int(get('wait_for_recorders').value),
+                wait_for_controller_name=bool(get('wait_for_controller_name').value),
                 clock_every=int(get('clock_every').value))
             hygiene = realtime_node.settings(self)
             directory = config_dir(get('config_dir').value or None)
@@ -92,8 +93,9 @@ class PlantNode(Node):
                                                  qos.ROAD_QOS)
         self.force_sub = self.create_subscription(WrenchStamped, topics.FORCE, self._on_force,
                                                   qos.DATA_QOS)
-        if settings.wait_for_recorders:
+        if settings.wait_for_recorders or settings.wait_for_controller_name:
             # A recorder says when it has matched every topic: nothing of the run is lost.
+            # The graph names an external controller (controller_active) once it knows it.
             self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
                                      qos.EVENTS_QOS)
         self.supervisor = PlantSupervisor(
@@ -143,6 +145,10 @@ class PlantNode(Node):
                        'stamp)'))
         declare('wait_for_recorders', DEFAULTS.wait_for_recorders,
                 _param("recorders whose 'recorder_ready' event is needed before step 0"))
+        declare('wait_for_controller_name', DEFAULTS.wait_for_controller_name,
+                _param("wait before step 0 for a 'controller_active' event naming an "
+                       'external controller (the graph sends it); end the run without one by '
+                       'startup_timeout'))
         realtime_node.declare(self, enabled=self.get_parameter('mode').value == 'realtime',
                               spin_wait=True)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -256,8 +262,12 @@ class PlantNode(Node):
             self._publish(self.supervisor.on_command(stamp_ns, force, time.monotonic()))
 
     def _on_event(self, msg: DiagnosticArray) -> None:
+        events = convert.event_from_msg(msg)
         self._call(self.supervisor.on_recorder_ready, sum(
-            e['kind'] == 'recorder_ready' for e in convert.event_from_msg(msg)))
+            e['kind'] == 'recorder_ready' for e in events))
+        if any(e['kind'] == 'controller_active' and e.get('external') == 'true'
+               for e in events):
+            self._call(self.supervisor.on_controller_named)
 
     def _on_timer(self) -> None:
         self._publish(self.supervisor.on_tick(time.monotonic()))
