@@ -162,6 +162,47 @@ def test_recorder_reports_gaps_and_repeats_in_the_stamps(tmp_path):
 
 
 @pytest.mark.ros
+def test_a_recorder_waiting_for_an_event_is_ready_only_once_it_has_recorded_it(tmp_path):
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from suspension_msgs_py.nodes.recorder import READY_SETTLE
+    from suspension_msgs_py.ros.runner import StartupError
+
+    def event(kind):
+        return serialize_message(convert.event_msg(0, 'graph_monitor', kind, 'ok', {}))
+
+    with private_context() as (context, _):
+        recorder = RecorderNode(context=context, parameter_overrides=[
+            Parameter('bag', value=str(tmp_path / 'named')), STEP,
+            Parameter('wait_for_event', value='controller_active')])
+        # Every topic matched: only the event is missing.
+        for sub in recorder.subscriptions_by_topic.values():
+            sub.get_publisher_count = lambda: 1
+        recorder._on_message(topics.EVENTS, event('started'))
+        for _ in range(2):
+            recorder._on_timer()
+            time.sleep(READY_SETTLE)
+        assert not recorder.ready_sent
+        recorder._on_message(topics.EVENTS, event('controller_active'))
+        for _ in range(2):
+            recorder._on_timer()
+            time.sleep(READY_SETTLE)
+        assert recorder.ready_sent
+        recorder.destroy_node()
+        with pytest.raises(StartupError, match='wait_for_event'):
+            RecorderNode(context=context, parameter_overrides=[
+                Parameter('bag', value=str(tmp_path / 'no_events')), STEP,
+                Parameter('wait_for_event', value='controller_active'),
+                Parameter('topics', value=['/clock'])])
+    assert not (tmp_path / 'no_events').exists()
+    kinds = [e['kind'] for m in bag.BagReader(tmp_path / 'named').messages(
+        IN_BAG[topics.EVENTS])
+        for e in convert.event_from_msg(deserialize_message(m.data, DiagnosticArray))]
+    assert kinds == ['started', 'controller_active']
+
+
+@pytest.mark.ros
 def test_recorder_refuses_an_existing_bag_no_step_and_unknown_topics(tmp_path):
     from suspension_msgs_py.ros.runner import StartupError
 

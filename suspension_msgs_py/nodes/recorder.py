@@ -9,8 +9,10 @@ before the first), ``publish_time`` the message's own stamp. Started in a namesp
 names in the root namespace (``/suspension/state``): every bag reads, scores and replays
 alike, whichever car it comes from (a player replays it into its own namespace). The
 plant's ``step`` is a parameter: consecutive stamps of a stepped topic are one step apart.
-Once every subscription has a publisher the node announces ``recorder_ready`` on the
-events topic (a plant started with ``wait_for_recorders`` waits for it before step 0); it
+Once every subscription has a publisher (and, with ``wait_for_event``, that event has been
+recorded: the graph's ``controller_active`` naming an external controller) the node
+announces ``recorder_ready`` on the events topic (a plant started with
+``wait_for_recorders`` waits for it before step 0); it
 ends by itself once the plant's ``finished`` event is recorded and the topics have been
 quiet for a moment. SIGINT and
 SIGTERM close the bag properly; a SIGKILL loses at most the chunk being filled. A full disk
@@ -79,6 +81,9 @@ class RecorderNode(Node):
                                     'apart'))
         declare('chunk_size', bag.DEFAULT_CHUNK_SIZE,
                 _param('uncompressed bytes per MCAP chunk: the most a kill can lose'))
+        declare('wait_for_event', '',
+                _param("an event kind to record before 'recorder_ready' ('' = none; the graph: "
+                       "'controller_active', so that the bag names an external controller)"))
         declare('run_config', '', _param("the run's configuration (a YAML file), attached to "
                                          "the bag so that it stands alone ('' = none)"))
         # Real time: kept off the loop's core (suspension_sim/app/placement.py).
@@ -98,6 +103,10 @@ class RecorderNode(Node):
             raise StartupError(f'topics: must be some of {", ".join(topics.ALL_TOPIC_TYPES)} '
                                f'(got {unknown or names!r})')
         run_config = self._read_run_config(str(get('run_config').value).strip())
+        self.awaited_event = str(get('wait_for_event').value).strip()
+        if self.awaited_event and topics.EVENTS not in names:
+            raise StartupError(f'wait_for_event: {self.awaited_event!r} comes on '
+                               f'{topics.EVENTS}, which is not among the topics recorded')
         chunk_size = int(get('chunk_size').value)
         if chunk_size < 1:
             raise StartupError(f'chunk_size: must be positive (got {chunk_size})')
@@ -118,6 +127,7 @@ class RecorderNode(Node):
         self.finished: dict | None = None   # the plant's 'finished' event, once recorded
         self.finished_at = 0.0              # s wall when it was
         self.ready_sent = False
+        self.awaited_recorded = not self.awaited_event
         self.matched_since: float | None = None
         self.last_message_at = self.chunk_started_at = time.monotonic()
         try:
@@ -178,6 +188,8 @@ class RecorderNode(Node):
             for event in convert.event_from_msg(deserialize_message(data, DiagnosticArray)):
                 if event['node'] == 'plant' and event['kind'] == 'finished':
                     self.finished = event
+                if event['kind'] == self.awaited_event:
+                    self.awaited_recorded = True
                     self.finished_at = time.monotonic()
 
     def _check_step(self, topic: str, stamp: int) -> None:
@@ -204,7 +216,8 @@ class RecorderNode(Node):
     def _on_timer(self) -> None:
         now = time.monotonic()
         if not self.ready_sent:
-            if all(s.get_publisher_count() >= 1 for s in self.subscriptions_by_topic.values()):
+            if self.awaited_recorded and all(s.get_publisher_count() >= 1
+                                             for s in self.subscriptions_by_topic.values()):
                 # Matched on this side first; a moment lets the publishers match too. (The
                 # events topic always has one publisher: this node's own.)
                 self.matched_since = self.matched_since or now
