@@ -65,6 +65,43 @@ def test_template_skyhook_through_controller_cmd_equals_the_builtin_bit_for_bit(
                                   reference['body_acceleration'])
 
 
+def test_an_external_controllers_run_starts_once_the_plant_and_the_bag_have_its_name(
+        tmp_path):
+    from suspension_sim.app.external import ACTIVE_EVENT
+    from suspension_sim.app.graph import node_parameters, plan_graph
+
+    def params(controller, **options):
+        return node_parameters(plan_graph('bump', controller, bag=str(tmp_path / 'b'),
+                                          **options), 'bump')
+
+    mine = params('external', controller_cmd=f'{sys.executable} -m mine')
+    assert mine['plant']['wait_for_controller_name'] is True
+    assert mine['recorder']['wait_for_event'] == ACTIVE_EVENT
+    assert params('external:mine')['plant']['wait_for_controller_name'] is True
+    builtin = params('skyhook')
+    assert 'wait_for_controller_name' not in builtin['plant']
+    assert 'wait_for_event' not in builtin['recorder']
+
+
+@pytest.mark.e2e
+@pytest.mark.faults
+def test_a_controller_not_of_the_name_given_ends_the_run_with_one_error(
+        tmp_path, monkeypatch, capfd):
+    from suspension_sim.app.graph import run_graph
+
+    monkeypatch.setenv('PYTHONPATH', os.pathsep.join(
+        [str(EXAMPLE), *filter(None, [os.environ.get('PYTHONPATH')])]))
+    result = run_graph('bump', 'external:not_mine', duration=0.3, timeout=120,
+                       progress=False, bag=str(tmp_path / 'b'),
+                       controller_cmd=f'{sys.executable} -m external_controller.skyhook',
+                       extra_params={'plant': {'startup_timeout': 10.0}})
+    assert not result.ok and result.exit_codes['plant'] == 1
+    [unnamed] = [e for e in result.record.events if e['kind'] == 'controller_unnamed']
+    assert unnamed['node'] == 'plant' and unnamed['action'] == 'run ended'
+    assert not any(e['kind'] in ('started', 'finished') for e in result.record.events)
+    assert 'no node publishing /suspension/force was named not_mine' in capfd.readouterr().err
+
+
 def test_experiment_adds_the_users_controller_on_every_road_only():
     from suspension_sim.app.experiment import plan
 

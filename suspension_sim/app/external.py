@@ -27,6 +27,8 @@ from suspension_msgs_py.ros import qos
 from suspension_msgs_py.ros.events import publish_event
 
 EXTERNAL = 'external'
+#: The event that names the controller; a plant and a recorder of the run wait for it.
+ACTIVE_EVENT = 'controller_active'
 NODE_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')
 
 
@@ -118,9 +120,11 @@ class ExternalWatch:
     """
     Finds the node publishing the force on the monitor's graph and announces it.
 
-    :meth:`poll` is called as states arrive; once a publisher of ``/suspension/force`` is
-    seen (the expected NAME, or any node), it publishes a ``controller_active`` event that
-    names it (transient-local: a recorder keeps it) and ``label`` becomes its name.
+    :meth:`poll` is called until then (the graph: on a timer, from before the nodes start;
+    the plant waits for the event before step 0); once a publisher of ``/suspension/force``
+    is seen (the expected NAME, or any node), it publishes a ``controller_active`` event
+    that names it (transient-local: a recorder keeps it) and ``label`` becomes its name.
+    ``seen`` holds the named publishers of the last look, to say why none was taken.
     """
 
     def __init__(self, node: Node, external: ExternalController) -> None:
@@ -128,6 +132,7 @@ class ExternalWatch:
         self.external = external
         self.found: str | None = None
         self.others: set[str] = set()
+        self.seen: set[str] = set()
         self.events = node.create_publisher(DiagnosticArray, topics.EVENTS, qos.EVENTS_QOS)
 
     @property
@@ -144,10 +149,11 @@ class ExternalWatch:
         names = {info.node_name for info in
                  self.node.get_publishers_info_by_topic(topics.FORCE)
                  if not info.node_name.startswith(UNKNOWN_NODE)}
+        self.seen = names
         wanted = self.external.name
         if wanted in names or (wanted is None and names):
             self.found = wanted or sorted(names)[0]
             self.others = names - {self.found}
-            publish_event(self.node, self.events, 0, 'controller_active', 'ok', {
+            publish_event(self.node, self.events, 0, ACTIVE_EVENT, 'ok', {
                 'controller': self.found, 'external': 'true',
                 'command': self.external.describe, 'state_topic': self.external.state_topic})

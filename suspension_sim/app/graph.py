@@ -186,6 +186,9 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
         if on_monitor is not None:
             on_monitor(monitor.node)
         watch = None if plan.external is None else ExternalWatch(monitor.node, plan.external)
+        if watch is not None:
+            # From before the nodes start: the plant waits for the name before step 0.
+            monitor.node.create_timer(POLL_PERIOD, watch.poll)
         live = (None if foxglove_port is None
                 else _live_view(monitor.node, foxglove_port, foxglove_host))
     except BaseException:
@@ -198,10 +201,7 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
     try:
         timed_out, interrupted, notes = _supervise(
             plan, processes, monitor, executor, run_dir, started_at + timeout, progress,
-            _with_watch(watch, on_progress))
-        if watch is not None:
-            # A short run can end before the controller's node name was discovered.
-            watch.poll()
+            on_progress)
         monitor.take_events()
     finally:
         if live is not None:
@@ -214,6 +214,10 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
                             run_dir)
     if watch is not None:
         result.record.controller = watch.label
+        if watch.found is None and not result.ok:
+            _say(f'no node publishing {topics.absolute(topics.FORCE)} was named'
+                 + (f' {watch.external.name}' if watch.external.name else '')
+                 + (f' (seen: {", ".join(sorted(watch.seen))})' if watch.seen else ''))
     _explain(result, processes)
     if temporary and result.ok:
         shutil.rmtree(run_dir, ignore_errors=True)
@@ -232,19 +236,6 @@ def _live_view(node: Node, port: int, host: str = topics.LOCALHOST):
     view = LiveView(node, port, host)
     _say(f'Foxglove: open a Foxglove WebSocket connection to ws://{host}:{view.port}')
     return view
-
-
-def _with_watch(watch: ExternalWatch | None,
-                on_progress: ProgressHook | None) -> ProgressHook | None:
-    """``on_progress`` that first looks for the external controller's node."""
-    if watch is None:
-        return on_progress
-
-    def hook(sim_time: float, processes: Mapping[str, NodeProcess]) -> None:
-        watch.poll()
-        if on_progress is not None:
-            on_progress(sim_time, processes)
-    return hook
 
 
 def _supervise(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,

@@ -17,7 +17,7 @@ from typing import Any, Mapping
 from suspension_control.registry import controller_class
 from suspension_msgs_py import topics
 from suspension_msgs_py.config import ConfigError
-from suspension_sim.app.external import ExternalController, parse_external
+from suspension_sim.app.external import ACTIVE_EVENT, ExternalController, parse_external
 from suspension_sim.app.inputs import check_gains, check_road_bag, preview_steps
 from suspension_sim.app.placement import realtime_parameters
 from suspension_sim.app.processes import param_arg
@@ -153,6 +153,9 @@ def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 
         # The user's own node takes its own arguments; the plant waits for it as long as
         # the run may last when the user starts it by hand.
         params['controller'] = {}
+        # Step 0 waits until the graph's watch has named the node publishing the force:
+        # learnt from discovery, which a loaded machine can delay past a short run's end.
+        params['plant']['wait_for_controller_name'] = True
         if not plan.external.command:
             params['plant']['startup_timeout'] = float(timeout)
     if plan.road_from:
@@ -180,6 +183,9 @@ def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 
         params['recorder'] = {'bag': str(plan.bag), 'step': plan.step}
         params['plant']['wait_for_subscribers'] = wait_for_subscribers + 1
         params['plant']['wait_for_recorders'] = 1
+        if plan.external is not None:
+            # Ready once it has recorded that name: the bag names the controller.
+            params['recorder']['wait_for_event'] = ACTIVE_EVENT
     if plan.sensors:
         # The sensors node reads the plant's state; the controller reads the sensors'.
         params['sensors'] = {'config': plan.sensors}
