@@ -188,9 +188,9 @@ class RecorderNode(Node):
             for event in convert.event_from_msg(deserialize_message(data, DiagnosticArray)):
                 if event['node'] == 'plant' and event['kind'] == 'finished':
                     self.finished = event
+                    self.finished_at = time.monotonic()
                 if event['kind'] == self.awaited_event:
                     self.awaited_recorded = True
-                    self.finished_at = time.monotonic()
 
     def _check_step(self, topic: str, stamp: int) -> None:
         last = self.last_stamp.get(topic)
