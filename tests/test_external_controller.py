@@ -19,6 +19,9 @@ from suspension_sim.scenario import load_scenario
 EXAMPLE = Path(__file__).resolve().parent.parent / 'examples' / 'external_controller'
 DURATION = 1.0
 C_SKY = 1500.0      # not the default: the gain really reaches both laws
+# The plant's watchdog (0.5 s wall) fires when a loaded machine stalls the controller that
+# long, and steps passive; comparing with simulate needs every step answered.
+PATIENT_PLANT = {'plant': {'command_timeout': 30.0}}
 
 
 def test_external_names_and_commands_are_checked_before_anything_starts():
@@ -48,8 +51,10 @@ def test_template_skyhook_through_controller_cmd_equals_the_builtin_bit_for_bit(
     bag = tmp_path / 'mine'
     result = run_graph('bump', 'external', duration=DURATION, timeout=300, progress=False,
                        bag=str(bag), controller_cmd=f'{sys.executable} -m '
-                       f'external_controller.skyhook --ros-args -p c_sky:={C_SKY!r}')
+                       f'external_controller.skyhook --ros-args -p c_sky:={C_SKY!r}',
+                       extra_params=PATIENT_PLANT)
     assert result.ok, (result.exit_codes, result.notes)
+    assert int(result.finished['timeouts']) == 0
     assert result.exit_codes == {'recorder': 0, 'road': 0, 'plant': 0, 'controller': 0}
     assert result.record.controller == 'my_skyhook'
     assert result.report()['controller'] == 'my_skyhook'
@@ -209,8 +214,9 @@ def test_graph_with_realistic_sensors_gives_an_external_controller_the_measured_
     feedback = Path(__file__).resolve().parent / 'controllers' / 'accel_feedback.py'
     result = run_graph('bump', 'external', duration=0.3, timeout=300, progress=False,
                        sensors='realistic', controller_cmd=f'{sys.executable} {feedback}',
-                       on_monitor=on_monitor)
+                       on_monitor=on_monitor, extra_params=PATIENT_PLANT)
     assert result.ok, (result.exit_codes, result.notes)
+    assert int(result.finished['timeouts']) == 0
     [active] = [e for e in result.record.events if e['kind'] == 'controller_active'
                 and e.get('external') == 'true']
     assert active['controller'] == 'accel_feedback'
