@@ -221,11 +221,15 @@ def test_graph_with_realistic_sensors_gives_an_external_controller_the_measured_
                 and e.get('external') == 'true']
     assert active['controller'] == 'accel_feedback'
     assert active['state_topic'] == topics.MEASURED_STATE
-    stamps = np.round(result.record.t * 1e9).astype(np.int64)
-    read = np.array([measured[ns] for ns in stamps[:-1]])
-    applied = result.record['applied_force'][1:]    # held over the step after each sample
+    stamps = np.round(result.record.t * 1e9).astype(np.int64)[:-1]
+    # Nothing makes the plant wait for this test's subscriber to match the sensors node: a
+    # late match loses the first measured states, and only those (reliable from then on).
+    first = int(np.argmax(np.isin(stamps, list(measured))))
+    assert stamps[first] in measured and all(ns in measured for ns in stamps[first:])
+    read = np.array([measured[ns] for ns in stamps[first:]])
+    applied = result.record['applied_force'][1:][first:]    # held over the step after each
     np.testing.assert_array_equal(applied, -100.0 * read)
-    true = result.record['body_acceleration'][:-1]
+    true = result.record['body_acceleration'][:-1][first:]
     assert np.abs(applied - -100.0 * true).max() > 1.0     # N: not the plant's true state
 
 
