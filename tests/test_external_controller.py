@@ -19,6 +19,9 @@ from suspension_sim.scenario import load_scenario
 EXAMPLE = Path(__file__).resolve().parent.parent / 'examples' / 'external_controller'
 DURATION = 1.0
 C_SKY = 1500.0      # not the default: the gain really reaches both laws
+# The plant's watchdog (0.5 s wall) fires when a loaded machine stalls the controller that
+# long, and steps passive; comparing with simulate needs every step answered.
+PATIENT_PLANT = {'plant': {'command_timeout': 30.0}}
 
 
 def test_external_names_and_commands_are_checked_before_anything_starts():
@@ -48,8 +51,10 @@ def test_template_skyhook_through_controller_cmd_equals_the_builtin_bit_for_bit(
     bag = tmp_path / 'mine'
     result = run_graph('bump', 'external', duration=DURATION, timeout=300, progress=False,
                        bag=str(bag), controller_cmd=f'{sys.executable} -m '
-                       f'external_controller.skyhook --ros-args -p c_sky:={C_SKY!r}')
+                       f'external_controller.skyhook --ros-args -p c_sky:={C_SKY!r}',
+                       extra_params=PATIENT_PLANT)
     assert result.ok, (result.exit_codes, result.notes)
+    assert int(result.finished['timeouts']) == 0
     assert result.exit_codes == {'recorder': 0, 'road': 0, 'plant': 0, 'controller': 0}
     assert result.record.controller == 'my_skyhook'
     assert result.report()['controller'] == 'my_skyhook'
@@ -63,6 +68,43 @@ def test_template_skyhook_through_controller_cmd_equals_the_builtin_bit_for_bit(
     assert recorded.controller == 'my_skyhook'
     np.testing.assert_array_equal(recorded['body_acceleration'],
                                   reference['body_acceleration'])
+
+
+def test_an_external_controllers_run_starts_once_the_plant_and_the_bag_have_its_name(
+        tmp_path):
+    from suspension_sim.app.external import ACTIVE_EVENT
+    from suspension_sim.app.graph import node_parameters, plan_graph
+
+    def params(controller, **options):
+        return node_parameters(plan_graph('bump', controller, bag=str(tmp_path / 'b'),
+                                          **options), 'bump')
+
+    mine = params('external', controller_cmd=f'{sys.executable} -m mine')
+    assert mine['plant']['wait_for_controller_name'] is True
+    assert mine['recorder']['wait_for_event'] == ACTIVE_EVENT
+    assert params('external:mine')['plant']['wait_for_controller_name'] is True
+    builtin = params('skyhook')
+    assert 'wait_for_controller_name' not in builtin['plant']
+    assert 'wait_for_event' not in builtin['recorder']
+
+
+@pytest.mark.e2e
+@pytest.mark.faults
+def test_a_controller_not_of_the_name_given_ends_the_run_with_one_error(
+        tmp_path, monkeypatch, capfd):
+    from suspension_sim.app.graph import run_graph
+
+    monkeypatch.setenv('PYTHONPATH', os.pathsep.join(
+        [str(EXAMPLE), *filter(None, [os.environ.get('PYTHONPATH')])]))
+    result = run_graph('bump', 'external:not_mine', duration=0.3, timeout=120,
+                       progress=False, bag=str(tmp_path / 'b'),
+                       controller_cmd=f'{sys.executable} -m external_controller.skyhook',
+                       extra_params={'plant': {'startup_timeout': 10.0}})
+    assert not result.ok and result.exit_codes['plant'] == 1
+    [unnamed] = [e for e in result.record.events if e['kind'] == 'controller_unnamed']
+    assert unnamed['node'] == 'plant' and unnamed['action'] == 'run ended'
+    assert not any(e['kind'] in ('started', 'finished') for e in result.record.events)
+    assert 'no node publishing /suspension/force was named not_mine' in capfd.readouterr().err
 
 
 def test_experiment_adds_the_users_controller_on_every_road_only():
@@ -172,17 +214,22 @@ def test_graph_with_realistic_sensors_gives_an_external_controller_the_measured_
     feedback = Path(__file__).resolve().parent / 'controllers' / 'accel_feedback.py'
     result = run_graph('bump', 'external', duration=0.3, timeout=300, progress=False,
                        sensors='realistic', controller_cmd=f'{sys.executable} {feedback}',
-                       on_monitor=on_monitor)
+                       on_monitor=on_monitor, extra_params=PATIENT_PLANT)
     assert result.ok, (result.exit_codes, result.notes)
+    assert int(result.finished['timeouts']) == 0
     [active] = [e for e in result.record.events if e['kind'] == 'controller_active'
                 and e.get('external') == 'true']
     assert active['controller'] == 'accel_feedback'
     assert active['state_topic'] == topics.MEASURED_STATE
-    stamps = np.round(result.record.t * 1e9).astype(np.int64)
-    read = np.array([measured[ns] for ns in stamps[:-1]])
-    applied = result.record['applied_force'][1:]    # held over the step after each sample
+    stamps = np.round(result.record.t * 1e9).astype(np.int64)[:-1]
+    # Nothing makes the plant wait for this test's subscriber to match the sensors node: a
+    # late match loses the first measured states, and only those (reliable from then on).
+    first = int(np.argmax(np.isin(stamps, list(measured))))
+    assert stamps[first] in measured and all(ns in measured for ns in stamps[first:])
+    read = np.array([measured[ns] for ns in stamps[first:]])
+    applied = result.record['applied_force'][1:][first:]    # held over the step after each
     np.testing.assert_array_equal(applied, -100.0 * read)
-    true = result.record['body_acceleration'][:-1]
+    true = result.record['body_acceleration'][:-1][first:]
     assert np.abs(applied - -100.0 * true).max() > 1.0     # N: not the plant's true state
 
 
