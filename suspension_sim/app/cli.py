@@ -298,6 +298,24 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     return 1 if written['failed'] else 0
 
 
+def cmd_half_car(args: argparse.Namespace) -> int:
+    from suspension_sim.app.half_car_stage import cmd_half_car as run
+
+    return run(args)
+
+
+def _add_half_car(commands) -> None:
+    """Add the ``half-car`` subcommand: the experiment's half-car section alone."""
+    half_car = commands.add_parser(
+        'half-car', help="the experiment report's half-car section alone: the bump front "
+        'then rear and random roads, a law per corner')
+    half_car.add_argument('--out', default='results/half_car', metavar='DIR',
+                          help='folder of half_car.md, scores.json and the figures')
+    half_car.add_argument('--quick', action='store_true',
+                          help='the named laws, a short bump and two short random roads')
+    half_car.set_defaults(handler=cmd_half_car)
+
+
 def _add_simulate(commands) -> None:
     """Add the ``simulate`` subcommand."""
     simulate = commands.add_parser(
@@ -492,6 +510,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_plot(commands)
     _add_param(commands)
     _add_experiment(commands)
+    _add_half_car(commands)
     # tune and study bring numpy-only cores; their optimiser and scheduler load when used.
     from suspension_sim.app import conformance, study, tune
 
