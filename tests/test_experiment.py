@@ -11,6 +11,7 @@ from suspension_msgs_py import bag, topics
 from suspension_sim.app import experiment
 from suspension_sim.app.experiment import _recorded, _score_all, lost_states, plan, PlannedRun
 from suspension_sim.app.experiment_stages import experiment_laws
+from suspension_sim.app.half_car_stage import QUICK_PLAN
 from suspension_sim.app.study import read_rows, RESULTS
 from suspension_sim.app.study_config import AXES, load_study, plan_study
 from suspension_sim.app.study_report import win_map, with_comfort
@@ -119,6 +120,19 @@ def test_report_has_the_atlas_of_its_own_results(quick):
         assert f'| {value} | ' + ' | '.join(line) + ' |' in report
     for figure in ('study_degradation.png', 'study_win_map.png'):
         assert (out / 'atlas' / figure).is_file() and f'(atlas/{figure})' in report
+
+
+def test_report_has_the_half_car_section_in_its_testbed_part(quick):
+    out, _ = quick
+    report = (out / 'report.md').read_text()
+    testbed = report.index("## Part 2: the testbed's verdict")
+    assert report.index('## The half car: heave and pitch') > testbed
+    saved = json.loads((out / 'half_car' / 'scores.json').read_text())
+    assert saved['laws'] == list(QUICK_PLAN.laws) and saved['seeds'] == list(QUICK_PLAN.seeds)
+    for figure in ('bump_acceleration.png', 'bump_travel.png'):
+        assert (out / 'half_car' / figure).read_bytes()[:4] == b'\x89PNG'
+        assert f'(half_car/{figure})' in report
+    assert (out / 'half_car' / 'half_car.md').is_file()
 
 
 def copy_without_states(source, path, start_ns, end_ns):

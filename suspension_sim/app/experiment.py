@@ -6,7 +6,8 @@ for each paper road (bump, +25 % bump, sine, ISO 8608 class D) and each register
 controller, the road, plant and controller nodes in lockstep (composed in one process on
 one executor, or with ``--separate`` each its own process), recording a bag of each run;
 then the sprung-mass study (every controller, passive included, on every road at heavy and
-ramped mass, beside the nominal runs). It scores every bag
+ramped mass, beside the nominal runs), and the half car in-process
+(:mod:`suspension_sim.app.half_car_stage`, into ``half_car/``). It scores every bag
 (:mod:`suspension_sim.evaluation.bag_scores`), checks each against the in-process reference
 run, and writes ``report.md``, ``report.html`` and the figures
 (:mod:`suspension_sim.evaluation.report`) into the output folder.
@@ -35,6 +36,7 @@ from suspension_sim.app.answers import answers_section, holdout_answers
 from suspension_sim.app.experiment_stages import (atlas_stage, AtlasStage, experiment_laws,
                                                   tune_stage, TuneStage)
 from suspension_sim.app.external import EXTERNAL, parse_external
+from suspension_sim.app.half_car_stage import HALF_CAR_DIR, half_car_stage
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.analysis import load_run
 from suspension_sim.evaluation.bag_scores import score_bags
@@ -340,6 +342,7 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     if atlas:
         studied = stages[0].gains_file if stages else gains_file
         stages.append(atlas_stage(out, quick, studied, scheduler))
+    half_car = half_car_stage(out / HALF_CAR_DIR, quick)
     wall = time.monotonic() - started
     worst = max(deviations.values(), default=float('nan'))
     meta = {
@@ -358,7 +361,8 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
                            else 'road, plant and controller as separate processes'),
         'wall time': f'{wall:.0f} s: {len(runs)} graph runs {graph_wall:.0f} s'
                      + ''.join(f', {name} {stage.seconds:.0f} s' for name, stage in zip(
-                         ('tune', 'atlas') if tune else ('atlas',), stages)),
+                         ('tune', 'atlas') if tune else ('atlas',), stages))
+                     + f', half car {half_car.seconds:.0f} s',
         'git revision': revision,
         'graph vs in-process reference': f'largest score difference {worst:.1e}',
     }
@@ -371,6 +375,7 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     if failed:
         notes.insert(0, f'FAILED runs (not in the tables): {", ".join(failed)}')
     summary, sections = _answers_first(stages)
+    sections.append(half_car.section)
     written = write_report(out, report_runs, title='TDANNC active suspension: the paper '
                            'experiment on the ROS 2 node graph', notes=notes, meta=meta,
                            sections=sections, summary=summary)
