@@ -34,6 +34,7 @@ nav:
       - The committed report: experiment/report.md
       - Tuned gains: experiment/tuned/tune.md
       - Robustness atlas: experiment/atlas/study.md
+      - The half car: experiment/half_car/half_car.md
   - Tuning and studies: tuning-and-studies.md
   - Robustness atlas: atlas.md
   - Sensors and plant limits: sensors.md

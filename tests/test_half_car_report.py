@@ -5,10 +5,11 @@ import json
 import numpy as np
 import pytest
 from suspension_sim.app import cli, half_car_stage as stage_module
-from suspension_sim.app.half_car_report import (ACCELERATION_FIGURE, cell, COMFORT_COLUMNS,
-                                                CORNER_COLUMNS, mean_cell, TRAVEL_FIGURE)
-from suspension_sim.app.half_car_stage import (BUMP, half_car_stage, HalfCarPlan, QUICK_PLAN,
-                                               RANDOM, scenario_for)
+from suspension_sim.app.half_car_report import (ACCELERATION_FIGURE, BUMP, cell,
+                                                COMFORT_COLUMNS, CORNER_COLUMNS, mean_cell,
+                                                RANDOM, TRAVEL_FIGURE)
+from suspension_sim.app.half_car_stage import (half_car_stage, HalfCarPlan, QUICK_PLAN,
+                                               scenario_for)
 from suspension_sim.evaluation.model_run import run_model
 from suspension_sim.evaluation.model_scores import model_scores
 from suspension_sim.evaluation.paired_statistics import paired
@@ -109,8 +110,8 @@ def test_random_road_numbers_and_verdicts_are_recomputed_over_the_seeds(quick, p
     for law, seeds in runs.items():
         assert saved['random'][law] == {str(s): v for s, v in seeds.items()}
         for name in [*COMFORT_COLUMNS, *CORNER_COLUMNS]:
-            assert found[law][header(name)] == mean_cell(name, [v[name] for v in
-                                                               seeds.values()])
+            values = [v[name] for v in seeds.values()]
+            assert found[law][header(name)] == mean_cell(name, values)
     difference = paired({s: v['heave_acceleration_wk_rms'] for s, v in runs['skyhook'].items()},
                         {s: v['heave_acceleration_wk_rms'] for s, v in runs['passive'].items()})
     verdict = saved['verdicts']['skyhook']['heave_acceleration_wk_rms']

@@ -36,8 +36,8 @@ from suspension_sim.app.answers import answers_section, holdout_answers
 from suspension_sim.app.experiment_stages import (atlas_stage, AtlasStage, experiment_laws,
                                                   tune_stage, TuneStage)
 from suspension_sim.app.external import EXTERNAL, parse_external
-from suspension_sim.app.half_car_stage import HALF_CAR_DIR, half_car_stage
 from suspension_sim.app.graph import run_graph
+from suspension_sim.app.half_car_stage import HALF_CAR_DIR, half_car_stage
 from suspension_sim.evaluation.analysis import load_run
 from suspension_sim.evaluation.bag_scores import score_bags
 from suspension_sim.evaluation.criteria import validity_flags

@@ -1,6 +1,8 @@
 """
 The half car's report section: tables, verdicts and figures of :mod:`.half_car_stage`.
 
+Each function takes the stage's :class:`~.half_car_stage.HalfCarStage` (``stage``).
+
 Every number is written from the stage's scores (:func:`cell`, :func:`mean_cell`); every
 verdict from those numbers: on the random roads by the paired difference from passive over
 the road seeds (95 % CI, Holm-corrected), on the bump from its one deterministic run per
@@ -9,16 +11,21 @@ law, which has no interval and says so.
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
-from suspension_sim.app.half_car_stage import (BUMP, HalfCarStage, NAMED_LAWS, RANDOM,
-                                               scores_document, VERDICT_SCORES)
 from suspension_sim.evaluation.paired_statistics import ALPHA, Estimate, mean_ci
 from suspension_sim.evaluation.report.markup import Document
+
+BUMP = 'bump'
+RANDOM = 'random_d'
+#: The laws the issue names: passive, skyhook, TDC and TDANNC, each per corner. The full
+#: stage runs every registered law (each runs per corner, tests/test_half_car_runs.py).
+NAMED_LAWS = ('passive', 'skyhook', 'tdc', 'tdannc')
+#: Scores compared with passive seed by seed on the random roads: comfort, then tire load.
+VERDICT_SCORES = ('heave_acceleration_wk_rms', 'pitch_acceleration_wk_rms',
+                  'front_fdyn_rms', 'rear_fdyn_rms')
 
 #: Comfort columns: score -> header. The pitch's Wk is a comparison on one weighting (ISO
 #: 2631-1 weights a rotation with We), not the standard's comfort figure.
@@ -70,7 +77,7 @@ def mean_cell(name: str, values: Sequence[float]) -> str:
     return f'{estimate.mean:.4g} ± {estimate.half:.2g}'
 
 
-def _rows(stage: HalfCarStage, road: str, columns: Sequence[str]) -> list[list[str]]:
+def _rows(stage: Any, road: str, columns: Sequence[str]) -> list[list[str]]:
     rows = []
     for law in stage.plan.laws:
         if road == BUMP:
@@ -84,7 +91,7 @@ def _rows(stage: HalfCarStage, road: str, columns: Sequence[str]) -> list[list[s
     return rows
 
 
-def score_tables(doc: Document, stage: HalfCarStage, road: str) -> None:
+def score_tables(doc: Document, stage: Any, road: str) -> None:
     """Write the comfort table and the per-corner table of ``road``."""
     doc.table(['law per corner', *COMFORT_COLUMNS.values()],
               _rows(stage, road, list(COMFORT_COLUMNS)))
@@ -92,7 +99,7 @@ def score_tables(doc: Document, stage: HalfCarStage, road: str) -> None:
               _rows(stage, road, list(CORNER_COLUMNS)))
 
 
-def _change(stage: HalfCarStage, law: str, name: str) -> tuple[float, float, bool | None]:
+def _change(stage: Any, law: str, name: str) -> tuple[float, float, bool | None]:
     """
     Return ``(change %, CI half %, sure)`` of a law's score against passive's.
 
@@ -108,7 +115,7 @@ def _change(stage: HalfCarStage, law: str, name: str) -> tuple[float, float, boo
     return 100.0 * estimate.mean / base, 100.0 * estimate.half / base, sure
 
 
-def _bump_change(stage: HalfCarStage, law: str, name: str) -> tuple[float, float, None]:
+def _bump_change(stage: Any, law: str, name: str) -> tuple[float, float, None]:
     if law not in stage.bump or 'passive' not in stage.bump:
         return math.nan, math.nan, None
     base = stage.bump['passive'][name]
@@ -139,7 +146,7 @@ def verdict(changes: dict[str, tuple[float, float, bool | None]]) -> str:
     return 'no difference from passive shown'
 
 
-def costs(stage: HalfCarStage, law: str, road: str,
+def costs(stage: Any, law: str, road: str,
           changes: dict[str, tuple[float, float, bool | None]]) -> list[str]:
     """
     Name what a law costs against passive: more tire load, travel or load past the limits.
@@ -181,7 +188,7 @@ def _percent(change: tuple[float, float, bool | None]) -> str:
     return text + (' *' if sure else '')
 
 
-def verdict_table(doc: Document, stage: HalfCarStage, road: str) -> None:
+def verdict_table(doc: Document, stage: Any, road: str) -> None:
     """Write each law's change from passive, its verdict and its cost (force per corner)."""
     rows = []
     bump = road == BUMP
@@ -206,7 +213,7 @@ def _crest(record, track: str) -> float:
     return float(record.t[int(np.argmax(record[f'{track}_road_height']))])
 
 
-def figure_data(stage: HalfCarStage) -> dict:
+def figure_data(stage: Any) -> dict:
     """
     Return what the bump figures draw: time, the crest under each wheel, and per law.
 
@@ -224,7 +231,7 @@ def figure_data(stage: HalfCarStage) -> dict:
             'series': {law: {c: r[c][mask] for c in channels} for law, r in records.items()}}
 
 
-def draw_figures(stage: HalfCarStage) -> dict:
+def draw_figures(stage: Any) -> dict:
     """Draw the bump's acceleration and travel figures into the stage's folder."""
     from matplotlib.figure import Figure
 
@@ -253,7 +260,7 @@ def draw_figures(stage: HalfCarStage) -> dict:
     return data
 
 
-def draw_section(doc: Document, stage: HalfCarStage, prefix: str, heading: int = 2) -> None:
+def draw_section(doc: Document, stage: Any, prefix: str, heading: int = 2) -> None:
     """Draw the half car's section: what ran, the tables, the verdicts and the figures."""
     plan, sub = stage.plan, heading + 1
     seeds = len(plan.seeds)
@@ -261,10 +268,10 @@ def draw_section(doc: Document, stage: HalfCarStage, prefix: str, heading: int =
     doc.para('The half car (docs/half-car.md: heave, pitch and both wheel hops, the Du & '
              'Zhang values) run in-process by `run_model`, ideal sensors, each corner its own '
              'instance of the law on its share of the body by the lever rule (decentralised '
-             'control); the rear wheel runs on the front wheel\'s road the wheelbase over '
+             "control); the rear wheel runs on the front wheel's road the wheelbase over "
              'the speed later. Laws: ' + ', '.join(f'`{law}`' for law in plan.laws)
-             + ' (every law here runs per corner); their gains are the quarter car\'s '
-             '(`controllers.yaml`, the mass estimate set to the corner\'s share), not tuned '
+             + " (every law here runs per corner); their gains are the quarter car's "
+             "(`controllers.yaml`, the mass estimate set to the corner's share), not tuned "
              'for the half car.')
     doc.heading(sub, f'Bump: the front wheel at 0 s, the rear {stage.delays[BUMP]:.2f} s later')
     doc.para(f'The 3 cm cosine bump at {stage.speeds[BUMP]:g} m/s, scored over its window; '
@@ -282,7 +289,7 @@ def draw_section(doc: Document, stage: HalfCarStage, prefix: str, heading: int =
              'the 95 % CI half-width (Student t).')
     score_tables(doc, stage, RANDOM)
     doc.para('Change from passive, paired seed by seed (the same road for both): the mean '
-             'difference over passive\'s mean ± its 95 % CI half-width; `*`: the CI excludes '
+             "difference over passive's mean ± its 95 % CI half-width; `*`: the CI excludes "
              '0 and the Holm-adjusted p (over every law and these four scores) is below '
              f'{ALPHA:.2f}. A verdict counts only the starred changes.'
              + ('' if seeds > 1 else ' With one seed there is no interval: no verdict.'))
@@ -291,17 +298,5 @@ def draw_section(doc: Document, stage: HalfCarStage, prefix: str, heading: int =
         doc.para('Not scored (left out of the tables): ' + '; '.join(
             f'{law} on {road} ({why})' for law, road, why in stage.failed))
     doc.para(f'{len(plan.laws) * (1 + seeds)} runs in {stage.seconds:.0f} s. Files under '
-             f'`{prefix or "./"}`: `half_car.md`, `scores.json` (every run\'s scores, the '
+             f'`{prefix or "./"}`: `half_car.md`, `scores.json` (the scores of every run, the '
              'paired differences). Regenerate alone: `suspension half-car --out DIR`.')
-
-
-def write_outputs(stage: HalfCarStage) -> list[Path]:
-    """Write the figures, ``half_car.md`` (the section alone) and ``scores.json``."""
-    draw_figures(stage)
-    doc = Document()
-    draw_section(doc, stage, prefix='', heading=1)
-    markdown = stage.folder / 'half_car.md'
-    markdown.write_text(doc.markdown(), encoding='utf-8')
-    scores = stage.folder / 'scores.json'
-    scores.write_text(json.dumps(scores_document(stage), indent=1))
-    return [markdown, scores, *(stage.folder / name for name in stage.figures)]

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass, field, replace
+import json
 import math
 from pathlib import Path
 import sys
@@ -26,10 +27,13 @@ import time
 
 import numpy as np
 from suspension_control.registry import controller_names
+from suspension_sim.app.half_car_report import (BUMP, draw_figures, draw_section, NAMED_LAWS,
+                                                RANDOM, VERDICT_SCORES)
 from suspension_sim.evaluation.model_run import run_model
 from suspension_sim.evaluation.model_scores import model_scores
 from suspension_sim.evaluation.paired_statistics import Estimate, holm, paired
 from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.evaluation.report.markup import Document
 from suspension_sim.models.half_car import HalfCarModel
 from suspension_sim.models.half_car_params import load_half_car
 from suspension_sim.roads import road_from_spec
@@ -37,14 +41,6 @@ from suspension_sim.scenario import load_scenario, Scenario
 
 #: The folder of the stage under the experiment's output.
 HALF_CAR_DIR = 'half_car'
-BUMP = 'bump'
-RANDOM = 'random_d'
-#: The laws the issue names: passive, skyhook, TDC and TDANNC, each per corner. The full
-#: stage runs every registered law (each runs per corner, tests/test_half_car_runs.py).
-NAMED_LAWS = ('passive', 'skyhook', 'tdc', 'tdannc')
-#: Scores compared with passive seed by seed on the random roads: comfort, then tire load.
-VERDICT_SCORES = ('heave_acceleration_wk_rms', 'pitch_acceleration_wk_rms',
-                  'front_fdyn_rms', 'rear_fdyn_rms')
 
 
 @dataclass(frozen=True)
@@ -96,8 +92,6 @@ class HalfCarStage:
 
     def section(self, doc, prefix: str = f'{HALF_CAR_DIR}/', heading: int = 2) -> None:
         """Draw the report section into ``doc``; figures are named under ``prefix``."""
-        from suspension_sim.app.half_car_report import draw_section
-
         draw_section(doc, self, prefix, heading)
 
 
@@ -154,8 +148,6 @@ def half_car_stage(folder: str | Path, quick: bool = False,
         Its scores and verdicts; its :meth:`~HalfCarStage.section` draws the report's part.
 
     """
-    from suspension_sim.app.half_car_report import write_outputs
-
     plan = plan or (QUICK_PLAN if quick else full_plan())
     if plan.laws[0] != 'passive':
         raise ValueError(f'the half-car plan must start with passive, got {plan.laws}')
@@ -191,6 +183,18 @@ def half_car_stage(folder: str | Path, quick: bool = False,
     _say(f'half car: {len(plan.laws) * (1 + len(plan.seeds))} runs in {stage.seconds:.0f} s; '
          f'wrote {folder / "half_car.md"}')
     return stage
+
+
+def write_outputs(stage: HalfCarStage) -> list[Path]:
+    """Write the figures, ``half_car.md`` (the section alone) and ``scores.json``."""
+    draw_figures(stage)
+    doc = Document()
+    draw_section(doc, stage, prefix='', heading=1)
+    markdown = stage.folder / 'half_car.md'
+    markdown.write_text(doc.markdown(), encoding='utf-8')
+    scores = stage.folder / 'scores.json'
+    scores.write_text(json.dumps(scores_document(stage), indent=1))
+    return [markdown, scores, *(stage.folder / name for name in stage.figures)]
 
 
 def random_verdicts(random: dict[str, dict[int, dict[str, float]]]
