@@ -53,6 +53,8 @@ CORNER_COLUMNS = {
 LABELS = {'heave_acceleration_wk_rms': 'heave Wk', 'pitch_acceleration_wk_rms': 'pitch Wk',
           'front_fdyn_rms': 'front F_dyn rms', 'rear_fdyn_rms': 'rear F_dyn rms'}
 COMFORT_VERDICT = VERDICT_SCORES[:2]
+#: The smallest change from passive (%) a verdict counts: the +0.1 % the table prints.
+SMALLEST = 0.05
 ACCELERATION_FIGURE = 'bump_acceleration.png'
 TRAVEL_FIGURE = 'bump_travel.png'
 
@@ -132,7 +134,8 @@ def verdict(changes: dict[str, tuple[float, float, bool | None]]) -> str:
     comfort = [changes[name] for name in COMFORT_VERDICT]
     if any(math.isnan(c[0]) for c in comfort):
         return 'not scored'
-    shown = [c for c in comfort if c[2] is not False]
+    # A deterministic change below what the table prints (0.1 %) is no change.
+    shown = [c for c in comfort if c[2] is True or (c[2] is None and abs(c[0]) >= SMALLEST)]
     lower = [c for c in shown if c[0] < 0.0]
     higher = [c for c in shown if c[0] > 0.0]
     if higher and not lower:
@@ -159,7 +162,7 @@ def costs(stage: Any, law: str, road: str,
     found = []
     for corner in ('front', 'rear'):
         value, _, sure = changes[f'{corner}_fdyn_rms']
-        if value >= 0.05 and sure is not False:     # at least the +0.1 % the table prints
+        if value >= SMALLEST and sure is not False:
             found.append(f'{corner} tire load {value:+.1f} %')
 
     def runs(name):
@@ -260,6 +263,21 @@ def draw_figures(stage: Any) -> dict:
     return data
 
 
+def passive_limits(stage: Any) -> str:
+    """Say how often passive itself passes the travel limit and the static tire load."""
+    runs = list(stage.random.get('passive', {}).values())
+    parts = []
+    for corner in ('front', 'rear'):
+        travel = sum(1 for s in runs if s[f'{corner}_travel_margin'] < 0.0)
+        load = sum(1 for s in runs if s[f'{corner}_fdyn_max_ratio'] > 1.0)
+        parts.append(f'{corner}: travel past its limit on {travel}, a dynamic tire load above '
+                     f'the static one on {load}')
+    return (f'Passive on this road, of {len(runs)} seeds: ' + '; '.join(parts) + ' (the tire '
+            'would lift off; the half car does not model lift-off, so its tire loads past '
+            "the static one are a linear model's, not a car's). A cost below counts where a "
+            'law passes a limit on more seeds than passive.')
+
+
 def draw_section(doc: Document, stage: Any, prefix: str, heading: int = 2) -> None:
     """Draw the half car's section: what ran, the tables, the verdicts and the figures."""
     plan, sub = stage.plan, heading + 1
@@ -273,8 +291,11 @@ def draw_section(doc: Document, stage: Any, prefix: str, heading: int = 2) -> No
              + " (every law here runs per corner); their gains are the quarter car's "
              "(`controllers.yaml`, the mass estimate set to the corner's share), not tuned "
              'for the half car.')
-    doc.heading(sub, f'Bump: the front wheel at 0 s, the rear {stage.delays[BUMP]:.2f} s later')
-    doc.para(f'The 3 cm cosine bump at {stage.speeds[BUMP]:g} m/s, scored over its window; '
+    crests = figure_data(stage)
+    doc.heading(sub, f'Bump: the front wheel first, the rear {stage.delays[BUMP]:.2f} s later')
+    doc.para(f'`{BUMP}` at {stage.speeds[BUMP]:g} m/s, its crest under the front wheel at '
+             f'{crests["front_crest"]:.3f} s and under the rear at {crests["rear_crest"]:.3f} '
+             "s, scored over the scenario's window; "
              'one deterministic run per law (n = 1): a difference is exact for this bump, '
              'with no interval, and says nothing of other bumps.')
     score_tables(doc, stage, BUMP)
@@ -288,6 +309,7 @@ def draw_section(doc: Document, stage: Any, prefix: str, heading: int = 2) -> No
              f'{stage.delays[RANDOM]:.2f} s later. Each cell is the mean over the seeds ± '
              'the 95 % CI half-width (Student t).')
     score_tables(doc, stage, RANDOM)
+    doc.para(passive_limits(stage))
     doc.para('Change from passive, paired seed by seed (the same road for both): the mean '
              "difference over passive's mean ± its 95 % CI half-width; `*`: the CI excludes "
              '0 and the Holm-adjusted p (over every law and these four scores) is below '
