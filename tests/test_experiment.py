@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pytest
+from suspension_control.registry import gains_over_printed
 from suspension_msgs_py import bag, topics
 from suspension_sim.app import experiment
 from suspension_sim.app.experiment import _recorded, _score_all, lost_states, plan, PlannedRun
@@ -133,6 +134,19 @@ def test_report_has_the_half_car_section_in_its_testbed_part(quick):
         assert (out / 'half_car' / figure).read_bytes()[:4] == b'\x89PNG'
         assert f'(half_car/{figure})' in report
     assert (out / 'half_car' / 'half_car.md').is_file()
+
+
+def test_report_has_the_semi_active_section_with_the_tuned_gains(quick):
+    # Each law with the gains the rest of Part 2 uses (the tuned ones), on the three cars.
+    out, _ = quick
+    report = (out / 'report.md').read_text()
+    assert report.index('## Semi-active dampers: what each law loses') > \
+        report.index("## Part 2: the testbed's verdict")
+    saved = json.loads((out / 'semi_active' / 'semi_active.json').read_text())
+    assert saved['laws'] == experiment_laws(quick=True) and saved['roads'] == ['bump']
+    tuned = gains_over_printed(out / 'tuned' / 'gains.yaml')
+    assert saved['gains'] == json.loads(json.dumps(tuned))
+    assert (out / 'semi_active' / 'semi_active.md').read_text().strip() in report
 
 
 def copy_without_states(source, path, start_ns, end_ns):

@@ -3,7 +3,8 @@
 from dataclasses import replace
 import json
 
-from suspension_sim.app.semi_active_stage import CARS, SEMI_ACTIVE_DIR, semi_active_stage
+from suspension_sim.app.cli import main
+from suspension_sim.app.semi_active_stage import CARS, semi_active_stage
 from suspension_sim.evaluation.report.markup import Document
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run
@@ -39,11 +40,12 @@ def test_each_cell_is_the_simulate_run_of_that_law_on_that_car(tmp_path):
         stage.results['bump']['passive']['active']['acc_rms']
     assert stage.results['bump']['skyhook']['active']['clipped_share'] == 0.0
     assert stage.results['bump']['skyhook']['beside']['clipped_share'] > 0.0
-    saved = json.loads((tmp_path / SEMI_ACTIVE_DIR / 'semi_active.json').read_text())
+    saved = json.loads((tmp_path / 'semi_active.json').read_text())
     assert saved['results'] == stage.results and saved['gains'] == gains
     doc = Document()
     stage.section(doc)
     text = doc.markdown()
+    assert (tmp_path / 'semi_active.md').read_text() == text
     assert 'what each law loses' in text and '| skyhook |' in text
     assert f"{stage.results['bump']['skyhook']['replacing']['acc_rms']:.3f}" in text
 
@@ -63,3 +65,12 @@ def test_a_law_a_car_refuses_is_shown_refused_not_dropped(monkeypatch):
     doc = Document()
     stage.section(doc)
     assert '| lqr |' in doc.markdown() and 'refused' in doc.markdown()
+
+
+def test_the_command_writes_the_section_and_refuses_an_unknown_law(tmp_path, capsys):
+    out = tmp_path / 'semi'
+    assert main(['semi-active', '--out', str(out), '--quick', '--controller', 'skyhook']) == 0
+    assert '| skyhook |' in (out / 'semi_active.md').read_text()
+    assert json.loads((out / 'semi_active.json').read_text())['laws'] == ['skyhook']
+    assert main(['semi-active', '--out', str(out), '--controller', 'nope']) == 2
+    assert 'unknown controller nope' in capsys.readouterr().err

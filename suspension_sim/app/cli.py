@@ -316,6 +316,27 @@ def _add_half_car(commands) -> None:
     half_car.set_defaults(handler=cmd_half_car)
 
 
+def cmd_semi_active(args: argparse.Namespace) -> int:
+    from suspension_sim.app.semi_active_stage import cmd_semi_active as run
+
+    return run(args)
+
+
+def _add_semi_active(commands) -> None:
+    """Add the ``semi-active`` subcommand: the experiment's semi-active section alone."""
+    semi = commands.add_parser(
+        'semi-active', help="the experiment report's semi-active section alone: each law "
+        'on the active car and on two damper layouts')
+    semi.add_argument('--out', default='results/semi_active', metavar='DIR',
+                      help='folder of semi_active.md and semi_active.json')
+    semi.add_argument('--gains', metavar='FILE',
+                      help='a gains file as tune writes it (default: controllers.yaml)')
+    semi.add_argument('--controller', action='append', metavar='NAME',
+                      help='a law to run (repeatable; default: every registered law)')
+    semi.add_argument('--quick', action='store_true', help='the bump alone')
+    semi.set_defaults(handler=cmd_semi_active)
+
+
 def _add_simulate(commands) -> None:
     """Add the ``simulate`` subcommand."""
     simulate = commands.add_parser(
@@ -511,6 +532,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_param(commands)
     _add_experiment(commands)
     _add_half_car(commands)
+    _add_semi_active(commands)
     # tune and study bring numpy-only cores; their optimiser and scheduler load when used.
     from suspension_sim.app import conformance, study, tune
 

@@ -38,6 +38,8 @@ from suspension_sim.app.experiment_stages import (atlas_stage, AtlasStage, exper
 from suspension_sim.app.external import EXTERNAL, parse_external
 from suspension_sim.app.graph import run_graph
 from suspension_sim.app.half_car_stage import HALF_CAR_DIR, half_car_stage
+from suspension_sim.app.semi_active_stage import (SEMI_ACTIVE_DIR, SEMI_ACTIVE_QUICK_ROADS,
+                                                  semi_active_stage)
 from suspension_sim.evaluation.analysis import load_run
 from suspension_sim.evaluation.bag_scores import score_bags
 from suspension_sim.evaluation.criteria import validity_flags
@@ -343,6 +345,9 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         studied = stages[0].gains_file if stages else gains_file
         stages.append(atlas_stage(out, quick, studied, scheduler))
     half_car = half_car_stage(out / HALF_CAR_DIR, quick)
+    semi_active = semi_active_stage(
+        experiment_laws(quick), tuned_gains(stages[0].gains_file) if tune else tuned,
+        out / SEMI_ACTIVE_DIR, **({'roads': SEMI_ACTIVE_QUICK_ROADS} if quick else {}))
     wall = time.monotonic() - started
     worst = max(deviations.values(), default=float('nan'))
     meta = {
@@ -362,7 +367,8 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
         'wall time': f'{wall:.0f} s: {len(runs)} graph runs {graph_wall:.0f} s'
                      + ''.join(f', {name} {stage.seconds:.0f} s' for name, stage in zip(
                          ('tune', 'atlas') if tune else ('atlas',), stages))
-                     + f', half car {half_car.seconds:.0f} s',
+                     + f', half car {half_car.seconds:.0f} s'
+                     + f', semi-active {semi_active.seconds:.0f} s',
         'git revision': revision,
         'graph vs in-process reference': f'largest score difference {worst:.1e}',
     }
@@ -375,7 +381,7 @@ def run_experiment(out: str | os.PathLike = 'results', quick: bool = False,
     if failed:
         notes.insert(0, f'FAILED runs (not in the tables): {", ".join(failed)}')
     summary, sections = _answers_first(stages)
-    sections.append(half_car.section)
+    sections += [semi_active.section, half_car.section]
     written = write_report(out, report_runs, title='TDANNC active suspension: the paper '
                            'experiment on the ROS 2 node graph', notes=notes, meta=meta,
                            sections=sections, summary=summary)

@@ -15,9 +15,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import json
 from pathlib import Path
+import sys
+import time
 from typing import Any, Mapping, Sequence
 
 from suspension_control.base import GainError
+from suspension_control.registry import controller_names, gains_over_printed
 from suspension_sim.evaluation.report.markup import Document
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run as simulate
@@ -26,6 +29,8 @@ from suspension_sim.params import config_dir, load_plant
 SEMI_ACTIVE_DIR = 'semi_active'
 #: The roads of the section: the bump (an event) and the class D random road.
 ROADS = ('bump', 'random_d')
+#: The quick experiment's (the test suite's): the bump alone.
+SEMI_ACTIVE_QUICK_ROADS = ('bump',)
 #: The cars, by the plant file each is read from (in ``config/``).
 CARS = {'active': 'plant.yaml', 'beside': 'plant_semi_active.yaml',
         'replacing': 'plant_semi_active_replacing.yaml'}
@@ -41,6 +46,7 @@ class SemiActiveStage:
     gains: dict[str, dict]
     roads: list[str]
     results: dict[str, dict[str, dict[str, Any] | None]] = field(default_factory=dict)
+    seconds: float = 0.0
 
     def section(self, doc: Document) -> None:
         """Write the section: per road, each law on the three cars."""
@@ -70,26 +76,30 @@ class SemiActiveStage:
             doc.table(headers, rows)
 
     def write(self, folder: Path) -> Path:
-        """Write ``semi_active.json`` (every figure of the tables) into ``folder``."""
+        """Write ``semi_active.md`` (the section) and ``semi_active.json`` into ``folder``."""
         folder.mkdir(parents=True, exist_ok=True)
-        path = folder / 'semi_active.json'
-        path.write_text(json.dumps({'laws': self.laws, 'cars': CARS, 'roads': self.roads,
-                                    'gains': self.gains, 'results': self.results},
-                                   indent=1, sort_keys=True))
+        (folder / 'semi_active.json').write_text(json.dumps(
+            {'laws': self.laws, 'cars': CARS, 'roads': self.roads, 'gains': self.gains,
+             'results': self.results}, indent=1, sort_keys=True))
+        doc = Document()
+        self.section(doc)
+        path = folder / 'semi_active.md'
+        path.write_text(doc.markdown())
         return path
 
 
 def semi_active_stage(laws: Sequence[str], gains: Mapping[str, dict],
-                      out: Path | None = None,
+                      folder: Path | None = None,
                       roads: Sequence[str] = ROADS) -> SemiActiveStage:
     """
-    Run every law of ``laws`` on every road and car; write ``semi_active/`` under ``out``.
+    Run every law of ``laws`` on every road and car; write the section into ``folder``.
 
     ``gains``: each law's gains where not those of ``controllers.yaml`` (the tuned ones);
     ``roads``: the scenarios (the quick experiment's: the bump alone).
     A law whose gains a car refuses (a design that fails on it) is kept as refused, with
     the reason, not left out.
     """
+    started = time.monotonic()
     cars = {car: load_plant(config_dir() / name) for car, name in CARS.items()}
     stage = SemiActiveStage(list(laws), {k: dict(v) for k, v in gains.items()}, list(roads))
     for road in roads:
@@ -97,9 +107,27 @@ def semi_active_stage(laws: Sequence[str], gains: Mapping[str, dict],
         for law in laws:
             stage.results[road][law] = {
                 car: _one(road, law, gains.get(law), plant) for car, plant in cars.items()}
-    if out is not None:
-        stage.write(out / SEMI_ACTIVE_DIR)
+    stage.seconds = time.monotonic() - started
+    if folder is not None:
+        stage.write(Path(folder))
     return stage
+
+
+def cmd_semi_active(args) -> int:
+    """``suspension semi-active``: the report's semi-active section alone, into ``--out``."""
+    laws = [law for law in controller_names() if not args.controller
+            or law in args.controller]
+    unknown = sorted(set(args.controller or ()) - set(controller_names()))
+    if unknown:
+        print(f'semi-active: unknown controller {", ".join(unknown)} (known: '
+              f'{", ".join(controller_names())})', file=sys.stderr)
+        return 2
+    gains = gains_over_printed(args.gains) if args.gains else {}
+    stage = semi_active_stage(laws, gains, Path(args.out),
+                              **({'roads': SEMI_ACTIVE_QUICK_ROADS} if args.quick else {}))
+    print(f'semi-active: {len(laws)} laws on {len(stage.roads)} roads in '
+          f'{stage.seconds:.0f} s: {Path(args.out) / "semi_active.md"}', file=sys.stderr)
+    return 0
 
 
 def _one(road: str, law: str, gains: Mapping | None, plant) -> dict[str, Any]:

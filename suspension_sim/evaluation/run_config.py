@@ -19,7 +19,7 @@ from typing import Any, Mapping, Sequence
 
 from suspension_msgs_py.bag.attachments import attachment, RUN_CONFIG
 from suspension_msgs_py.config import ConfigError
-from suspension_sim.params import plant_from_text, PlantParams
+from suspension_sim.params import config_dir, plant_from_text, PlantParams
 from suspension_sim.scenario import Scenario, scenario_from_text
 import yaml
 
@@ -40,11 +40,21 @@ _Dumper.add_representer(str, _text)
 
 
 def _file(path: str | os.PathLike) -> dict[str, str]:
+    """Return a file's text and where it came from: ``config/...`` for the project's own."""
     path = Path(path)
     try:
-        return {'source': str(path.resolve()), 'file': path.read_text(encoding='utf-8')}
+        return {'source': _source(path), 'file': path.read_text(encoding='utf-8')}
     except OSError as exc:
         raise ConfigError(f'{path}: cannot read: {exc.strerror or exc}') from None
+
+
+def _source(path: Path) -> str:
+    # A project file is named as in the repository, so that a bag names no machine's folder.
+    resolved = path.resolve()
+    try:
+        return str(Path('config') / resolved.relative_to(config_dir().resolve()))
+    except ValueError:
+        return str(resolved)
 
 
 def run_config_document(scenario: Scenario, plant_file: str | os.PathLike,
