@@ -64,7 +64,7 @@ def namespace_name(namespace: str) -> str:
 #: recorder records by default, and the README table.
 TOPIC_TYPES = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
-    ROAD: 'sensor_msgs/msg/JointState',
+    ROAD: 'trajectory_msgs/msg/JointTrajectory',
     STATE: 'sensor_msgs/msg/JointState',
     BODY_IMU: 'sensor_msgs/msg/Imu',
     FORCE: 'geometry_msgs/msg/WrenchStamped',

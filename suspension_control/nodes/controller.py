@@ -32,19 +32,23 @@ from suspension_control.measurement import Measurement
 from suspension_control.preview import RoadAhead
 from suspension_control.registry import (controller_class, controller_names, create_controller,
                                          load_gains)
-from suspension_msgs_py import timebase, topics
+from suspension_msgs_py import road_layout, timebase, topics
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.events import publish_event
 from suspension_msgs_py.ros.runner import run_node, StartupError
 from suspension_msgs_py.topics import PASSIVE_FORCE
+from suspension_sim.models.quarter_car import QuarterCarModel
 from suspension_sim.params import load_plant
+from trajectory_msgs.msg import JointTrajectory
 
 #: The ROS parameter type each GainSpec kind is declared as.
 ROS_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER,
              'bool': Parameter.Type.BOOL, 'str': Parameter.Type.STRING,
              'float_list': Parameter.Type.DOUBLE_ARRAY}
 FAULT_REPORT_PERIOD = timebase.NS_PER_S  # ns of sim time between two fault events
+#: The road track a law's preview reads: the quarter car's one (its model's ``TRACKS``).
+ROAD_TRACK = QuarterCarModel.TRACKS[0].name
 
 
 def gain_descriptor(controller: str, spec: GainSpec) -> ParameterDescriptor:
@@ -301,20 +305,23 @@ class ControllerNode(Node):
         if self.reading_road or not self.loop.preview:
             return
         self.reading_road = True
-        self.create_subscription(JointState, topics.ROAD, self._on_road, qos.ROAD_QOS)
+        # Raw: the chunk's bytes are decoded at once (suspension_msgs_py/road_layout.py).
+        self.create_subscription(JointTrajectory, topics.ROAD, self._on_road, qos.ROAD_QOS,
+                                 raw=True)
         # The plant's 'started' event tells where the road ends (held beyond, as simulate).
         self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
                                  qos.EVENTS_QOS)
 
-    def _on_road(self, msg: JointState) -> None:
+    def _on_road(self, data: bytes) -> None:
         if self.destroyed:
             return
         try:
-            first, heights, _ = convert.road_from_msg(msg, self.grid_ns)
+            chunk = road_layout.decode_road(data, self.grid_ns)
+            heights, _ = chunk.track(ROAD_TRACK)
         except ValueError as exc:
             self.get_logger().warning(f'ignoring a road message: {exc}')
             return
-        self.road.add_chunk(first, heights)
+        self.road.add_chunk(chunk.first_index, heights)
         self._answer_waiting()
 
     def _on_event(self, msg: DiagnosticArray) -> None:

@@ -6,7 +6,9 @@ stamp, the sim time running at ``rate`` times the wall clock, and publishes /clo
 lockstep`` follows a live plant instead: a message goes out once its stamp is at most
 ``lead`` seconds of sim time ahead of the plant's /clock, as fast as the plant consumes;
 with ``topics: ['/road']`` a recorded road drives a live plant and a different controller,
-so two controllers meet exactly the same road. The bag is only read, never modified.
+so two controllers meet exactly the same road. The bag is only read, never modified; a road
+recorded in the older ``sensor_msgs/JointState`` layout is replayed in today's
+(:func:`suspension_msgs_py.road_layout.upgrade_road`), the same numbers.
 
 A bag holds the contract's topics under their names in the root namespace
 (``/suspension/state``, see the recorder); the player publishes each on its relative name
@@ -33,7 +35,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from suspension_msgs_py import timebase, topics
+from suspension_msgs_py import road_layout, timebase, topics
 from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.ros.runner import run_node, StartupError
@@ -42,6 +44,23 @@ MODES = ('timed', 'lockstep')
 TICK = 0.002           # s wall between publishing rounds
 FLOW_BATCH = 200       # lockstep: messages out before checking the subscribers caught up
 CLOCK_PERIOD_NS = 10_000_000   # /clock every 10 ms of replayed sim time (timed mode)
+
+
+ROAD_IN_BAG = topics.absolute(topics.ROAD)
+
+
+def replayed_type(topic: str, type_name: str) -> str:
+    """Return the type ``topic`` is replayed as: a road of the older layout as today's."""
+    if topic == ROAD_IN_BAG and type_name == road_layout.LEGACY_ROAD_TYPE:
+        return road_layout.ROAD_TYPE
+    return type_name
+
+
+def replayed_data(topic: str, type_name: str, data: bytes) -> bytes:
+    """Return a message as replayed: a road chunk of the older layout in today's."""
+    if topic == ROAD_IN_BAG:
+        return road_layout.upgrade_road(data, type_name)
+    return data
 
 
 class PlayerNode(Node):
@@ -100,16 +119,19 @@ class PlayerNode(Node):
                 # Sim time comes from the live plant (lockstep) or from this player.
                 selected = [t for t in selected if t != bag_clock]
             self.queue = sorted(
-                ((m.publish_time_ns, i, m.topic, m.data)
+                ((m.publish_time_ns, i, m.topic,
+                  replayed_data(m.topic, available[m.topic], m.data))
                  for i, m in enumerate(reader.messages(topics=selected))),
                 key=lambda item: item[:2])
         except BagError as exc:
             raise StartupError(str(exc)) from None
+        except ValueError as exc:       # a road chunk of the older layout that is not one
+            raise StartupError(f'{path}: {exc}') from None
         try:
             self.publishers_by_topic = {
-                name: self.create_publisher(convert.message_class(available[name]),
-                                            name.lstrip('/'),
-                                            qos.TOPIC_QOS.get(name.lstrip('/'), qos.DATA_QOS))
+                name: self.create_publisher(
+                    convert.message_class(replayed_type(name, available[name])),
+                    name.lstrip('/'), qos.TOPIC_QOS.get(name.lstrip('/'), qos.DATA_QOS))
                 for name in selected}
         except ValueError as exc:
             raise StartupError(str(exc)) from None

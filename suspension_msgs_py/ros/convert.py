@@ -7,11 +7,13 @@ back to its step index exactly). Layouts:
 - ``/suspension/state`` (sensor_msgs/JointState) is a stamped, labelled vector: ``name``
   lists the channels of :data:`STATE_CHANNELS` and ``position`` holds their values in SI
   units (``velocity`` and ``effort`` are empty).
-- ``/road`` (sensor_msgs/JointState) carries a chunk of road samples on the plant's stage
-  grid: ``position`` = heights (m), ``velocity`` = vertical velocities (m/s) at
-  ``header.stamp + i * grid_interval``; ``name`` = ``['road']`` and ``effort`` =
-  ``[grid_interval_ns]``: the first grid index is the stamp over the grid interval, so a
-  chunk describes itself.
+- ``/road`` (trajectory_msgs/JointTrajectory) carries a chunk of road samples on the
+  plant's stage grid: ``joint_names`` = the road tracks (``['road']`` for the quarter car),
+  one point per grid instant with ``positions`` = the tracks' heights (m), ``velocities``
+  = their vertical velocities (m/s) and ``time_from_start`` = ``i * grid_interval``
+  (exact ns); ``header.stamp`` = the first instant, whose grid index is the stamp over the
+  grid interval. Bags recorded before hold the older ``sensor_msgs/JointState`` chunks,
+  still read (:mod:`suspension_msgs_py.road_layout`).
 - ``/suspension/force`` and ``/suspension/applied_force`` (geometry_msgs/WrenchStamped):
   the vertical force in ``wrench.force.z`` (N); the stamp is the sample the command answers
   (force) or the start of the step it acted over (applied force).
@@ -32,8 +34,11 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
+from suspension_msgs_py import road_layout
+from suspension_msgs_py.road_layout import RoadChunk
 from suspension_msgs_py.timebase import NS_PER_S
 from suspension_msgs_py.topics import FRAME, LEVEL_NAMES, LEVELS, STATE_CHANNELS
+from trajectory_msgs.msg import JointTrajectory
 
 #: A record built from a state message: the plant's sample type, for one (the contract
 #: names no record of the cores: the node that owns one passes it in).
@@ -158,38 +163,30 @@ def force_from_msg(msg: WrenchStamped) -> tuple[int, float]:
 
 
 # -- road --------------------------------------------------------------------------------
-def road_msg(first_index: int, grid_interval_ns: int, heights: Sequence[float],
-             velocities: Sequence[float]) -> JointState:
-    """Return a chunk of road samples from grid index ``first_index``, stamped at its instant."""
-    msg = JointState()
-    msg.header.stamp = stamp(first_index * grid_interval_ns)
-    msg.header.frame_id = 'road'
-    msg.name = ['road']
-    msg.position = [float(h) for h in heights]
-    msg.velocity = [float(v) for v in velocities]
-    msg.effort = [float(grid_interval_ns)]
-    return msg
-
-
-def road_from_msg(msg: JointState, grid_interval_ns: int) -> tuple[int, Sequence, Sequence]:
+def road_msg(first_index: int, grid_interval_ns: int, tracks: Sequence[str],
+             heights: Sequence[Sequence[float]],
+             velocities: Sequence[Sequence[float]]) -> JointTrajectory:
     """
-    ``(first_grid_index, heights, velocities)``; refuses a chunk off the plant's grid.
+    Return a chunk of road samples from grid index ``first_index``, stamped at its instant.
 
-    The first index is the stamp over the grid interval. A chunk recorded before the index
-    was dropped from ``effort`` (``[grid_ns, first_index]``) is read too, if the two agree.
-    The arrays are the message's own, not copies.
+    ``heights[t]`` and ``velocities[t]`` are track ``tracks[t]``'s. The message of the bytes
+    :func:`~suspension_msgs_py.road_layout.encode_road` gives, which the road node publishes
+    as they are.
     """
-    if list(msg.name) != ['road'] or len(msg.effort) not in (1, 2):
-        raise ValueError('road message without the road chunk layout')
-    if int(msg.effort[0]) != grid_interval_ns:
-        raise ValueError(f'road grid interval {int(msg.effort[0])} ns differs from the '
-                         f"plant's {grid_interval_ns} ns (check step and substeps)")
-    if len(msg.position) != len(msg.velocity):
-        raise ValueError('road message with unequal height and velocity counts')
-    first, off_grid = divmod(stamp_ns(msg.header.stamp), grid_interval_ns)
-    if off_grid or (len(msg.effort) == 2 and int(msg.effort[1]) != first):
-        raise ValueError('road message stamp is not on its grid index')
-    return first, msg.position, msg.velocity
+    return deserialize_message(road_layout.encode_road(
+        first_index, grid_interval_ns, tracks, heights, velocities), JointTrajectory)
+
+
+def road_from_msg(msg: JointTrajectory | JointState, grid_interval_ns: int) -> RoadChunk:
+    """
+    Return the chunk a road message carries; ValueError if it is off the reader's grid.
+
+    A ``sensor_msgs/JointState`` is read as the older layout. The plant and the controller
+    subscribe raw and decode the bytes (:func:`~suspension_msgs_py.road_layout.decode_road`).
+    """
+    type_name = (road_layout.LEGACY_ROAD_TYPE if isinstance(msg, JointState)
+                 else road_layout.ROAD_TYPE)
+    return road_layout.decode_road(serialize_message(msg), grid_interval_ns, type_name)
 
 
 # -- events ------------------------------------------------------------------------------

@@ -11,15 +11,13 @@ import os
 from pathlib import Path
 from typing import Any, Mapping
 
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
 from suspension_control.base import GainError, PlantContext
 from suspension_control.registry import controller_class, load_gains
 from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.cdr import decode_events
 from suspension_msgs_py.config import config_dir, ConfigError
-from suspension_msgs_py.ros import convert
+from suspension_msgs_py.road_layout import decode_road
 from suspension_sim.evaluation.run_config import read_run_config, run_config_document, RunConfig
 from suspension_sim.scenario import load_scenario
 from suspension_sim.sensors import sensors_path
@@ -34,10 +32,9 @@ def check_road_bag(path: str, duration: float, step: float, substeps: int) -> No
             raise ConfigError(f'{path}: the bag has no {road} topic to replay')
         last = 0
         grid_ns = timebase.seconds_to_ns(timebase.grid_interval(step, substeps))
+        type_name = reader.topics()[road]       # the older JointState chunks read too
         for message in reader.messages(topics=[road]):
-            chunk = deserialize_message(message.data, JointState)
-            first_index, heights, _ = convert.road_from_msg(chunk, grid_ns)
-            last = max(last, first_index + len(heights) - 1)
+            last = max(last, decode_road(message.data, grid_ns, type_name).last_index)
     except ConfigError:
         raise
     except BagError as exc:

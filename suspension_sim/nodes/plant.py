@@ -28,7 +28,7 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from suspension_msgs_py import topics
+from suspension_msgs_py import road_layout, topics
 from suspension_msgs_py.config import config_dir, ConfigError, Fields
 from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.deadline import DeadlineLoop, Inbox, Slot, spinning
@@ -37,14 +37,18 @@ from suspension_msgs_py.ros.realtime import (Outcome, raise_priority, RealtimeSe
                                              release_gc, shorten_gil_switch)
 from suspension_msgs_py.ros.runner import EXIT_FAILED, EXIT_OK, run_node, StartupError
 from suspension_sim.params import load_plant, parse_limits, PlantParams
+from suspension_sim.plant import QuarterCarModel
 from suspension_sim.scenario import load_scenario
 from suspension_sim.stepper import PlantStepper
 from suspension_sim.supervisor import Applied, Event, PlantSupervisor, Sample, SupervisorSettings
+from trajectory_msgs.msg import JointTrajectory
 
 WATCHDOG_PERIOD = 0.005     # s wall: how often the lockstep watchdog looks
 GIL_SWITCH = 0.0001         # s: real time, the longest a woken loop waits for the GIL
 PUBLISHERS_PERIOD = 0.5     # s wall: how often the publishers on the inputs are counted
 DEFAULTS = SupervisorSettings()
+#: The road track the quarter car's wheel runs on (its model's one ``TRACKS`` entry).
+ROAD_TRACK = QuarterCarModel.TRACKS[0].name
 
 
 def _param(description: str, read_only: bool = True) -> ParameterDescriptor:
@@ -88,8 +92,9 @@ class PlantNode(Node):
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK_QOS)
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
                                                 qos.EVENTS_QOS)
-        self.road_sub = self.create_subscription(JointState, topics.ROAD, self._on_road,
-                                                 qos.ROAD_QOS)
+        # Raw: the chunk's bytes are decoded at once (suspension_msgs_py/road_layout.py).
+        self.road_sub = self.create_subscription(JointTrajectory, topics.ROAD, self._on_road,
+                                                 qos.ROAD_QOS, raw=True)
         self.force_sub = self.create_subscription(WrenchStamped, topics.FORCE, self._on_force,
                                                   qos.DATA_QOS)
         if settings.wait_for_recorders:
@@ -238,14 +243,16 @@ class PlantNode(Node):
         else:
             self._publish(call(*args) or [])
 
-    def _on_road(self, msg: JointState) -> None:
+    def _on_road(self, data: bytes) -> None:
         try:
-            road = convert.road_from_msg(msg, self.stepper.grid_ns)
+            chunk = road_layout.decode_road(data, self.stepper.grid_ns)
+            heights, velocities = chunk.track(ROAD_TRACK)
         except ValueError as exc:
             event = self.supervisor.event('bad_road_message', 'error', reason=str(exc))
             self._call(lambda: [event])
             return
-        self._call(self.supervisor.on_road, *road, time.monotonic())
+        self._call(self.supervisor.on_road, chunk.first_index, heights, velocities,
+                   time.monotonic())
 
     def _on_force(self, msg: WrenchStamped) -> None:
         stamp_ns, force = convert.force_from_msg(msg)

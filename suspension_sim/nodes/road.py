@@ -15,17 +15,20 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from suspension_msgs_py import timebase, topics
+from suspension_msgs_py import road_layout, timebase, topics
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.runner import REPAIR_WAIT, run_node, StartupError
 from suspension_msgs_py.timebase import grid_interval, step_grid
 from suspension_sim.params import load_plant
+from suspension_sim.plant import QuarterCarModel
 from suspension_sim.roads import road_on_grid
 from suspension_sim.scenario import load_scenario
+from trajectory_msgs.msg import JointTrajectory
 
 TOP_UP_PERIOD = 0.02  # s wall
+#: The quarter car's one road track (its model's ``TRACKS``), the chunks' only joint name.
+TRACKS = (QuarterCarModel.TRACKS[0].name,)
 
 
 class RoadNode(Node):
@@ -75,7 +78,7 @@ class RoadNode(Node):
         self.total_steps = int(round(duration / plant.step))
         self.next_step = 0          # first step not yet published
         self.plant_step = 0
-        self.publisher = self.create_publisher(JointState, topics.ROAD, qos.ROAD_QOS)
+        self.publisher = self.create_publisher(JointTrajectory, topics.ROAD, qos.ROAD_QOS)
         self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK_QOS)
         self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
                                  qos.EVENTS_QOS)
@@ -104,7 +107,10 @@ class RoadNode(Node):
             first = step_grid(self.next_step, self.substeps)[0]
             count = 2 * self.substeps * steps + 1
             heights, velocities = road_on_grid(self.scenario.road, first, count, self.interval)
-            self.publisher.publish(convert.road_msg(first, self.grid_ns, heights, velocities))
+            # The bytes as rmw serializes the message: rclpy's 500 point objects per chunk
+            # cost about 100 times more (suspension_msgs_py/road_layout.py).
+            self.publisher.publish(road_layout.encode_road(first, self.grid_ns, TRACKS,
+                                                           (heights,), (velocities,)))
             self.next_step += steps
 
 
