@@ -4,7 +4,8 @@ Scoring throughput on a 10-minute 1 kHz bag, beside independent readers decoding
 Run: ``.venv/bin/python benchmarks/bench_score.py [--minutes 10] [--keep DIR]``.
 
 Builds a bag as the recorder writes one (``suspension_msgs_py.bag.BagWriter``, CDR bytes
-from ``rclpy.serialization.serialize_message`` of ``suspension_msgs_py.ros.convert`` messages)
+from ``rclpy.serialization.serialize_message`` of ``suspension_msgs_py.ros.convert`` messages,
+the road chunks from ``suspension_msgs_py.road_layout.encode_road`` as the road node sends them)
 holding every per-step topic the plant's graph publishes: 600 001 states, body IMU
 samples and commanded forces, 600 000 applied forces, /clock every 10 steps, a road chunk
 every 250 steps and the plant's and controller's events. The values are a cheap synthetic
@@ -42,8 +43,8 @@ import tempfile
 import time
 
 import numpy as np
-from rclpy.serialization import deserialize_message, serialize_message
-from suspension_msgs_py import bag, cdr, timebase, topics
+from rclpy.serialization import deserialize_message
+from suspension_msgs_py import bag, road_layout, timebase, topics
 from suspension_msgs_py.ros import convert
 from suspension_sim.evaluation import analysis, bag_scores
 from suspension_sim.params import load_plant
@@ -164,9 +165,8 @@ def build_bag(path: Path, steps: int) -> tuple[int, float]:
                 if step % ROAD_CHUNK == 0 and step < steps:
                     grid = np.arange(2 * step, 2 * (step + ROAD_CHUNK) + 1)
                     heights = synthetic(grid / 2.0)['road_height']
-                    road = convert.road_msg(2 * step, STEP_NS // 2, heights, -heights)
-                    data = serialize_message(road)
-                    data = data[:cdr.parse_joint_state(data).length]
+                    data = road_layout.encode_road(2 * step, STEP_NS // 2, ['road'], [heights],
+                                                   [-heights])
                     writer.write('/road', data, log_ns, t_ns)
                 writer.write(STATE, states[i].tobytes(), log_ns, t_ns)
                 writer.write('/suspension/body_imu', imus[i].tobytes(), log_ns, t_ns)

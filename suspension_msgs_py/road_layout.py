@@ -212,29 +212,23 @@ def _decode_trajectory(data: bytes, grid_ns: int | None) -> RoadChunk:
     if not count:
         raise ValueError('road message without points')
     # The first point as it falls, then the rest through one strided view.
-    first_values = []
-    for _ in range(2):
-        start, size = cdr.float64s()
-        if size != len(tracks):
-            raise _point_error(0, size, tracks)
-        first_values.append(cdr.values(start, size).tolist())
-    if cdr.uint32() or cdr.uint32():
-        raise _unused_fields()
-    if cdr.int32() != 0 or cdr.uint32() != 0:
+    first_values = _read_point(cdr, 0, tracks)
+    if first_values[2] != 0:
         raise ValueError('road point 0: time_from_start is not 0')
     cdr.align(8)
     dtype = _point_dtype(len(tracks), cdr.order)
     rest = count - 1
-    if cdr.pos + rest * dtype.itemsize > len(data):
-        raise ValueError(f'road message of {len(data)} bytes ends inside its {count} points '
-                         f'(or a point carries accelerations or effort)')
-    points = np.frombuffer(data, dtype, rest, cdr.pos)
-    for field in ('n_positions', 'n_velocities'):
-        wrong = np.flatnonzero(points[field] != len(tracks))
-        if wrong.size:
-            raise _point_error(int(wrong[0]) + 1, int(points[field][wrong[0]]), tracks)
-    if np.any(points['n_accelerations']) or np.any(points['n_effort']):
-        raise _unused_fields()
+    points = None
+    if cdr.pos + rest * dtype.itemsize <= len(data):
+        points = np.frombuffer(data, dtype, rest, cdr.pos)
+        counts = np.stack([points['n_positions'], points['n_velocities']])
+        if np.any(counts != len(tracks)) or np.any(points['n_accelerations']) \
+                or np.any(points['n_effort']):
+            points = None
+    if points is None:      # a point off the layout: read them one by one to say which
+        for i in range(1, count):
+            _read_point(cdr, i, tracks)
+        raise ValueError(f'road message of {len(data)} bytes ends inside its {count} points')
     offsets = points['sec'].astype(np.int64) * NS_PER_S + points['nanosec'].astype(np.int64)
     if grid_ns is None:
         if not rest:
@@ -259,9 +253,18 @@ def _decode_trajectory(data: bytes, grid_ns: int | None) -> RoadChunk:
     return RoadChunk(first, grid_ns, tracks, heights, velocities)
 
 
-def _unused_fields() -> ValueError:
-    return ValueError('road message with accelerations or effort in its points (the layout '
-                      'leaves them empty)')
+def _read_point(cdr: _Cdr, i: int, tracks: tuple[str, ...]) -> tuple[list, list, int]:
+    """Read point ``i`` where ``cdr`` stands: ``(positions, velocities, offset ns)``."""
+    values = []
+    for _ in range(2):
+        start, size = cdr.float64s()
+        if size != len(tracks):
+            raise _point_error(i, size, tracks)
+        values.append(cdr.values(start, size).tolist())
+    if cdr.uint32() or cdr.uint32():
+        raise ValueError(f'road point {i} has accelerations or effort (the layout leaves '
+                         f'them empty)')
+    return values[0], values[1], cdr.stamp_ns()
 
 
 def _point_error(i: int, size: int, tracks: tuple[str, ...]) -> ValueError:

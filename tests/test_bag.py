@@ -45,8 +45,8 @@ def graph_messages():
         ns = k * STEP_NS
         if k % 100 == 0 and k < STEPS:
             heights = [0.001 * i for i in range(201)]
-            out.append((topics.ROAD, convert.road_msg(2 * k, STEP_NS // 2, heights,
-                                                      [-h for h in heights]), ns))
+            out.append((topics.ROAD, convert.road_msg(2 * k, STEP_NS // 2, ['road'], [heights],
+                                                      [[-h for h in heights]]), ns))
         out.append((topics.STATE, convert.state_msg(sample(k), ns), ns))
         out.append((topics.BODY_IMU, convert.imu_msg(sample(k), ns), ns))
         if k < STEPS:
@@ -92,7 +92,15 @@ def assert_same_values(topic, got, sent):
     stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in (got, sent)]
     assert stamps[0] == stamps[1]
     assert got.header.frame_id == sent.header.frame_id
-    if topic in (topics.STATE, topics.ROAD):
+    if topic == topics.ROAD:
+        assert list(got.joint_names) == list(sent.joint_names)
+        assert len(got.points) == len(sent.points)
+        for point, sent_point in zip(got.points, sent.points):
+            for field in ('positions', 'velocities', 'accelerations', 'effort'):
+                assert list(getattr(point, field)) == list(getattr(sent_point, field)), field
+            assert (point.time_from_start.sec, point.time_from_start.nanosec) == (
+                sent_point.time_from_start.sec, sent_point.time_from_start.nanosec)
+    elif topic == topics.STATE:
         assert list(got.name) == list(sent.name)
         for field in ('position', 'velocity', 'effort'):
             assert list(getattr(got, field)) == list(getattr(sent, field)), field
@@ -142,7 +150,7 @@ def test_round_trip_with_our_reader_and_rclpy(recorded):
         m.data for m in states if m.topic == topics.STATE)
     info = reader.topic_info()[topics.ROAD]
     assert info.offered_qos_profiles == QOS[topics.ROAD]
-    assert info.type_description_hash == bag.type_hash('sensor_msgs/msg/JointState')
+    assert info.type_description_hash == bag.type_hash('trajectory_msgs/msg/JointTrajectory')
     assert info.type_description_hash.startswith('RIHS01_')
 
 

@@ -115,6 +115,9 @@ def rosbag2_text(type_name: str) -> tuple[str, list[str]]:
 GRAPH_DEPENDENCIES = {
     'rosgraph_msgs/msg/Clock': ['builtin_interfaces/Time'],
     'sensor_msgs/msg/JointState': ['std_msgs/Header', 'builtin_interfaces/Time'],
+    'trajectory_msgs/msg/JointTrajectory': ['std_msgs/Header', 'builtin_interfaces/Time',
+                                            'trajectory_msgs/JointTrajectoryPoint',
+                                            'builtin_interfaces/Duration'],
     'sensor_msgs/msg/Imu': ['geometry_msgs/Quaternion', 'geometry_msgs/Vector3',
                             'std_msgs/Header', 'builtin_interfaces/Time'],
     'geometry_msgs/msg/WrenchStamped': ['geometry_msgs/Wrench', 'geometry_msgs/Vector3',

@@ -29,6 +29,7 @@ from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.ros.runner import StartupError
 from suspension_sim.params import load_plant
 from suspension_sim.plant import PlantSample
+from trajectory_msgs.msg import JointTrajectory
 
 pytestmark = pytest.mark.ros
 
@@ -105,9 +106,9 @@ class Probe:
         """Publish a flat road over plant steps 0 .. ``steps`` (the road ahead of a preview)."""
         plant = load_plant()
         per = 2 * plant.substeps
-        road_pub = self.node.create_publisher(JointState, topics.ROAD, qos.ROAD_QOS)
+        road_pub = self.node.create_publisher(JointTrajectory, topics.ROAD, qos.ROAD_QOS)
         zeros = [0.0] * (steps * per + 1)
-        road_pub.publish(convert.road_msg(0, STEP_NS // per, zeros, zeros))
+        road_pub.publish(convert.road_msg(0, STEP_NS // per, ['road'], [zeros], [zeros]))
 
     def answer(self, msg):
         """Publish one state message and return the ``(stamp_ns, force)`` answering it."""

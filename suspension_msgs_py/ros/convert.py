@@ -60,18 +60,27 @@ def serialize_exact(msg) -> bytes:
     ``msg``'s CDR bytes exactly as a publisher sends them.
 
     ``rclpy.serialization.serialize_message`` returns a buffer of the estimated size, for
-    JointState up to 8 bytes longer than the fields (uninitialised), which strict readers
-    (rosbags) refuse; a raw subscription delivers the exact payload. The exact one is the
-    shortest prefix that deserializes to the same message.
+    JointState up to 8 bytes longer than the fields, for a JointTrajectory of 500 points
+    about 4 kB (uninitialised), which strict readers (rosbags) refuse; a raw subscription
+    delivers the exact payload. The exact one is the shortest prefix that deserializes to the
+    same message (found by bisection: every longer prefix does, every shorter one is refused).
     """
     data = serialize_message(msg)
-    for size in range(max(len(data) - 16, 4), len(data)):
+
+    def whole(size: int) -> bool:
         try:
-            if deserialize_message(data[:size], type(msg)) == msg:
-                return data[:size]
+            return deserialize_message(data[:size], type(msg)) == msg
         except Exception:   # noqa: BLE001 - too short: rclpy refuses the buffer
-            pass
-    return data
+            return False
+
+    low, high = 4, len(data)        # whole(high); the answer is in (low, high]
+    while high - low > 1:
+        middle = (low + high) // 2
+        if whole(middle):
+            high = middle
+        else:
+            low = middle
+    return data[:high]
 
 
 # -- sim time ----------------------------------------------------------------------------

@@ -1,0 +1,42 @@
+"""Bags with the road as the road node published it before: sensor_msgs/JointState chunks."""
+
+from pathlib import Path
+
+from sensor_msgs.msg import JointState
+from suspension_msgs_py import bag, road_layout, topics
+from suspension_msgs_py.bag.attachments import file_attachments
+from suspension_msgs_py.ros import convert
+
+ROAD = topics.absolute(topics.ROAD)
+
+
+def older_chunk_bytes(chunk: road_layout.RoadChunk) -> bytes:
+    """A chunk in the older layout: one name, the samples in position and velocity."""
+    (heights,), (velocities,) = chunk.heights, chunk.velocities
+    msg = JointState(name=[road_layout.LEGACY_TRACK], position=heights, velocity=velocities,
+                     effort=[float(chunk.grid_ns)])
+    msg.header.stamp = convert.stamp(chunk.first_index * chunk.grid_ns)
+    msg.header.frame_id = 'road'
+    return convert.serialize_exact(msg)
+
+
+def older_road_copy(source: Path, target: Path) -> Path:
+    """``source`` with its /road rewritten in the older layout; everything else as recorded."""
+    reader = bag.BagReader(source)
+    infos = reader.topic_info()
+    with bag.BagWriter(target) as writer:
+        for name, info in infos.items():
+            if name == ROAD:
+                writer.add_topic(name, road_layout.LEGACY_ROAD_TYPE, info.offered_qos_profiles)
+            else:
+                writer.add_topic(name, info.type_name, info.offered_qos_profiles,
+                                 type_description_hash=info.type_description_hash)
+        for message in reader.messages():
+            data = message.data
+            if message.topic == ROAD:
+                data = older_chunk_bytes(road_layout.decode_road(data, None, message.type_name))
+            writer.write(message.topic, data, message.log_time_ns, message.publish_time_ns)
+        for path in reader.files:
+            for found in file_attachments(path):
+                writer.add_attachment(found.name, found.data, found.media_type)
+    return target
