@@ -31,7 +31,7 @@ rosbag2_bagfile_information:
     message_count: 301
   - topic_metadata:
       name: /road
-      type: sensor_msgs/msg/JointState
+      type: trajectory_msgs/msg/JointTrajectory
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
@@ -49,7 +49,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+      type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
     message_count: 12
   - topic_metadata:
       name: /suspension/state
