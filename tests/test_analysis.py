@@ -9,6 +9,7 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
+from older_bags import without_run_config
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
@@ -389,8 +390,8 @@ def bad_bags(tmp_path_factory):
     data = (BUMP_TDANNC / 'bump_tdannc_0.mcap').read_bytes()
     (cut / 'cut_0.mcap').write_bytes(data[:len(data) * 2 // 3])
     (root / 'not_a_bag').mkdir()
-    unknown = root / 'unknown_scenario'
-    shutil.copytree(BUMP_PASSIVE, unknown)
+    # A bag without its run configuration scores with the configuration folder's scenario.
+    without_run_config(BUMP_PASSIVE, root / 'unknown_scenario')
     return root
 
 
@@ -411,10 +412,9 @@ def test_a_bad_bag_is_one_line_the_others_are_scored_and_status_2(bad_bags, caps
     captured = capsys.readouterr()
     assert captured.out.startswith(f'{BUMP_PASSIVE}: bump / passive')
     assert f'\n{BUMP_TDANNC}: bump / tdannc' in captured.out
-    # The reference bags predate the run configuration in the bag: each says so in a note.
-    notes = [n for n in captured.err.splitlines() if n.startswith('suspension score: note: ')]
-    assert len(notes) == 2 and 'no run configuration in the bag' in notes[0]
-    (line,) = [n for n in captured.err.strip().splitlines() if n not in notes]
+    # The reference bags carry their run configuration: no note.
+    assert 'suspension score: note: ' not in captured.err
+    (line,) = captured.err.strip().splitlines()
     assert line.startswith('suspension score: error: ') and words in line
     assert str(bad_bags / name) in line
 

@@ -1,6 +1,7 @@
 """The player: recorded roads drive live plants, bags replay with their timing, bad bags."""
 
 import os
+from pathlib import Path
 import shutil
 import signal
 import subprocess
@@ -9,6 +10,7 @@ import time
 
 import numpy as np
 from numpy.testing import assert_allclose
+from older_bags import older_road_copy, ROAD
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
@@ -78,6 +80,22 @@ def test_two_controllers_meet_exactly_the_same_recorded_road(monkeypatch):
     assert np.array_equal(result.record['road_height'], recorded['road_height'][:n])
     # A different controller on that road: a different body motion.
     assert not np.allclose(result.record['body_position'], recorded['body_position'][:n])
+
+
+@pytest.mark.e2e
+def test_a_road_recorded_in_the_older_layout_drives_the_same_run(monkeypatch, tmp_path):
+    # The road as sensor_msgs/JointState chunks (bags recorded before JointTrajectory).
+    older = older_road_copy(Path(RANDOM_TDANNC), tmp_path / 'older')
+    assert BagReader(older).topics()[ROAD] == 'sensor_msgs/msg/JointState'
+    monkeypatch.setattr(graph, 'DRAIN_TIME', 600.0)
+    result = run_graph(None, 'tdannc', road_from=str(older), duration=2.0, timeout=120,
+                       progress=False)
+    assert result.ok, (result.exit_codes, result.notes)
+    recorded = recorded_states(RANDOM_TDANNC)
+    n = result.record.t.size
+    assert n == 2001
+    for name in ('road_height', 'road_velocity', 'body_position', 'wheel_position'):
+        assert np.array_equal(result.record[name], recorded[name][:n]), name
 
 
 @pytest.mark.ros

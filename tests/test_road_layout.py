@@ -3,6 +3,7 @@
 import math
 from pathlib import Path
 
+from older_bags import older_chunk_bytes, older_road_copy, ROAD
 import pytest
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -13,8 +14,6 @@ from suspension_msgs_py.ros import convert
 from suspension_sim.app.inputs import check_road_bag
 from suspension_sim.params import load_plant
 from trajectory_msgs.msg import JointTrajectory
-
-from older_road import older_chunk_bytes, older_road_copy, ROAD
 
 BAGS = Path(__file__).resolve().parent.parent / 'bags'
 GRID_NS = 250_000
@@ -100,5 +99,6 @@ def test_an_older_road_bag_is_read_checked_and_replayed_in_todays_layout(older_b
     state = topics.absolute(topics.STATE)
     assert replayed_type(state, reader.topics()[state]) == reader.topics()[state]
     check_road_bag(str(older_bag), 3.0, plant.step, plant.substeps)
-    with pytest.raises(ConfigError, match='road grid interval 250000 ns differs'):
+    with pytest.raises(ConfigError, match=f'road grid interval {grid_ns} ns differs from the '
+                                          f"reader's {grid_ns // 2} ns"):
         check_road_bag(str(older_bag), 3.0, plant.step, 2 * plant.substeps)

@@ -11,6 +11,7 @@ from pathlib import Path
 import shutil
 import sys
 
+from older_bags import without_run_config
 import pytest
 from suspension_msgs_py.bag import BagReader, BagWriter, repair
 from suspension_msgs_py.bag.attachments import RUN_CONFIG, YAML_MEDIA_TYPE
@@ -94,13 +95,16 @@ def test_a_repaired_bag_keeps_its_configuration(recorded, tmp_path):
     assert run.meta['run_config'].scenario.name == 'my_b'
 
 
-def test_an_older_bag_is_scored_from_the_configuration_folder_and_says_so(capsys):
-    [scored] = score_bags([REFERENCE])
+def test_an_older_bag_is_scored_from_the_configuration_folder_and_says_so(capsys, tmp_path):
+    older = without_run_config(REFERENCE, tmp_path / 'older')
+    [scored] = score_bags([older])
     assert scored.config_note is not None and 'no run configuration' in scored.config_note
-    assert main(['score', str(REFERENCE)]) == 0
+    [reference] = score_bags([REFERENCE])
+    assert reference.config_note is None and reference.scores == scored.scores
+    assert main(['score', str(older)]) == 0
     err = capsys.readouterr().err
     assert 'note:' in err and 'no run configuration in the bag' in err
-    assert main(['bag', 'info', str(REFERENCE)]) == 0
+    assert main(['bag', 'info', str(older)]) == 0
     assert 'run configuration: none in the bag' in capsys.readouterr().out
 
 

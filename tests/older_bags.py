@@ -1,4 +1,9 @@
-"""Bags with the road as the road node published it before: sensor_msgs/JointState chunks."""
+"""
+Bags as they were recorded before: the road as sensor_msgs/JointState, no run configuration.
+
+The reference bags are regenerated with today's recorder; these copies stand in for the
+bags recorded earlier, which must still be read.
+"""
 
 from pathlib import Path
 
@@ -39,4 +44,17 @@ def older_road_copy(source: Path, target: Path) -> Path:
         for path in reader.files:
             for found in file_attachments(path):
                 writer.add_attachment(found.name, found.data, found.media_type)
+    return target
+
+
+def without_run_config(source: Path, target: Path) -> Path:
+    """``source`` with every message as recorded and no attachment (no run configuration)."""
+    reader = bag.BagReader(source)
+    with bag.BagWriter(target) as writer:
+        for name, info in reader.topic_info().items():
+            writer.add_topic(name, info.type_name, info.offered_qos_profiles,
+                             type_description_hash=info.type_description_hash)
+        for message in reader.messages():
+            writer.write(message.topic, message.data, message.log_time_ns,
+                         message.publish_time_ns)
     return target
