@@ -55,12 +55,11 @@ class RoadChunk:
 
     ``heights[t][i]`` (m) and ``velocities[t][i]`` (m/s) are track ``tracks[t]`` at grid index
     ``first_index + i``, as lists of floats (what the plant's float arithmetic takes);
-    ``grid_ns`` is the grid spacing (None: a chunk of one point read without an expected
-    spacing).
+    ``grid_ns`` is the grid spacing (ns).
     """
 
     first_index: int
-    grid_ns: int | None
+    grid_ns: int
     tracks: tuple[str, ...]
     heights: tuple[list[float], ...]
     velocities: tuple[list[float], ...]
@@ -179,7 +178,8 @@ def decode_road(data: bytes, grid_ns: int | None, type_name: str = ROAD_TYPE) ->
     ``grid_ns`` is the reader's road-grid spacing: a chunk on another grid, a stamp off the
     grid, a point whose ``time_from_start`` is not its index times the spacing or whose
     ``positions`` and ``velocities`` do not hold one value per track raise ValueError
-    (None: take the chunk's own spacing). The values are exactly the sent float64.
+    (None: take the chunk's own, which a chunk of one JointTrajectory point does not tell).
+    The values are exactly the float64 sent.
     """
     if type_name == ROAD_TYPE:
         return _decode_trajectory(data, grid_ns)
