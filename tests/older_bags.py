@@ -16,7 +16,7 @@ ROAD = topics.absolute(topics.ROAD)
 
 
 def older_chunk_bytes(chunk: road_layout.RoadChunk) -> bytes:
-    """A chunk in the older layout: one name, the samples in position and velocity."""
+    """Return ``chunk`` in the older layout: one name, the samples in position, velocity."""
     (heights,), (velocities,) = chunk.heights, chunk.velocities
     msg = JointState(name=[road_layout.LEGACY_TRACK], position=heights, velocity=velocities,
                      effort=[float(chunk.grid_ns)])

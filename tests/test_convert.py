@@ -34,7 +34,7 @@ def test_a_point_holds_one_value_per_track():
 
 
 def older_chunk(first=7, heights=(0.1,), velocities=(1.0,), effort=(float(GRID_NS),)):
-    """A chunk as the road node published it before: one JointState."""
+    """Return a chunk as the road node published it before: one JointState."""
     msg = JointState(name=['road'], position=list(heights), velocity=list(velocities),
                      effort=list(effort))
     msg.header.stamp = convert.stamp(first * GRID_NS)
@@ -45,8 +45,8 @@ def older_chunk(first=7, heights=(0.1,), velocities=(1.0,), effort=(float(GRID_N
 def test_a_chunk_of_the_older_layouts_is_read_when_its_index_agrees():
     chunk = convert.road_from_msg(older_chunk(heights=[0.1, 0.2], velocities=[1.0, 2.0]),
                                   GRID_NS)
-    assert (chunk.first_index, chunk.heights, chunk.velocities) == (7, ([0.1, 0.2],),
-                                                                     ([1.0, 2.0],))
+    assert (chunk.first_index, chunk.heights, chunk.velocities) == (
+        7, ([0.1, 0.2],), ([1.0, 2.0],))
     assert convert.road_from_msg(older_chunk(effort=[float(GRID_NS), 7.0]), GRID_NS) \
         .first_index == 7
     with pytest.raises(ValueError, match='not on its grid index'):
