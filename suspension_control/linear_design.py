@@ -161,16 +161,26 @@ def discretise(car: LinearQuarterCar, period: float) -> tuple[np.ndarray, ...]:
 
     Exact zero-order-hold discretisation by the matrix exponential of the augmented system.
     """
+    return discretise_matrices(*car.matrices(), period)
+
+
+def discretise_matrices(a: np.ndarray, b: np.ndarray, e: np.ndarray,
+                        period: float) -> tuple[np.ndarray, ...]:
+    """
+    Return ``(Ad, Bd, Ed)`` of ``x' = A x + B u + E w`` with ``u`` and ``w`` held over ``period``.
+
+    Any number of states, inputs ``u`` (the columns of ``B``) and disturbances ``w`` (of
+    ``E``): the exact zero-order hold of :func:`discretise`, for a vehicle model's matrices.
+    """
     from scipy.linalg import expm
 
-    a, b, e = car.matrices()
     inputs = np.hstack([b, e])
-    size, count = a.shape[0], inputs.shape[1]
+    size, count, forces = a.shape[0], inputs.shape[1], b.shape[1]
     augmented = np.zeros((size + count, size + count))
     augmented[:size, :size] = a
     augmented[:size, size:] = inputs
     exp = expm(augmented * period)
-    return exp[:size, :size], exp[:size, size:size + 1], exp[:size, size + 1:]
+    return exp[:size, :size], exp[:size, size:size + forces], exp[:size, size + forces:]
 
 
 def measurement_model(car: LinearQuarterCar) -> tuple[np.ndarray, np.ndarray]:

@@ -32,8 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from suspension_control.linear_design import (
-    discretise, LinearQuarterCar, lqr_cost, LqrWeights)
+from suspension_control.linear_design import discretise, LinearQuarterCar, lqr_cost, LqrWeights
 
 
 #: The unit (N) of the force variables inside the QP.
@@ -77,10 +76,19 @@ def discrete_lqr(car: LinearQuarterCar, weights: LqrWeights,
     ``P`` (4x4) solves the discrete Riccati equation with the cross term (scipy's
     ``solve_discrete_are``); ``K_d = (R + B' P B)^-1 (B' P A + N')`` (1x4), ``u = -K_d x``.
     """
+    a_d, b_d, _ = discretise(car, period)
+    return discrete_lqr_of(a_d, b_d, *stage_cost(car, weights, period))
+
+
+def discrete_lqr_of(a_d: np.ndarray, b_d: np.ndarray, q_d: np.ndarray, r_d: np.ndarray,
+                    n_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return ``(P, K_d)`` of the discrete LQR of ``x_{k+1} = Ad x_k + Bd u_k``, any size.
+
+    The stage cost ``x'Q x + u'R u + 2 x'N u`` (one period's); see :func:`discrete_lqr`.
+    """
     from scipy.linalg import solve_discrete_are
 
-    a_d, b_d, _ = discretise(car, period)
-    q_d, r_d, n_d = stage_cost(car, weights, period)
     terminal = solve_discrete_are(a_d, b_d, q_d, r_d, s=n_d)
     gain = np.linalg.solve(r_d + b_d.T @ terminal @ b_d, b_d.T @ terminal @ a_d + n_d.T)
     return terminal, gain
@@ -99,88 +107,134 @@ class MpcProblem:
     settings : MpcSettings
         Horizon, period and limits.
 
+    Notes
+    -----
+    :meth:`of_matrices` builds the same QP on any linear model with several forces,
+    disturbances and travels (a vehicle model's): the decision variables are then the
+    forces of each step in turn, ``(u_0^1 .. u_0^m, u_1^1, ...)``, and one slack per step
+    and travel; the road velocities ``w`` are ordered the same way.
+
     """
 
     def __init__(self, car: LinearQuarterCar, weights: LqrWeights,
                  settings: MpcSettings) -> None:
+        discrete = discretise(car, settings.period)
+        stage = stage_cost(car, weights, settings.period)
+        travel = np.array([[1.0, 0.0, 0.0, 0.0]])   # x1, the travel
+        self._build(discrete, stage, travel, np.array([settings.force_limit]),
+                    np.array([settings.travel_limit]), settings)
+
+    @classmethod
+    def of_matrices(cls, discrete: tuple[np.ndarray, np.ndarray, np.ndarray],
+                    stage: tuple[np.ndarray, np.ndarray, np.ndarray], travel: np.ndarray,
+                    force_limits, travel_limits, settings: MpcSettings) -> 'MpcProblem':
+        """
+        Return the QP of a linear model with several forces, disturbances and travels.
+
+        Parameters
+        ----------
+        discrete : tuple of ndarray
+            ``(Ad, Bd, Ed)``, n x n, n x m, n x q: the model held over ``settings.period``.
+        stage : tuple of ndarray
+            ``(Q, R, N) T``: one period's cost, n x n, m x m, n x m.
+        travel : ndarray
+            p x n: the rows of the travels ``d = C_d x`` kept within ``travel_limits``.
+        force_limits, travel_limits : sequence of float
+            ``F_max`` (N) of each force, ``d_max`` (m) of each travel.
+        settings : MpcSettings
+            Horizon, period, slack weight and iterations (its own limits are not read).
+
+        """
+        problem = cls.__new__(cls)
+        problem._build(discrete, stage, np.asarray(travel, dtype=float),
+                       np.asarray(force_limits, dtype=float),
+                       np.asarray(travel_limits, dtype=float), settings)
+        return problem
+
+    def _build(self, discrete, stage_terms, travel, force_limits, travel_limits,
+               settings: MpcSettings) -> None:
         from scipy import sparse
 
         self.settings = settings
         horizon = settings.horizon
-        a_d, b_d, e_d = discretise(car, settings.period)
-        c_a, d_a = car.body_acceleration()
-        q_d, r_d, n_d = stage_cost(car, weights, settings.period)
-        terminal, gain = discrete_lqr(car, weights, settings.period)
-        #: K_d (1x4) of the discrete LQR law u = -K_d x whose cost-to-go is the terminal
+        a_d, b_d, e_d = discrete
+        q_d, r_d, n_d = stage_terms
+        terminal, gain = discrete_lqr_of(a_d, b_d, q_d, r_d, n_d)
+        #: K_d (m x n) of the discrete LQR law u = -K_d x whose cost-to-go is the terminal
         #: weight: the unconstrained MPC, and a fallback when a solve fails.
         self.terminal_gain = gain
-        size = a_d.shape[0]
+        size, forces, roads = a_d.shape[0], b_d.shape[1], e_d.shape[1]
+        travels = travel.shape[0]
+        #: Forces per step, and the forces' and slacks' counts over the horizon.
+        self.forces = forces
+        count_u, count_s = horizon * forces, horizon * travels
         # x_k = Phi_k x0 + Gu_k U + Gw_k W for k = 0..H (rows stacked per k).
         powers = [np.eye(size)]
         for _ in range(horizon):
             powers.append(a_d @ powers[-1])
         phi = np.vstack(powers)
-        g_u = np.zeros(((horizon + 1) * size, horizon))
-        g_w = np.zeros(((horizon + 1) * size, horizon))
+        g_u = np.zeros(((horizon + 1) * size, count_u))
+        g_w = np.zeros(((horizon + 1) * size, horizon * roads))
         for k in range(1, horizon + 1):
             for j in range(k):
-                g_u[k * size:(k + 1) * size, j] = (powers[k - 1 - j] @ b_d)[:, 0]
-                g_w[k * size:(k + 1) * size, j] = (powers[k - 1 - j] @ e_d)[:, 0]
+                g_u[k * size:(k + 1) * size, j * forces:(j + 1) * forces] = \
+                    powers[k - 1 - j] @ b_d
+                g_w[k * size:(k + 1) * size, j * roads:(j + 1) * roads] = \
+                    powers[k - 1 - j] @ e_d
         # The quadratic form in z_k = (x_k, u_k): stage cost, then the terminal one.
         stage = np.block([[q_d, n_d], [n_d.T, r_d]])
-        hessian = np.zeros((horizon, horizon))
-        self._linear_x = np.zeros((horizon, size))
-        self._linear_w = np.zeros((horizon, horizon))
+        hessian = np.zeros((count_u, count_u))
+        self._linear_x = np.zeros((count_u, size))
+        self._linear_w = np.zeros((count_u, horizon * roads))
         for k in range(horizon + 1):
             rows = slice(k * size, (k + 1) * size)
-            select_u = np.zeros((1, horizon))
+            select_u = np.zeros((forces, count_u))
             weight = stage
             if k == horizon:
-                weight = np.zeros((size + 1, size + 1))
+                weight = np.zeros((size + forces, size + forces))
                 weight[:size, :size] = terminal
             else:
-                select_u[0, k] = 1.0
+                select_u[:, k * forces:(k + 1) * forces] = np.eye(forces)
             # z_k = M_x x0 + M_u U + M_w W
             m_u = np.vstack([g_u[rows], select_u])
-            m_x = np.vstack([phi[rows], np.zeros((1, size))])
-            m_w = np.vstack([g_w[rows], np.zeros((1, horizon))])
+            m_x = np.vstack([phi[rows], np.zeros((forces, size))])
+            m_w = np.vstack([g_w[rows], np.zeros((forces, horizon * roads))])
             hessian += m_u.T @ weight @ m_u
             self._linear_x += m_u.T @ weight @ m_x
             self._linear_w += m_u.T @ weight @ m_w
         # Decision variables (U, s): the slack's weight, and the constraints.
-        full = np.zeros((2 * horizon, 2 * horizon))
-        full[:horizon, :horizon] = hessian
-        full[horizon:, horizon:] = np.eye(horizon) * settings.slack_weight
-        travel_rows = np.zeros((horizon, size * (horizon + 1)))
+        full = np.zeros((count_u + count_s, count_u + count_s))
+        full[:count_u, :count_u] = hessian
+        full[count_u:, count_u:] = np.eye(count_s) * settings.slack_weight
+        travel_rows = np.zeros((count_s, size * (horizon + 1)))
         for k in range(horizon):
-            travel_rows[k, k * size] = 1.0   # x1_k
+            travel_rows[k * travels:(k + 1) * travels, k * size:(k + 1) * size] = travel
         self._travel_x = travel_rows @ phi
         self._travel_w = travel_rows @ g_w
         travel_u = travel_rows @ g_u
-        eye = np.eye(horizon)
-        zero = np.zeros((horizon, horizon))
+        eye_u, eye_s = np.eye(count_u), np.eye(count_s)
         constraints = np.block([
-            [eye, zero],              # |u_k| <= F_max
-            [travel_u, -eye],         # x1_k - s_k <= d_max
-            [travel_u, eye],          # x1_k + s_k >= -d_max
-            [zero, eye],              # s_k >= 0
+            [eye_u, np.zeros((count_u, count_s))],    # |u_k| <= F_max
+            [travel_u, -eye_s],                        # d_k - s_k <= d_max
+            [travel_u, eye_s],                         # d_k + s_k >= -d_max
+            [np.zeros((count_s, count_u)), eye_s],     # s_k >= 0
         ])
+        self._force_limits = np.tile(force_limits, horizon)
+        self._travel_limits = np.tile(travel_limits, horizon)
         # OSQP converges in far fewer iterations on unit-sized variables: forces in units of
         # FORCE_SCALE, slacks in units of the travel limit (measured: 1150 -> see docs).
-        scale = np.concatenate([np.full(horizon, FORCE_SCALE),
-                                np.full(horizon, settings.travel_limit)])
+        scale = np.concatenate([np.full(count_u, FORCE_SCALE), self._travel_limits])
         full = full * np.outer(scale, scale)
         constraints = constraints * scale[np.newaxis, :]
-        row_scale = np.concatenate([np.full(horizon, 1.0 / FORCE_SCALE),
-                                    np.full(2 * horizon, 1.0 / settings.travel_limit),
-                                    np.full(horizon, 1.0)])
+        row_scale = np.concatenate([np.full(count_u, 1.0 / FORCE_SCALE),
+                                    1.0 / self._travel_limits, 1.0 / self._travel_limits,
+                                    np.full(count_s, 1.0)])
         constraints = constraints * row_scale[:, np.newaxis]
         self._scale = scale
         self._row_scale = row_scale
         self._hessian = full
         self._constraints = constraints
-        self._accel = (c_a, d_a)
-        self._lower, self._upper = self._bounds(np.zeros(size), np.zeros(horizon))
+        self._lower, self._upper = self._bounds(np.zeros(size), np.zeros(horizon * roads))
         self._lower, self._upper = self._lower * row_scale, self._upper * row_scale
         self._matrices = (sparse.csc_matrix(np.triu(full)), sparse.csc_matrix(constraints))
         self._setup()
@@ -209,32 +263,30 @@ class MpcProblem:
             self._setup()
 
     def _bounds(self, x0: np.ndarray, preview: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        horizon = self.settings.horizon
-        limit = self.settings.force_limit
+        limits, travels = self._force_limits, self._travel_limits
         free = self._travel_x @ x0 + self._travel_w @ preview
-        big = np.inf
-        lower = np.concatenate([np.full(horizon, -limit), np.full(horizon, -big),
-                                -self.settings.travel_limit - free, np.zeros(horizon)])
-        upper = np.concatenate([np.full(horizon, limit), self.settings.travel_limit - free,
-                                np.full(horizon, big), np.full(horizon, big)])
+        big = np.full(len(travels), np.inf)
+        lower = np.concatenate([-limits, -big, -travels - free, np.zeros(len(travels))])
+        upper = np.concatenate([limits, travels - free, big, big])
         return lower, upper
 
     def linear_term(self, x0: np.ndarray, preview: np.ndarray) -> np.ndarray:
         """Return the QP's linear term for the state ``x0`` and the road velocities ahead."""
-        horizon = self.settings.horizon
         return np.concatenate([self._linear_x @ x0 + self._linear_w @ preview,
-                               np.zeros(horizon)])
+                               np.zeros(len(self._travel_limits))])
 
     def solve(self, x0, preview=None) -> np.ndarray:
         """
         Return the optimal forces ``u_0 .. u_{H-1}`` (N) from the state ``x0``.
 
-        ``preview`` holds the road velocity (m/s) over the horizon (default none: zeros).
-        Raises RuntimeError if OSQP does not report a solution.
+        ``preview`` holds the road velocity (m/s) over the horizon (default none: zeros),
+        each step's disturbances in turn. Several forces: each step's in turn, ``u_0`` the
+        first :attr:`forces` values. Raises RuntimeError if OSQP does not report a solution.
         """
         x0 = np.asarray(x0, dtype=float)
-        horizon = self.settings.horizon
-        preview = np.zeros(horizon) if preview is None else np.asarray(preview, dtype=float)
+        count_u = len(self._force_limits)
+        preview = np.zeros(self._linear_w.shape[1]) if preview is None else \
+            np.asarray(preview, dtype=float)
         lower, upper = self._bounds(x0, preview)
         self._solver.update(q=self.linear_term(x0, preview) * self._scale,
                             l=lower * self._row_scale, u=upper * self._row_scale)
@@ -244,5 +296,5 @@ class MpcProblem:
         self.last_iterations = result.info.iter
         if result.x is None or result.info.status_val not in (1, 2):  # solved (inaccurate)
             raise RuntimeError(f'OSQP: {result.info.status}')
-        return np.clip(result.x[:horizon] * FORCE_SCALE, -self.settings.force_limit,
-                       self.settings.force_limit)
+        return np.clip(result.x[:count_u] * FORCE_SCALE, -self._force_limits,
+                       self._force_limits)
