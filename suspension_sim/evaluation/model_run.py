@@ -34,6 +34,7 @@ from suspension_control.preview import RoadAhead
 from suspension_msgs_py.timebase import grid_interval
 from suspension_sim.evaluation.corners import corner_laws, CornerView
 from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.evaluation.vehicle_laws import is_vehicle_law, vehicle_loop
 from suspension_sim.models.actuator import Actuator
 from suspension_sim.models.base import stack_members, VehicleModel
 from suspension_sim.models.integrate import rk4_step
@@ -207,14 +208,19 @@ def _run(model: type[VehicleModel] | str, scenario: Scenario | str, controller: 
     interval = grid_interval(step, substeps)
     tables = _tables(scenario.road, delays, per_step * steps + 1, interval, single)
     corners = [model.corners(p) for p in params]
-    loops = corner_laws(controller, corners, params, [m.gains for m in members], loop,
-                        batch=not single)
+    vehicle = None
+    if is_vehicle_law(controller):  # one law over every actuator, from the whole sample
+        vehicle = vehicle_loop(controller, model, params, [m.gains for m in members], delays,
+                               loop, batch=not single)
+        loops = []
+        if vehicle.preview:  # the road ahead of the first track's wheel
+            vehicle.road = _road_ahead(tables[0][0], len(params), single, per_step)
+    else:
+        loops = corner_laws(controller, corners, params, [m.gains for m in members], loop,
+                            batch=not single)
     for i, control in enumerate(loops):
         if control.preview:  # the road ahead of the corner's own wheel
-            heights = np.asarray(tables[i][0])
-            if not single and heights.ndim == 1:
-                heights = np.repeat(heights[:, None], len(params), axis=1)
-            control.road = RoadAhead.of_table(heights, per_step)
+            control.road = _road_ahead(tables[i][0], len(params), single, per_step)
     settings = [model.actuator_settings(p) for p in params]
     actuators = [Actuator(s[0] if single else list(s))
                  for s in zip(*settings)]
@@ -222,7 +228,7 @@ def _run(model: type[VehicleModel] | str, scenario: Scenario | str, controller: 
     loop_parts = _Parts(model, params[0] if single else stack_members(params),
                         masses[0] if single else MemberMasses(masses), tables,
                         [CornerView(model.CHANNELS, c) for c in corners[0]], loops, actuators,
-                        step, substeps)
+                        step, substeps, vehicle)
     columns, counts = _loop(loop_parts, steps, size)
     meta = [{'model': model.NAME, 'speed': speed,
              'track_delays': [float(d) for d in member_delays],
@@ -230,6 +236,14 @@ def _run(model: type[VehicleModel] | str, scenario: Scenario | str, controller: 
     return ModelBatch(model, scenario, controller, np.arange(steps + 1) * step,
                       {name: np.atleast_2d(column) for name, column in columns.items()},
                       masses, params, {k: np.atleast_1d(v) for k, v in counts.items()}, meta)
+
+
+def _road_ahead(heights, size: int, single: bool, per_step: int) -> RoadAhead:
+    """Return a track's road ahead for a law with preview: the track's grid, per member."""
+    heights = np.asarray(heights)
+    if not single and heights.ndim == 1:
+        heights = np.repeat(heights[:, None], size, axis=1)
+    return RoadAhead.of_table(heights, per_step)
 
 
 def _mass(params, mass: MassSchedule | str | None) -> MassSchedule:
@@ -283,6 +297,8 @@ class _Parts:
     actuators: list[Actuator]
     step: float
     substeps: int
+    #: A vehicle law's loop (one law over every actuator), or None: a law per corner.
+    vehicle: Any = None
 
 
 def _loop(parts: _Parts, steps: int, size: int | None) -> tuple[dict, dict]:
@@ -299,8 +315,9 @@ def _loop(parts: _Parts, steps: int, size: int | None) -> tuple[dict, dict]:
     state = model.rest() if size is None else tuple(np.zeros(size) for _ in model.STATES)
     held = tuple(actuator.held for actuator in parts.actuators)
     outputs, dynamics = model.outputs, model.dynamics
-    corners = list(zip(parts.views, parts.loops, parts.actuators, model.ACTUATORS,
-                       commands, forces))
+    corners = list(zip(parts.views, parts.loops or [None] * len(model.ACTUATORS),
+                       parts.actuators, model.ACTUATORS, commands, forces))
+    vehicle = parts.vehicle
     for k in range(steps + 1):
         t = k * step
         first = per_step * k
@@ -309,8 +326,11 @@ def _loop(parts: _Parts, steps: int, size: int | None) -> tuple[dict, dict]:
         for column, value in zip(channel_columns, values):
             column[..., k] = value
         applied = []
-        for view, control, actuator, name, command_column_, force_column in corners:
-            command = control.update(k, t, view.measurement(values))
+        vehicle_commands = None if vehicle is None else vehicle.update(k, t, values)
+        for i, (view, control, actuator, name, command_column_, force_column) in \
+                enumerate(corners):
+            command = control.update(k, t, view.measurement(values)) if vehicle is None \
+                else vehicle_commands[i]
             result = actuator.apply(command, commit=k < steps,
                                     travel_rate=view.travel_rate(values))
             command_column_[..., k] = result.commanded
@@ -330,6 +350,9 @@ def _loop(parts: _Parts, steps: int, size: int | None) -> tuple[dict, dict]:
         columns[name] = force
     for name, control in zip(model.ACTUATORS, parts.loops):
         counts[f'{name}_controller_faults'] = control.law.faults
+    if vehicle is not None:  # one law's faults, counted once (on the first actuator)
+        for i, name in enumerate(model.ACTUATORS):
+            counts[f'{name}_controller_faults'] = vehicle.law.faults * (i == 0)
     return columns, counts
 
 
