@@ -131,7 +131,8 @@ def vehicle_cost(model: LinearVehicle,
         + gains['weight_tire'] * model.tire.T @ model.tire
     r = gains['weight_force'] * np.eye(model.b.shape[1]) + d.T @ weight @ d
     n = c.T @ weight @ d
-    return q, r, n
+    # Symmetric to the last bit (the rounding of C' W C is not; the Riccati solvers check).
+    return 0.5 * (q + q.T), 0.5 * (r + r.T), n
 
 
 def member_columns(values: Sequence[Any]):
