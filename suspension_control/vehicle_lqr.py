@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 from suspension_control.statespace import times
-from suspension_control.vehicle import (checked_stable, member_columns, VEHICLE_WEIGHT_GAINS,
-                                        vehicle_cost, VehicleContext, VehicleController)
+from suspension_control.vehicle import (checked_stable, member_columns, vehicle_cost,
+                                        VEHICLE_WEIGHT_GAINS, VehicleContext, VehicleController)
 
 #: The defaults (units in :data:`~.vehicle.VEHICLE_WEIGHT_GAINS`): chosen on the half car
 #: (docs/half-car.md, "Vehicle laws").

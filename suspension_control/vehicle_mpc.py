@@ -50,7 +50,7 @@ from suspension_control.linear_design import discretise_matrices
 from suspension_control.mpc import divider, MemberMpc, MPC_GAINS
 from suspension_control.mpc_design import MpcProblem, MpcSettings
 from suspension_control.mpc_preview import PREVIEW_GAINS, preview_periods
-from suspension_control.vehicle import (VEHICLE_WEIGHT_GAINS, vehicle_cost, VehicleContext,
+from suspension_control.vehicle import (vehicle_cost, VEHICLE_WEIGHT_GAINS, VehicleContext,
                                         VehicleController)
 from suspension_control.vehicle_lqr import LQR_DEFAULTS
 
@@ -59,7 +59,7 @@ MPC_DEFAULTS = {**LQR_DEFAULTS, 'horizon': 40, 'rate': 200.0, 'slack_weight': 1.
                 'max_iterations': 4000}
 
 WHEELBASE_GAINS = (
-    GainSpec('wheelbase_preview', 'bool', 'the rear road from the front wheel\'s measured '
+    GainSpec('wheelbase_preview', 'bool', "the rear road from the front wheel's measured "
              'road, delayed by the wheelbase over the speed'),
 )
 
@@ -126,7 +126,7 @@ class VehicleMpcMember(MemberMpc):
         seen = len(ahead) if ahead is not None else 0
 
         def front(instant: float) -> float:
-            """The first track's height at ``instant`` (s): recorded, or seen ahead; NaN."""
+            """Return the first track's height at ``instant`` (s): recorded, seen ahead, or NaN."""
             if instant <= t:
                 return float(np.interp(instant, self.times, self.heights))
             index = round((instant - t) / self.step)

@@ -34,7 +34,7 @@ def bump():
 
 @pytest.fixture(scope='module')
 def runs(params, bump):
-    """The bump's runs of the laws compared here, and their scores."""
+    """Return the bump's runs of the laws compared here, and their scores."""
     laws = {'passive': ('passive', None), 'lqr': ('vehicle_lqr', None),
             'mpc': ('vehicle_mpc', None),
             'wheelbase': ('vehicle_mpc_preview', {'preview_time': 0.0})}
@@ -45,7 +45,7 @@ def runs(params, bump):
 
 
 def textbook_matrices(p, mass):
-    """The linear half car of docs/half-car.md, written again here entry by entry."""
+    """Return the linear half car of docs/half-car.md, written again here entry by entry."""
     a, b = p.cg_to_front, p.cg_to_rear
     inertia = p.pitch_inertia * mass / p.sprung_mass
     f, r = p.front, p.rear
@@ -73,7 +73,7 @@ def textbook_matrices(p, mass):
 
 
 def textbook_cost(big_a, big_b, w):
-    """Q, R, N of the documented cost: comfort rows of A and B, travels, tire deflections."""
+    """Return Q, R, N of the documented cost: comfort rows of A and B, travels, tire deflections."""
     c, d = big_a[2:4], big_b[2:4]
     weight = np.diag([w['weight_heave'], w['weight_pitch']])
     select = np.zeros((2, 8))

@@ -145,7 +145,8 @@ def run_model(model: type[VehicleModel] | str, scenario: Scenario | str,
     scenario : Scenario or str
         A scenario or its name.
     controller : str
-        A registered law; each corner runs its own instance (:mod:`.corners`).
+        A registered law, each corner running its own instance (:mod:`.corners`); or a
+        vehicle law, one over every actuator (:mod:`.vehicle_laws`).
     gains : mapping, or sequence of mappings, optional
         Overrides of every corner's gains, or one mapping per corner.
     params : optional

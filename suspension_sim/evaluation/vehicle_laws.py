@@ -105,7 +105,7 @@ def vehicle_loop(controller: str, model: type[VehicleModel], params_of_members: 
     step = params_of_members[0].step
     loop = loop or load_loop(step)
     if loop.mode(controller) != 'ideal':
-        raise GainError(f'{controller}: a vehicle law reads the model\'s true channels; '
+        raise GainError(f"{controller}: a vehicle law reads the model's true channels; "
                         f'its measurement mode cannot be {loop.mode(controller)!r}')
     contexts, gains = [], []
     for params, overrides, delays in zip(params_of_members, gains_of_members,
