@@ -48,7 +48,7 @@ import numpy as np
 from suspension_control.base import GainError, GainSpec
 from suspension_control.linear_design import discretise_matrices
 from suspension_control.mpc import divider, MemberMpc, MPC_GAINS
-from suspension_control.mpc_design import MpcProblem, MpcSettings
+from suspension_control.mpc_design import discrete_lqr_of, MpcProblem, MpcSettings
 from suspension_control.mpc_preview import PREVIEW_GAINS, preview_periods
 from suspension_control.vehicle import (vehicle_cost, VEHICLE_WEIGHT_GAINS, VehicleContext,
                                         VehicleController)
@@ -187,7 +187,9 @@ class VehicleMPCController(VehicleController):
             raise GainError(f'rate: {gains["rate"]:g} Hz must divide the plant rate '
                             f'{1.0 / context.step:g} Hz')
         period = 1.0 / gains['rate']
-        gain = VehicleMpcMember(gains, context, False).fallback
+        nominal = context.nominal
+        a_d, b_d, _ = discretise_matrices(nominal.a, nominal.b, nominal.e, period)
+        _, gain = discrete_lqr_of(a_d, b_d, *(m * period for m in vehicle_cost(nominal, gains)))
         for mass, model in context.models():
             a_d, b_d, _ = discretise_matrices(model.a, model.b, model.e, period)
             radius = float(np.max(np.abs(np.linalg.eigvals(a_d - b_d @ gain))))

@@ -1,6 +1,7 @@
 """The vehicle laws on the half car: multi-input LQR and MPC, the wheelbase preview."""
 
 from dataclasses import replace
+import json
 
 import numpy as np
 from numpy.testing import assert_allclose
@@ -8,6 +9,7 @@ import pytest
 from suspension_control.base import GainError
 from suspension_control.vehicle import checked_stable
 from suspension_control.vehicle_lqr import LQR_DEFAULTS, VehicleLQRController
+from suspension_sim.app import cli
 from suspension_sim.evaluation.model_run import ModelMember, run_model, run_model_batch
 from suspension_sim.evaluation.model_scores import model_scores
 from suspension_sim.evaluation.simulate import run
@@ -73,7 +75,7 @@ def textbook_matrices(p, mass):
 
 
 def textbook_cost(big_a, big_b, w):
-    """Return Q, R, N of the documented cost: comfort rows of A and B, travels, tire deflections."""
+    """Return Q, R, N of the documented cost: comfort rows of A and B, travels, tires."""
     c, d = big_a[2:4], big_b[2:4]
     weight = np.diag([w['weight_heave'], w['weight_pitch']])
     select = np.zeros((2, 8))
@@ -237,3 +239,10 @@ def test_the_per_corner_lqr_is_the_quarter_car_lqr_of_its_corner(params, bump):
                            quarter['force']))
     assert found['lqr'][0] > found['passive'][0]      # worse comfort than passive ...
     assert found['lqr'][1] < found['passive'][1]      # ... for a lower cost of its weights
+
+
+def test_the_command_line_runs_a_vehicle_law(capsys, runs):
+    assert cli.main(['simulate', '--model', 'half_car', '--scenario', 'bump',
+                     '--controller', 'vehicle_lqr', '--json']) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed['scores'] == pytest.approx(runs['lqr'][1], rel=1e-12)

@@ -20,6 +20,7 @@ from suspension_msgs_py.config import ConfigError
 from suspension_sim.app.cli import parse_assignment
 from suspension_sim.evaluation.model_run import run_model
 from suspension_sim.evaluation.model_scores import model_scores, score_units
+from suspension_sim.evaluation.vehicle_laws import is_vehicle_law
 from suspension_sim.models.registry import load_model_params, model_class
 from suspension_sim.scenario import load_scenario
 
@@ -56,7 +57,8 @@ def simulate_model(args: argparse.Namespace) -> int:
                           'score_window': list(record.window), **record.meta,
                           'counts': record.counts, 'scores': scores}, indent=2))
         return 0
-    title = (f'{model.NAME} / {scenario.name} / {args.controller} per corner (mass '
+    scope = 'over every actuator' if is_vehicle_law(args.controller) else 'per corner'
+    title = (f'{model.NAME} / {scenario.name} / {args.controller} {scope} (mass '
              f'{record.mass}, {record.meta["speed"]:g} m/s, scored over '
              f'{record.window[0]:g}..{record.window[1]:g} s)')
     print(title)
