@@ -9,6 +9,7 @@ import pytest
 from suspension_control.base import GainError
 from suspension_control.vehicle import checked_stable
 from suspension_control.vehicle_lqr import LQR_DEFAULTS, VehicleLQRController
+from suspension_control.vehicle_mpc import VehicleMPCPreviewController, VehicleMpcMember
 from suspension_sim.app import cli
 from suspension_sim.evaluation.model_run import ModelMember, run_model, run_model_batch
 from suspension_sim.evaluation.model_scores import model_scores
@@ -19,6 +20,7 @@ from suspension_sim.models.half_car_linear import linear_half_car
 from suspension_sim.models.half_car_params import load_half_car
 from suspension_sim.models.quarter_car import QuarterCarModel
 from suspension_sim.params import load_plant
+from suspension_sim.roads import ZeroRoad
 from suspension_sim.scenario import load_scenario
 
 MODEL = HalfCarModel
@@ -246,3 +248,34 @@ def test_the_command_line_runs_a_vehicle_law(capsys, runs):
                      '--controller', 'vehicle_lqr', '--json']) == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed['scores'] == pytest.approx(runs['lqr'][1], rel=1e-12)
+
+
+@pytest.mark.parametrize('law', ('vehicle_lqr', 'vehicle_mpc', 'vehicle_mpc_preview'))
+def test_at_rest_on_a_flat_road_a_vehicle_law_keeps_the_car_at_rest(bump, law):
+    flat = replace(bump, road=ZeroRoad(), road_spec={'kind': 'zero'}, speed=10.0,
+                   duration=0.3)
+    record = run_model(MODEL, flat, law)
+    for name, values in record.channels.items():
+        if name != 'sprung_mass':
+            assert np.all(values == 0.0), name
+
+
+def test_the_rear_road_ahead_is_the_front_road_a_wheelbase_later(params, bump):
+    """The wheelbase preview's road velocities are the rear track's, at each step ahead."""
+    delay = params.wheelbase / bump.vehicle_speed
+    context = vehicle_context(MODEL, params, (0.0, delay))
+    gains = {**VehicleMPCPreviewController.DEFAULTS, 'preview_time': 0.0}
+    member = VehicleMpcMember(VehicleMPCPreviewController.validate(gains, context), context,
+                              True)
+    period = 1.0 / gains['rate']
+    for now in (0.05, 0.2, 0.31):      # the rear's road ahead: before, on and past the bump
+        member.reset()
+        steps = int(round(now / params.step))
+        for k in range(steps + 1):
+            member.record(k * params.step, bump.road(k * params.step)[0])
+        w = member.road_velocities(now, bump.road(now)[0], None).reshape(-1, 2)
+        starts = now + period * np.arange(gains['horizon']) - delay
+        rear = [(bump.road(s + period)[0] - bump.road(s)[0]) / period for s in starts]
+        assert np.all(w[:, 0] == 0.0)      # no look-ahead sensor: the front's unknown
+        assert_allclose(w[:, 1], rear, rtol=0, atol=1e-9)
+        assert np.any(w[:, 1] != 0.0) == any(r != 0.0 for r in rear)
