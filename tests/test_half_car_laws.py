@@ -9,7 +9,7 @@ import pytest
 from suspension_control.base import GainError
 from suspension_control.vehicle import checked_stable
 from suspension_control.vehicle_lqr import LQR_DEFAULTS, VehicleLQRController
-from suspension_control.vehicle_mpc import VehicleMPCPreviewController, VehicleMpcMember
+from suspension_control.vehicle_mpc import VehicleMpcMember, VehicleMPCPreviewController
 from suspension_sim.app import cli
 from suspension_sim.evaluation.model_run import ModelMember, run_model, run_model_batch
 from suspension_sim.evaluation.model_scores import model_scores

@@ -19,6 +19,9 @@ scenario's speed ``v`` (:attr:`~suspension_sim.scenario.Scenario.vehicle_speed`)
 road's height at ``t - offset_i / v``. The roads are evaluated on the whole road grid once
 (:func:`~suspension_sim.roads.road_table`), the same for a run and a batch.
 
+A vehicle law (:mod:`.vehicle_laws`: one law over every actuator, from the whole sample)
+runs in place of the laws per corner: its forces go to the actuators as theirs would.
+
 Sensors are ideal (every corner reads the model's own channels); the quarter car's
 ``simulate.run`` remains its reference runner (it has the sensor models and switches).
 """
