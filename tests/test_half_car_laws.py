@@ -279,3 +279,21 @@ def test_the_rear_road_ahead_is_the_front_road_a_wheelbase_later(params, bump):
         assert np.all(w[:, 0] == 0.0)      # no look-ahead sensor: the front's unknown
         assert_allclose(w[:, 1], rear, rtol=0, atol=1e-9)
         assert np.any(w[:, 1] != 0.0) == any(r != 0.0 for r in rear)
+
+
+def test_coordination_lowers_the_pitch_against_a_law_per_corner_of_the_same_cost(params, bump):
+    """The corners' cost over the body: q_z 2 and q_p a^2 + b^2 (the sum of a_f^2, a_r^2)."""
+    corner = {'weight_acceleration': 1.0, 'weight_travel': 1e3, 'weight_tire': 1e4,
+              'weight_force': 1e-7}
+    body = {'weight_heave': 2.0, 'weight_pitch': params.cg_to_front ** 2
+            + params.cg_to_rear ** 2, 'weight_travel': 1e3, 'weight_tire': 1e4,
+            'weight_force': 1e-7}
+    per_corner = model_scores(run_model(MODEL, bump, 'lqr', gains=corner, params=params),
+                              MODEL, params)
+    coordinated = model_scores(run_model(MODEL, bump, 'vehicle_lqr', gains=body,
+                                         params=params), MODEL, params)
+    for score in ('pitch_acceleration_rms', 'pitch_acceleration_wk_rms'):
+        assert coordinated[score] < per_corner[score], score
+    # and the heave within 1 % of the per-corner law's: the corners are nearly decoupled
+    assert coordinated['heave_acceleration_rms'] == pytest.approx(
+        per_corner['heave_acceleration_rms'], rel=0.01)
