@@ -73,18 +73,20 @@ def create_controller_batch(name: str, gains: Sequence[Mapping[str, Any]],
     return controller
 
 
-def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
+def load_gains(name: str, path: str | os.PathLike | None = None,
+               law_class=None) -> dict[str, Any]:
     """
     Return the gains of controller ``name`` from ``controllers.yaml``, each of its type and range.
 
     A refused gain raises a ConfigError naming the file, the law and the gain; the checks
-    across gains (stability) are the law's, on configure.
+    across gains (stability) are the law's, on configure. ``law_class``: the law's class
+    when it is not a registered quarter-car law (the vehicle laws, read from their own file).
     """
-    controller_class(name)
+    law_class = law_class or controller_class(name)
     path = Path(path) if path is not None else config_dir() / 'controllers.yaml'
     fields = load_yaml(path)
     if not fields.has(name):
-        if not controller_class(name).GAINS:
+        if not law_class.GAINS:
             return {}
         # A misspelt law (tdcc:) is the likely cause: name what the file has instead.
         unknown = [key for key in fields.keys() if key not in controller_names()
@@ -99,7 +101,7 @@ def load_gains(name: str, path: str | os.PathLike | None = None) -> dict[str, An
         return {}
     if not isinstance(section, Mapping):
         raise ConfigError(f'{path}: {name}: expected a mapping of gains (got {section!r})')
-    specs = {spec.name: spec for spec in controller_class(name).GAINS}
+    specs = {spec.name: spec for spec in law_class.GAINS}
     for gain, value in section.items():
         if gain not in specs:
             raise ConfigError(f'{path}: {name}.{gain}: unknown gain for controller {name!r} '

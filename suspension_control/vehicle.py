@@ -157,7 +157,6 @@ class VehicleController:
     NAME: str = ''
     LABEL: str = ''
     GAINS: tuple[GainSpec, ...] = ()
-    DEFAULTS: dict[str, Any] = {}
     #: False: the law runs its members one by one (an optimiser per member).
     VECTORISED: bool = True
 

@@ -30,11 +30,6 @@ from suspension_control.statespace import times
 from suspension_control.vehicle import (checked_stable, member_columns, vehicle_cost,
                                         VEHICLE_WEIGHT_GAINS, VehicleContext, VehicleController)
 
-#: The defaults (units in :data:`~.vehicle.VEHICLE_WEIGHT_GAINS`): chosen on the half car
-#: (docs/half-car.md, "Vehicle laws").
-LQR_DEFAULTS = {'weight_heave': 1.0, 'weight_pitch': 1.0, 'weight_travel': 2.0e3,
-                'weight_tire': 1.0e4, 'weight_force': 1.0e-7}
-
 
 def vehicle_lqr_gain(gains: dict[str, Any], context: VehicleContext) -> np.ndarray:
     """Return ``K`` (m x n) of ``u = -K x`` for the weights ``gains`` at the nominal mass."""
@@ -70,7 +65,6 @@ class VehicleLQRController(VehicleController):
     NAME = 'vehicle_lqr'
     LABEL = 'LQR (multi-input)'
     GAINS = VEHICLE_WEIGHT_GAINS
-    DEFAULTS = LQR_DEFAULTS
 
     @classmethod
     def _check_stability(cls, gains: dict[str, Any], context: VehicleContext) -> None:

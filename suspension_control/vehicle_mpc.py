@@ -52,11 +52,6 @@ from suspension_control.mpc_design import discrete_lqr_of, MpcProblem, MpcSettin
 from suspension_control.mpc_preview import PREVIEW_GAINS, preview_periods
 from suspension_control.vehicle import (vehicle_cost, VEHICLE_WEIGHT_GAINS, VehicleContext,
                                         VehicleController)
-from suspension_control.vehicle_lqr import LQR_DEFAULTS
-
-#: The defaults: the multi-input LQR's weights, the quarter-car MPC's horizon and solver.
-MPC_DEFAULTS = {**LQR_DEFAULTS, 'horizon': 40, 'rate': 200.0, 'slack_weight': 1.0e8,
-                'max_iterations': 4000}
 
 WHEELBASE_GAINS = (
     GainSpec('wheelbase_preview', 'bool', "the rear road from the front wheel's measured "
@@ -177,7 +172,6 @@ class VehicleMPCController(VehicleController):
     NAME = 'vehicle_mpc'
     LABEL = 'MPC (multi-input)'
     GAINS = VEHICLE_WEIGHT_GAINS + MPC_GAINS
-    DEFAULTS = MPC_DEFAULTS
     VECTORISED = False
     PREVIEW = False
 
@@ -251,5 +245,4 @@ class VehicleMPCPreviewController(VehicleMPCController):
     NAME = 'vehicle_mpc_preview'
     LABEL = 'MPC with preview (multi-input)'
     GAINS = VehicleMPCController.GAINS + PREVIEW_GAINS + WHEELBASE_GAINS
-    DEFAULTS = {**MPC_DEFAULTS, 'preview_time': 0.2, 'wheelbase_preview': True}
     PREVIEW = True

@@ -8,8 +8,9 @@ from numpy.testing import assert_allclose
 import pytest
 from suspension_control.base import GainError
 from suspension_control.vehicle import checked_stable
-from suspension_control.vehicle_lqr import LQR_DEFAULTS, VehicleLQRController
+from suspension_control.vehicle_lqr import VehicleLQRController
 from suspension_control.vehicle_mpc import VehicleMpcMember, VehicleMPCPreviewController
+from suspension_control.vehicle_registry import load_vehicle_gains
 from suspension_sim.app import cli
 from suspension_sim.evaluation.model_run import ModelMember, run_model, run_model_batch
 from suspension_sim.evaluation.model_scores import model_scores
@@ -116,7 +117,8 @@ def test_the_gain_is_python_controls_on_the_documented_matrices(params):
     import control
 
     context = vehicle_context(MODEL, params, (0.0, 0.28))
-    for weights in (LQR_DEFAULTS, {**LQR_DEFAULTS, 'weight_pitch': 5.0, 'weight_tire': 1e5}):
+    defaults = load_vehicle_gains('vehicle_lqr')
+    for weights in (defaults, {**defaults, 'weight_pitch': 5.0, 'weight_tire': 1e5}):
         law = VehicleLQRController()
         law.configure(weights, context)
         big_a, big_b, _ = textbook_matrices(params, params.sprung_mass)
@@ -129,8 +131,8 @@ def test_the_closed_loop_is_stable_at_the_nominal_and_extreme_masses(params):
     import control
 
     big_a, big_b, _ = textbook_matrices(params, params.sprung_mass)
-    gain, _, _ = control.lqr(big_a, big_b, *textbook_cost(big_a, big_b, LQR_DEFAULTS),
-                             method='scipy')
+    weights = load_vehicle_gains('vehicle_lqr')
+    gain, _, _ = control.lqr(big_a, big_b, *textbook_cost(big_a, big_b, weights), method='scipy')
     for mass in (params.sprung_mass, params.sprung_mass_min, params.sprung_mass_max):
         a_m, b_m, _ = textbook_matrices(params, mass)
         assert np.max(np.linalg.eigvals(a_m - b_m @ gain).real) < 0.0, mass
@@ -264,7 +266,7 @@ def test_the_rear_road_ahead_is_the_front_road_a_wheelbase_later(params, bump):
     """The wheelbase preview's road velocities are the rear track's, at each step ahead."""
     delay = params.wheelbase / bump.vehicle_speed
     context = vehicle_context(MODEL, params, (0.0, delay))
-    gains = {**VehicleMPCPreviewController.DEFAULTS, 'preview_time': 0.0}
+    gains = {**load_vehicle_gains('vehicle_mpc_preview'), 'preview_time': 0.0}
     member = VehicleMpcMember(VehicleMPCPreviewController.validate(gains, context), context,
                               True)
     period = 1.0 / gains['rate']
@@ -297,3 +299,16 @@ def test_coordination_lowers_the_pitch_against_a_law_per_corner_of_the_same_cost
     # and the heave within 1 % of the per-corner law's: the corners are nearly decoupled
     assert coordinated['heave_acceleration_rms'] == pytest.approx(
         per_corner['heave_acceleration_rms'], rel=0.01)
+
+
+def test_the_vehicle_laws_defaults_come_from_their_file_and_a_bad_one_names_it(tmp_path):
+    from suspension_msgs_py.config import ConfigError, config_dir
+
+    text = (config_dir() / 'vehicle_controllers.yaml').read_text()
+    assert load_vehicle_gains('vehicle_mpc_preview')['wheelbase_preview'] is True
+    changed = tmp_path / 'vehicle_controllers.yaml'
+    changed.write_text(text.replace('weight_pitch: 1.0 ', 'weight_pitch: 3.0 ', 1))
+    assert load_vehicle_gains('vehicle_lqr', changed)['weight_pitch'] == 3.0
+    changed.write_text(text.replace('weight_force: 1.0e-7', 'weight_force: -1.0', 1))
+    with pytest.raises(ConfigError, match='vehicle_controllers.yaml: vehicle_lqr.weight_force'):
+        load_vehicle_gains('vehicle_lqr', changed)

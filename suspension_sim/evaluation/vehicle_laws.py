@@ -16,7 +16,8 @@ from suspension_control.base import GainError
 from suspension_control.estimators import load_loop, LoopSettings
 from suspension_control.preview import RoadAhead
 from suspension_control.vehicle import LinearVehicle, VehicleContext
-from suspension_control.vehicle_registry import is_vehicle_law, vehicle_law_class
+from suspension_control.vehicle_registry import (is_vehicle_law, load_vehicle_gains,
+                                                 vehicle_law_class)
 from suspension_sim.models import half_car_linear
 from suspension_sim.models.base import VehicleModel
 
@@ -102,6 +103,7 @@ def vehicle_loop(controller: str, model: type[VehicleModel], params_of_members: 
     model's true channels (its measurement mode must be ideal).
     """
     law_class = vehicle_law_class(controller)
+    defaults = load_vehicle_gains(controller)
     step = params_of_members[0].step
     loop = loop or load_loop(step)
     if loop.mode(controller) != 'ideal':
@@ -114,7 +116,7 @@ def vehicle_loop(controller: str, model: type[VehicleModel], params_of_members: 
             raise ValueError(f'{controller}: one law runs every actuator, so its gains are '
                              'one mapping (not one per corner)')
         contexts.append(vehicle_context(model, params, delays))
-        gains.append({**law_class.DEFAULTS, **(overrides or {})})
+        gains.append({**defaults, **(overrides or {})})
     law = law_class()
     try:
         if batch:
