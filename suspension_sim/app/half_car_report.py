@@ -288,9 +288,12 @@ def draw_section(doc: Document, stage: Any, prefix: str, heading: int = 2) -> No
              'instance of the law on its share of the body by the lever rule (decentralised '
              "control); the rear wheel runs on the front wheel's road the wheelbase over "
              'the speed later. Laws: ' + ', '.join(f'`{law}`' for law in plan.laws)
-             + " (every law here runs per corner); their gains are the quarter car's "
+             + ". The quarter-car laws run per corner with the quarter car's gains "
              "(`controllers.yaml`, the mass estimate set to the corner's share), not tuned "
-             'for the half car.')
+             'for the half car; the `vehicle_` laws are one law over both actuators '
+             '(multi-input LQR and MPC on the linear half car, the preview one also given '
+             "the rear wheel's road from the front's: `vehicle_controllers.yaml`). In the "
+             'tables, "law per corner" names either.')
     crests = figure_data(stage)
     doc.heading(sub, f'Bump: the front wheel first, the rear {stage.delays[BUMP]:.2f} s later')
     doc.para(f'`{BUMP}` at {stage.speeds[BUMP]:g} m/s, its crest under the front wheel at '

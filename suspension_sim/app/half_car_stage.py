@@ -27,6 +27,7 @@ import time
 
 import numpy as np
 from suspension_control.registry import controller_names
+from suspension_control.vehicle_registry import VEHICLE_LAWS
 from suspension_sim.app.half_car_report import (BUMP, draw_figures, draw_section, NAMED_LAWS,
                                                 RANDOM, VERDICT_SCORES)
 from suspension_sim.evaluation.model_run import run_model
@@ -62,8 +63,14 @@ QUICK_PLAN = HalfCarPlan(NAMED_LAWS, (1, 2), bump_duration=1.5, random_duration=
 
 
 def full_plan() -> HalfCarPlan:
-    """Return the full stage: every registered law, ten road seeds of the whole scenario."""
-    laws = ('passive', *[name for name in controller_names() if name != 'passive'])
+    """
+    Return the full stage: every law, ten road seeds of the whole scenario.
+
+    Every registered quarter-car law runs per corner; the vehicle laws (one law over both
+    actuators, ``vehicle_controllers.yaml``) follow them.
+    """
+    laws = ('passive', *[name for name in controller_names() if name != 'passive'],
+            *VEHICLE_LAWS)
     return HalfCarPlan(laws, tuple(range(1, 11)))
 
 
