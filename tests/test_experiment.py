@@ -243,3 +243,22 @@ def test_a_run_whose_recorder_lost_states_is_run_again_into_a_fresh_bag(tmp_path
     assert result.ok and len(calls) == 2
     assert lost_states(result, recorded) == 0
     assert 'kept 200 states fewer than the plant stepped' in capsys.readouterr().err
+
+
+def test_a_bag_still_short_after_its_second_run_is_left_to_the_scoring(tmp_path, monkeypatch,
+                                                                       capsys):
+    # Both attempts lose states: the run is not scored against simulate over a broken
+    # timeline here; _score_all names it (test_a_bag_with_lost_states_is_not_scored...).
+    class Result:
+        ok = True
+        finished = {'steps': 3000}
+        steps_per_second = 1.0
+
+    def fake_run_graph(scenario, controller, *, bag, **kwargs):
+        copy_without_states(BAGS / 'bump_tdannc', Path(bag), 500_000_000, 700_000_000)
+        return Result()
+
+    monkeypatch.setattr(experiment, 'run_graph', fake_run_graph)
+    deviations, failed = experiment._run_all([PlannedRun('bump', 'tdannc')], tmp_path, {}, True)
+    assert deviations == {} and failed == []
+    assert 'its bag lacks 200 states' in capsys.readouterr().err

@@ -237,6 +237,10 @@ def _run_all(runs: list[PlannedRun], bags: Path, tuned: dict[str, dict],
                  f'{result.exit_codes}; {", ".join(result.untrusted) or "inputs its own"}; '
                  f'logs in {result.log_dir})')
             continue
+        lost = lost_states(result, recorded)
+        if lost:    # made again and still short: the scoring below says what it kept
+            _say(f'[{i:2d}/{len(runs)}] {planned.label}: its bag lacks {lost} states')
+            continue
         scores = score_result(recorded)
         if planned.command:
             check = f'external: {result.record.controller}, no in-process reference'
