@@ -60,6 +60,12 @@ class SemiActiveStage:
             'passive one. Clipped: the share of the samples where the damper could not give '
             'the command (`passive` asks for 0 N, which a damper in place of the passive one '
             'gives only at rest). Single runs (`simulate`, over each scenario scoring window).')
+        given = [law for law in self.laws if law in self.gains]
+        if len(given) < len(self.laws):
+            doc.para('Gains: the tuned ones (a gains file) for ' + (', '.join(given) or 'none')
+                     + '; the printed ones (`controllers.yaml`) for the others.')
+        else:
+            doc.para('Gains: the tuned ones (a gains file) for every law.')
         for road in self.roads:
             rows = []
             for law in self.laws:
