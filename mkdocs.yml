@@ -35,6 +35,7 @@ nav:
       - Tuned gains: experiment/tuned/tune.md
       - Robustness atlas: experiment/atlas/study.md
       - The half car: experiment/half_car/half_car.md
+      - Semi-active dampers: experiment/semi_active/semi_active.md
   - Tuning and studies: tuning-and-studies.md
   - Robustness atlas: atlas.md
   - Sensors and plant limits: sensors.md
