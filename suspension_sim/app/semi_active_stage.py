@@ -77,8 +77,8 @@ class SemiActiveStage:
                 rows.append(cells)
             headers = ['law'] + [f'{score} {unit} {car}' for score, unit in SCORES.items()
                                  for car in CARS] \
-                + ['clipped beside', 'clipped replacing']
-            doc.heading(3, f'{road}')
+                + [f'clipped {car}' for car in CARS if car != 'active']
+            doc.heading(3, road)
             doc.table(headers, rows)
 
     def write(self, folder: Path) -> Path:
