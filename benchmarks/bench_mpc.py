@@ -2,7 +2,7 @@
 The MPC's solve time against its controller period, and the rate it holds in real time.
 
 Run: ``.venv/bin/python benchmarks/bench_mpc.py [--duration 1] [--rates 100,200,500,1000]
-[--horizon-time 0.2]``.
+[--horizon-time 0.2] [--candidates 8]``.
 
 Runs the ``mpc`` law in closed loop (``simulate.run``, the plant's 1 kHz loop) on the bump
 and on the random road ``random_d`` (where the travel constraint is active), at each MPC
@@ -17,6 +17,14 @@ on the wall clock (what this machine held, with whatever else ran) and on the CP
 (the solve's own work), and ``1 / p99`` at the configured horizon and rate: the solve
 rate this machine would hold with that QP.
 The solve alone is measured; in the ROS graph the node's own work shares the period.
+
+Then the cost of a tuning candidate: ``--candidates`` gain sets of ``mpc`` and of
+``mpc_preview`` drawn from ``tune.yaml``'s box (a seeded Latin hypercube), each evaluated
+on the tuning roads as the tuner does (one batch), once as the law runs (OSQP only where
+the unconstrained optimum breaks a limit) and once with OSQP at every solve (the check
+disabled), alternately, three times each (best of): seconds per candidate, their ratio,
+the share of solves that needed no solver, and the largest difference in the objective's
+comfort ratio between the two.
 Nothing is asserted.
 """
 
@@ -29,7 +37,7 @@ import platform
 import time
 
 import numpy as np
-from suspension_control import mpc
+from suspension_control import mpc, mpc_design
 from suspension_control.registry import load_gains
 from suspension_sim.evaluation.simulate import run
 from suspension_sim.scenario import load_scenario
@@ -81,12 +89,61 @@ def measure(road: str, duration: float, rate: float, horizon: int) -> dict:
             'run': total, 'steps': len(result['force']) - 1}
 
 
+def tune_candidates(law: str, count: int) -> dict:
+    """Time ``count`` tuning candidates of ``law`` with the unconstrained check and without."""
+    from suspension_sim.app.tune import tuning_roads
+    from suspension_sim.app.tune_config import load_tune
+    from suspension_sim.app.tune_search import Evaluator, latin_hypercube
+    from suspension_sim.evaluation.objective import evaluate
+    from suspension_sim.params import load_plant
+
+    config = load_tune()
+    roads = tuning_roads(config, load_plant())
+    evaluator = Evaluator(law, config, roads)
+    positions = latin_hypercube(np.random.default_rng(1), count, len(evaluator.ranges))
+    candidates = [evaluator.gains(x) for x in positions]
+    build, solve = mpc_design.MpcProblem._build, mpc.MemberMpc.solve
+    counts = {'solves': 0, 'unconstrained': 0}
+
+    def osqp_always(problem, *args, **kwargs):
+        build(problem, *args, **kwargs)
+        problem._free_limits = np.full(problem._free_limits.shape, -1.0)   # never kept
+
+    def counted(member, state, preview):
+        solve(member, state, preview)
+        counts['solves'] += 1
+        counts['unconstrained'] += member.problem.last_status == mpc_design.UNCONSTRAINED
+
+    times: dict[str, list[float]] = {'check': [], 'osqp': []}
+    unconstrained_share = 0.0
+    comfort: dict[str, np.ndarray] = {}
+    try:
+        mpc.MemberMpc.solve = counted
+        for _ in range(3):
+            for kind in ('check', 'osqp'):
+                mpc_design.MpcProblem._build = osqp_always if kind == 'osqp' else build
+                counts.update(solves=0, unconstrained=0)
+                start = time.perf_counter()
+                comfort[kind] = evaluate(law, candidates, roads)['comfort']
+                times[kind].append((time.perf_counter() - start) / count)
+                share = counts['unconstrained'] / max(counts['solves'], 1)
+                if kind == 'check':
+                    unconstrained_share = share
+    finally:
+        mpc_design.MpcProblem._build, mpc.MemberMpc.solve = build, solve
+    return {'check': min(times['check']), 'osqp': min(times['osqp']),
+            'share': unconstrained_share,
+            'difference': float(np.nanmax(np.abs(comfort['check'] - comfort['osqp'])))}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[1])
     parser.add_argument('--duration', type=float, default=1.0, help='s of each road')
     parser.add_argument('--rates', default='100,200,500,1000', help='MPC rates (Hz)')
     parser.add_argument('--horizon-time', type=float, default=0.2,
                         help='s, the second horizon of each rate')
+    parser.add_argument('--candidates', type=int, default=8,
+                        help='tuning candidates per law for the cost of a candidate (0: none)')
     args = parser.parse_args(argv)
     rates = [float(r) for r in args.rates.split(',')]
     configured = load_gains('mpc')
@@ -136,6 +193,12 @@ def main(argv: list[str] | None = None) -> int:
         if p99 > 0.0:
             print(f'solve rate at the configured horizon and rate, {clock}: 1 / p99 = '
                   f'{1.0 / p99:.0f} Hz (the worse road)')
+    for law in ('mpc', 'mpc_preview') if args.candidates > 0 else ():
+        m = tune_candidates(law, args.candidates)
+        print(f'tune candidate {law}: {m["check"]:.3f} s with the unconstrained check, '
+              f'{m["osqp"]:.3f} s with OSQP at every solve ({m["osqp"] / m["check"]:.2f}x), '
+              f'{100 * m["share"]:.1f} % of solves unconstrained, largest comfort difference '
+              f'{m["difference"]:.1e} ({args.candidates} candidates from tune.yaml, best of 3)')
     return 0
 
 

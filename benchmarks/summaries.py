@@ -398,7 +398,8 @@ def summarize_mpc(out: str) -> Summary:
                            m['fails']))
     if not rows:
         s.table.append(row(None, None, None, None, None, None, None, None))
-    for line in re.finditer(r'^(highest rate held .*|solve rate at .*)$', out, re.M):
+    for line in re.finditer(r'^(highest rate held .*|solve rate at .*|tune candidate .*)$',
+                            out, re.M):
         s.notes.append(f'{line.group(1)}.')
     return s
 

@@ -20,8 +20,9 @@ plant's travel limit (:class:`~suspension_control.base.PlantContext`); ``P`` is 
 discrete Riccati solution of the same cost, so that without active constraints the law is
 the discrete LQR law ``u = -K_d x`` of the LQR's weights. The travel limit is soft (the
 slack ``s``): where a bump is larger than the travel can take, the QP stays feasible and
-the excess is minimised. OSQP solves it, set up once per member and warm-started from the
-previous solution at every solve.
+the excess is minimised. Where the unconstrained optimum keeps every limit it is the
+solution (``unconstrained_solves`` counts these solves, :mod:`.mpc_design`); otherwise
+OSQP solves it, set up once per member and warm-started from the previous solution.
 
 Rate. The control loop updates the law at its own ``rate`` (``controllers.yaml``, the
 ``loop`` section; the law's ``dt`` is the loop period); this law solves at its gain
@@ -62,7 +63,7 @@ from suspension_control.base import Controller, GainError, GainSpec, PlantContex
 from suspension_control.linear_design import discretise, LinearQuarterCar
 from suspension_control.lqr import WEIGHT_GAINS, weights_of
 from suspension_control.measurement import Measurement
-from suspension_control.mpc_design import discrete_lqr, MpcProblem, MpcSettings
+from suspension_control.mpc_design import discrete_lqr, MpcProblem, MpcSettings, UNCONSTRAINED
 
 #: Relative tolerance on "the rate divides the loop rate".
 RATE_TOLERANCE = 1e-9
@@ -115,6 +116,7 @@ class MemberMpc:
         self.updates_per_solve = 1
         self.loop_period = 0.0
         self.solves = 0
+        self.unconstrained = 0
         self.failures = 0
         self.iterations = 0
         self.reset()
@@ -147,6 +149,7 @@ class MemberMpc:
         except RuntimeError:  # not solved: status in self.problem.last_status
             force = float('nan')
         self.solves += 1
+        self.unconstrained += self.problem.last_status == UNCONSTRAINED
         self.iterations = self.problem.last_iterations
         if not math.isfinite(force):  # OSQP failed, or its iterate was not finite
             self.failures += 1
@@ -256,6 +259,8 @@ class MPCController(Controller):
     def _diagnostics(self) -> dict[str, Any]:
         values = {'law_force': [member.force for member in self._members],
                   'solves': [member.solves * 1.0 for member in self._members],
+                  'unconstrained_solves': [member.unconstrained * 1.0
+                                           for member in self._members],
                   'solver_failures': [member.failures * 1.0 for member in self._members],
                   'solver_iterations': [member.iterations * 1.0 for member in self._members]}
         if self.size is None:

@@ -20,6 +20,15 @@ The states are eliminated (the condensed form), so the decision variables are th
 forces and ``H`` slacks; the Hessian is fixed, and only the linear term and nothing else
 changes between samples, so OSQP is set up once and warm-started from the last solution.
 
+Most samples need no solver: the unconstrained optimum ``U* = -H^-1 q`` is two fixed gains
+on the state and the road ahead, and where ``U*`` keeps every force and travel limit with
+zero slack it is the QP's solution (it minimises the cost over a larger set, and the slack
+cost is least at zero), exactly instead of to OSQP's tolerance. Only the other samples go
+to OSQP, warm-started from its own last solution (measured on class D at three force
+weights: warm-starting from ``U*`` instead, or from zero, took as many iterations). On the
+tuning roads at the default gains every sample is unconstrained, and the forces OSQP
+returned for them differed from ``U*`` by at most 0.3 mN.
+
 Reference: J. B. Rawlings, D. Q. Mayne, M. M. Diehl, *Model Predictive Control: Theory,
 Computation, and Design*, 2nd ed., Nob Hill 2017, ch. 1-2 (the linear-quadratic MPC and
 its terminal cost); road preview for active suspensions: M. Tomizuka, "Optimum linear
@@ -37,6 +46,8 @@ from suspension_control.linear_design import discretise, LinearQuarterCar, lqr_c
 
 #: The unit (N) of the force variables inside the QP.
 FORCE_SCALE = 1000.0
+#: ``last_status`` of a solve whose unconstrained optimum kept every limit (OSQP not called).
+UNCONSTRAINED = 'unconstrained optimum'
 #: OSQP's absolute and relative tolerance: a solution is defined to this, and inputs that
 #: differ in their last bits (a batch's arithmetic) may give solutions as far apart.
 SOLVER_TOLERANCE = 1e-6
@@ -221,6 +232,14 @@ class MpcProblem:
         ])
         self._force_limits = np.tile(force_limits, horizon)
         self._travel_limits = np.tile(travel_limits, horizon)
+        # The unconstrained optimum U* = -H^-1 (L_x x0 + L_w w) as two gains, and the travels
+        # it gives: where U* keeps every limit with zero slack, it is the QP's solution.
+        # Stacked in one matrix on (x0, w), one product per sample: (U*, travels of U*).
+        free = -np.linalg.solve(hessian, np.hstack([self._linear_x, self._linear_w]))
+        self._free = np.vstack([free, np.hstack([self._travel_x, self._travel_w])
+                                + travel_u @ free])
+        self._free_limits = np.concatenate([np.tile(force_limits, horizon),
+                                            np.tile(travel_limits, horizon)])
         # OSQP converges in far fewer iterations on unit-sized variables: forces in units of
         # FORCE_SCALE, slacks in units of the travel limit (measured: 1150 -> see docs).
         scale = np.concatenate([np.full(count_u, FORCE_SCALE), self._travel_limits])
@@ -281,12 +300,20 @@ class MpcProblem:
 
         ``preview`` holds the road velocity (m/s) over the horizon (default none: zeros),
         each step's disturbances in turn. Several forces: each step's in turn, ``u_0`` the
-        first :attr:`forces` values. Raises RuntimeError if OSQP does not report a solution.
+        first :attr:`forces` values: the unconstrained optimum where it keeps every limit
+        (``last_status`` :data:`UNCONSTRAINED`), else OSQP's. Raises RuntimeError if OSQP
+        does not report a solution.
         """
         x0 = np.asarray(x0, dtype=float)
         count_u = len(self._force_limits)
         preview = np.zeros(self._linear_w.shape[1]) if preview is None else \
             np.asarray(preview, dtype=float)
+        free = self._free @ np.concatenate((x0, preview))
+        free_u = free[:count_u]
+        if (np.abs(free) <= self._free_limits).all():
+            self.last_status = UNCONSTRAINED
+            self.last_iterations = 0
+            return free_u
         lower, upper = self._bounds(x0, preview)
         self._solver.update(q=self.linear_term(x0, preview) * self._scale,
                             l=lower * self._row_scale, u=upper * self._row_scale)

@@ -9,7 +9,7 @@ from suspension_control.linear_design import LinearQuarterCar
 from suspension_control.lqr import weights_of
 from suspension_control.measurement import Measurement
 from suspension_control.mpc import MPCController
-from suspension_control.mpc_design import discrete_lqr
+from suspension_control.mpc_design import discrete_lqr, SOLVER_TOLERANCE, UNCONSTRAINED
 from suspension_control.registry import (create_controller, create_controller_batch,
                                          load_gains)
 from suspension_sim.evaluation.batch import Member, run_batch
@@ -46,6 +46,9 @@ def fallback_force(law_gains, context, m):
 #: A body moving up at 0.5 m/s with 2 cm of extension: a large downward force.
 MOVING = Measurement(deflection=0.02, body_velocity=0.5, wheel_position=0.004,
                      road_height=0.001, wheel_velocity=-0.3)
+#: The same at 4.5 cm of extension: the unconstrained optimum would take the travel past
+#: plant.yaml's 5 cm within the horizon, so OSQP must solve.
+NEAR_LIMIT = replace(MOVING, deflection=0.045)
 
 
 def test_the_command_never_exceeds_a_weak_actuators_limit_and_reaches_it():
@@ -60,20 +63,21 @@ def test_the_command_never_exceeds_a_weak_actuators_limit_and_reaches_it():
 
 
 def test_a_failing_solver_falls_back_to_the_clipped_lqr_law_within_the_limit():
-    # One OSQP iteration never meets the tolerance: every solve fails but the first, at
-    # rest, where the cold start's zero forces are the solution.
+    # One OSQP iteration never meets the tolerance: every solve that needs OSQP (where the
+    # unconstrained optimum breaks the 200 N limit) fails.
     weak = replace(PLANT, actuator_force_limit=200.0)
     result = run('bump', 'mpc', gains(max_iterations=1), plant=weak, record_diagnostics=True)
     last = result.diagnostics[-1]
-    assert last['solver_failures'] == last['solves'] - 1 > 0
+    assert last['solver_failures'] == last['solves'] - last['unconstrained_solves'] > 0
     command = np.abs(result['command'])
     assert command.max() <= 200.0
     assert command.max() == pytest.approx(200.0, rel=1e-12)
     assert result.counts['controller_faults'] == 0
     # At one solve: exactly the clipped discrete LQR law, and a fresh law agrees.
     law = create_controller('mpc', gains(max_iterations=1), CONTEXT)
-    law.update(0.0, DT, MOVING)    # its output is the force acting before (bumpless)
-    assert law.diagnostics()['law_force'] == fallback_force(law.gains, CONTEXT, MOVING)
+    law.update(0.0, DT, NEAR_LIMIT)    # its output is the force acting before (bumpless)
+    assert law.diagnostics()['law_force'] == fallback_force(law.gains, CONTEXT, NEAR_LIMIT)
+    assert abs(law.diagnostics()['law_force']) < CONTEXT.force_limit    # not the clip
     assert law.diagnostics()['solver_failures'] == 1.0
 
 
@@ -125,14 +129,30 @@ def test_the_travel_limit_holds_on_the_bump_where_passive_breaks_it():
 
 def test_warm_start_is_used_and_restart_forgets_it():
     law = create_controller('mpc', gains(rate=1000.0), CONTEXT)
-    law.update(0.0, DT, MOVING)
+    law.update(0.0, DT, NEAR_LIMIT)
     cold = law.diagnostics()['solver_iterations']
-    law.update(DT, DT, MOVING)       # the same state: the last solution is the answer
+    law.update(DT, DT, NEAR_LIMIT)       # the same state: the last solution is the answer
     warm = law.diagnostics()['solver_iterations']
+    assert law.diagnostics()['unconstrained_solves'] == 0
     assert warm < cold
     law.activate(0.0)                # a reset: a cold start again
-    law.update(2 * DT, DT, MOVING)
+    law.update(2 * DT, DT, NEAR_LIMIT)
     assert law.diagnostics()['solver_iterations'] == cold
+
+
+def test_an_unconstrained_optimum_is_osqps_solution_without_calling_it(monkeypatch):
+    law = create_controller('mpc', gains(rate=1000.0), CONTEXT)
+    problem = law._members[0].problem
+    state = state_of(MOVING)
+    free = problem.solve(state)
+    assert problem.last_status == UNCONSTRAINED and problem.last_iterations == 0
+    assert np.all(np.abs(free) < CONTEXT.force_limit)
+    # The same problem with the check disabled: OSQP, to its tolerance (forces in kN).
+    monkeypatch.setattr(problem, '_free_limits', np.full(problem._free_limits.shape, -1.0))
+    problem.restart()
+    solved = problem.solve(state)
+    assert problem.last_status == 'solved' and problem.last_iterations > 0
+    np.testing.assert_allclose(free, solved, rtol=0.0, atol=10 * SOLVER_TOLERANCE * 1000.0)
 
 
 def test_the_law_solves_every_nth_update_and_holds_the_force():

@@ -4,7 +4,7 @@ import control
 import numpy as np
 import pytest
 from suspension_control.linear_design import discretise, LinearQuarterCar, lqr_cost, LqrWeights
-from suspension_control.mpc_design import MpcProblem, MpcSettings
+from suspension_control.mpc_design import MpcProblem, MpcSettings, UNCONSTRAINED
 from suspension_sim.params import load_plant
 from suspension_sim.roads import BumpRoad
 
@@ -29,7 +29,9 @@ def test_unconstrained_the_first_move_is_the_discrete_lqr_law():
     gain, _, _ = control.dlqr(a_d, b_d, q * PERIOD, r * PERIOD, n * PERIOD)
     for x0 in ([0.01, 0.1, 0.001, -0.2], [-0.02, 0.3, -0.002, 0.5]):
         x0 = np.array(x0)
-        assert problem.solve(x0)[0] == pytest.approx(-(gain @ x0)[0], rel=2e-3)
+        # No limit binds: the unconstrained optimum, exact (not OSQP's 1e-6 tolerance).
+        assert problem.solve(x0)[0] == pytest.approx(-(gain @ x0)[0], rel=1e-9)
+        assert problem.last_status == UNCONSTRAINED
 
 
 def closed_loop(problem, road_velocity, preview):
