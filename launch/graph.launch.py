@@ -13,7 +13,10 @@ event. Arguments:
 - ``recorder`` (false) and ``bag`` ('' = ``runs/<scenario>_<controller>_<time>``): record
   the run into a new bag directory; a ``bag`` alone turns the recorder on;
 - ``controller_cmd`` ('' = the project's controller node): start your own controller with
-  this command instead; ``controller:=external`` starts none (you start yours yourself);
+  this command instead; ``controller:=external`` starts none (you start yours yourself),
+  ``external:NAME`` expects it under that node name. A ``controller_watch`` node names the
+  node publishing the force in a ``controller_active`` event, as ``suspension graph``
+  does; the plant waits for it before step 0 and a bag of the run keeps it;
 - ``namespace`` ('' = none): every node in this namespace and so every topic under it
   (``/car1/suspension/state``, the sim clock ``/car1/clock``), so that two graphs share one
   ROS domain; the bag holds the topics under their root names all the same.
@@ -36,17 +39,20 @@ from launch_ros.actions import Node
 from suspension_control.registry import controller_names
 from suspension_msgs_py import topics
 from suspension_msgs_py.config import config_dir
-from suspension_sim.app.external import ExternalController
+from suspension_sim.app.controller_watch import NAME as WATCH
+from suspension_sim.app.external import ACTIVE_EVENT, ExternalController, is_external
 from suspension_sim.params import load_plant
 
 PACKAGE = 'active_suspension'
 TRUE = ('true', '1', 'yes', 'on')
+#: s the plant waits for a controller started by hand (``suspension graph``'s run timeout).
+USER_STARTUP_TIMEOUT = 600.0
 
 #: The arguments: name, default, description.
 ARGUMENTS = (
     ('scenario', 'bump', 'scenario name in config/scenarios or a YAML path'),
     ('controller', 'passive', f"control law: one of {', '.join(controller_names())}, or "
-                              'external (a controller you start yourself)'),
+                              'external[:NAME] (a controller you start yourself)'),
     ('mass', '', "sprung-mass schedule of plant.yaml ('' = the scenario's or nominal)"),
     ('mode', 'lockstep', 'lockstep (deterministic) or realtime'),
     ('duration', '0.0', "sim time to run, s (0 = the scenario's)"),
@@ -75,8 +81,10 @@ def graph_actions(scenario='bump', controller='passive', mass='', mode='lockstep
     duration = float(duration)
     recording = recorder.lower() in TRUE or bool(bag)
     if recording and not bag:
-        bag = f"runs/{scenario.rsplit('/', 1)[-1]}_{controller}_{time.strftime('%Y%m%d-%H%M%S')}"
-    external = bool(controller_cmd) or controller == 'external'
+        bag = (f"runs/{scenario.rsplit('/', 1)[-1]}_{controller.replace(':', '_')}_"
+               f"{time.strftime('%Y%m%d-%H%M%S')}")
+    external = bool(controller_cmd) or is_external(controller)
+    state_topic = topics.MEASURED_STATE if sensors else topics.STATE
 
     def node(executable, files, params):
         return Node(package=PACKAGE, executable=executable, name=executable, output='screen',
@@ -87,6 +95,12 @@ def graph_actions(scenario='bump', controller='passive', mass='', mode='lockstep
     plant_params = {'scenario': scenario, 'duration': duration, 'mass': mass, 'mode': mode,
                     'wait_for_subscribers': 1 + recording,
                     'wait_for_recorders': int(recording)}
+    if external:
+        # Step 0 waits for the watch's controller_active event, which names the controller
+        # (learnt from discovery); one started by hand may come as late as the run may last.
+        plant_params['wait_for_controller_name'] = True
+        if not controller_cmd:
+            plant_params['startup_timeout'] = USER_STARTUP_TIMEOUT
     actions = [node('road', [], {'scenario': scenario, 'duration': duration}),
                node('plant', ['plant.yaml'], plant_params)]
     if sensors:
@@ -96,16 +110,21 @@ def graph_actions(scenario='bump', controller='passive', mass='', mode='lockstep
                             {'config': sensors}))
     if recording:
         recorded = topics.ALL_TOPIC_TYPES if sensors else topics.TOPIC_TYPES
-        actions.append(node('recorder', [], {'bag': bag, 'topics': list(recorded),
-                                             'step': load_plant().step}))
+        recording_params = {'bag': bag, 'topics': list(recorded), 'step': load_plant().step}
+        if external:
+            # Ready once it has recorded the controller's name: the bag names it.
+            recording_params['wait_for_event'] = ACTIVE_EVENT
+        actions.append(node('recorder', [], recording_params))
     if controller_cmd:
         # In the namespace, reading the measured state with sensors, as `suspension graph`
         # starts it (suspension_sim/app/external.py).
-        user = ExternalController(None, tuple(shlex.split(controller_cmd)),
-                                  topics.MEASURED_STATE if sensors else topics.STATE,
+        user = ExternalController(None, tuple(shlex.split(controller_cmd)), state_topic,
                                   namespace)
         actions.append(ExecuteProcess(cmd=user.argv(), name='controller', output='screen'))
-    elif not external:
+    if external:
+        actions.append(node(WATCH, [], {'name': controller.partition(':')[2],
+                                        'command': controller_cmd, 'state_topic': state_topic}))
+    else:
         actions.append(node('controller', ['controller.yaml'],
                             {'controller': controller, 'sensors': bool(sensors),
                              'realtime.enabled': mode == 'realtime'}))

@@ -7,16 +7,25 @@ builds, and the file is loaded and inspected with them (installed or not).
 """
 
 import importlib.util
+import json
+import os
 from pathlib import Path
+import signal
+import subprocess
 import sys
 import types
 
 import pytest
 from suspension_msgs_py import topics
 from suspension_msgs_py.ros.ros_args import check_params_file
+from suspension_sim.app.external import ACTIVE_EVENT
+from suspension_sim.app.graph import MODULES
+from suspension_sim.evaluation.analysis import load_run
 from suspension_sim.params import load_plant
 
-LAUNCH = Path(__file__).resolve().parent.parent / 'launch' / 'graph.launch.py'
+ROOT = Path(__file__).resolve().parent.parent
+LAUNCH = ROOT / 'launch' / 'graph.launch.py'
+EXAMPLE = ROOT / 'examples' / 'external_controller'
 
 
 class Recorded:
@@ -89,7 +98,8 @@ def test_recorder_sensors_namespace_and_a_users_controller(launch_file, tmp_path
     actions = launch_file.graph_actions(sensors='realistic', bag=bag, namespace='car1',
                                         controller_cmd='python3 -m mine --ros-args -p a:=1')
     graph = nodes(actions)
-    assert list(graph) == ['road', 'plant', 'sensors', 'recorder', 'controller']
+    assert list(graph) == ['road', 'plant', 'sensors', 'recorder', 'controller',
+                           'controller_watch']
     for name in ('road', 'plant', 'sensors', 'recorder'):
         # The contract's names are relative: the namespace alone moves every topic.
         assert graph[name]['namespace'] == '/car1' and 'remappings' not in graph[name]
@@ -98,9 +108,16 @@ def test_recorder_sensors_namespace_and_a_users_controller(launch_file, tmp_path
     check_params_file(path, 'sensors')
     assert graph['recorder']['parameters'][0] == {'bag': bag,
                                                   'topics': list(topics.ALL_TOPIC_TYPES),
-                                                  'step': load_plant().step}
+                                                  'step': load_plant().step,
+                                                  'wait_for_event': ACTIVE_EVENT}
     plant = graph['plant']['parameters'][1]
     assert plant['wait_for_subscribers'] == 2 and plant['wait_for_recorders'] == 1
+    # The watch names the user's node; the plant waits for that name before step 0.
+    assert plant['wait_for_controller_name'] is True and 'startup_timeout' not in plant
+    assert graph['controller_watch']['namespace'] == '/car1'
+    assert graph['controller_watch']['parameters'] == [{
+        'name': '', 'command': 'python3 -m mine --ros-args -p a:=1',
+        'state_topic': topics.MEASURED_STATE}]
     argv = graph['controller']['cmd']
     assert argv[:5] == ['python3', '-m', 'mine', '--ros-args', '-p']
     remaps = [argv[i + 1] for i, a in enumerate(argv) if a == '-r']
@@ -115,6 +132,74 @@ def test_recorder_sensors_namespace_and_a_users_controller(launch_file, tmp_path
 
 
 def test_a_bag_turns_the_recorder_on_and_controller_external_starts_none(launch_file):
-    graph = nodes(launch_file.graph_actions(recorder='true', controller='external'))
-    assert list(graph) == ['road', 'plant', 'recorder']
-    assert graph['recorder']['parameters'][0]['bag'].startswith('runs/bump_external_')
+    graph = nodes(launch_file.graph_actions(recorder='true', controller='external:mine'))
+    assert list(graph) == ['road', 'plant', 'recorder', 'controller_watch']
+    assert graph['recorder']['parameters'][0]['bag'].startswith('runs/bump_external_mine_')
+    assert graph['controller_watch']['parameters'][0]['name'] == 'mine'
+    # Started by hand, the controller may come as late as a graph run may last.
+    plant = graph['plant']['parameters'][1]
+    assert plant['startup_timeout'] == launch_file.USER_STARTUP_TIMEOUT
+    builtin = nodes(launch_file.graph_actions(recorder='true'))
+    assert 'controller_watch' not in builtin
+    assert 'wait_for_controller_name' not in builtin['plant']['parameters'][1]
+    assert 'wait_for_event' not in builtin['recorder']['parameters'][0]
+
+
+#: The module each node executable of the launch file runs (scripts/<executable>).
+EXECUTABLES = {**MODULES, 'controller_watch': 'suspension_sim.app.controller_watch'}
+
+
+def command_of(action):
+    """Return the command line ``ros2 launch`` runs for a (stand-in) node or process action."""
+    if type(action).__name__ == 'ExecuteProcess':
+        return list(action.kwargs['cmd'])
+    given = action.kwargs
+    argv = [sys.executable, '-m', EXECUTABLES[given['executable']], '--ros-args',
+            '-r', f"__node:={given['name']}"]
+    if given.get('namespace'):
+        argv += ['-r', f"__ns:={given['namespace']}"]
+    for entry in given['parameters']:
+        if isinstance(entry, str):
+            argv += ['--params-file', entry]
+        else:       # JSON is YAML, as rcl reads a -p value
+            argv += [a for name, value in entry.items()
+                     for a in ('-p', f'{name}:={json.dumps(value)}')]
+    return argv
+
+
+@pytest.mark.e2e
+def test_a_bag_of_the_launch_file_names_the_external_controller_it_started(
+        launch_file, tmp_path):
+    # The template is not installed: its source folder on the path, as after `pip install -e`.
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(
+        [str(EXAMPLE), str(ROOT), *filter(None, [os.environ.get('PYTHONPATH')])])}
+    bag = tmp_path / 'run'
+    actions = launch_file.graph_actions(
+        duration='0.2', bag=str(bag), controller_cmd=f'{sys.executable} -m '
+        'external_controller.skyhook')
+    started = {}
+    try:
+        for action in actions:
+            if type(action).__name__ in ('Node', 'ExecuteProcess'):
+                started[action.kwargs['name']] = subprocess.Popen(
+                    command_of(action), env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
+                    stderr=subprocess.PIPE, text=True)
+        # As the launch file's exit handler: the run is over once the plant exits.
+        _, plant_err = started['plant'].communicate(timeout=240)
+        assert started['plant'].returncode == 0, plant_err
+    finally:
+        for process in started.values():
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+        for process in started.values():
+            try:
+                process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                process.kill()
+    assert started['recorder'].returncode == 0, started['recorder'].stderr.read()
+    recorded = load_run(bag)
+    assert recorded.controller == 'my_skyhook'
+    [active] = [e for e in recorded.events if e['kind'] == ACTIVE_EVENT
+                and e.get('external') == 'true']
+    assert active['node'] == 'controller_watch' and active['state_topic'] == topics.STATE
+    assert recorded.meta['finished'] is not None
