@@ -116,3 +116,44 @@ def test_a_node_refuses_a_bad_ros_argument_in_one_line_with_status_2(args, words
     lines = [line for line in done.stderr.splitlines() if 'error:' in line]
     assert len(lines) == 1 and words in lines[0], done.stderr
     assert 'Traceback' not in done.stderr
+
+
+def test_where_a_parameter_was_set_is_the_last_override_or_file_that_sets_it(tmp_path):
+    from suspension_msgs_py.ros.ros_args import parameter_source, with_source
+
+    plant = tmp_path / 'plant.yaml'
+    plant.write_text('plant:\n  ros__parameters:\n    duration: abc\n')
+    args = ['x', '--ros-args', '-p', 'duration:=1.0', '--params-file', str(plant)]
+    assert parameter_source(args, 'duration') == str(plant)
+    assert parameter_source([*args, '-p', 'plant:duration:=2'], 'duration') == (
+        '-p plant:duration:=2')
+    assert parameter_source(args, 'mode') is None
+    assert with_source('duration: bad', args) == f'{plant}: duration: bad'
+    assert with_source('mode: bad', args) == 'mode: bad'
+
+
+@pytest.mark.parametrize('module, args, words', [
+    ('suspension_sim.nodes.plant', ['-p', 'duration:=abc'],
+     "-p duration:=abc: duration: expected a double, got a string ('abc')"),
+    ('suspension_sim.nodes.plant', ['--params-file', 'PLANT'],
+     "plant.yaml: duration: expected a double, got a string ('abc')"),
+    ('suspension_sim.nodes.road', ['-p', 'duration:=[1]'],
+     'duration: expected a double, got an integer_array'),
+    ('suspension_control.nodes.controller', ['-p', 'controller:=5'],
+     "-p controller:=5: controller: expected a string, got an integer ('5')"),
+    ('suspension_control.nodes.controller', ['--params-file', 'CONTROLLER'],
+     "controller.yaml: tdc.lp: expected a number (got 'hello')"),
+])
+def test_a_value_of_the_wrong_type_is_refused_in_one_line_naming_where_it_was_set(
+        module, args, words, tmp_path):
+    files = {'PLANT': ('plant', 'duration: abc'), 'CONTROLLER': ('controller', 'tdc:\n'
+                                                                 '      lp: hello')}
+    for placeholder, (node, body) in files.items():
+        (tmp_path / f'{node}.yaml').write_text(f'{node}:\n  ros__parameters:\n    {body}\n')
+    args = [str(tmp_path / f'{files[a][0]}.yaml') if a in files else a for a in args]
+    done = subprocess.run([sys.executable, '-m', module, '--ros-args', *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2, done.stderr
+    lines = [line for line in done.stderr.splitlines() if 'error:' in line]
+    assert len(lines) == 1 and words in lines[0], done.stderr
+    assert 'Traceback' not in done.stderr

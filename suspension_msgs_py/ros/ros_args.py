@@ -5,7 +5,9 @@ rcl refuses a bad argument with an ``RCLError`` traceback whose message names ne
 file's line nor, often, the field (``Cannot have a value before ros__parameters at line
 9``). :func:`check_ros_args` reads the arguments rcl would read, ``-p NAME:=VALUE`` and
 ``--params-file FILE``, first and raises :class:`RosArgsError` with one line; what it lets
-through and rcl still refuses, :func:`explain` turns into one line.
+through and rcl still refuses, :func:`explain` turns into one line; a value of the wrong
+type, refused by rclpy only when the node declares it, :func:`explain_parameter` says with
+the override or file that set it (:func:`parameter_source`).
 """
 
 from __future__ import annotations
@@ -150,3 +152,56 @@ def explain(exc: BaseException) -> str:
     text = text.replace('failed to initialize rcl: ', '')
     text = re.sub(r', at [^,]*:\d+', '', text)
     return ' '.join(text.split())
+
+
+#: rclpy's InvalidParameterTypeException message (rclpy keeps the parts in no attribute).
+_WRONG_TYPE = re.compile(r"Trying to set parameter '(?P<name>[^']*)' to '(?P<value>.*)' of "
+                         r"type '(?P<given>\w+)', expecting type '(?:\w+\.)?(?P<wanted>\w+)'")
+
+
+def parameter_source(args: Sequence[str] | None, name: str) -> str | None:
+    """
+    Return where ``args`` set parameter ``name``: ``-p NAME:=VALUE`` or the file's path.
+
+    The last setting wins, as in rcl; None when no ``-p`` and no parameter file sets it.
+    """
+    found = None
+    for section in ros_sections(list(sys.argv if args is None else args)):
+        for flag, value in zip(section, section[1:]):
+            if flag in PARAM_FLAGS and value.partition(':=')[0].rsplit(':', 1)[-1] == name:
+                found = f'{flag} {value}'
+            elif flag in FILE_FLAGS:
+                try:
+                    data = yaml.safe_load(Path(value).read_text(encoding='utf-8'))
+                except (OSError, yaml.YAMLError):
+                    continue
+                if isinstance(data, dict) and any(
+                        isinstance(s, dict) and isinstance(s.get('ros__parameters'), dict)
+                        and name in dict(_flat(s['ros__parameters'])) for s in data.values()):
+                    found = value
+    return found
+
+
+def explain_parameter(exc: BaseException, args: Sequence[str] | None) -> str:
+    """Return rclpy's refusal of a parameter as one line naming where it was set."""
+    text = ' '.join(str(exc).split())
+    wrong = _WRONG_TYPE.match(text)
+    if wrong is None:
+        return text
+    name = wrong['name']
+    source = parameter_source(args, name)
+    where = f'{source}: ' if source else ''
+    wanted, given = wrong['wanted'].lower(), wrong['given'].lower()
+    return (f'{where}{name}: expected {_article(wanted)} {wanted}, got {_article(given)} '
+            f"{given} ({wrong['value']!r})")
+
+
+def _article(word: str) -> str:
+    return 'an' if word[:1] in 'aeiou' else 'a'
+
+
+def with_source(message: str, args: Sequence[str] | None) -> str:
+    """Prefix a node's ``FIELD: reason`` refusal with where ``args`` set that field."""
+    field = re.match(r'([A-Za-z_][\w.]*): ', message)
+    source = parameter_source(args, field[1]) if field else None
+    return f'{source}: {message}' if source and source not in message else message

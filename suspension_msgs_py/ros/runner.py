@@ -22,12 +22,14 @@ from typing import Callable, Sequence
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from suspension_msgs_py.ros.node_help import print_help, wants_help
-from suspension_msgs_py.ros.ros_args import check_ros_args, explain, RosArgsError
+from suspension_msgs_py.ros.ros_args import (check_ros_args, explain, explain_parameter,
+                                             RosArgsError, with_source)
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -124,8 +126,11 @@ def run_nodes(factories: Sequence[Callable[..., Node]], args: Sequence[str] | No
         for factory in factories:
             try:
                 nodes.append(factory())
-            except StartupError as exc:
-                print(f'{factory.__name__}: error: {exc}', file=sys.stderr)
+            except (StartupError, ParameterException) as exc:
+                # rclpy refuses a value of the wrong type with a ParameterException (which
+                # a node may pass on as a StartupError): said with where it was set.
+                print(f'{factory.__name__}: error: '
+                      f'{with_source(explain_parameter(exc, args), args)}', file=sys.stderr)
                 return EXIT_USAGE
         executor = make_executor()
         for node in nodes:
