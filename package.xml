@@ -25,18 +25,18 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- bags: MCAP chunks are zstd or lz4 compressed (suspension_msgs_py/bag/chunks.py) -->
-  <exec_depend>python3-zstandard</exec_depend>
-  <exec_depend>python3-lz4</exec_depend>
   <!-- the report's figures (suspension experiment, suspension plot) -->
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- the model-based laws: Riccati solvers, ZOH discretisation (LQR, LQG, H-infinity) -->
   <exec_depend>python3-scipy</exec_depend>
-  <!-- No rosdep key: mcap (the bag container), pymoo (suspension tune), dask and
-       distributed (suspension study), foxglove-sdk (graph -\-foxglove, optional), control and
-       slycot (the model-based laws' gains), osqp (the MPC laws). Install them with pip,
-       pinned: pip install -c constraints.txt mcap pymoo dask distributed control slycot
-       osqp (docs/ros-conventions.md). -->
+  <!-- the model-based laws' gains: python-control and its SLICOT routines (rosdep's pip keys) -->
+  <exec_depend>python-control-pip</exec_depend>
+  <exec_depend>python-slycot-pip</exec_depend>
+  <!-- No rosdep key: mcap (the bag container), zstandard and lz4 (its chunks'
+       compressions), pymoo (suspension tune), dask and distributed (suspension study),
+       osqp (the MPC laws), foxglove-sdk (graph -\-foxglove, optional). Install them with
+       pip, pinned: pip install -c constraints.txt mcap zstandard lz4 pymoo dask
+       distributed osqp (docs/ros-conventions.md). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
