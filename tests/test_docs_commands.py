@@ -3,12 +3,15 @@ Every command the README and the docs show exists, with every flag it uses in it
 
 The commands are read from the pages: fenced code blocks and inline code that start with
 ``suspension`` (or ``.venv/bin/suspension``), ``make``, ``ros2 run active_suspension``,
-``.venv/lib/active_suspension/NODE`` or ``.venv/bin/python -m MODULE``. For
-``suspension``, each option must appear in the subcommand's ``--help``; for a node, each
-``-p NAME:=VALUE`` must be a parameter its ``--help`` lists; for ``make``, the target must
-be a rule of the Makefile; a module run with ``--help`` must exit 0.
+``.venv/lib/active_suspension/NODE``, ``ros2 launch active_suspension`` or ``python -m
+MODULE``, also after a prompt, variables or ``time`` and after ``;``, ``&&`` or ``|``. For
+``suspension``, each option must appear as a whole in the subcommand's ``--help``; for a
+node, each ``-p NAME:=VALUE`` must be a parameter its ``--help`` lists; for the launch file,
+each ``NAME:=VALUE`` one of its arguments; for ``make``, the target must be a rule of the
+Makefile; a module run with ``--help`` must exit 0.
 """
 
+import ast
 import contextlib
 import functools
 import io
@@ -29,9 +32,37 @@ PAGES = [REPO / 'README.md', *sorted(p for p in (REPO / 'docs').glob('*.md')
                                      if p.name != 'benchmarks.md')]
 FENCE = re.compile(r'^```[a-z]*\n(.*?)^```', re.M | re.S)
 INLINE = re.compile(r'`([^`\n]+(?:\n[^`\n]+)?)`')
+PYTHONS = ('.venv/bin/python', 'python', 'python3')
 STARTS = ('suspension ', '.venv/bin/suspension ', 'make ', 'ros2 run active_suspension ',
-          '.venv/lib/active_suspension/', '.venv/bin/python -m ')
+          'ros2 launch active_suspension ', '.venv/lib/active_suspension/',
+          *(f'{python} -m ' for python in PYTHONS))
 OPTION = re.compile(r'^\[?(--?[A-Za-z][\w-]*)')
+#: What may stand before a command on its line: a prompt, variables, a wrapper command.
+PREFIX = re.compile(r'^(\$\s+|\w+=\S*\s+|(/usr/bin/)?time\s+|timeout\s+\S+\s+)')
+LAUNCH = REPO / 'launch' / 'graph.launch.py'
+
+
+def pieces(line: str) -> list[str]:
+    """Return the commands of one line (``a && b; c | d``), each without its prefixes."""
+    parts, current, quote = [], '', None
+    for char in line:
+        if quote:
+            quote = None if char == quote else quote
+        elif char in '\'"':
+            quote = char
+        elif char in ';&|':
+            parts.append(current)
+            current = ''
+            continue
+        current += char
+    parts.append(current)
+    out = []
+    for part in (p.strip() for p in parts):
+        while PREFIX.match(part):
+            part = PREFIX.sub('', part, count=1)
+        if part:
+            out.append(part)
+    return out
 
 
 def commands(text: str) -> list[str]:
@@ -40,14 +71,26 @@ def commands(text: str) -> list[str]:
     for block in FENCE.findall(text):
         for line in block.splitlines():
             line = re.sub(r'\s+#\s.*$', '', line).strip()     # a trailing comment
-            if line.startswith(STARTS):
-                found.append(line)
+            found += [c for c in pieces(line) if c.startswith(STARTS)]
     prose = FENCE.sub('', text)
     for span in INLINE.findall(prose):
         span = ' '.join(span.split())
-        if span.startswith(STARTS):
-            found.append(span)
+        found += [c for c in pieces(span) if c.startswith(STARTS)]
     return found
+
+
+def mentions(option: str, text: str) -> bool:
+    """Tell whether ``text`` names ``option`` as a whole (``--mass`` is not ``--mass-x``)."""
+    return re.search(rf'(?<![\w-]){re.escape(option)}(?![\w-])', text) is not None
+
+
+@functools.lru_cache(maxsize=None)
+def launch_arguments() -> set[str]:
+    """Return the argument names ``launch/graph.launch.py`` declares (its ARGUMENTS)."""
+    tree = ast.parse(LAUNCH.read_text())
+    [table] = [n.value for n in tree.body if isinstance(n, ast.Assign)
+               and [t.id for t in n.targets] == ['ARGUMENTS']]
+    return {row.elts[0].value for row in table.elts}
 
 
 def words(command: str) -> list[str]:
@@ -91,13 +134,18 @@ def problems_of(command: str) -> list[str]:
         args = argv[1:argv.index('--ros-args')] if '--ros-args' in argv else argv[1:]
         if not args or args[0].startswith('-'):
             return [f'{o}: not in suspension --help' for o in _options(args)
-                    if o not in suspension_help()]
+                    if not mentions(o, suspension_help())]
         sub = args[:2] if args[0] == 'bag' and len(args) > 1 else args[:1]
         text = suspension_help(*sub)
         if not text:
             return [f'suspension {" ".join(sub)}: no such command']
         return [f'suspension {" ".join(sub)} {o}: not in its --help'
-                for o in _options(args[len(sub):]) if o not in text]
+                for o in _options(args[len(sub):]) if not mentions(o, text)]
+    if argv[:2] == ['ros2', 'launch']:
+        if argv[3:4] != [LAUNCH.name]:
+            return [f'{" ".join(argv[2:4])}: no such launch file']
+        return [f'{LAUNCH.name} {a}: no such launch argument' for a in argv[4:]
+                if ':=' in a and a.split(':=')[0] not in launch_arguments()]
     if argv[0] == 'ros2' or argv[0].startswith('.venv/lib/active_suspension/'):
         node = argv[3] if argv[0] == 'ros2' else argv[0].rsplit('/', 1)[1]
         if not node:            # the folder itself
@@ -105,13 +153,16 @@ def problems_of(command: str) -> list[str]:
         if node not in MODULES:
             return [f'{node}: no such node']
         return _node_problems(MODULES[node], node, argv)
-    if argv[:2] == ['.venv/bin/python', '-m']:
+    if argv[0] in PYTHONS and argv[1:2] == ['-m']:
         module = argv[2]
         if module in MODULES.values():
             return _node_problems(module, module, argv)
-        if '--help' in argv:
-            status, _ = node_help(module)
-            return [] if status == 0 else [f'{module} --help: exit status {status}']
+        status, text = node_help(module)
+        if status != 0:
+            return [f'{module} --help: exit status {status}']
+        args = argv[3:argv.index('--ros-args')] if '--ros-args' in argv else argv[3:]
+        return [f'{module} {o}: not in its --help' for o in _options(args)
+                if not mentions(o, text)]
     return []
 
 
@@ -155,3 +206,24 @@ def test_a_missing_flag_a_command_a_rule_or_a_parameter_is_found():
     assert problems_of('ros2 run active_suspension plant --ros-args -p scenario:=sine') == []
     assert commands('text `suspension score BAG... [--json]` and\n```sh\nmake x  # why\n```\n'
                     ) == ['make x', 'suspension score BAG... [--json]']
+
+
+def test_a_flag_is_found_whole_and_commands_after_a_prefix_or_a_separator_are_checked():
+    # A prefix of a real flag (--sensor of --sensors) is no flag of the command.
+    assert problems_of('suspension graph --sensor realistic') == [
+        'suspension graph --sensor: not in its --help']
+    assert commands('```sh\n$ ROS_DOMAIN_ID=7 /usr/bin/time suspension graph --x && '
+                    "make y; python -m m --help | head\n```\n`ulimit -f 1; suspension z`") == [
+        'suspension graph --x', 'make y', 'python -m m --help', 'suspension z']
+    assert commands("`suspension check-controller --controller-cmd 'python -m m; x'`") == [
+        "suspension check-controller --controller-cmd 'python -m m; x'"]
+    assert problems_of('python3 -m no_such_module_here --help') == [
+        'no_such_module_here --help: exit status 1']
+    assert problems_of('python -m suspension_sim.app.ros_params --config-dir config') == []
+    assert problems_of('python -m suspension_sim.app.ros_params --config-dirs config') == [
+        'suspension_sim.app.ros_params --config-dirs: not in its --help']
+    assert problems_of('ros2 launch active_suspension graph.launch.py controller:=tdc') == []
+    assert problems_of('ros2 launch active_suspension graph.launch.py sensor:=ideal') == [
+        'graph.launch.py sensor:=ideal: no such launch argument']
+    assert problems_of('ros2 launch active_suspension nothing.launch.py') == [
+        'active_suspension nothing.launch.py: no such launch file']
