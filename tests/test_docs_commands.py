@@ -227,3 +227,21 @@ def test_a_flag_is_found_whole_and_commands_after_a_prefix_or_a_separator_are_ch
         'graph.launch.py sensor:=ideal: no such launch argument']
     assert problems_of('ros2 launch active_suspension nothing.launch.py') == [
         'active_suspension nothing.launch.py: no such launch file']
+
+
+def test_what_the_pages_commands_write_outside_docs_is_git_ignored():
+    written = {m for page in PAGES
+               for m in re.findall(r'--(?:out|bag)[ =]([a-z][\w./-]*)', page.read_text())}
+    # The docs' own outputs (docs/benchmarks.md, docs/experiment/...) are committed.
+    outside = sorted(d for d in written if not d.startswith('docs/'))
+    assert {'plots', 'results_mine'} <= set(outside)
+    done = subprocess.run(['git', 'check-ignore', '--no-index', *(f'{d}/x' for d in outside)],
+                          cwd=REPO, capture_output=True, text=True)
+    ignored = {line.rsplit('/', 1)[0] for line in done.stdout.splitlines()}
+    assert sorted(set(outside) - ignored) == []
+
+
+def test_the_readme_names_every_node_executable():
+    readme = (REPO / 'README.md').read_text()
+    section = readme.split('## The nodes', 1)[1].split('\n## ', 1)[0]
+    assert sorted(n for n in MODULES if f'`{n}`' not in section) == []
