@@ -203,3 +203,17 @@ def test_a_bag_of_the_launch_file_names_the_external_controller_it_started(
                 and e.get('external') == 'true']
     assert active['node'] == 'controller_watch' and active['state_topic'] == topics.STATE
     assert recorded.meta['finished'] is not None
+
+
+def test_the_watch_lists_its_parameters_and_refuses_a_bad_node_name():
+    module = EXECUTABLES['controller_watch']
+    shown = subprocess.run([sys.executable, '-m', module, '--help'], cwd=ROOT,
+                           capture_output=True, text=True, timeout=60)
+    assert shown.returncode == 0, shown.stderr
+    assert "  name (string, read-only, default '')" in shown.stdout.splitlines()
+    refused = subprocess.run([sys.executable, '-m', module, '--ros-args', '-p', 'name:=a-b'],
+                             cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert refused.returncode == 2
+    assert refused.stderr.strip() == (
+        "ControllerWatchNode: error: -p name:=a-b: name: 'a-b' is not a ROS node name "
+        '(letters, digits, _)')
