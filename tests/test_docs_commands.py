@@ -213,7 +213,7 @@ def test_a_flag_is_found_whole_and_commands_after_a_prefix_or_a_separator_are_ch
     assert problems_of('suspension graph --sensor realistic') == [
         'suspension graph --sensor: not in its --help']
     assert commands('```sh\n$ ROS_DOMAIN_ID=7 /usr/bin/time suspension graph --x && '
-                    "make y; python -m m --help | head\n```\n`ulimit -f 1; suspension z`") == [
+                    'make y; python -m m --help | head\n```\n`ulimit -f 1; suspension z`') == [
         'suspension graph --x', 'make y', 'python -m m --help', 'suspension z']
     assert commands("`suspension check-controller --controller-cmd 'python -m m; x'`") == [
         "suspension check-controller --controller-cmd 'python -m m; x'"]
