@@ -101,8 +101,10 @@ def graph_actions(scenario='bump', controller='passive', mass='', mode='lockstep
         plant_params['wait_for_controller_name'] = True
         if not controller_cmd:
             plant_params['startup_timeout'] = USER_STARTUP_TIMEOUT
+    # The processes whose exit ends the run (see below).
+    ending = {'plant': node('plant', ['plant.yaml'], plant_params)}
     actions = [node('road', [], {'scenario': scenario, 'duration': duration}),
-               node('plant', ['plant.yaml'], plant_params)]
+               ending['plant']]
     if sensors:
         # A set of config/sensors has its parameter file; a YAML path of one's own has none.
         shipped = (config_dir() / 'ros' / f'sensors_{sensors}.yaml').is_file()
@@ -114,7 +116,8 @@ def graph_actions(scenario='bump', controller='passive', mass='', mode='lockstep
         if external:
             # Ready once it has recorded the controller's name: the bag names it.
             recording_params['wait_for_event'] = ACTIVE_EVENT
-        actions.append(node('recorder', [], recording_params))
+        ending['recorder'] = node('recorder', [], recording_params)
+        actions.append(ending['recorder'])
     if controller_cmd:
         # In the namespace, reading the measured state with sensors, as `suspension graph`
         # starts it (suspension_sim/app/external.py).
@@ -128,15 +131,28 @@ def graph_actions(scenario='bump', controller='passive', mass='', mode='lockstep
         actions.append(node('controller', ['controller.yaml'],
                             {'controller': controller, 'sensors': bool(sensors),
                              'realtime.enabled': mode == 'realtime'}))
-    plant = actions[1]
-    # The plant exits by itself once the run is over; the others are then stopped (SIGINT,
-    # then SIGTERM after sigterm_timeout) by the launch shutdown. The road ends by itself on
-    # the plant's 'finished' event: a moment's wait keeps the SIGINT out of its clean-up.
-    actions.append(RegisterEventHandler(OnProcessExit(
-        target_action=plant,
-        on_exit=[LogInfo(msg='plant exited: shutting the graph down'),
-                 TimerAction(period=1.0, actions=[
-                     EmitEvent(event=Shutdown(reason='plant exited'))])])))
+    # The run is over once the plant has exited and, when recording, the recorder too (it
+    # ends by itself after the plant's 'finished', once it has every topic's last samples,
+    # within its bounded tail wait): a shutdown before that would cut the bag's end. The
+    # others are then stopped (SIGINT, then SIGTERM after sigterm_timeout) by the launch
+    # shutdown. The road ends by itself on the plant's 'finished' event: a moment's wait
+    # keeps the SIGINT out of its clean-up.
+    exited: set[str] = set()
+
+    def ended(name: str):
+        def on_exit(event, context):
+            exited.add(name)
+            if exited != set(ending):
+                return None
+            return [LogInfo(msg=f'{" and ".join(sorted(exited))} exited: shutting the graph '
+                                'down'),
+                    TimerAction(period=1.0, actions=[
+                        EmitEvent(event=Shutdown(reason='the run is over'))])]
+        return on_exit
+
+    for name, action in ending.items():
+        actions.append(RegisterEventHandler(OnProcessExit(target_action=action,
+                                                          on_exit=ended(name))))
     return actions
 
 

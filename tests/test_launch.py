@@ -184,9 +184,11 @@ def test_a_bag_of_the_launch_file_names_the_external_controller_it_started(
                 started[action.kwargs['name']] = subprocess.Popen(
                     command_of(action), env=env, cwd=tmp_path, stdout=subprocess.DEVNULL,
                     stderr=subprocess.PIPE, text=True)
-        # As the launch file's exit handler: the run is over once the plant exits.
+        # As the launch file's exit handlers: the run is over once the plant and the
+        # recorder have exited, each by itself.
         _, plant_err = started['plant'].communicate(timeout=240)
         assert started['plant'].returncode == 0, plant_err
+        started['recorder'].wait(timeout=60)
     finally:
         for process in started.values():
             if process.poll() is None:
@@ -203,6 +205,25 @@ def test_a_bag_of_the_launch_file_names_the_external_controller_it_started(
                 and e.get('external') == 'true']
     assert active['node'] == 'controller_watch' and active['state_topic'] == topics.STATE
     assert recorded.meta['finished'] is not None
+
+
+def shutdowns(launch_file, **arguments):
+    """Return, per ending process in exit order, what its exit handler gives."""
+    actions = launch_file.graph_actions(**arguments)
+    handlers = {a.args[0].kwargs['target_action'].kwargs['name']: a.args[0].kwargs['on_exit']
+                for a in actions if type(a).__name__ == 'RegisterEventHandler'}
+    return {name: handlers[name](None, None) for name in sorted(handlers, key='plant'.__ne__)}
+
+
+def test_the_graph_shuts_down_once_the_plant_and_the_recorder_have_exited(launch_file):
+    alone = shutdowns(launch_file)
+    assert list(alone) == ['plant'] and type(alone['plant'][1]).__name__ == 'TimerAction'
+    recorded = shutdowns(launch_file, bag='runs/x')
+    assert list(recorded) == ['plant', 'recorder']
+    assert recorded['plant'] is None                  # the recorder may still be writing
+    [_, timer] = recorded['recorder']
+    [stop] = timer.kwargs['actions']
+    assert type(stop.kwargs['event']).__name__ == 'Shutdown'
 
 
 def test_the_watch_lists_its_parameters_and_refuses_a_bad_node_name():
