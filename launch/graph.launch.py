@@ -3,8 +3,8 @@
 
 The launch counterpart of ``suspension graph`` (which also scores the run): the same nodes
 with the same parameters, each node reading its ROS parameter file of ``config/ros``
-(generated from ``config/``), the run over when the plant exits after its ``finished``
-event. Arguments:
+(generated from ``config/``), the run over when the plant has exited after its
+``finished`` event and, when recording, the recorder too. Arguments:
 
 - ``scenario`` (default bump), ``controller`` (passive), ``mass`` ('' = the scenario's or
   nominal), ``mode`` (lockstep | realtime), ``duration`` (0 = the scenario's);
