@@ -1,8 +1,11 @@
 """The ``suspension simulate`` command."""
 
 import json
+import os
 from pathlib import Path
 import shutil
+import subprocess
+import sys
 
 import pytest
 from suspension_msgs_py.config import config_dir
@@ -75,3 +78,18 @@ def test_graph_refuses_a_bad_gain_in_one_line_before_starting_nodes(
     assert _graph_folders() == before
     assert main(['simulate', '--controller', 'tdc']) == 2
     assert f'{gains}: tdc.lp: expected a number' in capsys.readouterr().err
+
+
+def test_a_closed_stdout_ends_quietly_as_a_shell_tool_does():
+    # `suspension simulate | head`: the reader gone before the output is written.
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        done = subprocess.run([sys.executable, '-m', 'suspension_sim.app.cli', 'simulate',
+                               '--scenario', 'bump', '--controller', 'passive'],
+                              stdout=write, stderr=subprocess.PIPE, text=True, timeout=120,
+                              cwd=Path(__file__).resolve().parent.parent)
+    finally:
+        os.close(write)
+    assert done.returncode == 141
+    assert 'Traceback' not in done.stderr and 'BrokenPipe' not in done.stderr, done.stderr

@@ -17,6 +17,7 @@ import argparse
 from dataclasses import replace
 from importlib import metadata
 import json
+import os
 import sys
 from typing import Any, Sequence
 import warnings
@@ -552,6 +553,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # The reader of stdout went away (`suspension simulate | head`): end quietly, as a
+        # shell tool does; stdout goes to /dev/null so that the exit's flush cannot fail.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == '__main__':
