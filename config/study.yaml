@@ -10,7 +10,8 @@
 # the same roads, plants and noise (paired comparisons), and the results do not depend on
 # the number of workers or the batching. docs/atlas.md says how the atlas is read.
 
-controllers: [passive, pid, tdc, nnc, tdannc, skyhook]
+controllers: [passive, pid, tdc, nnc, tdannc, skyhook, smc, lqr, lqg, hinf, mpc, mpc_preview,
+              groundhook, hybrid]
 # The paper's setting of its comparison: these laws also run with the Lambda_p, Lambda_d
 # and M_bar (lp, ld, mass_estimate) of `shared_from` from the gains in use, as labels
 # <law>_shared beside each law fully tuned.
@@ -73,6 +74,8 @@ timeout: 3600.0
 # --quick (make test): every axis off the nominal once (M_bar both ways), 3 replicates and
 # short runs: the whole pipeline in seconds. Too few seeds for a verdict; the report says so.
 quick:
+  # The paper's laws only (the suite's time); the full atlas studies every law above.
+  controllers: [passive, pid, tdc, nnc, tdannc, skyhook]
   duration: 0.5
   replicates: 3
   axes:

@@ -183,10 +183,17 @@ def parse_study(fields: Fields, quick: bool = False) -> StudyConfig:
     nominal_fields.reject_unknown()
     main = _sweep(fields)
     quick_fields = fields.section('quick')
+    # The quick sweep may study fewer laws (make test's time); the shared ones among them.
+    quick_names = (_laws(quick_fields, 'controllers') if 'controllers' in quick_fields.keys()
+                   else names)
+    for law in (*shared, shared_from):
+        if law not in quick_names:
+            raise quick_fields.fail('controllers', f'{law} is shared: it must be among the '
+                                    'quick controllers', quick_names)
     short = _sweep(quick_fields)
     quick_fields.reject_unknown()
     config = StudyConfig(
-        controllers=names, shared=shared, shared_from=shared_from, nominal=nominal,
+        controllers=quick_names if quick else names, shared=shared, shared_from=shared_from, nominal=nominal,
         relevant_change=fields.number('relevant_change', positive=True, maximum=1.0),
         seed=fields.integer('seed', minimum=0, maximum=2**31 - 1),
         batch_size=fields.integer('batch_size', minimum=1, maximum=100000),
