@@ -377,6 +377,17 @@ class StateDecoder:
         return stamps, {name: np.ascontiguousarray(values[:, i])
                         for i, name in enumerate(self.names)}
 
+    def take(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """
+        Return :meth:`result` of the messages added since the last take, and forget them.
+
+        The layout and the counts stay: a bag decoded block by block (chunk by chunk) keeps
+        only one block's messages, decoded exactly as all of them at once.
+        """
+        found = self.result()
+        self._stamps, self._values, self._positions = [], [], []
+        return found
+
 
 def decode_states(datas: Sequence[bytes]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """

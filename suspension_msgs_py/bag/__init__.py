@@ -33,7 +33,7 @@ footer; :class:`BagReader` says so in one line and :func:`repair` rewrites a com
 from every message of the completed chunks, keeping the original as a backup.
 """
 
-from suspension_msgs_py.bag.chunks import TopicData
+from suspension_msgs_py.bag.chunks import TopicData, Unindexed
 from suspension_msgs_py.bag.integrity import BagDamaged, Damage
 from suspension_msgs_py.bag.layout import (BagError, BagMessage, DEFAULT_CHUNK_SIZE,
                                            TopicInfo)
@@ -50,4 +50,4 @@ __all__ = ['BagDamaged', 'BagError', 'BagMessage', 'BagReader', 'BagWriter', 'Da
            'DEFAULT_CHUNK_SIZE',
            'INFINITE_DURATION', 'RepairReport', 'TopicData', 'TopicInfo', 'cdr_stamp_ns',
            'message_definition', 'parse_qos_profiles', 'qos_profiles_yaml', 'repair',
-           'share_directories', 'type_hash']
+           'share_directories', 'type_hash', 'Unindexed']

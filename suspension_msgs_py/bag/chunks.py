@@ -59,6 +59,10 @@ class WantedChannel(NamedTuple):
     as_rows: bool
 
 
+class Unindexed(Exception):
+    """A file cannot be read through its chunk index (the caller reads it another way)."""
+
+
 def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
                  channels: Mapping[int, WantedChannel],
                  counts: Mapping[int, int], *, check_crcs: bool = True
@@ -73,10 +77,50 @@ def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
     compression, a record that does not decode): the caller then reads the messages one
     by one.
     """
-    if not chunk_indexes:
-        return None
     found = {wanted.topic: TopicData() for wanted in channels.values()}
     timed: dict[str, list[tuple[int, int, BagMessage]]] = {topic: [] for topic in found}
+    try:
+        for rows, chunk_timed in _chunk_parts(path, chunk_indexes, channels, counts,
+                                              check_crcs):
+            for topic, data in found.items():
+                data.rows.extend(rows[topic])
+                timed[topic].extend(chunk_timed[topic])
+    except Unindexed:
+        return None
+    for topic, data in found.items():
+        data.messages = [message for *_, message in sorted(timed[topic])]
+    return found
+
+
+def iter_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
+                 channels: Mapping[int, WantedChannel], counts: Mapping[int, int], *,
+                 check_crcs: bool = True) -> Iterator[dict[str, TopicData]]:
+    """
+    Yield the messages of ``channels`` chunk by chunk, as :func:`read_indexed` reads them.
+
+    One dict (topic -> :class:`TopicData` of that chunk, messages in log-time order) per
+    chunk holding a wanted channel, in file order: only one chunk's records are in memory
+    (and the two decompressing ahead). Raises :class:`Unindexed` where :func:`read_indexed`
+    returns None, possibly after some chunks were yielded (then the caller starts over
+    another way).
+    """
+    for rows, timed in _chunk_parts(path, chunk_indexes, channels, counts, check_crcs):
+        yield {topic: TopicData(rows[topic], [message for *_, message in sorted(timed[topic])])
+               for topic in rows}
+
+
+def _chunk_parts(path: Path, chunk_indexes: Sequence[ChunkIndex],
+                 channels: Mapping[int, WantedChannel], counts: Mapping[int, int],
+                 check_crcs: bool) -> Iterator[tuple[dict, dict]]:
+    """
+    Yield each chunk's (topic -> row blocks, topic -> [(log time, order, message)]).
+
+    ``order`` counts the messages from the file's start. Raises :class:`Unindexed` for a
+    file that does not allow bulk reading (see :func:`read_indexed`).
+    """
+    if not chunk_indexes:
+        raise Unindexed(path)
+    topics = {wanted.topic for wanted in channels.values()}
     indexed = dict.fromkeys(channels, 0)
     order = 0
     try:
@@ -84,25 +128,25 @@ def read_indexed(path: Path, chunk_indexes: Sequence[ChunkIndex],
             for chunk_index, cids, records, index_bytes in _chunks(stream, chunk_indexes,
                                                                    channels, pool,
                                                                    check_crcs):
+                part = {topic: TopicData() for topic in topics}
+                timed: dict[str, list] = {topic: [] for topic in topics}
                 for cid in cids:
                     position = (chunk_index.message_index_offsets[cid]
                                 - chunk_index.chunk_start_offset - chunk_index.chunk_length)
                     entries = _message_index(index_bytes, position, cid)
                     if entries is None:
-                        return None
+                        raise Unindexed(path)
                     indexed[cid] += len(entries)
                     wanted = channels[cid]
-                    if not _gather(records, entries, cid, wanted, found[wanted.topic],
+                    if not _gather(records, entries, cid, wanted, part[wanted.topic],
                                    timed[wanted.topic], order):
-                        return None
+                        raise Unindexed(path)
                     order += len(entries)
+                yield {topic: data.rows for topic, data in part.items()}, timed
     except (OSError, ValueError, IndexError, OverflowError, struct.error, _Unreadable):
-        return None
+        raise Unindexed(path) from None
     if any(indexed[cid] != counts.get(cid, 0) for cid in channels):
-        return None         # some messages are not in indexed chunks
-    for topic, data in found.items():
-        data.messages = [message for *_, message in sorted(timed[topic])]
-    return found
+        raise Unindexed(path)       # some messages are not in indexed chunks
 
 
 #: Chunks read and decompressing ahead of the one being gathered.

@@ -23,7 +23,8 @@ from typing import Iterator
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import Channel, Header, Message
-from suspension_msgs_py.bag.chunks import read_indexed, TopicData, WantedChannel
+from suspension_msgs_py.bag.chunks import (iter_indexed, read_indexed, TopicData, Unindexed,
+                                           WantedChannel)
 from suspension_msgs_py.bag.integrity import (chunk_label, ChunkError, Damage, damaged,
                                               data_crc, data_end, read_indexed_chunk,
                                               summary_crc_ok)
@@ -294,3 +295,28 @@ class McapFile:
             if not self._check_data_section(actual.result()):
                 return None
         return found
+
+    def iter_indexed(self, topics: set[str], rows: set[str]) -> Iterator[dict[str, TopicData]]:
+        """
+        Yield this file's messages of ``topics`` chunk by chunk, through its chunk index.
+
+        See :func:`~suspension_msgs_py.bag.chunks.iter_indexed`; raises
+        :class:`~suspension_msgs_py.bag.chunks.Unindexed` where :meth:`read_indexed` returns
+        None, the data section's CRC (where the writer computed one) checked after the last
+        chunk, beside the reading.
+        """
+        if self.damage or not self.indexes_trusted:
+            raise Unindexed(self.path)
+        wanted = {cid: WantedChannel(channel.topic, self.type_of(cid), channel.topic in rows)
+                  for cid, channel in self.channels.items() if channel.topic in topics}
+        if self.data_section is None or self.data_verified:
+            yield from iter_indexed(self.path, self.chunk_indexes, wanted, self.counts,
+                                    check_crcs=self.data_section is None)
+            return
+        with ThreadPoolExecutor(1) as pool:
+            actual = pool.submit(self._data_crc)
+            yield from iter_indexed(self.path, self.chunk_indexes, wanted, self.counts,
+                                    check_crcs=False)
+            if self.data_section[1] != actual.result():
+                raise Unindexed(self.path)      # read again the checked way, which says why
+            self.data_verified = True

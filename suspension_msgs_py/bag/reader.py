@@ -181,6 +181,21 @@ class BagReader:
             found[message.topic].messages.append(message)
         return found
 
+    def iter_topics(self, topics: Iterable[str], *,
+                    rows: Iterable[str] = ()) -> Iterator[dict[str, TopicData]]:
+        """
+        Yield the messages of ``topics`` chunk by chunk: topic -> that chunk's TopicData.
+
+        As :meth:`read_topics` reads them through the chunks' message indexes, file after
+        file, one chunk in memory at a time (its messages in log-time order; chunks in file
+        order, which a recorder writes in time order). Raises
+        :class:`~suspension_msgs_py.bag.chunks.Unindexed` (possibly after yielding some
+        chunks) for a bag that :meth:`read_topics` would read message by message.
+        """
+        chosen, as_rows = set(topics), set(rows)
+        for mcap_file in self._files:
+            yield from mcap_file.iter_indexed(chosen, as_rows)
+
 
 def _open_file(path: Path, salvage: bool, directory: Path) -> McapFile:
     """Open one file of a bag; a file that cannot be read is one line naming it."""

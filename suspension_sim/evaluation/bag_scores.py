@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
+from suspension_sim.evaluation import bag_stream
 from suspension_sim.evaluation.analysis import AnalysisError, config_note, load_run, scenario_of
 from suspension_sim.evaluation.coverage import Coverage
 from suspension_sim.evaluation.record import RunRecord
@@ -150,13 +151,30 @@ def _same_road_and_mass(run: RunRecord, other: RunRecord, window: tuple[float, f
     """
     Whether both runs saw the same road and sprung mass in the scoring window.
 
-    The same road heights and sprung masses at the same stamps.
+    The same road heights and sprung masses at the same stamps: compared sample by sample
+    when both records hold their samples, else through digests of them over the window
+    (:func:`~suspension_sim.evaluation.bag_stream.window_digest`).
     """
-    mine, theirs = window_mask(run.t, window), window_mask(other.t, window)
-    if not np.array_equal(run.meta['t_ns'][mine], other.meta['t_ns'][theirs]):
-        return False
-    return all(np.array_equal(run[name][mine], other[name][theirs])
-               for name in ('road_height', 'sprung_mass'))
+    if not (run.meta.get('streamed') or other.meta.get('streamed')):
+        mine, theirs = window_mask(run.t, window), window_mask(other.t, window)
+        if not np.array_equal(run.meta['t_ns'][mine], other.meta['t_ns'][theirs]):
+            return False
+        return all(np.array_equal(run[name][mine], other[name][theirs])
+                   for name in ('road_height', 'sprung_mass'))
+    mine, theirs = _digest(run, window), _digest(other, window)
+    return mine is not None and mine == theirs
+
+
+def _digest(run: RunRecord, window: tuple[float, float]) -> tuple | None:
+    """Return the digests of a run's stamps, road heights and sprung masses in ``window``."""
+    kept = run.meta.get('window_digest')
+    if kept is not None and kept[0] == window:
+        return kept[1]
+    if not run.meta.get('streamed'):
+        digest = bag_stream.Digest(window)
+        digest.add(run.meta['t_ns'], run.t, run.channels)
+        return digest.value()
+    return bag_stream.window_digest(run.meta['path'], window)
 
 
 def _run_score(run: RunRecord, scenario: Scenario, scored: dict, gains: dict | None,
@@ -200,21 +218,37 @@ def score_bags(paths: Iterable[str | os.PathLike], plant: PlantParams | None = N
     """
     runs: list[tuple[RunRecord, Scenario, dict]] = []
     scenarios: dict[str, Scenario] = {}
-    folder_plant = None
+    folder_plant: list[PlantParams] = []
+
+    def resolve(run: RunRecord) -> tuple[Scenario, PlantParams]:
+        config = run.meta['run_config']
+        if config is not None:
+            # The bag's own scenario and plant: it scores as it ran, wherever it is.
+            return config.scenario, plant or config.plant
+        if run.scenario not in scenarios:
+            scenarios[run.scenario] = scenario_of(run)
+        if not folder_plant:
+            folder_plant.append(plant or load_plant())
+        return scenarios[run.scenario], folder_plant[0]
+
     for path in paths:
         try:
-            run = load_run(path, indexed=indexed, salvage=salvage)
-            config = run.meta['run_config']
-            if config is not None:
-                # The bag's own scenario and plant: it scores as it ran, wherever it is.
-                scenario, run_plant = config.scenario, plant or config.plant
+            streamed = None
+            if indexed and not salvage:
+                try:
+                    streamed = bag_stream.stream_run(path, resolve, window)
+                except bag_stream.NotStreamable:
+                    pass        # read whole, as before: it says what is wrong with the bag
+            if streamed is not None:
+                run, scored = streamed
+                scenario = resolve(run)[0]
+                scored['partial'] = partial_scoring(run, scored['window'], scored['window'],
+                                                    None, scored['samples'])
             else:
-                if run.scenario not in scenarios:
-                    scenarios[run.scenario] = scenario_of(run)
-                scenario = scenarios[run.scenario]
-                folder_plant = folder_plant or plant or load_plant()
-                run_plant = folder_plant
-            runs.append((run, scenario, score_run(run, run_plant, scenario, window, salvage)))
+                run = load_run(path, indexed=indexed, salvage=salvage)
+                scenario, run_plant = resolve(run)
+                scored = score_run(run, run_plant, scenario, window, salvage)
+            runs.append((run, scenario, scored))
         except AnalysisError as exc:
             if failures is None:
                 raise
