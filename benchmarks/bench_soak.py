@@ -72,7 +72,7 @@ def graph_soak(duration: float, mode: str, folder: Path) -> dict:
     started = time.monotonic()
     result = run_graph('random_d', 'tdannc', mode=mode, duration=duration,
                        timeout=duration * 20 + 600, progress=False, on_progress=on_progress,
-                       bag=str(bag))
+                       bag=str(bag), keep_states=False)
     wall = time.monotonic() - started
     size = sum(p.stat().st_size for p in bag.iterdir())
     return {'mode': mode, 'duration': duration, 'ok': result.ok, 'wall': wall,

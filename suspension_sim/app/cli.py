@@ -193,7 +193,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
                            road_from=args.road_from, sensors=args.sensors,
                            controller_cmd=args.controller_cmd, foxglove_port=args.foxglove,
                            extra_params=extra, composed=args.composed,
-                           namespace=args.namespace,
+                           namespace=args.namespace, keep_states=False,
                            **({'foxglove_host': args.foxglove_host} if args.foxglove_host
                               else {}))
         status = 0 if result.ok else 1

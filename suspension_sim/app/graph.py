@@ -41,7 +41,7 @@ from suspension_sim.app.graph_plan import (GraphPlan, MODULES, node_parameters, 
                                            plan_graph)
 from suspension_sim.app.graph_result import collect_result, GraphResult
 from suspension_sim.app.inputs import resolve_scenario, run_config_text
-from suspension_sim.app.monitor import Monitor
+from suspension_sim.app.monitor import Monitor, StateSummary
 from suspension_sim.app.processes import NodeProcess, stop_processes, StopRequests
 
 NODES = ('road', 'plant', 'controller')
@@ -82,7 +82,7 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
               road_from: str | None = None, composed: bool = False,
               sensors: str | None = None, controller_cmd: str | None = None,
               foxglove_port: int | None = None, foxglove_host: str = topics.LOCALHOST,
-              namespace: str | None = None) -> GraphResult:
+              namespace: str | None = None, keep_states: bool = True) -> GraphResult:
     """
     Run road, plant and controller as processes until the plant finishes; score it.
 
@@ -129,6 +129,10 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
         every topic under it (``/car1/suspension/state``, the sim clock ``/car1/clock``):
         two runs in one ROS domain then never see each other. A bag holds the topics under
         their root names all the same (see the recorder).
+    keep_states : bool
+        Keep every state in the result's record (its channels); False folds them into the
+        scores and counts as they arrive (:class:`~suspension_sim.app.monitor.StateSummary`)
+        and the record has no samples: memory that does not grow with the run.
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
@@ -139,12 +143,13 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
         return _run_graph(resolve_scenario(scenario, road_from, held), controller, mass, mode,
                           duration, timeout, extra_params, progress, on_progress, on_monitor,
                           log_dir, bag, road_from, composed, sensors, controller_cmd,
-                          foxglove_port, foxglove_host, namespace)
+                          foxglove_port, foxglove_host, namespace, keep_states)
 
 
 def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params, progress,
                on_progress, on_monitor, log_dir, bag, road_from, composed, sensors,
-               controller_cmd, foxglove_port, foxglove_host, namespace) -> GraphResult:
+               controller_cmd, foxglove_port, foxglove_host, namespace,
+               keep_states=True) -> GraphResult:
     plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from,
                       sensors, controller_cmd, namespace)
     # The sensors node and a user's controller are processes of their own: not composed.
@@ -181,7 +186,8 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
     executor = EventsExecutor(context=context)
     try:
         # Subscribed before the nodes start: the plant waits for this state subscriber.
-        monitor = Monitor(context, plan.namespace)
+        monitor = Monitor(context, plan.namespace, None if keep_states else StateSummary(
+            plan.window, timebase.seconds_to_ns(plan.step)))
         executor.add_node(monitor.node)
         if on_monitor is not None:
             on_monitor(monitor.node)

@@ -16,9 +16,10 @@ import numpy as np
 from suspension_msgs_py import timebase
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess
+from suspension_sim.evaluation.bag_stream import NotStreamable
 from suspension_sim.evaluation.coverage import coverage
 from suspension_sim.evaluation.nonfinite import diagnose
-from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.evaluation.record import REQUIRED_CHANNELS, RunRecord
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.params import load_plant
 
@@ -77,7 +78,7 @@ class GraphResult:
         return {
             'scenario': record.scenario, 'controller': record.controller, 'mode': self.mode,
             'mass': record.mass, 'duration': self.duration,
-            'score_window': list(record.window), 'steps': max(record.samples - 1, 0),
+            'score_window': list(record.window), 'steps': max(record.meta['samples'] - 1, 0),
             'scores': record.scores, 'finished': self.finished, 'events': record.events,
             'exit_codes': self.exit_codes, 'wall_seconds': round(self.wall_seconds, 3),
             'steps_per_second': round(self.steps_per_second, 1),
@@ -114,18 +115,22 @@ def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
                    started_at: float, wall: float, timed_out: bool, interrupted: bool,
                    notes: list[str], run_dir: Path) -> GraphResult:
     """Return the result of the run of ``plan`` (its GraphPlan) from what ``monitor`` kept."""
-    states = monitor.state_arrays()
-    t = states.pop('t')
-    record = RunRecord(plan.scenario.name, plan.controller, plan.mass_text, t, states,
-                       plan.window, 'graph', events=list(monitor.events))
-    # States gone non-finite: no scores of NaN and inf from an ok run (status 1, one line).
-    record.meta['diverged'] = diagnose(t, states, load_plant(), plan.controller)
-    if record.window_mask().any() and not record.meta['diverged']:
-        record.scores = score_result(record)
     started = monitor.event('started')
-    covered = coverage(np.round(t * timebase.NS_PER_S).astype(np.int64),
-                       timebase.seconds_to_ns(plan.step),
-                       int(started['steps']) if started and 'steps' in started else None)
+    steps_run = int(started['steps']) if started and 'steps' in started else None
+    if monitor.summary is not None:
+        record, covered = _summarised(plan, monitor, steps_run)
+    else:
+        states = monitor.state_arrays()
+        t = states.pop('t')
+        record = RunRecord(plan.scenario.name, plan.controller, plan.mass_text, t, states,
+                           plan.window, 'graph', events=list(monitor.events))
+        # States gone non-finite: no scores of NaN and inf from an ok run (status 1, one line).
+        record.meta['diverged'] = diagnose(t, states, load_plant(), plan.controller)
+        if record.window_mask().any() and not record.meta['diverged']:
+            record.scores = score_result(record)
+        covered = coverage(np.round(t * timebase.NS_PER_S).astype(np.int64),
+                           timebase.seconds_to_ns(plan.step), steps_run)
+        record.meta['samples'] = record.samples
     record.counts.update(expected_samples=covered.expected, missing_samples=covered.missing,
                          gaps=covered.gaps)
     record.meta['coverage'] = covered
@@ -133,7 +138,7 @@ def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
     if finished is not None:
         finished = {k: _typed(v) if isinstance(v, str) else v for k, v in finished.items()
                     if k not in ('node', 'kind', 'level')}
-    steps = record.samples - 1
+    steps = record.meta['samples'] - 1
     loop = monitor.last_at - monitor.first_at if monitor.count else 0.0
     rate = steps / loop if steps > 0 and loop > 0 else 0.0
     return GraphResult(
@@ -145,3 +150,23 @@ def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
         startup_seconds=None if monitor.first_at is None else monitor.first_at - started_at,
         timed_out=timed_out, interrupted=interrupted,
         log_dir=run_dir, notes=notes, namespace=plan.namespace)
+
+
+def _summarised(plan, monitor: Monitor, steps: int | None):
+    """Return the record (scores, no samples) and coverage of a run whose states were folded."""
+    summary = monitor.finish_summary()
+    empty = np.empty(0)
+    record = RunRecord(plan.scenario.name, plan.controller, plan.mass_text, empty,
+                       {name: empty for name in REQUIRED_CHANNELS}, plan.window, 'graph',
+                       events=list(monitor.events))
+    record.meta['diverged'] = (None if summary.non_finite is None
+                               else diagnose(*summary.non_finite, load_plant(),
+                                             plan.controller))
+    if summary.inside and not record.meta['diverged']:
+        record.scores = {name: float(value) for name, value in summary.scores.scores().items()}
+    record.meta['samples'] = summary.samples
+    try:
+        covered = summary.gaps.coverage(steps)
+    except NotStreamable:       # stamps beyond the plant's last step: counted as they are
+        covered = summary.gaps.coverage(None)
+    return record, covered

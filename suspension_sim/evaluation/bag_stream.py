@@ -13,8 +13,8 @@ events, the gaps found.
 A bag this pass cannot take exactly as :func:`~.analysis.load_run` does raises
 :class:`NotStreamable`, and the caller reads it whole: a file without its chunk index or
 with damage, states out of stamp order across chunks, a stamp repeated with other values,
-a stamp beyond the plant's last step, a state that does not decode, samples missing
-between others (scored over the longest stretch, or refused, from the whole record).
+a stamp beyond the plant's last step, a state that does not decode. (Samples missing
+between others are refused as ``score_run`` refuses them; ``--salvage`` reads whole.)
 """
 
 from __future__ import annotations
@@ -32,13 +32,14 @@ from suspension_sim.evaluation.analysis import (_controller_label, _details, _fi
                                                 EVENTS, STATE, UNKNOWN_SCENARIO)
 from suspension_sim.evaluation.coverage import Coverage
 from suspension_sim.evaluation.record import REQUIRED_CHANNELS, RunRecord
+from suspension_sim.evaluation.salvage import partial_windows
 from suspension_sim.evaluation.scores import acceleration_spectrum, window_mask
 from suspension_sim.evaluation.window_stats import MassTrace, WindowStats
 from suspension_sim.params import load_plant
 
-#: Decoded states gathered before they are scored (about 6 MB of 12 channels): few numpy
+#: Decoded states gathered before they are scored (about 1.5 MB of 12 channels): few numpy
 #: calls per sample, whatever the chunk size.
-BLOCK_STATES = 1 << 16
+BLOCK_STATES = 1 << 14
 
 #: The channels that are digested over the window to find a run's passive partner.
 PARTNER_CHANNELS = ('road_height', 'sprung_mass')
@@ -114,7 +115,7 @@ def _one_per_stamp(t_ns: np.ndarray, channels: dict[str, np.ndarray]):
     return t_ns[keep], {name: values[keep, i] for i, name in enumerate(channels)}
 
 
-class _Gaps:
+class StampGaps:
     """The coverage of :func:`~.coverage.coverage`, gathered from blocks of stamps."""
 
     def __init__(self, step_ns: int) -> None:
@@ -125,6 +126,7 @@ class _Gaps:
         self.jumps: list[tuple[int, int]] = []      # present indexes on both sides of a gap
 
     def add(self, t_ns: np.ndarray) -> None:
+        """Add the next stamps (ns, increasing, after those added so far)."""
         index = t_ns // self.step_ns
         if self.count:
             index = np.concatenate(([self.last_index], index))
@@ -136,6 +138,7 @@ class _Gaps:
         self.last_index, self.last_ns = int(index[-1]), int(t_ns[-1])
 
     def coverage(self, steps: int | None) -> Coverage:
+        """Return the coverage for a plant of ``steps`` steps (None: unknown)."""
         first, last = ((self.first_index, self.last_index) if steps is None
                        else (0, int(steps)))
         if self.first_index < first or self.last_index > last:
@@ -219,7 +222,7 @@ def stream_run(path, resolve: Callable[[RunRecord], tuple[Any, Any]],
     acceleration = np.empty(size)
     decoder = StateDecoder()
     raw_events: list = []
-    gaps, mass = _Gaps(step_ns), MassTrace()
+    gaps, mass = StampGaps(step_ns), MassTrace()
     held: list = []           # blocks that came before the scenario (and window) was known
     stats: list[WindowStats] = []
     digest: Digest | None = None
@@ -264,8 +267,8 @@ def stream_run(path, resolve: Callable[[RunRecord], tuple[Any, Any]],
         digest = Digest(scored['window'])
         for block in held:
             consume(*block)
-    if run.meta['coverage'].interior_gaps():
-        raise NotStreamable('samples missing between others')
+    # Refused with the reason (no salvage here): samples missing between others.
+    partial_windows(run, scored['window'], False)
     run.meta['window_digest'] = (scored['window'], digest.value())
     return run, _finish(run, scored, stats, acceleration[:count])
 
@@ -311,7 +314,7 @@ def _finish(run: RunRecord, scored: dict, stats: list[WindowStats],
 
 
 def _record(path: Path, reader, config, decoder: StateDecoder, raw_events: list,
-            gaps: _Gaps, mass: MassTrace) -> RunRecord:
+            gaps: StampGaps, mass: MassTrace) -> RunRecord:
     """Return the record ``load_run`` would return, without its samples."""
     events = [e for *_, data in sorted(raw_events, key=lambda item: item[:2])
               for e in decode_events(data)]

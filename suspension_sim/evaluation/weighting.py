@@ -38,6 +38,10 @@ WK = {
 }
 
 
+#: Frequency bins whose response :func:`wk_weighted` computes at once.
+RESPONSE_BLOCK = 1 << 16
+
+
 def wk_response(f) -> np.ndarray:
     """
     Complex frequency response ``H(j 2 pi f)`` of the Wk weighting.
@@ -117,7 +121,14 @@ def wk_weighted(signal, fs: float) -> np.ndarray:
     x = _check_signal(signal, fs)
     n = x.shape[-1]
     spectrum = np.fft.rfft(x, axis=-1)
-    spectrum *= wk_response(np.fft.rfftfreq(n, 1.0 / fs))
+    # The bins' frequencies and responses a block at a time: the same values as
+    # ``wk_response(np.fft.rfftfreq(n, 1 / fs))`` (element by element), without the
+    # half-dozen complex temporaries of every bin at once (an hour at 1 kHz: 200 MB).
+    spacing = 1.0 / (n * (1.0 / fs))
+    bins = spectrum.shape[-1]
+    for start in range(0, bins, RESPONSE_BLOCK):
+        stop = min(bins, start + RESPONSE_BLOCK)
+        spectrum[..., start:stop] *= wk_response(np.arange(start, stop, dtype=int) * spacing)
     return np.fft.irfft(spectrum, n, axis=-1)
 
 
