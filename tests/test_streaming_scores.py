@@ -1,0 +1,199 @@
+"""Scoring a bag chunk by chunk equals scoring it whole; the supervisor's folded states too."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rclpy.serialization import serialize_message
+from suspension_msgs_py import bag, timebase, topics
+from suspension_msgs_py.ros import convert
+from suspension_sim.app.monitor import StateSummary
+from suspension_sim.evaluation import analysis, bag_scores, bag_stream
+from suspension_sim.evaluation.coverage import coverage
+from suspension_sim.evaluation.nonfinite import diagnose
+from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.evaluation.scores import score_result
+from suspension_sim.evaluation.window_stats import MassTrace
+from suspension_sim.params import load_plant
+from suspension_sim.plant import PlantSample, SAMPLE_CHANNELS
+
+BAGS = Path(__file__).resolve().parent.parent / 'bags'
+REFERENCE = [BAGS / name for name in ('bump_passive', 'bump_tdannc', 'random_d_tdannc')]
+STATE = topics.absolute(topics.STATE)
+EVENTS = topics.absolute(topics.EVENTS)
+FIELDS = ('scenario', 'controller', 'mass', 'window', 'sampling_rate', 'samples', 'states',
+          'counts', 'finished', 'controller_text', 'controller_gains', 'scored_span',
+          'coverage', 'partial', 'config_note', 'reference')
+
+
+def whole(monkeypatch, paths, **options):
+    """Score ``paths`` the way before streaming: every bag read whole (load_run)."""
+    with monkeypatch.context() as patch:
+        def refuse(*args, **kwargs):
+            raise bag_stream.NotStreamable('read whole')
+        patch.setattr(bag_stream, 'stream_run', refuse)
+        return bag_scores.score_bags(paths, **options)
+
+
+def streamed(monkeypatch, paths, **options):
+    """Score ``paths`` chunk by chunk; fail if a bag was read whole instead."""
+    taken = []
+    original = bag_stream.stream_run
+
+    def spy(*args, **kwargs):
+        found = original(*args, **kwargs)
+        taken.append(found[0].source)
+        return found
+    with monkeypatch.context() as patch:
+        patch.setattr(bag_stream, 'stream_run', spy)
+        scores = bag_scores.score_bags(paths, **options)
+    assert taken == [str(p) for p in paths]
+    return scores
+
+
+def assert_scores_equal(new, old, rtol=1e-12):
+    assert len(new) == len(old)
+    for a, b in zip(new, old):
+        for name in FIELDS:
+            assert getattr(a, name) == getattr(b, name), (a.path, name)
+        for which in ('scores', 'full_run'):
+            mine, theirs = getattr(a, which), getattr(b, which)
+            assert list(mine) == list(theirs)
+            for name, value in theirs.items():
+                if isinstance(value, float) and math.isfinite(value) and value != 0.0:
+                    assert abs(mine[name] - value) <= rtol * abs(value), (a.path, which, name)
+                else:
+                    assert mine[name] == value or (math.isnan(mine[name])
+                                                   and math.isnan(value)), (which, name)
+        assert (a.gains is None) == (b.gains is None)
+        for name, value in (b.gains or {}).items():
+            assert abs(a.gains[name] - value) <= rtol * max(abs(value), 1e-300), name
+        assert np.array_equal(a.spectrum[0], b.spectrum[0])
+        assert np.array_equal(a.spectrum[1], b.spectrum[1])
+
+
+@pytest.mark.parametrize('block', [bag_stream.BLOCK_STATES, 500])
+def test_the_reference_bags_score_as_read_whole(monkeypatch, block):
+    monkeypatch.setattr(bag_stream, 'BLOCK_STATES', block)
+    assert_scores_equal(streamed(monkeypatch, REFERENCE), whole(monkeypatch, REFERENCE))
+
+
+def long_bag(path: Path, seconds: float, scenario: str, mass: np.ndarray | None = None,
+             chunk_size: int = 64 * 1024) -> Path:
+    """Write a synthetic recorded run: ``seconds`` at 1 kHz, sample 0 twice, random signals."""
+    steps = int(round(seconds * 1000))
+    rng = np.random.default_rng(7)
+    t = np.arange(steps + 1) * 1e-3
+    values = rng.normal(size=(steps + 1, len(SAMPLE_CHANNELS)))
+    values += np.sin(2 * np.pi * 1.7 * t)[:, None]
+    column = {name: i for i, name in enumerate(SAMPLE_CHANNELS)}
+    values[:, column['sprung_mass']] = 94.38 if mass is None else mass
+    values[:, column['road_height']] = np.round(values[:, column['road_height']], 3)
+    started = convert.event_msg(0, 'plant', 'started', 'ok',
+                                {'scenario': scenario, 'steps': steps})
+    active = convert.event_msg(0, 'controller', 'controller_active', 'ok',
+                               {'controller': 'passive'})
+    with bag.BagWriter(path, chunk_size=chunk_size) as writer:
+        writer.add_topic(STATE, 'sensor_msgs/msg/JointState')
+        writer.add_topic(EVENTS, 'diagnostic_msgs/msg/DiagnosticArray')
+        writer.write(EVENTS, serialize_message(started), 0, 0)
+        writer.write(EVENTS, serialize_message(active), 0, 0)
+        reuse = None
+        for k in [0, *range(steps + 1)]:
+            ns = k * 1_000_000
+            reuse = convert.state_msg(PlantSample(t[k], *values[k]), ns, reuse)
+            writer.write(STATE, serialize_message(reuse), ns, ns)
+        done = convert.event_msg(steps * 1_000_000, 'plant', 'finished', 'ok',
+                                 {'steps': steps})
+        writer.write(EVENTS, serialize_message(done), steps * 1_000_000, steps * 1_000_000)
+    return path
+
+
+@pytest.fixture(scope='module')
+def long_bags(tmp_path_factory):
+    root = tmp_path_factory.mktemp('long')
+    seconds = 180.0
+    n = int(seconds * 1000) + 1
+    ramp = np.interp(np.arange(n) * 1e-3, [0.0, 60.0, 120.0], [94.38, 150.0, 150.0])
+    return [long_bag(root / 'bump_long', seconds, 'bump'),
+            long_bag(root / 'random_long', seconds, 'random_d', mass=ramp)]
+
+
+def test_a_long_run_scores_as_read_whole(monkeypatch, long_bags):
+    # 180001 samples in blocks of 2**14: the sums run over many blocks.
+    new = streamed(monkeypatch, long_bags)
+    assert_scores_equal(new, whole(monkeypatch, long_bags))
+    assert new[0].samples == 1001 and new[0].states == 180001
+    assert new[1].mass.endswith('-> 150 kg over 0..60 s')       # a ramp, found in blocks
+    # A window over the whole run: the whole-run scores are the window's.
+    window = (0.0, 200.0)
+    new = streamed(monkeypatch, long_bags, window=window)
+    assert_scores_equal(new, whole(monkeypatch, long_bags, window=window))
+    assert new[0].full_run == new[0].scores
+
+
+def test_missing_samples_are_counted_and_refused_as_before(monkeypatch, tmp_path, long_bags):
+    # The states of a middle chunk taken out: the same one-line refusal, the same counts.
+    reader = bag.BagReader(long_bags[0])
+    cut = tmp_path / 'gap'
+    with bag.BagWriter(cut, chunk_size=64 * 1024) as writer:
+        for name, info in reader.topic_info().items():
+            writer.add_topic(name, info.type_name)
+        for message in reader.messages():
+            if message.topic == STATE and 50_000_000_000 <= message.log_time_ns < 51_000_000_000:
+                continue
+            writer.write(message.topic, message.data, message.log_time_ns,
+                         message.publish_time_ns)
+    failures_new, failures_old = [], []
+    streamed_scores = bag_scores.score_bags([cut], failures=failures_new)
+    whole_scores = whole(monkeypatch, [cut], failures=failures_old)
+    assert streamed_scores == whole_scores == []
+    assert failures_new == failures_old and '1000 samples missing' in failures_new[0][1]
+    # Salvaged: read whole, as before.
+    (salvaged,) = bag_scores.score_bags([cut], salvage=True)
+    assert salvaged.coverage.missing == 1000 and salvaged.partial is not None
+
+
+@pytest.mark.parametrize('mass', [
+    [94.0] * 9, [94.0] * 4 + [120.0] * 5, [94.0, 94.0, 96.0, 98.0, 100.0, 100.0, 100.0],
+    [94.0, 96.0, 98.0, 98.0, 100.0], [94.0, 95.0, 94.0, 95.0], [94.0, math.nan, 95.0],
+    [math.nan] * 3, [94.0, 96.0, 98.0 + 1e-9, 100.0, 100.0],
+])
+def test_the_mass_trace_describes_as_describe_mass(mass):
+    mass = np.asarray(mass, dtype=float)
+    t = np.arange(mass.size) * 0.25
+    expected = analysis.describe_mass(t, mass)
+    for cuts in ([], [1], [2, 3], list(range(1, mass.size))):
+        trace = MassTrace()
+        for piece_t, piece_m in zip(np.split(t, cuts), np.split(mass, cuts)):
+            trace.add(piece_t, piece_m)
+        assert trace.describe() == expected, cuts
+
+
+def test_the_folded_states_give_the_kept_record_s_report():
+    # As the monitor gets them: sample 0 twice, batches of 37, one gap, a NaN late on.
+    rng = np.random.default_rng(3)
+    k = np.array([0, 0, *range(1, 400), *range(405, 1001)])
+    t_ns = k * 1_000_000
+    channels = {name: rng.normal(size=k.size) for name in topics.STATE_CHANNELS}
+    channels['body_position'][700] = math.nan
+    summary = StateSummary((0.2, 0.9), 1_000_000)
+    for start in range(0, k.size, 37):
+        summary.add(t_ns[start:start + 37], {n: v[start:start + 37] for n, v in channels.items()})
+    keep = np.ones(k.size, dtype=bool)
+    keep[1] = False
+    kept = {name: values[keep] for name, values in channels.items()}
+    record = RunRecord('bump', 'passive', 'x', t_ns[keep] / timebase.NS_PER_S, kept,
+                       (0.2, 0.9))
+    expected = score_result(record)
+    for name, value in summary.scores.scores().items():
+        assert abs(float(value) - expected[name]) <= 1e-12 * abs(expected[name]), name
+    assert summary.samples == record.samples
+    assert summary.gaps.coverage(1000) == coverage(t_ns[keep], 1_000_000, 1000)
+    plant = load_plant()
+    assert diagnose(*summary.non_finite, plant, 'passive') == diagnose(record.t, kept, plant,
+                                                                      'passive')
+    assert f'non-finite at t = {k[700] / 1000:.6g} s' in diagnose(*summary.non_finite, plant,
+                                                                   'passive')
+
