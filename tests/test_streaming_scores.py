@@ -28,7 +28,7 @@ FIELDS = ('scenario', 'controller', 'mass', 'window', 'sampling_rate', 'samples'
 
 
 def whole(monkeypatch, paths, **options):
-    """Score ``paths`` the way before streaming: every bag read whole (load_run)."""
+    """Return the scores of ``paths`` with every bag read whole (load_run), as before."""
     with monkeypatch.context() as patch:
         def refuse(*args, **kwargs):
             raise bag_stream.NotStreamable('read whole')
@@ -192,8 +192,6 @@ def test_the_folded_states_give_the_kept_record_s_report():
     assert summary.samples == record.samples
     assert summary.gaps.coverage(1000) == coverage(t_ns[keep], 1_000_000, 1000)
     plant = load_plant()
-    assert diagnose(*summary.non_finite, plant, 'passive') == diagnose(record.t, kept, plant,
-                                                                      'passive')
-    assert f'non-finite at t = {k[700] / 1000:.6g} s' in diagnose(*summary.non_finite, plant,
-                                                                   'passive')
-
+    found = diagnose(*summary.non_finite, plant, 'passive')
+    assert found == diagnose(record.t, kept, plant, 'passive')
+    assert f'non-finite at t = {k[700] / 1000:.6g} s' in found
