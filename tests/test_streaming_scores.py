@@ -28,7 +28,7 @@ FIELDS = ('scenario', 'controller', 'mass', 'window', 'sampling_rate', 'samples'
 
 
 def whole(monkeypatch, paths, **options):
-    """Return the scores of ``paths`` with every bag read whole (load_run), as before."""
+    """Return the scores of ``paths``, each bag read by load_run, as before streaming."""
     with monkeypatch.context() as patch:
         def refuse(*args, **kwargs):
             raise bag_stream.NotStreamable('read whole')
