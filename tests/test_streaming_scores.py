@@ -195,3 +195,27 @@ def test_the_folded_states_give_the_kept_record_s_report():
     found = diagnose(*summary.non_finite, plant, 'passive')
     assert found == diagnose(record.t, kept, plant, 'passive')
     assert f'non-finite at t = {k[700] / 1000:.6g} s' in found
+
+
+def test_a_long_run_is_plotted_decimated_while_read(monkeypatch, long_bags, tmp_path):
+    from suspension_sim.app.plot import plot_bags
+    from suspension_sim.evaluation import plot_record
+    from suspension_sim.evaluation.scores import sampling_rate, welch_psd
+
+    (score,) = bag_scores.score_bags(long_bags[1:])
+    run = plot_record.plot_run(long_bags[1], score.window, score.sampling_rate)
+    full = analysis.load_run(long_bags[1])
+    assert run.meta['decimated'] == full.samples == 180001
+    assert run.mass == full.mass and run.events == full.events
+    per_bin = -(-(full.samples + 1) // plot_record.BINS)      # the bag holds sample 0 twice
+    edges = np.arange(0, full.samples, per_bin)
+    assert np.array_equal(run.t[0::2], full.t[edges])
+    assert np.array_equal(run.t[1::2], full.t[np.append(edges[1:], full.samples) - 1])
+    for name in ('body_acceleration', 'road_height', 'applied_force'):
+        assert np.array_equal(run[name][0::2], np.minimum.reduceat(full[name], edges)), name
+        assert np.array_equal(run[name][1::2], np.maximum.reduceat(full[name], edges)), name
+    mask = full.window_mask(score.window)
+    f, psd = welch_psd(full['body_acceleration'][mask], sampling_rate(full.t[mask]))
+    assert np.array_equal(run.meta['psd'][0], f) and np.array_equal(run.meta['psd'][1], psd)
+    written = plot_bags(long_bags, tmp_path)
+    assert sorted(Path(p).name for p in written) == ['plot_psd.png', 'plot_time.png']

@@ -4,7 +4,10 @@
 Each bag is loaded and scored as ``suspension score`` does (the gains against the passive
 run of the same road among the bags given), then drawn by the report's figure module: the
 time responses (body acceleration, deflection, dynamic tire load, actuator force, road),
-the PSD of the body acceleration and, when a passive bag is among them, the gains.
+the PSD of the body acceleration and, when a passive bag is among them, the gains. A long
+run is read chunk by chunk and decimated as it is read
+(:mod:`~suspension_sim.evaluation.plot_record`): memory does not grow with the bag but by
+the window's body acceleration.
 """
 
 from __future__ import annotations
@@ -15,8 +18,8 @@ import sys
 from typing import Sequence
 
 from suspension_msgs_py.config import ConfigError
-from suspension_sim.evaluation.analysis import load_run
 from suspension_sim.evaluation.bag_scores import score_bags
+from suspension_sim.evaluation.plot_record import plot_run
 from suspension_sim.evaluation.report.figures import draw_run_figures
 from suspension_sim.evaluation.report.runs import controller_colours
 
@@ -42,7 +45,7 @@ def plot_bags(paths: Sequence[str | os.PathLike], out: str | os.PathLike,
     for score in score_bags(paths, window=window):
         if score.config_note:       # an older bag: drawn with today's configuration folder
             print(f'suspension plot: note: {score.config_note}', file=sys.stderr)
-        run = load_run(score.path)
+        run = plot_run(score.path, score.window, score.sampling_rate)
         run.window = score.window
         run.scores = score.scores
         run.meta['performance_gains'] = score.gains

@@ -49,7 +49,7 @@ class NotStreamable(Exception):
     """This bag is read whole instead (see the module docstring for which)."""
 
 
-def _states(path: Path, reader, decoder: StateDecoder, events: list):
+def state_blocks(path: Path, reader, decoder: StateDecoder, events: list):
     """
     Yield blocks of states ``(t_ns, channels)``: stamp order, each stamp once.
 
@@ -178,7 +178,7 @@ def window_digest(path: Path, window) -> tuple | None:
     """Return the digests of :class:`Digest` of a bag over ``window``, read chunk by chunk."""
     reader = _open(path)
     digest = Digest(window)
-    for t_ns, channels in _states(path, reader, StateDecoder(), []):
+    for t_ns, channels in state_blocks(path, reader, StateDecoder(), []):
         digest.add(t_ns, t_ns / NS_PER_S, channels)
     return digest.value()
 
@@ -230,7 +230,7 @@ def stream_run(path, resolve: Callable[[RunRecord], tuple[Any, Any]],
     count = 0
 
     def record() -> RunRecord:
-        return _record(path, reader, config, decoder, raw_events, gaps, mass)
+        return streamed_record(path, reader, config, decoder, raw_events, gaps, mass)
 
     def consume(start, t_ns, channels):
         t = t_ns / NS_PER_S
@@ -238,7 +238,7 @@ def stream_run(path, resolve: Callable[[RunRecord], tuple[Any, Any]],
             stat.add(start, t, channels)
         digest.add(t_ns, t, channels)
 
-    for t_ns, channels in _states(path, reader, decoder, raw_events):
+    for t_ns, channels in state_blocks(path, reader, decoder, raw_events):
         if not count:
             missing = [name for name in REQUIRED_CHANNELS if name not in channels]
             if missing:
@@ -313,8 +313,8 @@ def _finish(run: RunRecord, scored: dict, stats: list[WindowStats],
             'counts': dict(run.meta['topic_counts']), 'coverage': run.meta['coverage']}
 
 
-def _record(path: Path, reader, config, decoder: StateDecoder, raw_events: list,
-            gaps: StampGaps, mass: MassTrace) -> RunRecord:
+def streamed_record(path: Path, reader, config, decoder: StateDecoder, raw_events: list,
+                    gaps: StampGaps, mass: MassTrace) -> RunRecord:
     """Return the record ``load_run`` would return, without its samples."""
     events = [e for *_, data in sorted(raw_events, key=lambda item: item[:2])
               for e in decode_events(data)]

@@ -370,11 +370,16 @@ def _psd_figure(path: Path, runs: Sequence[RunRecord], title: str,
     fig = Figure(figsize=(9.0, 4.6), layout='constrained')
     ax = fig.subplots()
     for run, label in zip(runs, run_labels(runs)):
-        mask = run.window_mask()
-        try:
-            f, psd = welch_psd(run['body_acceleration'][mask], sampling_rate(run.t[mask]))
-        except ValueError:
-            continue    # not uniformly sampled: the run keeps its time responses
+        if 'psd' in run.meta:       # a decimated run: its PSD computed as it was read
+            if run.meta['psd'] is None:
+                continue
+            f, psd = run.meta['psd']
+        else:
+            mask = run.window_mask()
+            try:
+                f, psd = welch_psd(run['body_acceleration'][mask], sampling_rate(run.t[mask]))
+            except ValueError:
+                continue    # not uniformly sampled: the run keeps its time responses
         ax.loglog(f[1:], psd[1:], label=label, color=colours[run.controller],
                   lw=1.6 if run.controller == 'passive' else 1.2)
     ax.axvspan(4.0, 8.0, color='#f0e0c0', alpha=0.35, lw=0, label='4-8 Hz (ISO 2631)')
