@@ -6,6 +6,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 import pytest
 from suspension_sim.app import monitor
 from suspension_sim.app.graph import run_graph
+from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run
 from suspension_sim.scenario import load_scenario
 
@@ -24,3 +25,20 @@ def test_states_decoded_in_batches_equal_simulate_bit_for_bit(monkeypatch):
     assert_allclose(result.record.t, reference.t, rtol=0, atol=1e-12)
     for name in ('body_acceleration', 'deflection', 'tire_load', 'applied_force'):
         assert_array_equal(result.record[name], reference[name], err_msg=name)
+
+
+def test_states_folded_as_they_arrive_give_the_scores_of_simulate(monkeypatch):
+    # No per-step history: the batches are folded into the scores and the coverage.
+    monkeypatch.setattr(monitor, 'DECODE_BATCH', 64)
+    result = run_graph('bump', 'tdannc', duration=1.0, timeout=120, progress=False,
+                       keep_states=False)
+    assert result.ok, result.report()
+    assert result.record.samples == 0 and result.record.meta['samples'] == 1001
+    assert result.report()['steps'] == 1000
+    covered = result.record.meta['coverage']
+    assert covered.complete and covered.present == 1001
+    scenario = dataclasses.replace(load_scenario('bump'), duration=1.0, score_end=1.0)
+    reference = score_result(run(scenario, 'tdannc'))
+    assert list(result.record.scores) == list(reference)
+    for name, value in reference.items():
+        assert_allclose(result.record.scores[name], value, rtol=1e-12, atol=0, err_msg=name)

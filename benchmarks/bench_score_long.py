@@ -1,0 +1,115 @@
+"""
+``suspension score`` on long bags: wall time and peak RSS against the bag's length.
+
+Run: ``.venv/bin/python benchmarks/bench_score_long.py SOURCE --copies 1 5 60`` where
+SOURCE is a bag a lockstep graph recorded (``suspension graph --scenario random_d
+--controller tdannc --duration 60 --bag SOURCE``). A graph run of an hour takes hours
+here, and on a loaded machine its recorder may lose states; so each long bag is SOURCE
+repeated ``copies`` times end to end: every message of every topic, its log times and its
+states' stamps shifted by the source's length, the plant's ``started`` event saying the
+steps of the whole, sample 0 of each later copy left out (its stamp is the previous copy's
+last). The states are those of the source again, so the scores differ from a true long run
+but the work is the same: the same topics, chunks and compression. Each bag is scored by
+``suspension score --json`` in a child process (its ``VmHWM``, as ``bench_soak.py`` reads
+it), then deleted. Nothing is asserted: a markdown table is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+import shutil
+import struct
+import sys
+import tempfile
+
+from rclpy.serialization import deserialize_message, serialize_message
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / 'benchmarks'))
+
+from bench_soak import score_soak  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402, I100
+from suspension_msgs_py import bag, cdr, topics  # noqa: E402
+from suspension_msgs_py.bag.attachments import file_attachments  # noqa: E402
+
+STATE = topics.absolute(topics.STATE)
+EVENTS = topics.absolute(topics.EVENTS)
+_STAMP = struct.Struct('<iI')       # header.stamp after the 4-byte CDR encapsulation
+
+
+def _shifted_state(data: bytes, shift_ns: int) -> bytes:
+    stamp = cdr.cdr_stamp_ns(data) + shift_ns
+    sec, nanosec = divmod(stamp, 1_000_000_000)
+    return data[:4] + _STAMP.pack(sec, nanosec) + data[12:]
+
+
+def _with_steps(data: bytes, steps: int) -> bytes:
+    msg = deserialize_message(data, DiagnosticArray)
+    for status in msg.status:
+        for value in status.values:
+            if value.key == 'steps':
+                value.value = str(steps)
+    return serialize_message(msg)
+
+
+def repeated(source: Path, copies: int, target: Path) -> Path:
+    """Write ``source`` repeated ``copies`` times end to end into the bag ``target``."""
+    reader = bag.BagReader(source)
+    infos = reader.topic_info()
+    states = [m for m in reader.messages([STATE])]
+    first_ns, last_ns = cdr.cdr_stamp_ns(states[0].data), cdr.cdr_stamp_ns(states[-1].data)
+    length = last_ns - first_ns
+    steps = copies * (infos[STATE].message_count - 1)
+    with bag.BagWriter(target) as writer:
+        for path in reader.files:
+            for found in file_attachments(path):
+                writer.add_attachment(found.name, found.data, found.media_type)
+        for name, info in infos.items():
+            writer.add_topic(name, info.type_name, info.offered_qos_profiles,
+                             type_description_hash=info.type_description_hash)
+        for copy in range(copies):
+            shift = copy * length
+            for message in reader.messages():
+                data = message.data
+                if message.topic == STATE:
+                    if copy and cdr.cdr_stamp_ns(data) == first_ns:
+                        continue
+                    data = _shifted_state(data, shift)
+                elif message.topic == EVENTS:
+                    if copy:
+                        continue        # the events of one run: those of the first copy
+                    data = _with_steps(data, steps)
+                writer.write(message.topic, data, message.log_time_ns + shift,
+                             message.publish_time_ns + shift)
+    return target
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
+    parser.add_argument('source', help='a recorded lockstep bag (e.g. 60 s of random_d)')
+    parser.add_argument('--copies', type=int, nargs='+', default=[1, 5, 60])
+    parser.add_argument('--keep', default=None, metavar='DIR',
+                        help='write the bags into DIR and keep them (default: deleted)')
+    args = parser.parse_args(argv)
+    lines = ['| bag | states | size (MB) | score (s) | score peak RSS (MB) | status |',
+             '|---|---:|---:|---:|---:|---|']
+    with tempfile.TemporaryDirectory(prefix='bench-score-long-') as folder:
+        for copies in args.copies:
+            target = repeated(Path(args.source), copies,
+                              Path(args.keep or folder) / f'x{copies}')
+            size = sum(p.stat().st_size for p in target.iterdir()) / 2 ** 20
+            count = bag.BagReader(target).count(STATE)
+            scored = score_soak(target)
+            lines.append(f'| {copies} x {args.source} | {count} | {size:.1f} | '
+                         f"{scored['seconds']:.2f} | {scored['peak_rss_mb']:.1f} | "
+                         f"{scored['status']} {scored['stderr'][:80]} |")
+            print(lines[-1], flush=True)
+            if not args.keep:
+                shutil.rmtree(target)
+    print('\n'.join(lines))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
