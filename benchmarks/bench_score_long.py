@@ -23,15 +23,12 @@ import struct
 import sys
 import tempfile
 
+# bench_soak sits beside this script, which Python puts first on the path.
+from bench_soak import score_soak
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message, serialize_message
-
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / 'benchmarks'))
-
-from bench_soak import score_soak  # noqa: E402
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402, I100
-from suspension_msgs_py import bag, cdr, topics  # noqa: E402
-from suspension_msgs_py.bag.attachments import file_attachments  # noqa: E402
+from suspension_msgs_py import bag, cdr, topics
+from suspension_msgs_py.bag.attachments import file_attachments
 
 STATE = topics.absolute(topics.STATE)
 EVENTS = topics.absolute(topics.EVENTS)
@@ -57,7 +54,7 @@ def repeated(source: Path, copies: int, target: Path) -> Path:
     """Write ``source`` repeated ``copies`` times end to end into the bag ``target``."""
     reader = bag.BagReader(source)
     infos = reader.topic_info()
-    states = [m for m in reader.messages([STATE])]
+    states = list(reader.messages([STATE]))
     first_ns, last_ns = cdr.cdr_stamp_ns(states[0].data), cdr.cdr_stamp_ns(states[-1].data)
     length = last_ns - first_ns
     steps = copies * (infos[STATE].message_count - 1)
