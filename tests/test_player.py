@@ -240,3 +240,35 @@ def test_timed_replay_holds_its_rate_with_a_recorder_and_a_subscriber_in_other_p
     assert recorder.returncode == 0, recorder_log
     times = BagReader(str(recorded)).messages(topics=[topics.absolute(topics.STATE)])
     assert len({m.publish_time_ns for m in times}) == states
+
+
+@pytest.mark.parametrize('block', [1, 7, 1024])
+def test_the_replay_queue_reads_twice_in_the_order_of_a_full_sort(monkeypatch, tmp_path, block):
+    from suspension_msgs_py import bag
+    from suspension_msgs_py.bag import replay
+
+    # Publish times up to 40 ms either side of the log time, and many equal ones.
+    rng = np.random.default_rng(5)
+    path = tmp_path / 'shuffled'
+    with bag.BagWriter(path, chunk_size=2048) as writer:
+        for name in ('/a', '/b'):
+            writer.add_topic(name, 'std_msgs/msg/String')
+        for i in range(3000):
+            log = i * 1_000_000
+            publish = max(0, log + int(rng.integers(-40, 41)) * 1_000_000)
+            writer.write(('/a', '/b')[i % 2], i.to_bytes(4, 'little'), log, publish)
+    monkeypatch.setattr(replay, 'BLOCK', block)
+    reader = BagReader(path)
+    every = sorted((m.publish_time_ns, i, m.topic, m.data[::-1])
+                   for i, m in enumerate(reader.messages(['/a', '/b'])))
+    queue = replay.ReplayQueue(reader, ['/a', '/b'], lambda topic, data: data[::-1])
+    assert len(queue) == 3000 and queue.first_ns == every[0][0]
+    taken, held = [], 0
+    while queue.peek() is not None:
+        held = max(held, len(queue._heap))
+        taken.append(queue.pop())
+    assert taken == every
+    # Held: the messages read ahead of their turn, a block and the 80 ms of disorder.
+    assert held <= 2 * block + 81
+    with pytest.raises(IndexError):
+        queue.pop()

@@ -8,7 +8,9 @@ lockstep`` follows a live plant instead: a message goes out once its stamp is at
 with ``topics: ['/road']`` a recorded road drives a live plant and a different controller,
 so two controllers meet exactly the same road. The bag is only read, never modified; a road
 recorded in the older ``sensor_msgs/JointState`` layout is replayed in today's
-(:func:`suspension_msgs_py.road_layout.upgrade_road`), the same numbers.
+(:func:`suspension_msgs_py.road_layout.upgrade_road`), the same numbers. The bag is read
+chunk by chunk, twice (:class:`~suspension_msgs_py.bag.replay.ReplayQueue`): the replay
+holds only the messages read ahead of their publish time, whatever the bag's length.
 
 A bag holds the contract's topics under their names in the root namespace
 (``/suspension/state``, see the recorder); the player publishes each on its relative name
@@ -37,6 +39,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from suspension_msgs_py import road_layout, timebase, topics
 from suspension_msgs_py.bag import BagError, BagReader
+from suspension_msgs_py.bag.replay import ReplayQueue
 from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.ros.runner import run_node, StartupError
 
@@ -118,11 +121,10 @@ class PlayerNode(Node):
             if self.mode == 'lockstep' or bag_clock in selected:
                 # Sim time comes from the live plant (lockstep) or from this player.
                 selected = [t for t in selected if t != bag_clock]
-            self.queue = sorted(
-                ((m.publish_time_ns, i, m.topic,
-                  replayed_data(m.topic, available[m.topic], m.data))
-                 for i, m in enumerate(reader.messages(topics=selected))),
-                key=lambda item: item[:2])
+            # Read chunk by chunk, twice (ReplayQueue): nothing kept per message of the bag.
+            self.queue = ReplayQueue(
+                reader, selected, lambda topic, data: replayed_data(topic, available[topic],
+                                                                    data))
         except BagError as exc:
             raise StartupError(str(exc)) from None
         except ValueError as exc:       # a road chunk of the older layout that is not one
@@ -145,7 +147,7 @@ class PlayerNode(Node):
             self.create_subscription(Clock, topics.CLOCK, self._on_clock, qos.CLOCK_QOS)
         else:
             self.clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK_QOS)
-            self.start_ns = self.queue[0][0] if self.queue else 0
+            self.start_ns = self.queue.first_ns
             self.last_clock_ns: int | None = None
             self.started_at: float | None = None
         self.create_timer(TICK, self._tick)
@@ -198,12 +200,12 @@ class PlayerNode(Node):
         # subscriber by more than its depth would drop messages; pause until it caught up.
         queue = self.queue
         paced = self.mode == 'lockstep'
-        while self.next < len(queue) and queue[self.next][0] <= horizon_ns:
+        while (following := queue.peek()) is not None and following[0] <= horizon_ns:
             if paced and self.unchecked >= FLOW_BATCH:
                 if not self._caught_up():
                     return
                 self.unchecked = 0
-            _, _, topic, data = queue[self.next]
+            _, _, topic, data = queue.pop()
             self.publishers_by_topic[topic].publish(data)
             self.next += 1
             self.unchecked += 1
