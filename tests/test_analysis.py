@@ -14,9 +14,10 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from suspension_msgs_py import bag, cdr, timebase, topics
+from suspension_msgs_py.bag.attachments import file_attachments
 from suspension_msgs_py.ros import convert
 from suspension_sim.app import cli
-from suspension_sim.evaluation import analysis, bag_scores, simulate
+from suspension_sim.evaluation import analysis, bag_scores, bag_stream, simulate
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import (BASIC_SCORES, full_score_result, performance_gain,
                                               SCORES)
@@ -276,8 +277,37 @@ def test_same_road_is_checked_on_the_samples(in_process, monkeypatch):
             run.channels['road_height'] = run.channels['road_height'] + 1e-12
         return run
 
-    monkeypatch.setattr(bag_scores, 'load_run', shifted)
-    assert bag_scores.score_bags([BUMP_TDANNC, BUMP_PASSIVE], plant)[0].gains is None
+    with monkeypatch.context() as patch:
+        patch.setattr(bag_scores, 'load_run', shifted)
+        patch.setattr(bag_stream, 'stream_run', refuse_streaming)
+        assert bag_scores.score_bags([BUMP_TDANNC, BUMP_PASSIVE], plant)[0].gains is None
+
+
+def refuse_streaming(*args, **kwargs):
+    raise bag_stream.NotStreamable('read whole')
+
+
+def test_same_road_is_checked_on_the_samples_of_streamed_bags(in_process, tmp_path):
+    # The passive bag again with one road height 1e-12 m higher: no partner.
+    plant, _ = in_process
+    reader = bag.BagReader(BUMP_PASSIVE)
+    road = topics.STATE_CHANNELS.index('road_height')
+    shifted = tmp_path / 'shifted'
+    with bag.BagWriter(shifted) as writer:
+        for name, info in reader.topic_info().items():
+            writer.add_topic(name, info.type_name)
+        for i, message in enumerate(reader.messages()):
+            data = message.data
+            if message.topic == IN_BAG_STATE and i % 1000 == 500:
+                msg = deserialize_message(data, JointState)
+                msg.position[road] += 1e-12
+                data = serialize_message(msg)
+            writer.write(message.topic, data, message.log_time_ns, message.publish_time_ns)
+        for path in reader.files:
+            for found in file_attachments(path):
+                writer.add_attachment(found.name, found.data, found.media_type)
+    assert bag_scores.score_bags([BUMP_TDANNC, shifted], plant)[0].gains is None
+    assert bag_scores.score_bags([BUMP_TDANNC, BUMP_PASSIVE], plant)[0].gains is not None
 
 
 @pytest.mark.parametrize('schedule, text', [

@@ -60,9 +60,11 @@ def state_blocks(path: Path, reader, decoder: StateDecoder, events: list):
     held = 0
     try:
         for part in reader.iter_topics([STATE, EVENTS], rows=[STATE]):
-            for message in part[EVENTS].messages:
+            for message in part[EVENTS].messages if EVENTS in part else ():
                 events.append((message.log_time_ns, len(events), message.data))
-            data = part[STATE]
+            data = part.get(STATE)
+            if data is None:
+                continue
             for rows in data.rows:
                 decoder.add_rows(rows)
             decoder.add_messages([m.data for m in data.messages])
