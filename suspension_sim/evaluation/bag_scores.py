@@ -2,10 +2,12 @@
 Scores of recorded runs: every score per bag, gains against passive.
 
 ``suspension score BAG...`` is this module on the command line (its output is
-:mod:`suspension_sim.evaluation.score_output`). Each bag is loaded
-(:func:`~suspension_sim.evaluation.analysis.load_run`) and scored over its scenario's
-scoring window (:func:`score_run`); among several bags, a run gets the performance gains
-of eq. 11 against the passive run of the same scenario, road and mass schedule
+:mod:`suspension_sim.evaluation.score_output`). Each bag is scored over its scenario's
+scoring window chunk by chunk, in a memory that grows by 8 bytes a state
+(:func:`~suspension_sim.evaluation.bag_stream.stream_run`); a bag that pass cannot take
+is loaded whole (:func:`~suspension_sim.evaluation.analysis.load_run`) and scored by
+:func:`score_run`, with the same scores. Among several bags, a run gets the performance
+gains of eq. 11 against the passive run of the same scenario, road and mass schedule
 (:func:`score_bags`).
 """
 
