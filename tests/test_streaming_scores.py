@@ -80,7 +80,7 @@ def test_the_reference_bags_score_as_read_whole(monkeypatch, block):
 
 
 def long_bag(path: Path, seconds: float, scenario: str, mass: np.ndarray | None = None,
-             chunk_size: int = 64 * 1024) -> Path:
+             chunk_size: int = 64 * 1024, events_last: bool = False) -> Path:
     """Write a synthetic recorded run: ``seconds`` at 1 kHz, sample 0 twice, random signals."""
     steps = int(round(seconds * 1000))
     rng = np.random.default_rng(7)
@@ -97,8 +97,9 @@ def long_bag(path: Path, seconds: float, scenario: str, mass: np.ndarray | None 
     with bag.BagWriter(path, chunk_size=chunk_size) as writer:
         writer.add_topic(STATE, 'sensor_msgs/msg/JointState')
         writer.add_topic(EVENTS, 'diagnostic_msgs/msg/DiagnosticArray')
-        writer.write(EVENTS, serialize_message(started), 0, 0)
-        writer.write(EVENTS, serialize_message(active), 0, 0)
+        if not events_last:
+            writer.write(EVENTS, serialize_message(started), 0, 0)
+            writer.write(EVENTS, serialize_message(active), 0, 0)
         reuse = None
         for k in [0, *range(steps + 1)]:
             ns = k * 1_000_000
@@ -106,6 +107,10 @@ def long_bag(path: Path, seconds: float, scenario: str, mass: np.ndarray | None 
             writer.write(STATE, serialize_message(reuse), ns, ns)
         done = convert.event_msg(steps * 1_000_000, 'plant', 'finished', 'ok',
                                  {'steps': steps})
+        if events_last:
+            for event in (started, active):
+                writer.write(EVENTS, serialize_message(event), steps * 1_000_000,
+                             steps * 1_000_000)
         writer.write(EVENTS, serialize_message(done), steps * 1_000_000, steps * 1_000_000)
     return path
 
@@ -131,6 +136,15 @@ def test_a_long_run_scores_as_read_whole(monkeypatch, long_bags):
     new = streamed(monkeypatch, long_bags, window=window)
     assert_scores_equal(new, whole(monkeypatch, long_bags, window=window))
     assert new[0].full_run == new[0].scores
+
+
+def test_states_before_the_started_event_wait_for_the_window(monkeypatch, tmp_path):
+    # An older bag (no run configuration) whose plant events come after its states.
+    path = long_bag(tmp_path / 'late_events', 30.0, 'bump', events_last=True)
+    monkeypatch.setattr(bag_stream, 'BLOCK_STATES', 1000)
+    new = streamed(monkeypatch, [path])
+    assert_scores_equal(new, whole(monkeypatch, [path]))
+    assert new[0].samples == 1001 and new[0].config_note is not None
 
 
 def test_missing_samples_are_counted_and_refused_as_before(monkeypatch, tmp_path, long_bags):
