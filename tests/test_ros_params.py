@@ -17,7 +17,7 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from suspension_control.nodes.controller import ControllerNode
-from suspension_msgs_py.ros.ros_args import check_ros_args, RosArgsError
+from suspension_msgs_py.ros.ros_args import check_declared, check_ros_args, RosArgsError
 from suspension_sim.app import ros_params
 from suspension_sim.nodes.sensors import SensorsNode
 import yaml
@@ -116,3 +116,58 @@ def test_a_node_refuses_a_bad_ros_argument_in_one_line_with_status_2(args, words
     lines = [line for line in done.stderr.splitlines() if 'error:' in line]
     assert len(lines) == 1 and words in lines[0], done.stderr
     assert 'Traceback' not in done.stderr
+
+
+@pytest.mark.ros
+def test_a_parameter_name_the_node_does_not_declare_is_refused_with_the_closest_names(
+        tmp_path):
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text('controller:\n  ros__parameters:\n    skyhook:\n      c_skyy: 1500.0\n')
+    wildcard = tmp_path / 'wildcard.yaml'
+    wildcard.write_text("'/**':\n  ros__parameters:\n    tdc.lpp: 20.0\n")
+    other_node = tmp_path / 'other.yaml'
+    other_node.write_text('controller:\n  ros__parameters:\n    tdc.lp: 20.0\n'
+                          'plant:\n  ros__parameters:\n    scenario: bump\n')
+    cases = [
+        (['-p', 'controler:=tdannc'],
+         '-p controler:=tdannc: no such parameter of node controller (did you mean '
+         'controller?)'),
+        (['-p', 'controller:tdc.lpp:=20.0'], '-p controller:tdc.lpp:=20.0: no such '),
+        (['--params-file', str(typo)],
+         f'{typo}: controller.ros__parameters.skyhook.c_skyy: no such parameter of node '
+         'controller (did you mean skyhook.c_sky'),
+        (['--params-file', str(wildcard)],
+         f'{wildcard}: /**.ros__parameters.tdc.lpp: no such parameter of node controller '
+         '(did you mean tdc.lp'),
+        (['-p', 'zzzz:=1'], '-p zzzz:=1: no such parameter of node controller (--help '
+                            'lists its parameters)'),
+        # Another node's name and section are not this node's.
+        (['-p', 'plant:scenario:=bump', '--params-file', str(other_node)], None)]
+    for args, words in cases:
+        argv = ['controller', '--ros-args', *args]
+        context = Context()
+        rclpy.init(args=argv, context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+        try:
+            node = ControllerNode(context=context)
+            try:
+                if words is None:
+                    check_declared(node, argv)
+                    continue
+                with pytest.raises(RosArgsError) as caught:
+                    check_declared(node, argv)
+            finally:
+                node.destroy_node()
+        finally:
+            context.try_shutdown()
+        assert str(caught.value).startswith(words), (args, str(caught.value))
+        assert '\n' not in str(caught.value)
+
+
+def test_a_mistyped_parameter_ends_the_node_with_status_2_before_it_runs():
+    done = subprocess.run([sys.executable, '-m', 'suspension_control.nodes.controller',
+                           '--ros-args', '-p', 'controler:=tdannc'], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.splitlines()[-1] == (
+        'ControllerNode: error: -p controler:=tdannc: no such parameter of node controller '
+        '(did you mean controller?)')

@@ -5,11 +5,14 @@ rcl refuses a bad argument with an ``RCLError`` traceback whose message names ne
 file's line nor, often, the field (``Cannot have a value before ros__parameters at line
 9``). :func:`check_ros_args` reads the arguments rcl would read, ``-p NAME:=VALUE`` and
 ``--params-file FILE``, first and raises :class:`RosArgsError` with one line; what it lets
-through and rcl still refuses, :func:`explain` turns into one line.
+through and rcl still refuses, :func:`explain` turns into one line. Once the node is built,
+:func:`check_declared` refuses a name given for it that it does not declare (a typo rclpy
+would ignore, the run going ahead with the default), naming the closest declared names.
 """
 
 from __future__ import annotations
 
+import difflib
 from pathlib import Path
 import re
 import sys
@@ -140,6 +143,57 @@ def _flat(params: dict, prefix: str = '') -> list[tuple[str, Any]]:
 def _names(key: Any, node: str) -> bool:
     key = str(key)
     return key in WILDCARDS or key.lstrip('/') == node or key.rsplit('/', 1)[-1] == node
+
+
+def closest(name: str, names: Sequence[str]) -> str:
+    """Return ``' (did you mean a, b?)'`` for the names of ``names`` nearest ``name``, or ''."""
+    near = difflib.get_close_matches(name, list(names), n=3, cutoff=0.6)
+    return f" (did you mean {', '.join(near)}?)" if near else ''
+
+
+def check_declared(node, args: Sequence[str] | None) -> None:
+    """
+    Refuse a parameter given to the built ``node`` at start that it does not declare.
+
+    rclpy keeps an override it has no declaration for and never uses it: a mistyped
+    ``-p controler:=tdannc`` would run the default law. Which overrides apply to this node
+    is rcl's own matching of file sections and ``NODE:`` prefixes (the node's
+    ``_parameter_overrides``); the argument that gave the name is found in ``args`` for the
+    message. Raises :class:`RosArgsError` (one line: the file or ``-p``, the name, the
+    closest declared names).
+    """
+    given = getattr(node, '_parameter_overrides', {})
+    unknown = [name for name in given if not node.has_parameter(name)]
+    if not unknown:
+        return
+    name = unknown[0]
+    declared = node.list_parameters([], 0).names
+    where = _source(name, node, list(sys.argv if args is None else args))
+    raise RosArgsError(f'{where}: no such parameter of node {node.get_name()}'
+                       f'{closest(name, declared) or " (--help lists its parameters)"}')
+
+
+def _source(name: str, node, args: list[str]) -> str:
+    """Return the argument that gave ``name`` to ``node``: ``-p ...`` or ``FILE: KEY...``."""
+    found = f'parameter {name}'
+    for section in ros_sections(args):
+        for flag, value in zip(section, section[1:]):
+            if flag in PARAM_FLAGS:
+                target, _, rest = value.partition(':=')
+                prefix, _, bare = target.rpartition(':')
+                if bare == name and (not prefix or _names(prefix, node.get_name())):
+                    found = f'{flag} {value}'
+            elif flag in FILE_FLAGS and Path(value).is_file():
+                try:
+                    data = yaml.safe_load(Path(value).read_text(encoding='utf-8'))
+                except (OSError, yaml.YAMLError):
+                    continue
+                for key, part in (data.items() if isinstance(data, dict) else ()):
+                    params = part.get('ros__parameters') if isinstance(part, dict) else None
+                    if isinstance(params, dict) and _names(key, node.get_name()) and any(
+                            each == name for each, _ in _flat(params)):
+                        found = f'{value}: {key}.ros__parameters.{name}'
+    return found
 
 
 def explain(exc: BaseException) -> str:

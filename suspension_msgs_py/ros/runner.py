@@ -4,8 +4,9 @@ Spinning a node: the ``main()`` every executable shares.
 The EventsExecutor is several times faster than the single-threaded one for a lockstep
 loop, but it hangs when spun without a timeout; it is always spun with
 ``spin_once(timeout_sec=...)`` in a loop here. SIGINT and SIGTERM end the loop and the
-process exits with status 0; a bad parameter or ``--ros-args`` argument at start exits with
-status 2 and one line naming the file and the field (:mod:`.ros_args`); a
+process exits with status 0; a bad parameter or ``--ros-args`` argument at start, or a
+parameter name the node does not declare, exits with status 2 and one line naming the file
+and the field (:mod:`.ros_args`); a
 node whose ``exit_status`` says an error ended its work exits with that (1).
 
 rclpy's own signal handler shuts the context down under a running callback, which then
@@ -27,7 +28,8 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from suspension_msgs_py.ros.node_help import print_help, wants_help
-from suspension_msgs_py.ros.ros_args import check_ros_args, explain, RosArgsError
+from suspension_msgs_py.ros.ros_args import (check_declared, check_ros_args, explain,
+                                              RosArgsError)
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -124,7 +126,8 @@ def run_nodes(factories: Sequence[Callable[..., Node]], args: Sequence[str] | No
         for factory in factories:
             try:
                 nodes.append(factory())
-            except StartupError as exc:
+                check_declared(nodes[-1], args)
+            except (StartupError, RosArgsError) as exc:
                 print(f'{factory.__name__}: error: {exc}', file=sys.stderr)
                 return EXIT_USAGE
         executor = make_executor()
