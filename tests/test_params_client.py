@@ -43,6 +43,9 @@ def test_list_get_set_and_a_refusal_with_its_reason(controller_node):
     assert status == 1 and out[0].startswith('Setting parameter failed: ')
     assert 'xi' in out[0]
     assert _lines('get', 'controller', 'no_such')[0] == 1
+    assert _lines('set', 'controller', 'skyhook.c_skyy', '1500') == (1, [
+        'Setting parameter failed: /controller has no parameter skyhook.c_skyy (did you mean '
+        'skyhook.c_sky, smc.c_sky?)'])
 
 
 def test_an_absent_node_is_one_line(capfd):

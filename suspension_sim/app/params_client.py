@@ -5,7 +5,8 @@ A thin client on the standard parameter services every ROS 2 node offers
 (``/NODE/list_parameters``, ``get_parameters``, ``set_parameters``, through rclpy's
 ``AsyncParameterClient``): the same as ``ros2 param list|get|set`` where ROS is installed.
 VALUE is read as YAML, as ``ros2 param set`` does (``600`` an integer, ``600.0`` a double,
-``[1.0, 2.0]`` a list); the node's own checks decide, and a refusal prints its reason.
+``[1.0, 2.0]`` a list); the node's own checks decide, and a refusal prints its reason (for
+a name the node does not declare, the closest names it does).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
+from suspension_msgs_py.ros.ros_args import closest
 import yaml
 
 SPIN_TIMEOUT = 0.1      # s: the EventsExecutor hangs when spun without a timeout
@@ -101,6 +103,12 @@ def _act(client, executor, action, node_name, name, value, deadline, out) -> int
     if outcome.successful:
         out('Set parameter successful')
         return 0
+    names = _wait(executor, client.list_parameters(), deadline, node_name).result.names
+    if name not in names:
+        # rclpy's reason names no parameter ('undeclared parameter(s): []').
+        out(f'Setting parameter failed: {node_name} has no parameter {name}'
+            f'{closest(name, names) or f" (suspension param list {node_name} lists them)"}')
+        return EXIT_FAILED
     out(f'Setting parameter failed: {outcome.reason}')
     return EXIT_FAILED
 
