@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import os
+import shlex
 import subprocess
 import sys
 
@@ -11,9 +12,11 @@ import pytest
 from suspension_control.registry import controller_names
 from suspension_msgs_py import topics
 from suspension_sim.app import processes
-from suspension_sim.app.cli import main
+from suspension_sim.app.cli import main, whole_run_document
+from suspension_sim.evaluation.criteria import load_criteria
 from suspension_sim.evaluation.scores import score_result
 from suspension_sim.evaluation.simulate import run
+from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
 
 pytestmark = pytest.mark.e2e
@@ -44,6 +47,31 @@ def test_graph_reproduces_simulate():
     assert set(report['scores']) == set(reference)
     for name, value in reference.items():
         assert_allclose(report['scores'][name], value, rtol=1e-9, err_msg=name)
+    # The whole run is judged against the testbed's limits as simulate judges it.
+    whole = whole_run_document(run(scenario, CONTROLLER), load_plant(), load_criteria(),
+                               scenario)
+    assert report['whole_run']['limits_broken'] == whole.pop('limits_broken')
+    whole.update({f'g_{k}': v for k, v in whole.pop('constraints').items()})
+    got = dict(report['whole_run'])
+    got.update({f'g_{k}': v for k, v in got.pop('constraints').items()})
+    assert set(got) == set(whole) | {'limits_broken'}
+    for name, value in whole.items():
+        assert_allclose(got[name], value, rtol=1e-9, err_msg=name)
+
+
+def test_a_controller_breaking_the_testbed_limits_is_said_plainly_with_status_0():
+    broken = os.path.join(os.path.dirname(__file__), 'controllers', 'broken.py')
+    command = f'{sys.executable} {broken} wrong_sign'
+    proc = suspension('graph', '--duration', str(DURATION), '--timeout', '120',
+                      '--controller-cmd', command, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    lines = proc.stdout.splitlines()
+    [limits] = [line for line in lines if line.startswith('whole run (paper plant): ')]
+    assert limits.endswith(' broken') and 'travel' in limits.rpartition('testbed limits: ')[2]
+    [warning] = [line for line in lines if line.startswith('warning: ')]
+    assert "the controller broke the testbed's limits (" in warning
+    assert warning.endswith('; check it with: suspension check-controller --controller-cmd '
+                            + shlex.quote(command))
 
 
 def test_run_graph_hands_the_processes_to_a_hook():
@@ -64,6 +92,7 @@ def test_run_graph_hands_the_processes_to_a_hook():
     assert_allclose(result.record.t, [k / 1000 for k in range(501)], rtol=0, atol=1e-12)
     text = format_graph_report(result)
     assert 'bump / passive (lockstep graph' in text and 'acc_rms' in text
+    assert 'testbed limits: kept' in text and 'warning' not in text
     assert 'exit codes: road 0, plant 0, controller 0' in text
 
 

@@ -17,6 +17,7 @@ import argparse
 from dataclasses import replace
 from importlib import metadata
 import json
+import shlex
 import sys
 from typing import Any, Sequence
 import warnings
@@ -67,7 +68,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from suspension_control.registry import load_gains
     from suspension_sim.params import load_plant
     from suspension_sim.scenario import load_scenario
-    from suspension_sim.evaluation.criteria import load_criteria
+    from suspension_sim.evaluation.criteria import format_whole_run, load_criteria
     from suspension_sim.evaluation.scores import score_result
     from suspension_sim.evaluation.nonfinite import diagnose
     from suspension_sim.evaluation.simulate import run
@@ -118,29 +119,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if result.counts['clipped_steps']:
             print('semi-active damper could not give the command on '
                   f"{result.counts['clipped_steps']} of {result.t.size - 1} steps")
-        whole = report['whole_run']
-        print(f"whole run ({report['plant']} plant): Wk rms {whole['acc_wk_rms']:.4f} m/s^2, "
-              f"rms {whole['acc_rms']:.4f} m/s^2, rms F_dyn / F_static "
-              f"{whole['fdyn_rms_ratio']:.3f}, tire off the road in "
-              f"{whole['airborne_samples']} samples, {whole['stop_contacts']} stop contacts, "
-              f"saturated {100 * whole['saturated_fraction']:.2f} %; testbed limits: "
-              + (', '.join(whole['limits_broken']) + ' broken' if whole['limits_broken']
-                 else 'kept'))
+        print(format_whole_run(report['whole_run'], report['plant']))
     return 0
 
 
 def whole_run_document(result, plant, criteria, scenario) -> dict:
     """Return the whole-run scores of a ``simulate`` result and the limits they break."""
-    from suspension_sim.evaluation.criteria import broken, constraints, is_random, run_scores
+    from suspension_sim.evaluation.criteria import is_random, whole_run_verdict
 
-    scores = run_scores(result, plant, criteria)
-    limits = constraints(scores, is_random(scenario.road_spec.get('kind', '')), criteria)
-    return {**scores, 'constraints': {k: float(v) for k, v in limits.items()},
-            'limits_broken': broken(limits)}
+    return whole_run_verdict(result, plant, criteria,
+                             is_random(scenario.road_spec.get('kind', '')))
 
 
 def format_graph_report(result) -> str:
     """Return the text report of a graph run: scores, the plant's summary, events, exit codes."""
+    from suspension_sim.evaluation.criteria import format_whole_run
+
     record = result.record
     lo, hi = record.window
     title = (f'{record.scenario} / {record.controller} ({result.mode} graph, mass '
@@ -159,6 +153,17 @@ def format_graph_report(result) -> str:
                           f"held), held by the plant's lateness {done['plant_held_commands']}")
     else:
         lines.append('plant: did not finish')
+    whole = record.meta.get('whole_run')
+    if whole is not None:
+        lines.append(format_whole_run(whole, 'paper'))
+    if record.meta.get('limits_broken'):
+        command = record.meta.get('controller_cmd')
+        lines.append(f"warning: the controller broke the testbed's limits "
+                     f"({record.meta['limits_broken']}): the run completed, but this law "
+                     'is not fit for the car'
+                     + ('' if command is None else
+                        '; check it with: suspension check-controller --controller-cmd '
+                        + (shlex.quote(command) if command else "'CMD ...'")))
     if 'coverage' in record.meta:
         lines.append(f"states: {record.meta['coverage'].describe()}")
     if result.untrusted:

@@ -2,14 +2,16 @@
 What a graph run produced: the run's record, its scores and how its processes went.
 
 :func:`collect_result` turns what the supervisor's monitor node collected into a
-:class:`GraphResult`: the states scored like ``suspension simulate``, their coverage of the
-run's steps, the plant's ``finished`` event and each node process's end.
+:class:`GraphResult`: the states scored like ``suspension simulate`` (the window's scores and
+the whole run's, with the testbed limits' verdict), their coverage of the run's steps, the
+plant's ``finished`` event and each node process's end.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+import shlex
 from typing import Any, Mapping
 
 import numpy as np
@@ -17,6 +19,8 @@ from suspension_msgs_py import timebase
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess
 from suspension_sim.evaluation.coverage import coverage
+from suspension_sim.evaluation.criteria import (constraints, describe_broken, is_random,
+                                                load_criteria, whole_run_verdict)
 from suspension_sim.evaluation.nonfinite import diagnose
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import score_result
@@ -88,7 +92,7 @@ class GraphResult:
             'states': (record.meta['coverage'].describe() if 'coverage' in record.meta
                        else None), 'counts': record.counts,
             'log_dir': str(self.log_dir) if self.log_dir else None,
-            'namespace': self.namespace,
+            'namespace': self.namespace, 'whole_run': record.meta.get('whole_run'),
         }
 
 
@@ -133,6 +137,13 @@ def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
     if finished is not None:
         finished = {k: _typed(v) if isinstance(v, str) else v for k, v in finished.items()
                     if k not in ('node', 'kind', 'level')}
+    if finished is not None and 'saturated' in finished and record.samples >= 2 \
+            and not record.meta['diverged']:
+        _judge_whole_run(record, plan, int(finished['saturated']))
+    # For the advice on a broken limit: an external controller's command ('' if started
+    # by the user), None for a built-in law.
+    record.meta['controller_cmd'] = (None if plan.external is None else
+                                     shlex.join(plan.external.command))
     steps = record.samples - 1
     loop = monitor.last_at - monitor.first_at if monitor.count else 0.0
     rate = steps / loop if steps > 0 and loop > 0 else 0.0
@@ -145,3 +156,15 @@ def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
         startup_seconds=None if monitor.first_at is None else monitor.first_at - started_at,
         timed_out=timed_out, interrupted=interrupted,
         log_dir=run_dir, notes=notes, namespace=plan.namespace)
+
+
+def _judge_whole_run(record: RunRecord, plan, saturated_steps: int) -> None:
+    """Put the whole run's scores and the testbed limits' verdict, as simulate's, in meta."""
+    plant, criteria = load_plant(), load_criteria()
+    random_road = is_random(plan.scenario.road_spec.get('kind', ''))
+    record.counts['saturated_steps'] = saturated_steps
+    whole = whole_run_verdict(record, plant, criteria, random_road)
+    record.meta['whole_run'] = whole
+    if whole['limits_broken']:
+        record.meta['limits_broken'] = describe_broken(
+            whole, constraints(whole, random_road, criteria), random_road, criteria)

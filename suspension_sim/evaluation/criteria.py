@@ -311,3 +311,30 @@ def validity_flags(record, plant: PlantParams) -> dict[str, Any]:
     static = float(np.min((mass + plant.unsprung_mass) * plant.gravity))
     peak = float(Running(('peak',)).add(record['tire_load']).peak())
     return {**counts, 'samples': int(mass.size), 'fdyn_peak_ratio': peak / static}
+
+
+def whole_run_verdict(result, plant: PlantParams, criteria: Criteria,
+                      random_road: bool) -> dict[str, Any]:
+    """
+    Return the whole-run scores of one run on ``plant`` and the testbed limits it breaks.
+
+    ``result`` is a ``simulate.run`` result or a graph's record (the channels of
+    :func:`run_scores`, ``counts['saturated_steps']``); ``random_road`` judges the travel
+    on its rms. The keys of :func:`whole_run_scores`, ``constraints`` (name -> g) and
+    ``limits_broken`` (names, see :func:`broken`).
+    """
+    scores = run_scores(result, plant, criteria)
+    limits = constraints(scores, random_road, criteria)
+    return {**scores, 'constraints': {k: float(v) for k, v in limits.items()},
+            'limits_broken': broken(limits)}
+
+
+def format_whole_run(whole: Mapping[str, Any], plant_label: str) -> str:
+    """One line of a :func:`whole_run_verdict`: its scores and the testbed limits' verdict."""
+    return (f"whole run ({plant_label} plant): Wk rms {whole['acc_wk_rms']:.4f} m/s^2, "
+            f"rms {whole['acc_rms']:.4f} m/s^2, rms F_dyn / F_static "
+            f"{whole['fdyn_rms_ratio']:.3f}, tire off the road in "
+            f"{whole['airborne_samples']} samples, {whole['stop_contacts']} stop contacts, "
+            f"saturated {100 * whole['saturated_fraction']:.2f} %; testbed limits: "
+            + (', '.join(whole['limits_broken']) + ' broken' if whole['limits_broken']
+               else 'kept'))
