@@ -9,7 +9,7 @@ import sys
 
 from numpy.testing import assert_allclose
 import pytest
-from suspension_control.registry import controller_names
+from suspension_control.registry import controller_names, load_gains
 from suspension_msgs_py import topics
 from suspension_sim.app import processes
 from suspension_sim.app.cli import main, whole_run_document
@@ -74,6 +74,20 @@ def test_a_controller_breaking_the_testbed_limits_is_said_plainly_with_status_0(
                             + shlex.quote(command))
 
 
+def test_set_overrides_a_gain_in_graph_as_in_simulate():
+    proc = suspension('graph', '--controller', 'tdc', '--set', 'lp=12', '--duration',
+                      str(DURATION), '--timeout', '60', '--json')
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    report = json.loads(proc.stdout)
+    [active] = [e for e in report['events'] if e['kind'] == 'controller_active']
+    assert float(active['tdc.lp']) == 12.0
+    scenario = dataclasses.replace(load_scenario('bump'), duration=DURATION,
+                                   score_end=DURATION)
+    gains = {**load_gains('tdc'), 'lp': 12.0}
+    for name, value in score_result(run(scenario, 'tdc', gains)).items():
+        assert_allclose(report['scores'][name], value, rtol=1e-9, err_msg=name)
+
+
 def test_run_graph_hands_the_processes_to_a_hook():
     from suspension_sim.app.graph import run_graph
     from suspension_sim.app.cli import format_graph_report
@@ -101,6 +115,9 @@ def test_run_graph_hands_the_processes_to_a_hook():
     (['--scenario', 'nowhere'], 'unknown scenario'),
     (['--mass', 'huge'], 'unknown mass schedule'),
     (['--duration', '-1'], 'duration'),
+    (['--controller', 'tdc', '--set', 'lpp=12'], "lpp: unknown gain for controller 'tdc'"),
+    (['--controller', 'tdc', '--set', 'lp=-1'], 'lp: must be greater than 0'),
+    (['--controller-cmd', 'true', '--set', 'lp=12'], 'an external controller takes its own'),
 ])
 def test_user_errors_start_nothing(tmp_path, argv, word):
     # Every run makes its log directory under TMPDIR before starting a node: an empty

@@ -41,6 +41,22 @@ def parse_assignment(text: str) -> tuple[str, Any]:
         raise ConfigError(f'--set {text!r}: value is not valid YAML') from None
 
 
+def add_set_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--set GAIN=VALUE`` (repeatable), as ``simulate`` and ``graph`` both take it."""
+    parser.add_argument('--set', action='append', default=[], metavar='GAIN=VALUE',
+                        help='override one controller gain (repeatable)')
+
+
+def gain_overrides(controller: str, gains_file: str | None, sets: Sequence[str]
+                   ) -> dict[str, Any]:
+    """Return the gains ``--gains FILE`` then ``--set GAIN=VALUE`` put over the defaults."""
+    from suspension_control.registry import load_gains
+
+    gains = load_gains(controller, gains_file) if gains_file else {}
+    gains.update(parse_assignment(item) for item in sets)
+    return gains
+
+
 def version() -> str:
     """Return the version of the installed package, or a note when it is not installed."""
     try:
@@ -80,9 +96,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     mass_name = args.mass or scenario.mass
     mass = plant.mass_schedule(mass_name)
     gains = load_gains(args.controller)
-    if args.gains:
-        gains.update(load_gains(args.controller, args.gains))
-    gains.update(parse_assignment(item) for item in args.set)
+    gains.update(gain_overrides(args.controller, args.gains, args.set))
     loop = load_loop(plant.step)
     if args.estimated:
         loop = replace(loop, measurement={**loop.measurement, args.controller: 'estimated'})
@@ -182,16 +196,15 @@ def format_graph_report(result) -> str:
 
 def cmd_graph(args: argparse.Namespace) -> int:
     # Imported here: rclpy is only needed by this command.
-    from suspension_control.registry import load_gains
     from suspension_sim.app.graph import GraphInterrupted, run_graph
 
     controller = args.controller or ('external' if args.controller_cmd else 'passive')
-    # Gains from a file (suspension tune's gains.yaml) reach the controller node as its
-    # parameters <law>.<gain>, validated there as any parameter.
+    # Gains from a file (suspension tune's gains.yaml) and --set reach the controller node
+    # as its parameters <law>.<gain>, checked here first as simulate checks them.
     extra = None
-    if args.gains:
+    if args.gains or args.set:
         extra = {'controller': {f'{controller}.{name}': value for name, value in
-                                load_gains(controller, args.gains).items()}}
+                                graph_gains(controller, args.gains, args.set).items()}}
     try:
         result = run_graph(args.scenario, controller, mass=args.mass, mode=args.mode,
                            duration=args.duration, timeout=args.timeout, bag=args.bag,
@@ -210,6 +223,23 @@ def cmd_graph(args: argparse.Namespace) -> int:
     else:
         print(format_graph_report(result))
     return status
+
+
+def graph_gains(controller: str, gains_file: str | None, sets: Sequence[str]
+                ) -> dict[str, Any]:
+    """Return graph's gain overrides, typed as the law declares them; refuse a bad one."""
+    from suspension_control.base import PlantContext
+    from suspension_control.registry import controller_class, load_gains
+    from suspension_sim.app.external import is_external
+    from suspension_sim.params import load_plant
+
+    if is_external(controller):
+        raise ConfigError('--gains, --set: set the gains of a built-in law; an external '
+                          "controller takes its own on its command line (--controller-cmd)")
+    overrides = gain_overrides(controller, gains_file, sets)
+    typed = controller_class(controller).validate(
+        {**load_gains(controller), **overrides}, PlantContext.of(load_plant()))
+    return {name: typed[name] for name in overrides}
 
 
 def cmd_score(args: argparse.Namespace) -> int:
@@ -357,8 +387,7 @@ def _add_simulate(commands) -> None:
     simulate.add_argument('--mass', default=None,
                           help='sprung-mass schedule from plant.yaml (nominal, heavy, ramp), '
                                'or a constant mass in kg within its bounds')
-    simulate.add_argument('--set', action='append', default=[], metavar='GAIN=VALUE',
-                          help='override one controller gain (repeatable)')
+    add_set_option(simulate)
     simulate.add_argument('--sensors', default=None, metavar='CONFIG',
                           help="sensor set of config/sensors ('ideal', 'realistic') between "
                                'plant and controller (default: ideal)')
@@ -428,6 +457,7 @@ def _add_graph(commands) -> None:
     graph.add_argument('--gains', default=None, metavar='FILE',
                        help="the controller's gains from this file (as suspension tune "
                             "writes), set as the controller node's parameters")
+    add_set_option(graph)
     graph.add_argument('--json', action='store_true', help='print the report as JSON')
     graph.set_defaults(handler=cmd_graph)
 
