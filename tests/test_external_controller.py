@@ -247,3 +247,23 @@ def test_in_a_namespace_an_external_controller_is_started_in_it():
     assert f'{topics.absolute(topics.FORCE)}:={topics.absolute(topics.FORCE, "car1")}' in rules
     assert [r for r in rules if r.startswith(topics.absolute(topics.STATE) + ':')] == [
         f'{topics.absolute(topics.STATE)}:={measured}']
+
+
+def test_a_controller_failing_at_start_is_said_in_the_first_line_without_tracebacks(
+        tmp_path):
+    import subprocess
+
+    missing = tmp_path / 'my_pdd.py'
+    done = subprocess.run([sys.executable, '-m', 'suspension_sim.app.cli', 'graph',
+                           '--controller-cmd', f'{sys.executable} {missing}'],
+                          capture_output=True, text=True, timeout=240)
+    assert done.returncode == 1, done.stderr
+    said = [line for line in done.stderr.splitlines() if line.startswith('graph: ')]
+    [first] = [line for line in said if 'exited with status 2 before' in line]
+    assert first.startswith('graph: controller exited with status 2 before the plant '
+                            'started: ') and f"can't open file '{missing}'" in first, first
+    assert 'Traceback' not in done.stderr and 'KeyboardInterrupt' not in done.stderr
+    # The nodes stopped as they started: no log tail of theirs (they may have got as far as
+    # their node, and exited 0, on a fast machine).
+    assert not [line for line in said if line.startswith(('graph: road exited',
+                                                          'graph: plant exited'))]

@@ -22,6 +22,7 @@ from dataclasses import replace
 import os
 from pathlib import Path
 import shutil
+import signal
 import sys
 import tempfile
 import time
@@ -214,7 +215,8 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
                             run_dir)
     if watch is not None:
         result.record.controller = watch.label
-        if watch.found is None and not result.ok:
+        ended_early = any(n.endswith('before the plant started') for n in result.notes)
+        if watch.found is None and not result.ok and not ended_early:
             _say(f'no node publishing {topics.absolute(topics.FORCE)} was named'
                  + (f' {watch.external.name}' if watch.external.name else '')
                  + (f' (seen: {", ".join(sorted(watch.seen))})' if watch.seen else ''))
@@ -272,7 +274,11 @@ def _supervise(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: M
                 if stops.count:
                     interrupted = True
                     notes.append('interrupted')
-                stop_processes(processes, lambda: stops.count > 1)
+                # Before the start the others may still be importing: SIGTERM ends them
+                # there without a KeyboardInterrupt traceback each.
+                early = monitor.event('started') is None
+                stop_processes(processes, lambda: stops.count > 1,
+                               polite=signal.SIGTERM if early else signal.SIGINT)
         except KeyboardInterrupt:
             interrupted = True
     return timed_out, interrupted, notes
@@ -288,8 +294,14 @@ def _explain(result: GraphResult, processes: Mapping[str, NodeProcess]) -> None:
     if result.untrusted:
         _say('the plant got inputs from outside this run (' + ', '.join(result.untrusted)
              + "): its scores are not this run's")
+    early = next((note for note in result.notes if note.endswith('before the plant started')),
+                 None)
     for name in result.failed_nodes:
         process = processes[name]
+        if early and process.stopped_with:
+            # Stopped here, as it started: its log says nothing of the cause.
+            _say(f'{name} stopped ({process.stopped_with}): the {early}')
+            continue
         how = f' after {process.stopped_with}' if process.stopped_with else ''
         _say(f'{name} exited with status {process.returncode}{how}; last lines of '
              f'{process.log_path}:\n{_indent(process.tail())}')
@@ -337,8 +349,10 @@ def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monit
             if monitor.event('started') is None:
                 # The plant would wait its startup timeout for nothing: give up now.
                 notes.append(f'{name} exited before the plant started')
+                last = [line for line in process.tail().splitlines() if line.strip()]
                 _say(f'{name} exited with status {process.returncode} before the plant '
-                     f'started; stopping')
+                     f'started' + (f': {last[-1].strip()}' if last else ' (no output)')
+                     + '; stopping')
                 return False
             if process.returncode != 0 and monitor.event('finished') is None:
                 notes.append(f'{name} exited with status {process.returncode} during the run')

@@ -117,14 +117,18 @@ class StopRequests:
 
 def stop_processes(processes: Mapping[str, NodeProcess],
                    impatient: Callable[[], bool] = lambda: False,
-                   first: tuple[str, ...] = ('plant',)) -> None:
+                   first: tuple[str, ...] = ('plant',),
+                   polite: int = signal.SIGINT) -> None:
     """
     SIGINT every running node's group, then SIGTERM, then SIGKILL; reap them all.
 
     The ``first`` nodes get their SIGINT first: once the plant is gone no more states flow
     and the others are interrupted idle (a signal landing while rclpy's EventsExecutor
     converts a message for a callback can end a node with a RuntimeError, status 1).
-    ``impatient()`` True (a second Ctrl-C) skips the waiting and kills.
+    ``impatient()`` True (a second Ctrl-C) skips the waiting and kills. ``polite``
+    SIGTERM instead of SIGINT suits nodes that may still be importing: SIGINT would end
+    each with a KeyboardInterrupt traceback from its imports, SIGTERM ends it silently
+    there, and as SIGINT (status 0) once its node runs.
     """
     def send_and_wait(names, signum: int, wait: float) -> None:
         group = [processes[n] for n in names]
@@ -138,8 +142,8 @@ def stop_processes(processes: Mapping[str, NodeProcess],
 
     everyone = list(processes)
     try:
-        send_and_wait([n for n in first if n in processes], signal.SIGINT, STOP_WAIT)
-        send_and_wait([n for n in everyone if n not in first], signal.SIGINT, STOP_WAIT)
+        send_and_wait([n for n in first if n in processes], polite, STOP_WAIT)
+        send_and_wait([n for n in everyone if n not in first], polite, STOP_WAIT)
         send_and_wait(everyone, signal.SIGTERM, TERM_WAIT)
     except KeyboardInterrupt:
         pass    # a second Ctrl-C outside the main thread: no more patience
