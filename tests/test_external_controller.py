@@ -40,6 +40,27 @@ def test_external_names_and_commands_are_checked_before_anything_starts():
             parse_external(controller, command)
 
 
+def test_the_example_controller_not_installed_is_said_with_how_to_install_it(tmp_path):
+    import re
+
+    from suspension_sim.app.external import EXAMPLE_INSTALL, EXAMPLE_PROGRAMS
+
+    root = Path(__file__).resolve().parent.parent
+    setup = (root / 'examples' / 'external_controller' / 'setup.py').read_text()
+    assert set(EXAMPLE_PROGRAMS) == set(re.findall(r"'(\w+) = external_controller\.", setup))
+    for doc in ('docs/controller-contract.md', 'examples/external_controller/README.md'):
+        assert EXAMPLE_INSTALL in (root / doc).read_text(), doc
+    for program in EXAMPLE_PROGRAMS:
+        with pytest.raises(ConfigError) as caught:
+            parse_external('external', f'{tmp_path}/.venv/bin/{program}')
+        assert str(caught.value) == (f"--controller-cmd: '{tmp_path}/.venv/bin/{program}': no "
+                                     'such program (the example controller: install it with '
+                                     f'{EXAMPLE_INSTALL})')
+    with pytest.raises(ConfigError) as caught:
+        parse_external('external', f'{tmp_path}/my_law')
+    assert str(caught.value).endswith(': no such program')
+
+
 @pytest.mark.e2e
 def test_template_skyhook_through_controller_cmd_equals_the_builtin_bit_for_bit(
         tmp_path, monkeypatch):

@@ -30,6 +30,11 @@ EXTERNAL = 'external'
 #: The event that names the controller; a plant and a recorder of the run wait for it.
 ACTIVE_EVENT = 'controller_active'
 NODE_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')
+#: The programs of the example controller (examples/external_controller), and how a
+#: checkout installs them (docs/controller-contract.md).
+EXAMPLE_PROGRAMS = ('skyhook', 'skyhook_realtime')
+EXAMPLE_INSTALL = ('.venv/bin/pip install --no-build-isolation --no-deps '
+                   './examples/external_controller')
 
 
 @dataclass(frozen=True)
@@ -108,7 +113,9 @@ def parse_external(controller: str, command: str | None) -> ExternalController |
     if not argv:
         raise ConfigError('--controller-cmd: empty command')
     if shutil.which(argv[0]) is None and not os.access(argv[0], os.X_OK):
-        raise ConfigError(f'--controller-cmd: {argv[0]!r}: no such program')
+        hint = (f' (the example controller: install it with {EXAMPLE_INSTALL})'
+                if os.path.basename(argv[0]) in EXAMPLE_PROGRAMS else '')
+        raise ConfigError(f'--controller-cmd: {argv[0]!r}: no such program{hint}')
     return ExternalController(name, argv)
 
 
