@@ -15,6 +15,7 @@ from older_bags import without_run_config
 import pytest
 from suspension_msgs_py.bag import BagReader, BagWriter, repair
 from suspension_msgs_py.bag.attachments import RUN_CONFIG, YAML_MEDIA_TYPE
+from suspension_msgs_py.config import config_dir
 from suspension_sim.app.cli import main
 from suspension_sim.app.graph import MODULES, run_graph
 from suspension_sim.evaluation.analysis import AnalysisError, bag_run_config, load_run
@@ -98,14 +99,18 @@ def test_a_repaired_bag_keeps_its_configuration(recorded, tmp_path):
 def test_an_older_bag_is_scored_from_the_configuration_folder_and_says_so(capsys, tmp_path):
     older = without_run_config(REFERENCE, tmp_path / 'older')
     [scored] = score_bags([older])
-    assert scored.config_note is not None and 'no run configuration' in scored.config_note
+    assert scored.config_note == (
+        f"{older}: the bag carries no run configuration (an older bag, or a recorder started "
+        f"without run_config): scenario 'bump' and plant.yaml taken from {config_dir()}")
     [reference] = score_bags([REFERENCE])
     assert reference.config_note is None and reference.scores == scored.scores
     assert main(['score', str(older)]) == 0
     err = capsys.readouterr().err
-    assert 'note:' in err and 'no run configuration in the bag' in err
+    assert 'note:' in err and 'the bag carries no run configuration (an older bag, or a ' \
+        'recorder started without run_config)' in err
     assert main(['bag', 'info', str(older)]) == 0
-    assert 'run configuration: none in the bag' in capsys.readouterr().out
+    assert 'run configuration: none in the bag (an older bag, or a recorder started without ' \
+        'run_config)' in capsys.readouterr().out
 
 
 def test_a_configuration_of_another_format_is_refused_in_one_line(tmp_path):

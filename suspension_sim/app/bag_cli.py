@@ -16,7 +16,8 @@ import sys
 from suspension_msgs_py.bag import BagError, BagReader, repair
 from suspension_msgs_py.bag.integrity import advice
 from suspension_msgs_py.bag.upgrade import upgrade
-from suspension_sim.evaluation.analysis import bag_run_config, load_run, STATE
+from suspension_sim.evaluation.analysis import (bag_run_config, load_run, NO_RUN_CONFIG_WHY,
+                                               STATE)
 
 EXIT_USAGE = 2
 
@@ -58,8 +59,8 @@ def run_config_lines(path: str, reader) -> str:
     except BagError as exc:
         return f'run configuration: cannot be used ({exc})'
     if config is None:
-        return ('run configuration: none in the bag (recorded before bags carried one); '
-                'score and plot take the scenario and plant.yaml from the configuration folder')
+        return (f'run configuration: none in the bag ({NO_RUN_CONFIG_WHY}); score and plot '
+                'take the scenario and plant.yaml from the configuration folder')
     return '\n'.join(config.describe())
 
 

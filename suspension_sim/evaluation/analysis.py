@@ -268,14 +268,19 @@ def bag_run_config(path: str | os.PathLike, reader: BagReader) -> RunConfig | No
         raise AnalysisError(str(exc)) from None
 
 
+#: Why a bag may carry no run configuration: said without guessing which.
+NO_RUN_CONFIG_WHY = 'an older bag, or a recorder started without run_config'
+
+
 def config_note(run: RunRecord) -> str | None:
     """
     Say where an older bag's configuration came from (None for a bag carrying its own).
 
-    A bag recorded before bags carried their configuration is scored with the scenario and
-    ``plant.yaml`` of today's configuration folder, which may differ from those it ran.
+    A bag without its configuration (recorded before bags carried one, or by a recorder
+    started by hand without ``run_config``) is scored with the scenario and ``plant.yaml``
+    of today's configuration folder, which may differ from those it ran.
     """
     if run.meta.get('run_config') is not None:
         return None
-    return (f'{run.source}: no run configuration in the bag (recorded before bags carried '
-            f'one): scenario {run.scenario!r} and plant.yaml taken from {config_dir()}')
+    return (f'{run.source}: the bag carries no run configuration ({NO_RUN_CONFIG_WHY}): '
+            f'scenario {run.scenario!r} and plant.yaml taken from {config_dir()}')
