@@ -114,6 +114,32 @@ def test_rules_and_commands_are_refused_in_one_line(capfd):
     assert 'no such program' in err and 'unknown rule' in err and 'Traceback' not in err
 
 
+def test_untimed_leaves_out_the_timed_rules_and_a_timed_verdict_shows_the_load():
+    untimed = conformance.parse_rules(None, untimed=True)
+    assert untimed == [r for r in conformance.RULES if r not in conformance.TIMED]
+    assert conformance.parse_rules('sign,deadline', untimed=True) == ['sign']
+    with pytest.raises(ConfigError, match='--untimed: leaves no rule'):
+        conformance.parse_rules('deadline,realtime', untimed=True)
+    verdicts = [conformance.Verdict('deadline', False, 'slowest answer 812.0 ms'),
+                conformance.Verdict('realtime', True, 'kept up'),
+                conformance.Verdict('sign', False, 'puts 1 J in')]
+    result = conformance.CheckResult('my_law', None, verdicts, None, (9.85, 2))
+    lines = result.text().splitlines()
+    load = 'load average 9.85 on 2 cores'
+    assert lines[1].startswith('FAIL  deadline ') and lines[1].endswith(f' ({load})')
+    assert lines[2] == (f'      slowest answer 812.0 ms; a timed rule measures wall time '
+                        f'({load}): run it again on a quieter machine, or check the untimed '
+                        'rules only with --untimed')
+    assert lines[3].startswith('PASS  realtime ') and lines[3].endswith(f' ({load})')
+    assert lines[4] == '      kept up'
+    assert lines[5].startswith('FAIL  sign ') and 'load average' not in lines[5]
+    assert lines[6] == '      puts 1 J in'
+    rules = result.report()['rules']
+    assert [(r.get('load_average'), r.get('cores')) for r in rules] == [
+        (9.85, 2), (9.85, 2), (None, None)]
+    assert rules[0]['detail'] == lines[2].strip()
+
+
 @pytest.mark.e2e
 def test_the_template_passes_every_rule_not_judged_on_wall_time(tmp_path, monkeypatch, capfd):
     # Whether a node answers within 0.5 s, or keeps the 1 kHz period, is the loaded
@@ -126,8 +152,8 @@ def test_the_template_passes_every_rule_not_judged_on_wall_time(tmp_path, monkey
     monkeypatch.setenv('PYTHONPATH', os.pathsep.join(
         [str(EXAMPLE), *filter(None, [os.environ.get('PYTHONPATH')])]))
     status = main(['check-controller', '--controller-cmd',
-                   f'{sys.executable} -m external_controller.skyhook', '--rules',
-                   ','.join(rules), '--log-dir', str(tmp_path)])
+                   f'{sys.executable} -m external_controller.skyhook', '--untimed',
+                   '--log-dir', str(tmp_path)])
     out = capfd.readouterr().out
     assert status == 0, out
     assert '(node my_skyhook)' in out

@@ -22,8 +22,8 @@ from suspension_sim.app.conformance import (AGAIN_STEPS, check_deadline, check_f
                                             check_mode_switch, check_once, check_realtime,
                                             check_sigint, check_sign, check_stamps,
                                             CheckResult, KNOWN_STATE, LOCKSTEP_STEPS,
-                                            REALTIME_STEPS, REOFFERS, RULES, SIGN_STEPS,
-                                            Verdict)
+                                            machine_load, REALTIME_STEPS, REOFFERS, RULES,
+                                            SIGN_STEPS, Verdict)
 from suspension_sim.app.external import parse_external
 from suspension_sim.roads import ZeroRoad
 from suspension_sim.scenario import load_scenario
@@ -112,7 +112,7 @@ def check_controller(command: str, rules: Sequence[str] | None = None,
     for rule in rules:
         if rule not in verdicts:
             verdicts[rule] = judge[rule]()
-    result = CheckResult(command, node, [verdicts[r] for r in rules], logs)
+    result = CheckResult(command, node, [verdicts[r] for r in rules], logs, machine_load())
     if temporary and result.ok:
         shutil.rmtree(logs, ignore_errors=True)
         result.log_dir = None

@@ -310,7 +310,7 @@ def cmd_check_controller(args: argparse.Namespace) -> int:
     from suspension_sim.app.check_run import check_controller
     from suspension_sim.app.conformance import parse_rules
 
-    rules = parse_rules(args.rules)
+    rules = parse_rules(args.rules, args.untimed)
     if not args.startup_timeout > 0:
         raise ConfigError(f'--startup-timeout: must be positive (got {args.startup_timeout!r})')
     result = check_controller(args.controller_cmd, rules, args.log_dir, args.startup_timeout)

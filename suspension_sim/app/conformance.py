@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass
 import math
+import os
 from pathlib import Path
 import struct
 from typing import Any, Callable, Sequence
@@ -68,16 +69,38 @@ class Verdict:
     detail: str
 
 
-def parse_rules(text: str | None) -> list[str]:
-    """Return the rules asked for (comma-separated; None: all), refusing unknown ones."""
+#: The option that leaves the timed rules out, named where one fails.
+UNTIMED_OPTION = '--untimed'
+
+
+def parse_rules(text: str | None, untimed: bool = False) -> list[str]:
+    """
+    Return the rules asked for (comma-separated; None: all), refusing unknown ones.
+
+    ``untimed`` leaves out the :data:`TIMED` rules (a verdict of the machine's load as much
+    as of the controller's).
+    """
     if text is None:
-        return list(RULES)
-    asked = [name.strip() for name in text.split(',') if name.strip()]
-    unknown = [name for name in asked if name not in RULES]
-    if unknown or not asked:
-        raise ConfigError(f"--rules: unknown rule {', '.join(unknown) or '(none given)'!r} "
-                          f"(rules: {', '.join(RULES)})")
-    return [name for name in RULES if name in asked]
+        asked = list(RULES)
+    else:
+        asked = [name.strip() for name in text.split(',') if name.strip()]
+        unknown = [name for name in asked if name not in RULES]
+        if unknown or not asked:
+            raise ConfigError(f"--rules: unknown rule {', '.join(unknown) or '(none given)'!r}"
+                              f" (rules: {', '.join(RULES)})")
+    chosen = [name for name in RULES if name in asked and not (untimed and name in TIMED)]
+    if not chosen:
+        raise ConfigError(f"{UNTIMED_OPTION}: leaves no rule of --rules {text} (the timed "
+                          f"rules are {', '.join(TIMED)})")
+    return chosen
+
+
+def machine_load() -> tuple[float, int] | None:
+    """Return the 1-minute load average and the cores, None where the system has none."""
+    try:
+        return os.getloadavg()[0], os.cpu_count() or 1
+    except (AttributeError, OSError):
+        return None
 
 
 # -- evaluation (no ROS) -----------------------------------------------------------------
@@ -286,6 +309,7 @@ class CheckResult:
     node: str | None
     verdicts: list[Verdict]
     log_dir: Path | None
+    load: tuple[float, int] | None = None   # (1-minute load average, cores) after the rules
 
     @property
     def ok(self) -> bool:
@@ -294,16 +318,32 @@ class CheckResult:
     def report(self) -> dict[str, Any]:
         return {'command': self.command, 'node': self.node, 'ok': self.ok,
                 'log_dir': str(self.log_dir) if self.log_dir else None,
-                'rules': [{'rule': v.rule, 'passed': v.passed, 'detail': v.detail,
-                           'what': RULES[v.rule]} for v in self.verdicts]}
+                'rules': [{'rule': v.rule, 'passed': v.passed, 'detail': self._detail(v),
+                           'what': RULES[v.rule],
+                           **({'load_average': self.load[0], 'cores': self.load[1]}
+                              if v.rule in TIMED and self.load else {})}
+                          for v in self.verdicts]}
+
+    def _load_text(self) -> str:
+        return ('load average unknown' if self.load is None else
+                f'load average {self.load[0]:.2f} on {self.load[1]} cores')
+
+    def _detail(self, verdict: Verdict) -> str:
+        if verdict.rule not in TIMED or verdict.passed:
+            return verdict.detail
+        # A newcomer reads exit 1 as a broken controller: say how to tell the load apart.
+        return (f'{verdict.detail}; a timed rule measures wall time ({self._load_text()}): '
+                f'run it again on a quieter machine, or check the untimed rules only with '
+                f'{UNTIMED_OPTION}')
 
     def text(self) -> str:
         node = f' (node {self.node})' if self.node else ''
         lines = [f'check-controller: {self.command}{node}']
         for verdict in self.verdicts:
+            load = f' ({self._load_text()})' if verdict.rule in TIMED else ''
             lines.append(f"{'PASS' if verdict.passed else 'FAIL'}  {verdict.rule:<11} "
-                         f'{RULES[verdict.rule]}')
-            lines.append(f'      {verdict.detail}')
+                         f'{RULES[verdict.rule]}{load}')
+            lines.append(f'      {self._detail(verdict)}')
         failed = sum(not v.passed for v in self.verdicts)
         lines.append(f'{len(self.verdicts)} rules: {len(self.verdicts) - failed} passed, '
                      f'{failed} failed')
@@ -323,6 +363,9 @@ def add_parser(commands: Any, handler: Callable[[argparse.Namespace], int]
                        help='the command that starts your controller node (as for graph)')
     check.add_argument('--rules', default=None, metavar='RULE[,RULE]',
                        help=f"only these rules (default: all): {', '.join(RULES)}")
+    check.add_argument(UNTIMED_OPTION, action='store_true',
+                       help=f"leave out the timed rules ({', '.join(TIMED)}), which measure "
+                            'wall time and fail on a loaded machine')
     check.add_argument('--log-dir', default=None, metavar='DIR',
                        help="keep the controller's logs here (default: a temporary folder, "
                             'kept when a rule fails)')
