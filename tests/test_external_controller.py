@@ -288,3 +288,25 @@ def test_a_controller_failing_at_start_is_said_in_the_first_line_without_traceba
     # their node, and exited 0, on a fast machine).
     assert not [line for line in said if line.startswith(('graph: road exited',
                                                           'graph: plant exited'))]
+
+
+@pytest.mark.e2e
+def test_a_hand_started_controller_node_ends_with_the_plant_as_the_road_does():
+    import subprocess
+
+    from suspension_sim.app.graph import run_graph
+
+    # Started by hand, as a user starts it for `graph --controller external:controller`.
+    node = subprocess.Popen([sys.executable, '-m', 'suspension_control.nodes.controller',
+                             '--ros-args', '-p', 'controller:=skyhook'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        result = run_graph('bump', 'external:controller', duration=0.2, timeout=300,
+                           progress=False)
+        assert result.ok, (result.exit_codes, result.notes)
+        assert result.record.controller == 'controller'
+        assert node.wait(timeout=120) == 0, node.stderr.read()
+    finally:
+        if node.poll() is None:
+            node.kill()
+            node.wait()

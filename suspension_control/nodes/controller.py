@@ -8,7 +8,8 @@ A change is checked by the law's own ``validate`` (its GainSpec table plus cross
 checks against the plant's mass range) and, when accepted, applied bumplessly. The law runs
 in a :class:`~suspension_control.estimators.ControlLoop` (its rate and measurement mode,
 from the ``loop`` section of ``controllers.yaml``); with ``sensors:=true`` it reads the
-sensors node's measured state instead of the plant's.
+sensors node's measured state instead of the plant's. Like the road and the recorder, it
+ends by itself (status 0) once the plant reports ``finished``: a run's node stops with it.
 """
 
 from __future__ import annotations
@@ -110,6 +111,7 @@ class ControllerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('controller', **kwargs)
         self.destroyed = False
+        self.done = False       # the plant finished its run: run_node ends this node
         names = controller_names()
         self.specs: dict[str, GainSpec] = {}      # parameter name -> its gain's spec
         try:
@@ -159,6 +161,10 @@ class ControllerNode(Node):
         self.create_subscription(
             JointState, topics.MEASURED_STATE if self.get_parameter('sensors').value
             else topics.STATE, self._on_state, qos.DATA_QOS)
+        # The plant's 'started' tells a law with preview where the road ends; its 'finished'
+        # ends this node, as it ends the road's.
+        self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
+                                 qos.EVENTS_QOS)
         # Registered after the declarations: rclpy would call them once per declared gain,
         # before the other gains they are checked with exist.
         self.add_pre_set_parameters_callback(self._coerce)
@@ -301,16 +307,13 @@ class ControllerNode(Node):
 
     # -- the road ahead ------------------------------------------------------------------
     def _read_road_if_needed(self) -> None:
-        """Subscribe to /road and the plant's events once a law with preview runs."""
+        """Subscribe to /road once a law with preview runs."""
         if self.reading_road or not self.loop.preview:
             return
         self.reading_road = True
         # Raw: the chunk's bytes are decoded at once (suspension_msgs_py/road_layout.py).
         self.create_subscription(JointTrajectory, topics.ROAD, self._on_road, qos.ROAD_QOS,
                                  raw=True)
-        # The plant's 'started' event tells where the road ends (held beyond, as simulate).
-        self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
-                                 qos.EVENTS_QOS)
 
     def _on_road(self, data: bytes) -> None:
         if self.destroyed:
@@ -328,9 +331,14 @@ class ControllerNode(Node):
         if self.destroyed:
             return
         for event in convert.event_from_msg(msg):
-            if event['node'] == 'plant' and event['kind'] == 'started' and 'steps' in event:
+            if event['node'] != 'plant':
+                continue
+            if event['kind'] == 'started' and 'steps' in event:
+                # Where the road ends (held beyond, as simulate holds it).
                 self.road.end = int(event['steps'])
                 self._answer_waiting()
+            elif event['kind'] == 'finished':
+                self.done = True
 
     def _answer_waiting(self) -> None:
         if self.waiting is not None and self.road.covers(self.waiting[0] // self.step_ns,

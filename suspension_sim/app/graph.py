@@ -50,9 +50,11 @@ SPIN_TIMEOUT = 0.1      # s: the EventsExecutor hangs when spun without a timeou
 POLL_PERIOD = 0.1       # s wall between two looks at the node processes
 STAMP_EVERY = 10        # states between two looks at the sim time (a deserialization)
 DRAIN_TIME = 20.0       # s wall at most for the last states and the self-ending nodes
-# They end by themselves after 'finished'. Not the player: a road bag longer than the run
-# would be replayed to its end for nothing; it is stopped at once instead.
+# They end by themselves after 'finished' (the project's controller node too, not a user's
+# own). Not the player: a road bag longer than the run would be replayed to its end for
+# nothing; it is stopped at once instead.
 SELF_ENDING = ('road', 'recorder')
+SELF_ENDING_CONTROLLER = 'controller'   # when it is the built-in one
 # Whose work may be over before the plant starts: a player whose whole road lies within its
 # lead publishes it at once and exits 0, after every reader acknowledged it (FLUSH_ON_EXIT).
 ENDS_BEFORE_START = ('player',)
@@ -368,15 +370,16 @@ def _drain(monitor: Monitor, executor, plan: GraphPlan,
     """
     After a good end: take the states still queued, let the self-ending nodes end.
 
-    The road ends by itself on 'finished'; a SIGINT landing in its clean-up would end it
-    with status -2 instead.
+    The road and the built-in controller end by themselves on 'finished'; a SIGINT landing
+    in their clean-up would end them with status -2 instead.
     """
     started = monitor.event('started')
     steps = int(started['steps']) if started and 'steps' in started else None
     last_ns = None if steps is None else steps * timebase.seconds_to_ns(plan.step)
     deadline = time.monotonic() + DRAIN_TIME
+    ending = SELF_ENDING + ((SELF_ENDING_CONTROLLER,) if plan.external is None else ())
     while time.monotonic() < deadline and not stop():
         if (last_ns is None or monitor.latest_ns() == last_ns) \
-                and not any(processes[n].running() for n in SELF_ENDING if n in processes):
+                and not any(processes[n].running() for n in ending if n in processes):
             return
         executor.spin_once(timeout_sec=0.05)
