@@ -100,7 +100,7 @@ def test_an_older_bag_is_scored_from_the_configuration_folder_and_says_so(capsys
     older = without_run_config(REFERENCE, tmp_path / 'older')
     [scored] = score_bags([older])
     assert scored.config_note == (
-        f"{older}: the bag carries no run configuration (an older bag, or a recorder started "
+        f'{older}: the bag carries no run configuration (an older bag, or a recorder started '
         f"without run_config): scenario 'bump' and plant.yaml taken from {config_dir()}")
     [reference] = score_bags([REFERENCE])
     assert reference.config_note is None and reference.scores == scored.scores

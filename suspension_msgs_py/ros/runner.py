@@ -29,7 +29,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from suspension_msgs_py.ros.node_help import print_help, wants_help
 from suspension_msgs_py.ros.ros_args import (check_declared, check_ros_args, explain,
-                                              RosArgsError)
+                                             RosArgsError)
 
 EXIT_OK = 0
 EXIT_FAILED = 1

@@ -17,7 +17,7 @@ from suspension_msgs_py.bag import BagError, BagReader, repair
 from suspension_msgs_py.bag.integrity import advice
 from suspension_msgs_py.bag.upgrade import upgrade
 from suspension_sim.evaluation.analysis import (bag_run_config, load_run, NO_RUN_CONFIG_WHY,
-                                               STATE)
+                                                STATE)
 
 EXIT_USAGE = 2
 

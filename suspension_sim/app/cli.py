@@ -235,7 +235,7 @@ def graph_gains(controller: str, gains_file: str | None, sets: Sequence[str]
 
     if is_external(controller):
         raise ConfigError('--gains, --set: set the gains of a built-in law; an external '
-                          "controller takes its own on its command line (--controller-cmd)")
+                          'controller takes its own on its command line (--controller-cmd)')
     overrides = gain_overrides(controller, gains_file, sets)
     typed = controller_class(controller).validate(
         {**load_gains(controller), **overrides}, PlantContext.of(load_plant()))

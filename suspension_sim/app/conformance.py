@@ -90,7 +90,7 @@ def parse_rules(text: str | None, untimed: bool = False) -> list[str]:
                               f" (rules: {', '.join(RULES)})")
     chosen = [name for name in RULES if name in asked and not (untimed and name in TIMED)]
     if not chosen:
-        raise ConfigError(f"{UNTIMED_OPTION}: leaves no rule of --rules {text} (the timed "
+        raise ConfigError(f'{UNTIMED_OPTION}: leaves no rule of --rules {text} (the timed '
                           f"rules are {', '.join(TIMED)})")
     return chosen
 
