@@ -37,7 +37,7 @@ from suspension_msgs_py import road_layout, timebase, topics
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.events import publish_event
-from suspension_msgs_py.ros.runner import REPAIR_WAIT, run_node, StartupError
+from suspension_msgs_py.ros.runner import run_node, StartupError
 from suspension_msgs_py.topics import PASSIVE_FORCE
 from suspension_sim.models.quarter_car import QuarterCarModel
 from suspension_sim.params import load_plant
@@ -108,10 +108,9 @@ class ControllerNode(Node):
     validated gains of every registered law.
     """
 
-    # Ending by itself after 'finished', as the road does: its transient-local events reach
-    # a reader that matched late only while this writer lives.
-    FLUSH_ON_EXIT = True
-    FLUSH_TIMEOUT = REPAIR_WAIT
+    # Ending by itself after 'finished', it does not wait for acknowledgements as the road
+    # does (FLUSH_ON_EXIT): its events come long before the end, and a graph that runs it
+    # as a user's controller stops it with SIGINT, then SIGKILL 7 s later, while it waits.
 
     def __init__(self, **kwargs) -> None:
         super().__init__('controller', **kwargs)
