@@ -46,8 +46,9 @@ def test_the_tables_come_from_the_nodes_as_built(gen_docs, tmp_path):
     assert by_name['plant'].publishes == tuple(sorted(
         [topics.CLOCK, topics.STATE, topics.BODY_IMU, topics.APPLIED_FORCE, topics.EVENTS]))
     assert topics.FORCE in by_name['plant'].subscribes
-    assert by_name['controller'].subscribes == (topics.STATE,)
-    assert sensors_sub == (topics.MEASURED_STATE,)
+    # The plant's events too: its 'finished' ends the controller as it ends the road.
+    assert by_name['controller'].subscribes == tuple(sorted([topics.EVENTS, topics.STATE]))
+    assert sensors_sub == tuple(sorted([topics.EVENTS, topics.MEASURED_STATE]))
     table = '\n'.join(gen_docs.topic_table(built, sensors_sub))
     assert ('| `suspension/force` | `geometry_msgs/msg/WrenchStamped` | reliable, keep last '
             '5000, volatile | controller | plant, recorder |') in table
