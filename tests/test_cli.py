@@ -75,3 +75,24 @@ def test_graph_refuses_a_bad_gain_in_one_line_before_starting_nodes(
     assert _graph_folders() == before
     assert main(['simulate', '--controller', 'tdc']) == 2
     assert f'{gains}: tdc.lp: expected a number' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('command', ['graph', 'simulate', 'score'])
+def test_a_stray_argument_is_refused_with_the_subcommands_usage(capsys, command):
+    args = [command, 'runs/a'] if command == 'score' else [command]
+    with pytest.raises(SystemExit) as caught:
+        main([*args, '--no-such-option', 'x'])
+    assert caught.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f'usage: suspension {command} ')
+    assert err.splitlines()[-1] == (f'suspension {command}: error: unrecognized arguments: '
+                                    '--no-such-option x')
+
+
+def test_set_is_one_option_of_simulate_and_graph():
+    from suspension_sim.app.cli import build_parser
+
+    parser = build_parser()
+    for command in ('simulate', 'graph'):
+        args = parser.parse_args([command, '--set', 'lp=12', '--set', 'ld=3'])
+        assert args.set == ['lp=12', 'ld=3']
