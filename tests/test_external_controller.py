@@ -40,6 +40,27 @@ def test_external_names_and_commands_are_checked_before_anything_starts():
             parse_external(controller, command)
 
 
+def test_the_example_controller_not_installed_is_said_with_how_to_install_it(tmp_path):
+    import re
+
+    from suspension_sim.app.external import EXAMPLE_INSTALL, EXAMPLE_PROGRAMS
+
+    root = Path(__file__).resolve().parent.parent
+    setup = (root / 'examples' / 'external_controller' / 'setup.py').read_text()
+    assert set(EXAMPLE_PROGRAMS) == set(re.findall(r"'(\w+) = external_controller\.", setup))
+    for doc in ('docs/controller-contract.md', 'examples/external_controller/README.md'):
+        assert EXAMPLE_INSTALL in (root / doc).read_text(), doc
+    for program in EXAMPLE_PROGRAMS:
+        with pytest.raises(ConfigError) as caught:
+            parse_external('external', f'{tmp_path}/.venv/bin/{program}')
+        assert str(caught.value) == (f"--controller-cmd: '{tmp_path}/.venv/bin/{program}': no "
+                                     'such program (the example controller: install it with '
+                                     f'{EXAMPLE_INSTALL})')
+    with pytest.raises(ConfigError) as caught:
+        parse_external('external', f'{tmp_path}/my_law')
+    assert str(caught.value).endswith(': no such program')
+
+
 @pytest.mark.e2e
 def test_template_skyhook_through_controller_cmd_equals_the_builtin_bit_for_bit(
         tmp_path, monkeypatch):
@@ -247,3 +268,45 @@ def test_in_a_namespace_an_external_controller_is_started_in_it():
     assert f'{topics.absolute(topics.FORCE)}:={topics.absolute(topics.FORCE, "car1")}' in rules
     assert [r for r in rules if r.startswith(topics.absolute(topics.STATE) + ':')] == [
         f'{topics.absolute(topics.STATE)}:={measured}']
+
+
+def test_a_controller_failing_at_start_is_said_in_the_first_line_without_tracebacks(
+        tmp_path):
+    import subprocess
+
+    missing = tmp_path / 'my_pdd.py'
+    done = subprocess.run([sys.executable, '-m', 'suspension_sim.app.cli', 'graph',
+                           '--controller-cmd', f'{sys.executable} {missing}'],
+                          capture_output=True, text=True, timeout=240)
+    assert done.returncode == 1, done.stderr
+    said = [line for line in done.stderr.splitlines() if line.startswith('graph: ')]
+    [first] = [line for line in said if 'exited with status 2 before' in line]
+    assert first.startswith('graph: controller exited with status 2 before the plant '
+                            'started: ') and f"can't open file '{missing}'" in first, first
+    assert 'Traceback' not in done.stderr and 'KeyboardInterrupt' not in done.stderr
+    # The nodes stopped as they started: no log tail of theirs (they may have got as far as
+    # their node, and exited 0, on a fast machine).
+    assert not [line for line in said if line.startswith(('graph: road exited',
+                                                          'graph: plant exited'))]
+
+
+@pytest.mark.e2e
+def test_a_hand_started_controller_node_ends_with_the_plant_as_the_road_does():
+    import subprocess
+
+    from suspension_sim.app.graph import run_graph
+
+    # Started by hand, as a user starts it for `graph --controller external:controller`.
+    node = subprocess.Popen([sys.executable, '-m', 'suspension_control.nodes.controller',
+                             '--ros-args', '-p', 'controller:=skyhook'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        result = run_graph('bump', 'external:controller', duration=0.2, timeout=300,
+                           progress=False)
+        assert result.ok, (result.exit_codes, result.notes)
+        assert result.record.controller == 'controller'
+        assert node.wait(timeout=120) == 0, node.stderr.read()
+    finally:
+        if node.poll() is None:
+            node.kill()
+            node.wait()

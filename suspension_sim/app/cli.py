@@ -18,6 +18,7 @@ from dataclasses import replace
 from importlib import metadata
 import json
 import os
+import shlex
 import sys
 from typing import Any, Sequence
 import warnings
@@ -39,6 +40,22 @@ def parse_assignment(text: str) -> tuple[str, Any]:
         return name.strip(), yaml.safe_load(value)
     except yaml.YAMLError:
         raise ConfigError(f'--set {text!r}: value is not valid YAML') from None
+
+
+def add_set_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--set GAIN=VALUE`` (repeatable), as ``simulate`` and ``graph`` both take it."""
+    parser.add_argument('--set', action='append', default=[], metavar='GAIN=VALUE',
+                        help='override one controller gain (repeatable)')
+
+
+def gain_overrides(controller: str, gains_file: str | None, sets: Sequence[str]
+                   ) -> dict[str, Any]:
+    """Return the gains ``--gains FILE`` then ``--set GAIN=VALUE`` put over the defaults."""
+    from suspension_control.registry import load_gains
+
+    gains = load_gains(controller, gains_file) if gains_file else {}
+    gains.update(parse_assignment(item) for item in sets)
+    return gains
 
 
 def version() -> str:
@@ -68,7 +85,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from suspension_control.registry import load_gains
     from suspension_sim.params import load_plant
     from suspension_sim.scenario import load_scenario
-    from suspension_sim.evaluation.criteria import load_criteria
+    from suspension_sim.evaluation.criteria import format_whole_run, load_criteria
     from suspension_sim.evaluation.scores import score_result
     from suspension_sim.evaluation.nonfinite import diagnose
     from suspension_sim.evaluation.simulate import run
@@ -80,9 +97,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     mass_name = args.mass or scenario.mass
     mass = plant.mass_schedule(mass_name)
     gains = load_gains(args.controller)
-    if args.gains:
-        gains.update(load_gains(args.controller, args.gains))
-    gains.update(parse_assignment(item) for item in args.set)
+    gains.update(gain_overrides(args.controller, args.gains, args.set))
     loop = load_loop(plant.step)
     if args.estimated:
         loop = replace(loop, measurement={**loop.measurement, args.controller: 'estimated'})
@@ -119,29 +134,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if result.counts['clipped_steps']:
             print('semi-active damper could not give the command on '
                   f"{result.counts['clipped_steps']} of {result.t.size - 1} steps")
-        whole = report['whole_run']
-        print(f"whole run ({report['plant']} plant): Wk rms {whole['acc_wk_rms']:.4f} m/s^2, "
-              f"rms {whole['acc_rms']:.4f} m/s^2, rms F_dyn / F_static "
-              f"{whole['fdyn_rms_ratio']:.3f}, tire off the road in "
-              f"{whole['airborne_samples']} samples, {whole['stop_contacts']} stop contacts, "
-              f"saturated {100 * whole['saturated_fraction']:.2f} %; testbed limits: "
-              + (', '.join(whole['limits_broken']) + ' broken' if whole['limits_broken']
-                 else 'kept'))
+        print(format_whole_run(report['whole_run'], report['plant']))
     return 0
 
 
 def whole_run_document(result, plant, criteria, scenario) -> dict:
     """Return the whole-run scores of a ``simulate`` result and the limits they break."""
-    from suspension_sim.evaluation.criteria import broken, constraints, is_random, run_scores
+    from suspension_sim.evaluation.criteria import is_random, whole_run_verdict
 
-    scores = run_scores(result, plant, criteria)
-    limits = constraints(scores, is_random(scenario.road_spec.get('kind', '')), criteria)
-    return {**scores, 'constraints': {k: float(v) for k, v in limits.items()},
-            'limits_broken': broken(limits)}
+    return whole_run_verdict(result, plant, criteria,
+                             is_random(scenario.road_spec.get('kind', '')))
 
 
 def format_graph_report(result) -> str:
     """Return the text report of a graph run: scores, the plant's summary, events, exit codes."""
+    from suspension_sim.evaluation.criteria import format_whole_run
+
     record = result.record
     lo, hi = record.window
     title = (f'{record.scenario} / {record.controller} ({result.mode} graph, mass '
@@ -160,6 +168,19 @@ def format_graph_report(result) -> str:
                           f"held), held by the plant's lateness {done['plant_held_commands']}")
     else:
         lines.append('plant: did not finish')
+    whole = record.meta.get('whole_run')
+    if whole is not None:
+        lines.append(format_whole_run(whole, 'paper'))
+    elif record.meta.get('whole_run_note'):
+        lines.append(record.meta['whole_run_note'])
+    if record.meta.get('limits_broken'):
+        command = record.meta.get('controller_cmd')
+        lines.append(f"warning: the controller broke the testbed's limits "
+                     f"({record.meta['limits_broken']}): the run completed, but this law "
+                     'is not fit for the car'
+                     + ('' if command is None else
+                        '; check it with: suspension check-controller --controller-cmd '
+                        + (shlex.quote(command) if command else "'CMD ...'")))
     if 'coverage' in record.meta:
         lines.append(f"states: {record.meta['coverage'].describe()}")
     if result.untrusted:
@@ -178,16 +199,15 @@ def format_graph_report(result) -> str:
 
 def cmd_graph(args: argparse.Namespace) -> int:
     # Imported here: rclpy is only needed by this command.
-    from suspension_control.registry import load_gains
     from suspension_sim.app.graph import GraphInterrupted, run_graph
 
     controller = args.controller or ('external' if args.controller_cmd else 'passive')
-    # Gains from a file (suspension tune's gains.yaml) reach the controller node as its
-    # parameters <law>.<gain>, validated there as any parameter.
+    # Gains from a file (suspension tune's gains.yaml) and --set reach the controller node
+    # as its parameters <law>.<gain>, checked here first as simulate checks them.
     extra = None
-    if args.gains:
+    if args.gains or args.set:
         extra = {'controller': {f'{controller}.{name}': value for name, value in
-                                load_gains(controller, args.gains).items()}}
+                                graph_gains(controller, args.gains, args.set).items()}}
     try:
         result = run_graph(args.scenario, controller, mass=args.mass, mode=args.mode,
                            duration=args.duration, timeout=args.timeout, bag=args.bag,
@@ -206,6 +226,23 @@ def cmd_graph(args: argparse.Namespace) -> int:
     else:
         print(format_graph_report(result))
     return status
+
+
+def graph_gains(controller: str, gains_file: str | None, sets: Sequence[str]
+                ) -> dict[str, Any]:
+    """Return graph's gain overrides, typed as the law declares them; refuse a bad one."""
+    from suspension_control.base import PlantContext
+    from suspension_control.registry import controller_class, load_gains
+    from suspension_sim.app.external import is_external
+    from suspension_sim.params import load_plant
+
+    if is_external(controller):
+        raise ConfigError('--gains, --set: set the gains of a built-in law; an external '
+                          'controller takes its own on its command line (--controller-cmd)')
+    overrides = gain_overrides(controller, gains_file, sets)
+    typed = controller_class(controller).validate(
+        {**load_gains(controller), **overrides}, PlantContext.of(load_plant()))
+    return {name: typed[name] for name in overrides}
 
 
 def cmd_score(args: argparse.Namespace) -> int:
@@ -276,7 +313,7 @@ def cmd_check_controller(args: argparse.Namespace) -> int:
     from suspension_sim.app.check_run import check_controller
     from suspension_sim.app.conformance import parse_rules
 
-    rules = parse_rules(args.rules)
+    rules = parse_rules(args.rules, args.untimed)
     if not args.startup_timeout > 0:
         raise ConfigError(f'--startup-timeout: must be positive (got {args.startup_timeout!r})')
     result = check_controller(args.controller_cmd, rules, args.log_dir, args.startup_timeout)
@@ -353,8 +390,7 @@ def _add_simulate(commands) -> None:
     simulate.add_argument('--mass', default=None,
                           help='sprung-mass schedule from plant.yaml (nominal, heavy, ramp), '
                                'or a constant mass in kg within its bounds')
-    simulate.add_argument('--set', action='append', default=[], metavar='GAIN=VALUE',
-                          help='override one controller gain (repeatable)')
+    add_set_option(simulate)
     simulate.add_argument('--sensors', default=None, metavar='CONFIG',
                           help="sensor set of config/sensors ('ideal', 'realistic') between "
                                'plant and controller (default: ideal)')
@@ -424,6 +460,7 @@ def _add_graph(commands) -> None:
     graph.add_argument('--gains', default=None, metavar='FILE',
                        help="the controller's gains from this file (as suspension tune "
                             "writes), set as the controller node's parameters")
+    add_set_option(graph)
     graph.add_argument('--json', action='store_true', help='print the report as JSON')
     graph.set_defaults(handler=cmd_graph)
 
@@ -545,7 +582,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # argparse would print the top-level usage for a subcommand's stray argument.
+        [commands] = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        commands.choices[args.command].error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         return args.handler(args)
     except (ConfigError, GainError) as exc:

@@ -22,6 +22,7 @@ from dataclasses import replace
 import os
 from pathlib import Path
 import shutil
+import signal
 import sys
 import tempfile
 import time
@@ -49,9 +50,11 @@ SPIN_TIMEOUT = 0.1      # s: the EventsExecutor hangs when spun without a timeou
 POLL_PERIOD = 0.1       # s wall between two looks at the node processes
 STAMP_EVERY = 10        # states between two looks at the sim time (a deserialization)
 DRAIN_TIME = 20.0       # s wall at most for the last states and the self-ending nodes
-# They end by themselves after 'finished'. Not the player: a road bag longer than the run
-# would be replayed to its end for nothing; it is stopped at once instead.
+# They end by themselves after 'finished' (the project's controller node too, not a user's
+# own). Not the player: a road bag longer than the run would be replayed to its end for
+# nothing; it is stopped at once instead.
 SELF_ENDING = ('road', 'recorder')
+SELF_ENDING_CONTROLLER = 'controller'   # when it is the built-in one
 # Whose work may be over before the plant starts: a player whose whole road lies within its
 # lead publishes it at once and exits 0, after every reader acknowledged it (FLUSH_ON_EXIT).
 ENDS_BEFORE_START = ('player',)
@@ -220,7 +223,8 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
                             run_dir)
     if watch is not None:
         result.record.controller = watch.label
-        if watch.found is None and not result.ok:
+        ended_early = any(n.endswith('before the plant started') for n in result.notes)
+        if watch.found is None and not result.ok and not ended_early:
             _say(f'no node publishing {topics.absolute(topics.FORCE)} was named'
                  + (f' {watch.external.name}' if watch.external.name else '')
                  + (f' (seen: {", ".join(sorted(watch.seen))})' if watch.seen else ''))
@@ -278,7 +282,11 @@ def _supervise(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: M
                 if stops.count:
                     interrupted = True
                     notes.append('interrupted')
-                stop_processes(processes, lambda: stops.count > 1)
+                # Before the start the others may still be importing: SIGTERM ends them
+                # there without a KeyboardInterrupt traceback each.
+                early = monitor.event('started') is None
+                stop_processes(processes, lambda: stops.count > 1,
+                               polite=signal.SIGTERM if early else signal.SIGINT)
         except KeyboardInterrupt:
             interrupted = True
     return timed_out, interrupted, notes
@@ -294,8 +302,14 @@ def _explain(result: GraphResult, processes: Mapping[str, NodeProcess]) -> None:
     if result.untrusted:
         _say('the plant got inputs from outside this run (' + ', '.join(result.untrusted)
              + "): its scores are not this run's")
+    early = next((note for note in result.notes if note.endswith('before the plant started')),
+                 None)
     for name in result.failed_nodes:
         process = processes[name]
+        if early and process.stopped_with:
+            # Stopped here, as it started: its log says nothing of the cause.
+            _say(f'{name} stopped ({process.stopped_with}): the {early}')
+            continue
         how = f' after {process.stopped_with}' if process.stopped_with else ''
         _say(f'{name} exited with status {process.returncode}{how}; last lines of '
              f'{process.log_path}:\n{_indent(process.tail())}')
@@ -343,8 +357,10 @@ def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monit
             if monitor.event('started') is None:
                 # The plant would wait its startup timeout for nothing: give up now.
                 notes.append(f'{name} exited before the plant started')
+                last = [line for line in process.tail().splitlines() if line.strip()]
                 _say(f'{name} exited with status {process.returncode} before the plant '
-                     f'started; stopping')
+                     f'started' + (f': {last[-1].strip()}' if last else ' (no output)')
+                     + '; stopping')
                 return False
             if process.returncode != 0 and monitor.event('finished') is None:
                 notes.append(f'{name} exited with status {process.returncode} during the run')
@@ -360,15 +376,16 @@ def _drain(monitor: Monitor, executor, plan: GraphPlan,
     """
     After a good end: take the states still queued, let the self-ending nodes end.
 
-    The road ends by itself on 'finished'; a SIGINT landing in its clean-up would end it
-    with status -2 instead.
+    The road and the built-in controller end by themselves on 'finished'; a SIGINT landing
+    in their clean-up would end them with status -2 instead.
     """
     started = monitor.event('started')
     steps = int(started['steps']) if started and 'steps' in started else None
     last_ns = None if steps is None else steps * timebase.seconds_to_ns(plan.step)
     deadline = time.monotonic() + DRAIN_TIME
+    ending = SELF_ENDING + ((SELF_ENDING_CONTROLLER,) if plan.external is None else ())
     while time.monotonic() < deadline and not stop():
         if (last_ns is None or monitor.latest_ns() == last_ns) \
-                and not any(processes[n].running() for n in SELF_ENDING if n in processes):
+                and not any(processes[n].running() for n in ending if n in processes):
             return
         executor.spin_once(timeout_sec=0.05)

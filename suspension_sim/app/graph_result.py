@@ -2,14 +2,16 @@
 What a graph run produced: the run's record, its scores and how its processes went.
 
 :func:`collect_result` turns what the supervisor's monitor node collected into a
-:class:`GraphResult`: the states scored like ``suspension simulate``, their coverage of the
-run's steps, the plant's ``finished`` event and each node process's end.
+:class:`GraphResult`: the states scored like ``suspension simulate`` (the window's scores and
+the whole run's, with the testbed limits' verdict), their coverage of the run's steps, the
+plant's ``finished`` event and each node process's end.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+import shlex
 from typing import Any, Mapping
 
 import numpy as np
@@ -18,6 +20,8 @@ from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess
 from suspension_sim.evaluation.bag_stream import NotStreamable
 from suspension_sim.evaluation.coverage import coverage
+from suspension_sim.evaluation.criteria import (constraints, describe_broken, is_random,
+                                                load_criteria, whole_run_verdict)
 from suspension_sim.evaluation.nonfinite import diagnose
 from suspension_sim.evaluation.record import REQUIRED_CHANNELS, RunRecord
 from suspension_sim.evaluation.scores import score_result
@@ -89,7 +93,7 @@ class GraphResult:
             'states': (record.meta['coverage'].describe() if 'coverage' in record.meta
                        else None), 'counts': record.counts,
             'log_dir': str(self.log_dir) if self.log_dir else None,
-            'namespace': self.namespace,
+            'namespace': self.namespace, 'whole_run': record.meta.get('whole_run'),
         }
 
 
@@ -138,6 +142,14 @@ def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
     if finished is not None:
         finished = {k: _typed(v) if isinstance(v, str) else v for k, v in finished.items()
                     if k not in ('node', 'kind', 'level')}
+    if finished is not None and 'saturated' in finished and not record.meta['diverged']:
+        states = _whole_run_states(record, plan)
+        if states is not None:
+            _judge_whole_run(record, states, plan, int(finished['saturated']))
+    # For the advice on a broken limit: an external controller's command ('' if started
+    # by the user), None for a built-in law.
+    record.meta['controller_cmd'] = (None if plan.external is None else
+                                     shlex.join(plan.external.command))
     steps = record.meta['samples'] - 1
     loop = monitor.last_at - monitor.first_at if monitor.count else 0.0
     rate = steps / loop if steps > 0 and loop > 0 else 0.0
@@ -170,3 +182,42 @@ def _summarised(plan, monitor: Monitor, steps: int | None):
     except NotStreamable:       # stamps beyond the plant's last step: counted as they are
         covered = summary.gaps.coverage(None)
     return record, covered
+
+
+def _whole_run_states(record: RunRecord, plan) -> RunRecord | None:
+    """
+    Return a record of every state of the run, for the whole-run verdict; None if none.
+
+    The record itself when the monitor kept the states; when it folded them (bounded
+    memory), the recorded bag's, read once at the end; without a bag, None (the verdict
+    then needs ``--bag``, and the report says so).
+    """
+    if record.samples >= 2:
+        return record
+    if record.meta['samples'] < 2:
+        return None
+    if plan.bag is None:
+        record.meta['whole_run_note'] = ('whole run: no verdict on the testbed limits (the '
+                                         'states were not kept, to bound memory, and no bag '
+                                         'was recorded: add --bag to have it)')
+        return None
+    from suspension_sim.evaluation.analysis import load_run
+
+    try:
+        return load_run(plan.bag)
+    except (OSError, ValueError) as exc:     # a damaged bag: the verdict is left out
+        record.meta['whole_run_note'] = f'whole-run verdict left out: {exc}'
+        return None
+
+
+def _judge_whole_run(record: RunRecord, states: RunRecord, plan, saturated_steps: int) -> None:
+    """Put the whole run's scores and the testbed limits' verdict, as simulate's, in meta."""
+    plant, criteria = load_plant(), load_criteria()
+    random_road = is_random(plan.scenario.road_spec.get('kind', ''))
+    states.counts['saturated_steps'] = saturated_steps
+    record.counts['saturated_steps'] = saturated_steps
+    whole = whole_run_verdict(states, plant, criteria, random_road)
+    record.meta['whole_run'] = whole
+    if whole['limits_broken']:
+        record.meta['limits_broken'] = describe_broken(
+            whole, constraints(whole, random_road, criteria), random_road, criteria)
