@@ -27,6 +27,12 @@ MEASURED_STATE = 'suspension/measured_state'
 SENSOR_IMU = 'suspension/sensors/body_imu'
 FORCE = 'suspension/force'
 APPLIED_FORCE = 'suspension/applied_force'
+#: A model with several actuators (the half car): one command per actuator in one message,
+#: ``sensor_msgs/JointState`` with ``name`` = the model's actuators (``force_front``,
+#: ``force_rear``) and ``position`` = their forces (N), in place of ``FORCE``; the forces
+#: applied likewise in place of ``APPLIED_FORCE``. The quarter car keeps its WrenchStamped.
+FORCES = 'suspension/forces'
+APPLIED_FORCES = 'suspension/applied_forces'
 EVENTS = 'suspension/events'
 
 
@@ -79,6 +85,34 @@ SENSOR_TOPIC_TYPES = {
     SENSOR_IMU: 'sensor_msgs/msg/Imu',
 }
 ALL_TOPIC_TYPES = {**TOPIC_TYPES, **SENSOR_TOPIC_TYPES}
+
+#: The force topics of a model with several actuators, in place of ``FORCE`` and
+#: ``APPLIED_FORCE`` (:func:`graph_topic_types`).
+FORCES_TOPIC_TYPES = {
+    FORCES: 'sensor_msgs/msg/JointState',
+    APPLIED_FORCES: 'sensor_msgs/msg/JointState',
+}
+#: Every topic a recorder may record: the quarter car's graph's and the other models'.
+RECORDABLE_TOPIC_TYPES = {**ALL_TOPIC_TYPES, **FORCES_TOPIC_TYPES}
+
+
+def force_topics(actuators: int) -> tuple[str, str]:
+    """Return the command and applied-force topics of a model with ``actuators`` actuators."""
+    return (FORCE, APPLIED_FORCE) if actuators == 1 else (FORCES, APPLIED_FORCES)
+
+
+def graph_topic_types(actuators: int = 1) -> dict[str, str]:
+    """
+    Return the base graph's topics and types for a model with ``actuators`` actuators.
+
+    One actuator (the quarter car): :data:`TOPIC_TYPES`. More: the same with the force
+    topics of :data:`FORCES_TOPIC_TYPES` in place of the quarter car's.
+    """
+    if actuators == 1:
+        return dict(TOPIC_TYPES)
+    swap = dict(zip((FORCE, APPLIED_FORCE), force_topics(actuators)))
+    return {swap.get(name, name): RECORDABLE_TOPIC_TYPES[swap.get(name, name)]
+            for name in TOPIC_TYPES}
 
 #: The channels of a ``suspension/state`` message (its ``name`` field), in order; the
 #: values are in ``position``, SI units. ``applied_force`` is the force held over the step
@@ -134,7 +168,7 @@ CLOCK_QOS = DATA_QOS
 TOPIC_QOS = {
     CLOCK: CLOCK_QOS, ROAD: ROAD_QOS, STATE: DATA_QOS, BODY_IMU: DATA_QOS, FORCE: DATA_QOS,
     APPLIED_FORCE: DATA_QOS, EVENTS: EVENTS_QOS, MEASURED_STATE: DATA_QOS,
-    SENSOR_IMU: DATA_QOS,
+    SENSOR_IMU: DATA_QOS, FORCES: DATA_QOS, APPLIED_FORCES: DATA_QOS,
 }
 
 #: Event severities, as diagnostic_msgs/DiagnosticStatus levels.

@@ -9,6 +9,13 @@ checks against the plant's mass range) and, when accepted, applied bumplessly. T
 in a :class:`~suspension_control.estimators.ControlLoop` (its rate and measurement mode,
 from the ``loop`` section of ``controllers.yaml``); with ``sensors:=true`` it reads the
 sensors node's measured state instead of the plant's.
+
+The ``model`` parameter names the plant's vehicle model (default the quarter car). For a
+model with several corners (the half car) every corner runs its own instance of the law on
+its own quarter car (:mod:`suspension_control.nodes.corner_control`, as ``suspension
+simulate --model`` does), and each state message (the model's channels) is answered with
+one force per actuator on ``topics.FORCES``; the law and its gains are then fixed for the
+run (a change is refused), and laws that read the road ahead are refused at start-up.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ from suspension_control.base import GainError, GainSpec, PlantContext
 from suspension_control.estimators import (ControlLoop, ESTIMATORS, load_loop, loop_settings,
                                            MODES)
 from suspension_control.measurement import Measurement
+from suspension_control.nodes.corner_control import CornerControl
 from suspension_control.preview import RoadAhead
 from suspension_control.registry import (controller_class, controller_names, create_controller,
                                          load_gains)
@@ -39,6 +47,7 @@ from suspension_msgs_py.ros.events import publish_event
 from suspension_msgs_py.ros.runner import run_node, StartupError
 from suspension_msgs_py.topics import PASSIVE_FORCE
 from suspension_sim.models.quarter_car import QuarterCarModel
+from suspension_sim.models.registry import load_model_params, model_class, model_names
 from suspension_sim.params import load_plant
 from trajectory_msgs.msg import JointTrajectory
 
@@ -118,7 +127,12 @@ class ControllerNode(Node):
             self.declare_parameter('controller', 'passive', ParameterDescriptor(
                 description='the active control law, switched bumplessly',
                 additional_constraints=f'one of: {", ".join(names)}'))
+            self.declare_parameter('model', QuarterCarModel.NAME, ParameterDescriptor(
+                description='the plant\'s vehicle model: one law per corner',
+                additional_constraints=f'one of: {", ".join(model_names())}',
+                read_only=True))
             directory = config_dir(self.get_parameter('config_dir').value or None)
+            self.model = model_class(self.get_parameter('model').value)
             plant = load_plant(directory / 'plant.yaml')
             self.plant_context = PlantContext.of(plant)
             self.gains = {name: self._declare_gains(name, directory / 'controllers.yaml')
@@ -130,8 +144,10 @@ class ControllerNode(Node):
                 raise GainError(f'controller: {exc}') from None
             self.law = create_controller(self.controller, self.gains[self.controller],
                                          self.plant_context)
-            self.loop = ControlLoop(self.law, self._declare_loop(directory, names),
-                                    self.plant_context.step)
+            loop_settings = self._declare_loop(directory, names)
+            self.loop = ControlLoop(self.law, loop_settings, self.plant_context.step)
+            self.corners = None if self.model is QuarterCarModel else self._corner_control(
+                directory, loop_settings)
             realtime_node.declare(self, enabled=False)
             hygiene = realtime_node.settings(self)
         except (ConfigError, GainError, ParameterException, ValueError) as exc:
@@ -153,7 +169,11 @@ class ControllerNode(Node):
         self.fault_ns: int | None = None
         self.foreign_warned = False
         self.pending_switch: tuple | None = None   # (controller, event kind, details)
-        self.force_pub = self.create_publisher(WrenchStamped, topics.FORCE, qos.DATA_QOS)
+        if self.corners is None:
+            self.force_pub = self.create_publisher(WrenchStamped, topics.FORCE, qos.DATA_QOS)
+        else:
+            self.force_pub = self.create_publisher(
+                JointState, topics.force_topics(len(self.model.ACTUATORS))[0], qos.DATA_QOS)
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
                                                 qos.EVENTS_QOS)
         self.create_subscription(
@@ -169,8 +189,19 @@ class ControllerNode(Node):
         # Transient-local: a recorder started before the run keeps which law ran, and how.
         self._event('controller_active', 'ok', {
             'controller': self.controller,
+            **({} if self.corners is None else {'model': self.model.NAME}),
             **{f'{self.controller}.{k}': v for k, v in self.gains[self.controller].items()}})
         realtime_node.setup(self, self.events_pub, hygiene, 'controller')
+
+    def _corner_control(self, directory, loop_settings) -> CornerControl:
+        """Return the laws per corner of the node's model (not the quarter car)."""
+        params = load_model_params(self.model.NAME, directory / self.model.CONFIG)
+        corners = CornerControl(self.model, params, self.controller,
+                                self.gains[self.controller], loop_settings)
+        if corners.preview:
+            raise ConfigError(f'controller: {self.controller} reads the road ahead, which the '
+                              f'graph gives a quarter car only (model {self.model.NAME})')
+        return corners
 
     def _declare_loop(self, directory, names):
         """Declare ``sensors``, ``rate``, ``crossover``, ``estimator``, ``measurement.<law>``."""
@@ -235,9 +266,14 @@ class ControllerNode(Node):
         for key, spec in self.specs.items():
             self.describe_parameter(key).type = ROS_TYPES[spec.kind].value
         try:
-            self._candidate(parameters)
+            controller, validated = self._candidate(parameters)
         except GainError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
+        if self.corners is not None and (controller != self.controller
+                                         or controller in validated):
+            return SetParametersResult(successful=False, reason=(
+                f'the law and its gains are fixed for a run of {self.model.NAME} (one law per '
+                'corner); start the node with the ones wanted'))
         return SetParametersResult(successful=True)
 
     def _candidate(self, parameters: list[Parameter]) -> tuple[str, dict[str, dict]]:
@@ -347,6 +383,9 @@ class ControllerNode(Node):
         if self.destroyed:
             # The EventsExecutor still delivers a message taken before remove_node().
             return
+        if self.corners is not None:
+            self._on_model_state(msg)
+            return
         try:
             measurement = measurement_from_state(msg)
         except ValueError as exc:
@@ -372,6 +411,35 @@ class ControllerNode(Node):
             self.preview_short += 1     # real time never waits: the unknown road is NaN
         self._answer(ns, measurement)
 
+    def _on_model_state(self, msg: JointState) -> None:
+        """Answer a state of a model with several corners: one force per actuator."""
+        try:
+            values = convert.channel_values(msg, self.model.CHANNELS)
+        except ValueError as exc:
+            if not self.foreign_warned:
+                self.get_logger().warning(f'ignoring state messages: {exc}')
+                self.foreign_warned = True
+            return
+        ns = convert.stamp_ns(msg.header.stamp)
+        if self.answered is None or self.answered[0] != ns:
+            # The plant re-offers a sample until it is answered: step the laws only once.
+            self.stamp_ns = ns
+            faults = self.corners.faults
+            self.answered = (ns, self.corners.update(ns // self.step_ns, values))
+            if self.corners.faults > faults:
+                self._report_fault(ns, self.corners.faults, self.corners.last_fault)
+        self._force_msg = convert.channels_msg(self.model.ACTUATORS, self.answered[1], ns,
+                                               self._force_msg)
+        self.force_pub.publish(self._force_msg)
+
+    def _report_fault(self, ns: int, faults: int, reason: str) -> None:
+        """Report a law's fault: the first, then at most one per simulated second."""
+        if self.fault_ns is None or not 0 <= ns - self.fault_ns < FAULT_REPORT_PERIOD:
+            self.fault_ns = ns
+            self._event('controller_fault', 'error',
+                        {'controller': self.controller, 'reason': reason, 'faults': faults,
+                         'action': 'passive force'})
+
     def _answer(self, ns: int, measurement: Measurement) -> None:
         """Step the law on the sample stamped ``ns`` and publish its force."""
         faults = self.law.faults
@@ -381,11 +449,7 @@ class ControllerNode(Node):
         self.force_pub.publish(self._force_msg)
         if self.law.faults > faults:
             # The first fault, then at most one per simulated second (or after a restart).
-            if self.fault_ns is None or not 0 <= ns - self.fault_ns < FAULT_REPORT_PERIOD:
-                self.fault_ns = ns
-                self._event('controller_fault', 'error',
-                            {'controller': self.controller, 'reason': self.law.last_fault,
-                             'faults': self.law.faults, 'action': 'passive force'})
+            self._report_fault(ns, self.law.faults, self.law.last_fault)
 
     def _event(self, kind: str, level: str, details: Mapping[str, Any]) -> None:
         publish_event(self, self.events_pub, self.stamp_ns, kind, level, details)

@@ -143,13 +143,45 @@ def sample_from_state(msg: JointState, record: Callable[..., Record]) -> Record:
     return record(stamp_ns(msg.header.stamp) / NS_PER_S, *state_values(msg))
 
 
+def channels_msg(names: Sequence[str], values: Sequence[float], ns: int,
+                 reuse: JointState | None = None) -> JointState:
+    """
+    Return a labelled vector at ``ns``: ``name`` = ``names``, ``position`` = ``values``.
+
+    The state of any model (its channels) and the forces of a model with several actuators
+    (one per actuator, N); refills ``reuse`` (one of these, same names) if given.
+    """
+    if reuse is None:
+        msg = JointState()
+        msg.header.frame_id = FRAME
+        msg.name = list(names)
+    else:
+        msg = reuse
+    set_stamp(msg.header.stamp, ns)
+    msg.position = [float(v) for v in values]
+    return msg
+
+
+def channel_values(msg: JointState, names: Sequence[str]) -> Sequence[float]:
+    """Return a labelled vector's values in ``names`` order; refuse another layout."""
+    if tuple(msg.name) != tuple(names) or len(msg.position) != len(names):
+        raise ValueError(f'message has channels {list(msg.name)!r}, expected '
+                         f'{list(names)!r}')
+    return msg.position
+
+
 def imu_msg(sample: Any, ns: int) -> Imu:
     """Return the IMU message of ``sample`` (its ``body_acceleration``) at ``ns``."""
+    return vertical_imu_msg(sample.body_acceleration, ns)
+
+
+def vertical_imu_msg(acceleration: float, ns: int) -> Imu:
+    """Return an IMU message of a vertical body ``acceleration`` (m/s^2) at ``ns``."""
     msg = Imu()
     msg.header.stamp = stamp(ns)
     msg.header.frame_id = 'body'
     msg.orientation_covariance[0] = -1.0     # REP 145: no orientation estimate
-    msg.linear_acceleration.z = float(sample.body_acceleration)
+    msg.linear_acceleration.z = float(acceleration)
     return msg
 
 

@@ -42,21 +42,11 @@ from suspension_sim.models.actuator import Actuator
 from suspension_sim.models.base import stack_members, VehicleModel
 from suspension_sim.models.integrate import rk4_step
 from suspension_sim.models.registry import load_model_params, model_class
+from suspension_sim.models.tracks import (  # noqa: F401 (the runner's public names)
+    DelayedRoad, track_delays, track_road)
 from suspension_sim.params import MassSchedule, MemberMasses
 from suspension_sim.roads import Road, road_table
 from suspension_sim.scenario import load_scenario, Scenario
-
-
-class DelayedRoad(Road):
-    """The road ``delay`` seconds later: ``road(t - delay)``, a wheel behind the first."""
-
-    def __init__(self, road: Road, delay: float) -> None:
-        self.road = road
-        self.delay = delay
-        self.ARRAYS = road.ARRAYS
-
-    def __call__(self, t):
-        return self.road(t - self.delay)
 
 
 def command_column(actuator: str) -> str:
@@ -69,23 +59,6 @@ def command_column(actuator: str) -> str:
     if not actuator.startswith('force'):
         raise ValueError(f'actuator {actuator!r}: its name must start with force')
     return 'command' + actuator[len('force'):]
-
-
-def track_delays(model: type[VehicleModel], params, speed: float | None) -> tuple:
-    """
-    Return each track's delay (s) behind the first: its offset (m) over ``speed`` (m/s).
-
-    A ValueError when a track lies behind the first and no speed is known.
-    """
-    offsets = model.track_offsets(params)
-    if speed is None:
-        if any(np.any(np.asarray(offset) != 0.0) for offset in offsets):
-            raise ValueError(f'{model.NAME} has tracks behind the first, and the scenario '
-                             'gives no vehicle speed (a "speed" in m/s in its file)')
-        return tuple(0.0 for _ in offsets)
-    if not speed > 0.0:
-        raise ValueError(f'the vehicle speed must be positive, got {speed!r} m/s')
-    return tuple(offset / speed for offset in offsets)
 
 
 @dataclass(frozen=True)
@@ -274,8 +247,7 @@ def _tables(road: Road, delays: Sequence[tuple], count: int, interval: float,
         for member in delays:
             delay = float(member[track])
             if delay not in rows:
-                shifted = road if delay == 0.0 else DelayedRoad(road, delay)
-                rows[delay] = road_table(shifted, count, interval)
+                rows[delay] = road_table(track_road(road, delay), count, interval)
         if single:
             heights, velocities = rows[float(delays[0][track])]
             tables.append((heights.tolist(), velocities.tolist()))

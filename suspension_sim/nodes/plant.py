@@ -1,5 +1,11 @@
 """
-Plant node: the quarter car at a fixed 1 kHz step, publishing sim time and its state.
+Plant node: a vehicle model at a fixed 1 kHz step, publishing sim time and its state.
+
+The ``model`` parameter picks a registered model (default the quarter car, whose messages
+are the graph's of before); another model (the half car) has its own state channels, one
+command per actuator and one road track per wheel (:mod:`suspension_sim.nodes.model_io`),
+and steps through :class:`~suspension_sim.model_stepper.ModelStepper`, the arithmetic of
+``suspension simulate --model``.
 
 Lockstep (default): step k is integrated once the command answering sample k and the road
 samples of step k have arrived, as fast as the loop allows; the trajectory equals
@@ -36,6 +42,9 @@ from suspension_msgs_py.ros.events import publish_event
 from suspension_msgs_py.ros.realtime import (Outcome, raise_priority, RealtimeSettings,
                                              release_gc, shorten_gil_switch)
 from suspension_msgs_py.ros.runner import EXIT_FAILED, EXIT_OK, run_node, StartupError
+from suspension_sim.model_stepper import ModelStepper
+from suspension_sim.models.registry import load_model_params, model_class, model_names
+from suspension_sim.nodes.model_io import model_io
 from suspension_sim.params import load_plant, parse_limits, PlantParams
 from suspension_sim.plant import QuarterCarModel
 from suspension_sim.scenario import load_scenario
@@ -47,8 +56,6 @@ WATCHDOG_PERIOD = 0.005     # s wall: how often the lockstep watchdog looks
 GIL_SWITCH = 0.0001         # s: real time, the longest a woken loop waits for the GIL
 PUBLISHERS_PERIOD = 0.5     # s wall: how often the publishers on the inputs are counted
 DEFAULTS = SupervisorSettings()
-#: The road track the quarter car's wheel runs on (its model's one ``TRACKS`` entry).
-ROAD_TRACK = QuarterCarModel.TRACKS[0].name
 
 
 def _param(description: str, read_only: bool = True) -> ParameterDescriptor:
@@ -56,7 +63,7 @@ def _param(description: str, read_only: bool = True) -> ParameterDescriptor:
 
 
 class PlantNode(Node):
-    """Quarter-car plant; publishes /clock, state, body IMU, applied force and events."""
+    """Vehicle-model plant; publishes /clock, state, body IMU, applied force and events."""
 
     FLUSH_ON_EXIT = True    # its 'finished' event and last states must reach everyone
 
@@ -76,19 +83,25 @@ class PlantNode(Node):
                 clock_every=int(get('clock_every').value))
             hygiene = realtime_node.settings(self)
             directory = config_dir(get('config_dir').value or None)
-            params = self._with_limits(load_plant(directory / 'plant.yaml'))
+            model = model_class(get('model').value)
+            self.io = model_io(model)
+            if model is QuarterCarModel:
+                params = self._with_limits(load_plant(directory / 'plant.yaml'))
+            else:
+                params = load_model_params(model.NAME, directory / model.CONFIG)
             scenario = load_scenario(get('scenario').value, directory)
             mass = params.mass_schedule(get('mass').value or scenario.mass)
             duration = float(get('duration').value) or scenario.duration
             if not 0.0 < duration <= 1e6:
                 raise ConfigError(f'duration: must be positive (got {duration!r})')
-            self.stepper = PlantStepper(params, mass, duration)
+            self.stepper = (PlantStepper(params, mass, duration) if model is QuarterCarModel
+                            else ModelStepper(model, params, mass, duration))
         except (ConfigError, ValueError) as exc:
             raise StartupError(str(exc)) from None
 
         self.state_pub = self.create_publisher(JointState, topics.STATE, qos.DATA_QOS)
         self.imu_pub = self.create_publisher(Imu, topics.BODY_IMU, qos.DATA_QOS)
-        self.applied_pub = self.create_publisher(WrenchStamped, topics.APPLIED_FORCE,
+        self.applied_pub = self.create_publisher(self.io.FORCE_TYPE, self.io.applied_topic,
                                                  qos.DATA_QOS)
         self.clock_pub = self.create_publisher(Clock, topics.CLOCK, qos.CLOCK_QOS)
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
@@ -96,16 +109,21 @@ class PlantNode(Node):
         # Raw: the chunk's bytes are decoded at once (suspension_msgs_py/road_layout.py).
         self.road_sub = self.create_subscription(JointTrajectory, topics.ROAD, self._on_road,
                                                  qos.ROAD_QOS, raw=True)
-        self.force_sub = self.create_subscription(WrenchStamped, topics.FORCE, self._on_force,
-                                                  qos.DATA_QOS)
+        self.force_sub = self.create_subscription(self.io.FORCE_TYPE, self.io.force_topic,
+                                                  self._on_force, qos.DATA_QOS)
         if settings.wait_for_recorders or settings.wait_for_controller_name:
             # A recorder says when it has matched every topic: nothing of the run is lost.
             # The graph names an external controller (controller_active) once it knows it.
             self.create_subscription(DiagnosticArray, topics.EVENTS, self._on_event,
                                      qos.EVENTS_QOS)
-        self.supervisor = PlantSupervisor(
-            self.stepper, settings, self._peers, time.monotonic(),
-            {'scenario': scenario.name, 'mass': get('mass').value or scenario.mass or 'nominal'})
+        details = {'scenario': scenario.name,
+                   'mass': get('mass').value or scenario.mass or 'nominal'}
+        if model is not QuarterCarModel:
+            # What a bag's reader needs to score it (the quarter car's events stay as before).
+            details.update(model=model.NAME, channels=','.join(model.CHANNELS),
+                           actuators=','.join(model.ACTUATORS))
+        self.supervisor = PlantSupervisor(self.stepper, settings, self._peers,
+                                          time.monotonic(), details)
         # Real time: the deadline loop's thread steps; the executor only hands inputs over.
         self.commands = Slot()      # (stamp ns, force N, arrival s): the latest only
         self.inbox = Inbox()        # (call, *args) for the loop's thread, in order
@@ -117,9 +135,10 @@ class PlantNode(Node):
         self.publishers_timer = self.create_timer(PUBLISHERS_PERIOD, self._count_publishers)
         # Made at the first sample, then refilled: no message allocated per step.
         self._state_msg: JointState | None = None
-        self._applied_msg: WrenchStamped | None = None
+        self._applied_msg: WrenchStamped | JointState | None = None
+        self._bad_force_warned = False
         self.get_logger().info(
-            f'{settings.mode} plant: scenario {scenario.name}, {self.stepper.steps} steps of '
+            f'{settings.mode} {model.NAME} plant: scenario {scenario.name}, {self.stepper.steps} steps of '
             f'{params.step * 1e3:g} ms, mass {mass.describe()}')
         if self.supervisor.realtime:
             realtime_node.setup(self, self.events_pub, _process_measures(hygiene), 'plant',
@@ -129,6 +148,8 @@ class PlantNode(Node):
 
     def _declare_parameters(self) -> None:
         declare = self.declare_parameter
+        declare('model', QuarterCarModel.NAME,
+                _param(f'vehicle model: one of {", ".join(model_names())}'))
         declare('scenario', 'bump', _param('scenario name or YAML path'))
         declare('mass', '', _param("mass schedule of plant.yaml ('' = scenario's or nominal)"))
         declare('mode', DEFAULTS.mode, _param('lockstep (deterministic) or realtime'))
@@ -252,7 +273,7 @@ class PlantNode(Node):
     def _on_road(self, data: bytes) -> None:
         try:
             chunk = road_layout.decode_road(data, self.stepper.grid_ns)
-            heights, velocities = chunk.track(ROAD_TRACK)
+            heights, velocities = self.io.road_of(chunk)
         except ValueError as exc:
             event = self.supervisor.event('bad_road_message', 'error', reason=str(exc))
             self._call(lambda: [event])
@@ -260,8 +281,15 @@ class PlantNode(Node):
         self._call(self.supervisor.on_road, chunk.first_index, heights, velocities,
                    time.monotonic())
 
-    def _on_force(self, msg: WrenchStamped) -> None:
-        stamp_ns, force = convert.force_from_msg(msg)
+    def _on_force(self, msg: WrenchStamped | JointState) -> None:
+        try:
+            stamp_ns, force = self.io.force_from_msg(msg)
+        except ValueError as exc:
+            if not self._bad_force_warned:     # once: a wrong publisher sends every step
+                self._bad_force_warned = True
+                event = self.supervisor.event('bad_force_message', 'error', reason=str(exc))
+                self._call(lambda: [event])
+            return
         if self.supervisor.realtime:
             # One reference swapped: the loop takes the newest command at its deadline.
             self.commands.put((stamp_ns, force, time.monotonic()))
@@ -335,15 +363,16 @@ class PlantNode(Node):
             if isinstance(out, Sample):
                 # Each message costs tens of microseconds, so the IMU (a copy of the state's
                 # body acceleration) goes out only to a subscriber.
-                self._state_msg = convert.state_msg(out.sample, out.ns, self._state_msg)
+                self._state_msg = self.io.state_msg(out.sample, out.ns, self._state_msg)
                 self.state_pub.publish(self._state_msg)
                 if self.imu_pub.get_subscription_count():
-                    self.imu_pub.publish(convert.imu_msg(out.sample, out.ns))
+                    self.imu_pub.publish(self.io.imu_msg(out.sample, out.ns))
                 if out.clock:
                     self.clock_pub.publish(convert.clock_msg(out.ns))
             elif isinstance(out, Applied):
                 if self.applied_pub.get_subscription_count():
-                    self._applied_msg = convert.force_msg(out.force, out.ns, self._applied_msg)
+                    self._applied_msg = self.io.applied_msg(out.force, out.ns,
+                                                            self._applied_msg)
                     self.applied_pub.publish(self._applied_msg)
             else:
                 # Named 'plant' whatever the node is called: the others look for that name.

@@ -5,6 +5,11 @@ The plant needs the road at every RK4 stage instant of a step (its road grid). T
 keeps ``lead_chunks`` chunks of ``chunk_steps`` steps published ahead of the plant's
 /clock, in lockstep and in real time alike (a timer tops up; /clock says where the plant
 is). Chunks are evaluated with the same function as ``suspension simulate``.
+
+The ``model`` parameter picks the vehicle model whose road tracks the chunks carry, one
+joint per track: the quarter car's one ``road``; the half car's ``front`` and ``rear``, the
+rear the front delayed by the wheelbase over the scenario's speed
+(:mod:`suspension_sim.models.tracks`), evaluated as ``suspension simulate --model`` does.
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ from __future__ import annotations
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -20,6 +26,8 @@ from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos, realtime_node
 from suspension_msgs_py.ros.runner import REPAIR_WAIT, run_node, StartupError
 from suspension_msgs_py.timebase import grid_interval, step_grid
+from suspension_sim.models.registry import load_model_params, model_class, model_names
+from suspension_sim.models.tracks import track_delays, track_road
 from suspension_sim.params import load_plant
 from suspension_sim.plant import QuarterCarModel
 from suspension_sim.roads import road_on_grid
@@ -29,6 +37,19 @@ from trajectory_msgs.msg import JointTrajectory
 TOP_UP_PERIOD = 0.02  # s wall
 #: The quarter car's one road track (its model's ``TRACKS``), the chunks' only joint name.
 TRACKS = (QuarterCarModel.TRACKS[0].name,)
+
+
+def chunk_of(roads, first: int, count: int, interval: float) -> tuple[tuple, tuple]:
+    """
+    Return every track's heights and velocities at grid indices ``first .. first+count-1``.
+
+    By the formulas and at the instants of the in-process runner's road table
+    (:func:`~suspension_sim.roads.road_table`): ``i * interval`` as float arrays.
+    """
+    times = np.arange(first, first + count, dtype=float) * interval  # whole numbers: exact
+    tables = [road.evaluate(times) for road in roads]
+    return (tuple(heights.tolist() for heights, _ in tables),
+            tuple(velocities.tolist() for _, velocities in tables))
 
 
 class RoadNode(Node):
@@ -43,6 +64,8 @@ class RoadNode(Node):
         super().__init__('road', **kwargs)
         self.done = False
         ro = {'read_only': True}
+        self.declare_parameter('model', QuarterCarModel.NAME, ParameterDescriptor(
+            description=f'vehicle model: one of {", ".join(model_names())}', **ro))
         self.declare_parameter('scenario', 'bump', ParameterDescriptor(
             description='scenario name or YAML path', **ro))
         self.declare_parameter('config_dir', '', ParameterDescriptor(
@@ -65,8 +88,16 @@ class RoadNode(Node):
                                f'(got {self.lead_chunks})')
         try:
             directory = config_dir(get('config_dir').value or None)
-            plant = load_plant(directory / 'plant.yaml')
+            model = model_class(get('model').value)
             self.scenario = load_scenario(get('scenario').value, directory)
+            if model is QuarterCarModel:
+                plant = load_plant(directory / 'plant.yaml')
+                self.tracks, self.roads = TRACKS, None
+            else:
+                plant = load_model_params(model.NAME, directory / model.CONFIG)
+                delays = track_delays(model, plant, self.scenario.vehicle_speed)
+                self.tracks = tuple(track.name for track in model.TRACKS)
+                self.roads = [track_road(self.scenario.road, d) for d in delays]
             hygiene = realtime_node.settings(self)
         except (ConfigError, ValueError) as exc:
             raise StartupError(str(exc)) from None
@@ -106,11 +137,16 @@ class RoadNode(Node):
             steps = min(self.chunk_steps, self.total_steps - self.next_step)
             first = step_grid(self.next_step, self.substeps)[0]
             count = 2 * self.substeps * steps + 1
-            heights, velocities = road_on_grid(self.scenario.road, first, count, self.interval)
+            if self.roads is None:
+                heights, velocities = road_on_grid(self.scenario.road, first, count,
+                                                   self.interval)
+                heights, velocities = (heights,), (velocities,)
+            else:
+                heights, velocities = chunk_of(self.roads, first, count, self.interval)
             # The bytes as rmw serializes the message: rclpy's 500 point objects per chunk
             # cost about 100 times more (suspension_msgs_py/road_layout.py).
-            self.publisher.publish(road_layout.encode_road(first, self.grid_ns, TRACKS,
-                                                           (heights,), (velocities,)))
+            self.publisher.publish(road_layout.encode_road(first, self.grid_ns, self.tracks,
+                                                           heights, velocities))
             self.next_step += steps
 
 

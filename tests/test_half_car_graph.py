@@ -1,0 +1,144 @@
+"""The half car on the node graph: road, plant and controller nodes equal ``run_model``."""
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from ros_harness import private_context, spin_until
+from sensor_msgs.msg import JointState
+from suspension_control.nodes.controller import ControllerNode
+from suspension_msgs_py import road_layout, topics
+from suspension_msgs_py.ros import convert, qos
+from suspension_msgs_py.timebase import grid_interval
+from suspension_sim.evaluation.model_run import command_column, run_model
+from suspension_sim.model_stepper import ModelStepper
+from suspension_sim.models.half_car import HalfCarModel
+from suspension_sim.models.registry import load_model_params
+from suspension_sim.models.tracks import track_delays, track_road
+from suspension_sim.nodes.plant import PlantNode
+from suspension_sim.nodes.road import chunk_of, RoadNode
+from suspension_sim.scenario import load_scenario
+from trajectory_msgs.msg import JointTrajectory
+
+MODEL = HalfCarModel
+MODEL_PARAMETER = Parameter('model', value=MODEL.NAME)
+
+
+class ModelTap:
+    """A test node recording a model's states, commands, applied forces, road and events."""
+
+    def __init__(self, context):
+        self.node = rclpy.create_node('model_tap', context=context)
+        self.states, self.forces, self.applied, self.roads = [], [], [], []
+        self.events: list[dict] = []
+        subscribe = self.node.create_subscription
+        subscribe(JointState, topics.STATE, self.states.append, qos.DATA_QOS)
+        subscribe(JointState, topics.FORCES, self.forces.append, qos.DATA_QOS)
+        subscribe(JointState, topics.APPLIED_FORCES, self.applied.append, qos.DATA_QOS)
+        subscribe(JointTrajectory, topics.ROAD, self.roads.append, qos.ROAD_QOS, raw=True)
+        subscribe(type(convert.event_msg(0, 'x', 'x')), topics.EVENTS,
+                  lambda m: self.events.extend(convert.event_from_msg(m)), qos.EVENTS_QOS)
+
+    def kinds(self, node: str = 'plant') -> list[str]:
+        return [e['kind'] for e in self.events if e['node'] == node]
+
+    @staticmethod
+    def by_stamp(messages, names) -> tuple[np.ndarray, np.ndarray]:
+        """Return the stamps (ns) and values of labelled vectors, once per stamp, in order."""
+        first = {}
+        for msg in messages:
+            first.setdefault(convert.stamp_ns(msg.header.stamp), msg)
+        stamps = sorted(first)
+        return (np.array(stamps),
+                np.array([convert.channel_values(first[s], names) for s in stamps]))
+
+
+def run_half_car_graph(controller: str, scenario: str = 'bump'):
+    """Spin road, plant, controller (all on the half car) and a tap; return (tap, plant)."""
+    with private_context() as (context, executor):
+        road = RoadNode(context=context, parameter_overrides=[
+            MODEL_PARAMETER, Parameter('scenario', value=scenario)])
+        plant = PlantNode(context=context, parameter_overrides=[
+            MODEL_PARAMETER, Parameter('scenario', value=scenario),
+            Parameter('wait_for_subscribers', value=2),
+            # The comparison needs every step answered: a stalled machine gets time.
+            Parameter('command_timeout', value=30.0)])
+        law = ControllerNode(context=context, parameter_overrides=[
+            MODEL_PARAMETER, Parameter('controller', value=controller)])
+        tap = ModelTap(context)
+        for node in (road, plant, law, tap.node):
+            executor.add_node(node)
+        assert spin_until(executor, lambda: plant.done, 180), plant.counts
+        steps = plant.stepper.steps
+        assert spin_until(executor, lambda: 'finished' in tap.kinds() and len(
+            {convert.stamp_ns(m.header.stamp) for m in tap.states}) == steps + 1, 20)
+        for node in (road, plant, law, tap.node):
+            node.destroy_node()
+        return tap, plant
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('controller', ['passive', 'skyhook', 'tdc', 'tdannc'])
+def test_the_half_car_graph_is_run_model_bit_for_bit(controller):
+    tap, plant = run_half_car_graph(controller)
+    reference = run_model(MODEL, 'bump', controller)
+    stamps, states = tap.by_stamp(tap.states, MODEL.CHANNELS)
+    assert np.array_equal(stamps, np.round(reference.t * 1e9).astype(np.int64))
+    for i, name in enumerate(MODEL.CHANNELS):
+        assert np.array_equal(states[:, i], reference[name]), name
+    # A command answers every sample (the last one's may be in flight at the end); the
+    # forces applied are run_model's.
+    steps = len(stamps) - 1
+    _, commands = tap.by_stamp(tap.forces, MODEL.ACTUATORS)
+    _, applied = tap.by_stamp(tap.applied, MODEL.ACTUATORS)
+    for i, name in enumerate(MODEL.ACTUATORS):
+        assert np.array_equal(commands[:steps, i], reference[command_column(name)][:steps]), \
+            name
+        assert np.array_equal(applied[:, i], reference[name][:-1]), name
+    if controller != 'passive':
+        assert np.any(applied != 0.0)
+    counts = plant.counts
+    assert counts['timeouts'] == 0 and counts['steps'] == steps
+    started = next(e for e in tap.events if e['node'] == 'plant' and e['kind'] == 'started')
+    assert started['model'] == MODEL.NAME
+    assert started['channels'].split(',') == list(MODEL.CHANNELS)
+    assert started['actuators'].split(',') == list(MODEL.ACTUATORS)
+    # The road carries both tracks; the rear is the front a wheelbase later.
+    chunk = road_layout.decode_road(tap.roads[0], plant.stepper.grid_ns)
+    assert chunk.tracks == tuple(track.name for track in MODEL.TRACKS)
+
+
+def test_the_model_stepper_on_the_road_nodes_chunks_is_run_model():
+    # Without ROS: the stepper fed the road node's chunks and a force per actuator, here
+    # the passive 0 N, steps as run_model's loop.
+    params = load_model_params(MODEL.NAME)
+    scenario = load_scenario('bump')
+    reference = run_model(MODEL, scenario, 'passive')
+    stepper = ModelStepper(MODEL, params, params.mass_schedule(scenario.mass),
+                           scenario.duration)
+    roads = [track_road(scenario.road, delay)
+             for delay in track_delays(MODEL, params, scenario.vehicle_speed)]
+    count = 2 * params.substeps * stepper.steps + 1
+    for first in range(0, count, 500):
+        stepper.add_road(first, *chunk_of(roads, first, min(500, count - first),
+                                          grid_interval(params.step, params.substeps)))
+    values = []
+    while True:
+        values.append(stepper.sample().values)
+        if stepper.finished:
+            break
+        stepper.advance((0.0, 0.0))
+    values = np.array(values)
+    assert not np.all(values == 0.0)
+    for i, name in enumerate(MODEL.CHANNELS):
+        assert np.array_equal(values[:, i], reference[name]), name
+
+
+def test_the_model_stepper_refuses_a_wrong_number_of_forces_or_tracks():
+    params = load_model_params(MODEL.NAME)
+    stepper = ModelStepper(MODEL, params, params.mass_schedule(), 0.01)
+    with pytest.raises(ValueError, match='1 road tracks for the 2'):
+        stepper.add_road(0, ([0.0, 0.0, 0.0],), ([0.0, 0.0, 0.0],))
+    stepper.add_road(0, ([0.0] * 3, [0.0] * 3), ([0.0] * 3, [0.0] * 3))
+    with pytest.raises(ValueError, match='3 forces for the 2 actuators'):
+        stepper.advance((0.0, 0.0, 0.0))
