@@ -1,16 +1,26 @@
 """The half car on the node graph: road, plant and controller nodes equal ``run_model``."""
 
+import contextlib
+import io
+import json
+from pathlib import Path
+
 import numpy as np
+from numpy.testing import assert_allclose
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
 from ros_harness import private_context, spin_until
 from sensor_msgs.msg import JointState
 from suspension_control.nodes.controller import ControllerNode
-from suspension_msgs_py import road_layout, topics
+from suspension_msgs_py import bag as bags, road_layout, topics
+from suspension_msgs_py.nodes.recorder import RecorderNode
 from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.timebase import grid_interval
+from suspension_sim.app import cli
+from suspension_sim.evaluation.model_bags import bag_model, score_model_bag
 from suspension_sim.evaluation.model_run import command_column, run_model
+from suspension_sim.evaluation.model_scores import model_scores
 from suspension_sim.model_stepper import ModelStepper
 from suspension_sim.models.half_car import HalfCarModel
 from suspension_sim.models.registry import load_model_params
@@ -20,6 +30,7 @@ from suspension_sim.nodes.road import chunk_of, RoadNode
 from suspension_sim.scenario import load_scenario
 from trajectory_msgs.msg import JointTrajectory
 
+ROOT = Path(__file__).resolve().parent.parent
 MODEL = HalfCarModel
 MODEL_PARAMETER = Parameter('model', value=MODEL.NAME)
 
@@ -53,26 +64,37 @@ class ModelTap:
                 np.array([convert.channel_values(first[s], names) for s in stamps]))
 
 
-def run_half_car_graph(controller: str, scenario: str = 'bump'):
-    """Spin road, plant, controller (all on the half car) and a tap; return (tap, plant)."""
+def run_half_car_graph(controller: str, scenario: str = 'bump', bag=None):
+    """
+    Spin road, plant, controller (all on the half car) and a tap; return (tap, plant).
+
+    With ``bag`` (a new directory) a recorder records the half car's graph topics there.
+    """
     with private_context() as (context, executor):
+        recorders = [] if bag is None else [RecorderNode(context=context, parameter_overrides=[
+            Parameter('bag', value=str(bag)), Parameter('step', value=0.001),
+            Parameter('topics', value=list(topics.graph_topic_types(len(MODEL.ACTUATORS))))])]
         road = RoadNode(context=context, parameter_overrides=[
             MODEL_PARAMETER, Parameter('scenario', value=scenario)])
         plant = PlantNode(context=context, parameter_overrides=[
             MODEL_PARAMETER, Parameter('scenario', value=scenario),
-            Parameter('wait_for_subscribers', value=2),
+            Parameter('wait_for_subscribers', value=2 + len(recorders)),
+            Parameter('wait_for_recorders', value=len(recorders)),
             # The comparison needs every step answered: a stalled machine gets time.
             Parameter('command_timeout', value=30.0)])
         law = ControllerNode(context=context, parameter_overrides=[
             MODEL_PARAMETER, Parameter('controller', value=controller)])
         tap = ModelTap(context)
-        for node in (road, plant, law, tap.node):
+        nodes = (*recorders, road, plant, law, tap.node)
+        for node in nodes:
             executor.add_node(node)
         assert spin_until(executor, lambda: plant.done, 180), plant.counts
         steps = plant.stepper.steps
         assert spin_until(executor, lambda: 'finished' in tap.kinds() and len(
             {convert.stamp_ns(m.header.stamp) for m in tap.states}) == steps + 1, 20)
-        for node in (road, plant, law, tap.node):
+        if recorders:
+            assert spin_until(executor, lambda: recorders[0].done, 60)
+        for node in nodes:
             node.destroy_node()
         return tap, plant
 
@@ -142,3 +164,36 @@ def test_the_model_stepper_refuses_a_wrong_number_of_forces_or_tracks():
     stepper.add_road(0, ([0.0] * 3, [0.0] * 3), ([0.0] * 3, [0.0] * 3))
     with pytest.raises(ValueError, match='3 forces for the 2 actuators'):
         stepper.advance((0.0, 0.0, 0.0))
+
+
+@pytest.mark.ros
+def test_a_recorded_half_car_run_names_its_model_and_scores_as_run_model(tmp_path):
+    path = tmp_path / 'half_car_skyhook'
+    _, plant = run_half_car_graph('skyhook', bag=path)
+    reader = bags.BagReader(path)
+    assert reader.topics() == {topics.absolute(name): kind for name, kind in
+                               topics.graph_topic_types(len(MODEL.ACTUATORS)).items()}
+    assert reader.counts()[topics.absolute(topics.APPLIED_FORCES)] == plant.counts['steps']
+    assert bag_model(path) == MODEL.NAME
+    record = score_model_bag(path)
+    reference = run_model(MODEL, 'bump', 'skyhook')
+    assert record.model == MODEL.NAME and record.controller == 'skyhook'
+    # The bag's times are its stamps over 1e9, run_model's k * step: equal to rounding.
+    assert np.array_equal(record.meta['t_ns'], np.round(reference.t * 1e9).astype(np.int64))
+    for name in MODEL.CHANNELS:
+        assert np.array_equal(record[name], reference[name]), name
+    expected = model_scores(reference, MODEL, load_model_params(MODEL.NAME))
+    assert record.scores.keys() == expected.keys()
+    for name, value in expected.items():
+        assert_allclose(record.scores[name], value, rtol=1e-9, atol=0, err_msg=name)
+    assert expected['front_force_rms'] > 0.0 and expected['rear_force_rms'] > 0.0
+    # suspension score reads the model from the bag and prints the model's scores.
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli.main(['score', '--json', str(path)]) == 0
+    printed = json.loads(out.getvalue())
+    assert [doc['model'] for doc in printed] == [MODEL.NAME]
+    assert printed[0]['scores'] == record.scores
+    # A quarter-car bag beside it is refused (each model's scores apart), not mis-scored.
+    assert cli.main(['score', str(path), str(ROOT / 'bags' / 'bump_passive')]) == cli.EXIT_USAGE
+    assert cli.main(['score', '--window', '0.5:1', str(path)]) == cli.EXIT_USAGE

@@ -41,7 +41,8 @@ from suspension_msgs_py.ros.runner import EXIT_FAILED, REPAIR_WAIT, run_node, St
 
 #: Topics stamped once per plant step: consecutive stamps must be exactly one step apart
 #: (the clock: evenly, see ``_check_step``).
-STEPPED_TOPICS = (topics.STATE, topics.APPLIED_FORCE, topics.BODY_IMU, topics.CLOCK)
+STEPPED_TOPICS = (topics.STATE, topics.APPLIED_FORCE, topics.APPLIED_FORCES, topics.BODY_IMU,
+                  topics.CLOCK)
 CHECK_PERIOD = 0.05     # s wall between two looks at the matches and the end
 READY_SETTLE = 0.1      # s wall every subscription must stay matched before 'recorder_ready'
 FINISH_GRACE = 0.5      # s wall without messages after the plant's 'finished' before the end
@@ -98,9 +99,11 @@ class RecorderNode(Node):
             raise StartupError('bag: required (a directory that does not exist yet)')
         # Contract names; one spelt as in a bag (/suspension/state) means the same.
         names = list(dict.fromkeys(name.lstrip('/') for name in get('topics').value or []))
-        unknown = [name for name in names if name not in topics.ALL_TOPIC_TYPES]
+        # Any model's topics (the half car's forces too): the graph names those it runs.
+        unknown = [name for name in names if name not in topics.RECORDABLE_TOPIC_TYPES]
         if unknown or not names:
-            raise StartupError(f'topics: must be some of {", ".join(topics.ALL_TOPIC_TYPES)} '
+            raise StartupError(f'topics: must be some of '
+                               f'{", ".join(topics.RECORDABLE_TOPIC_TYPES)} '
                                f'(got {unknown or names!r})')
         run_config = self._read_run_config(str(get('run_config').value).strip())
         self.awaited_event = str(get('wait_for_event').value).strip()
@@ -133,7 +136,7 @@ class RecorderNode(Node):
         try:
             self.writer = bag.BagWriter(path, chunk_size=chunk_size)
             for name in names:
-                self.writer.add_topic(topics.absolute(name), topics.ALL_TOPIC_TYPES[name],
+                self.writer.add_topic(topics.absolute(name), topics.RECORDABLE_TOPIC_TYPES[name],
                                       bag.qos_profiles_yaml(
                                           [qos.offered_qos(qos.TOPIC_QOS[name])]))
             if run_config is not None:
@@ -145,7 +148,7 @@ class RecorderNode(Node):
                 shutil.rmtree(self.writer.path, ignore_errors=True)
             raise StartupError(f'bag: {exc}') from None
         self.subscriptions_by_topic = {
-            name: self.create_subscription(convert.message_class(topics.ALL_TOPIC_TYPES[name]),
+            name: self.create_subscription(convert.message_class(topics.RECORDABLE_TOPIC_TYPES[name]),
                                            name,
                                            partial(self._on_message, name),
                                            qos.TOPIC_QOS[name], raw=True)
@@ -261,7 +264,8 @@ class RecorderNode(Node):
         steps = int(self.finished['steps'])
         missing = {}
         for topic in self.gaps:
-            last_step = steps - 1 if topic == topics.APPLIED_FORCE else steps
+            applied = topic in (topics.APPLIED_FORCE, topics.APPLIED_FORCES)
+            last_step = steps - 1 if applied else steps
             last = self.last_stamp.get(topic)
             count = last_step + 1 if last is None else last_step - last // self.step_ns
             if count > 0:

@@ -215,8 +215,22 @@ def cmd_score(args: argparse.Namespace) -> int:
     from suspension_sim.evaluation.nonfinite import non_finite_scores
     from suspension_sim.evaluation.score_output import (format_scores, scores_document,
                                                         write_scores)
+    from suspension_sim.evaluation.model_bags import bag_model
     from suspension_sim.evaluation.scores import BASIC_SCORES
 
+    models = [path for path in args.bags if bag_model(path)]
+    if models:      # another model than the quarter car (the half car): its own scores
+        from suspension_sim.app.model_cli import score_model_bags
+
+        if len(models) < len(args.bags):
+            print('suspension score: error: score the bags of another model than the '
+                  f'quarter car ({", ".join(map(str, models))}) apart', file=sys.stderr)
+            return EXIT_USAGE
+        try:
+            return score_model_bags(models, args)
+        except (BagError, ConfigError) as exc:
+            print(f'suspension score: error: {exc}', file=sys.stderr)
+            return EXIT_USAGE
     failures: list[tuple[str, str]] = []
     try:
         # Non-finite states make numpy warn on every operation; such a run is said in one

@@ -18,6 +18,7 @@ import numpy as np
 from suspension_control.registry import load_gains
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.app.cli import parse_assignment
+from suspension_sim.evaluation.model_bags import score_model_bag
 from suspension_sim.evaluation.model_run import run_model
 from suspension_sim.evaluation.model_scores import model_scores, score_units
 from suspension_sim.evaluation.vehicle_laws import is_vehicle_law
@@ -69,4 +70,39 @@ def simulate_model(args: argparse.Namespace) -> int:
     if record.counts['saturated_steps']:
         print(f"actuators saturated on {record.counts['saturated_steps']} actuator-steps "
               f'of {record.t.size - 1} steps')
+    return 0
+
+
+def score_model_bags(paths, args: argparse.Namespace) -> int:
+    """
+    ``suspension score`` of bags of a model other than the quarter car: print their scores.
+
+    Each bag's plant names its model (:mod:`suspension_sim.evaluation.model_bags`); the
+    quarter car's options the model's scoring does not have are refused.
+    """
+    given = [option for option, name in (('--out', 'out'), ('--window', 'window'),
+                                         ('--salvage', 'salvage')) if getattr(args, name)]
+    if given:
+        raise ConfigError(f'{", ".join(given)}: for quarter-car bags only (a bag of another '
+                          'model is scored over its scenario window)')
+    documents = []
+    for path in paths:
+        record = score_model_bag(path)
+        model = model_class(record.model)
+        if args.json:
+            documents.append({'bag': str(path), 'model': model.NAME,
+                              'scenario': record.scenario, 'controller': record.controller,
+                              'mass': record.mass, 'score_window': list(record.window),
+                              'scores': record.scores})
+            continue
+        units = score_units(model, load_model_params(model.NAME))
+        title = (f'{path}: {model.NAME} / {record.scenario} / {record.controller} (mass '
+                 f'{record.mass}, scored over {record.window[0]:g}..{record.window[1]:g} s)')
+        print(title)
+        print('-' * len(title))
+        for name, value in record.scores.items():
+            unit, description = units[name]
+            print(f'{name:<28} {value:>12.5g} {unit:<8} {description}')
+    if args.json:
+        print(json.dumps(documents, indent=2))
     return 0

@@ -1,0 +1,99 @@
+"""
+A recorded run of a vehicle model other than the quarter car, loaded and scored.
+
+The plant's ``started`` event names the model of a run (``model``, with its ``channels``
+and ``actuators``; the quarter car's event names none): :func:`bag_model` reads it, and
+:func:`load_model_run` decodes the states (``/suspension/state``, the model's channels)
+into a :class:`~suspension_sim.evaluation.record.RunRecord` of that model, which
+:func:`score_model_bag` scores with :func:`~suspension_sim.evaluation.model_scores.model_scores`
+(heave and pitch rms and Wk rms; per corner travel, tire load and effort). The model's
+parameters are those of its file in the configuration folder (a bag carries the run's
+``plant.yaml`` only).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from suspension_msgs_py import topics
+from suspension_msgs_py.bag import BagError, BagReader
+from suspension_msgs_py.cdr import decode_events, StateDecoder
+from suspension_msgs_py.timebase import NS_PER_S
+from suspension_sim.evaluation.model_scores import model_scores
+from suspension_sim.evaluation.record import RunRecord
+from suspension_sim.models.registry import load_model_params, model_class
+from suspension_sim.scenario import load_scenario
+
+STATE = topics.absolute(topics.STATE)
+EVENTS = topics.absolute(topics.EVENTS)
+
+
+class ModelBagError(BagError):
+    """A model's bag that cannot be read or scored: one line naming the bag."""
+
+
+def _events(reader: BagReader) -> list[dict]:
+    return [e for m in reader.messages([EVENTS]) for e in decode_events(m.data)]
+
+
+def _started(events: list[dict]) -> dict | None:
+    return next((e for e in events if e['node'] == 'plant' and e['kind'] == 'started'), None)
+
+
+def bag_model(path: str | os.PathLike) -> str | None:
+    """Return the model the bag's plant ran when it is not the quarter car, else None."""
+    try:
+        reader = BagReader(Path(path))
+        if EVENTS not in reader.topics():
+            return None
+        started = _started(_events(reader))
+    except (BagError, ValueError, UnicodeDecodeError):
+        return None     # not this module's to refuse: the quarter car's reader says why
+    return None if started is None else started.get('model')
+
+
+def load_model_run(path: str | os.PathLike) -> RunRecord:
+    """
+    Read a model's recorded run: its states, events, scenario window and controller.
+
+    A :class:`ModelBagError` names the bag when it has no ``started`` event naming a model,
+    no states, states of other channels than the model's, or repeated stamps.
+    """
+    path = Path(path)
+    try:
+        reader = BagReader(path)
+        events = _events(reader)
+        decoder = StateDecoder()
+        decoder.add_messages([m.data for m in reader.messages([STATE])])
+        t_ns, channels = decoder.result()
+    except (BagError, ValueError, UnicodeDecodeError) as exc:
+        raise ModelBagError(f'{path}: {exc}') from None
+    started = _started(events)
+    if started is None or 'model' not in started:
+        raise ModelBagError(f'{path}: no plant started event naming a vehicle model')
+    model = model_class(started['model'])
+    if tuple(channels) != model.CHANNELS:
+        raise ModelBagError(f'{path}: {STATE} has the channels {", ".join(channels) or "none"}'
+                            f', not those of {model.NAME}')
+    t_ns, keep = np.unique(t_ns, return_index=True)     # sample 0 may be offered twice
+    channels = {name: values[keep] for name, values in channels.items()}
+    if t_ns.size < 2:
+        raise ModelBagError(f'{path}: fewer than two states')
+    scenario = load_scenario(started['scenario'])
+    active = next((e for e in events if e['kind'] == 'controller_active'), {})
+    t = t_ns / NS_PER_S
+    return RunRecord(scenario.name, active.get('controller', '?'),
+                     started.get('mass_schedule', '?'), t, channels,
+                     (scenario.score_start, min(scenario.score_end, float(t[-1]))), str(path),
+                     events=events, meta={'path': path, 'started': started, 't_ns': t_ns},
+                     model=model.NAME)
+
+
+def score_model_bag(path: str | os.PathLike) -> RunRecord:
+    """Return the model's run of the bag with its :attr:`RunRecord.scores` filled in."""
+    record = load_model_run(path)
+    model = model_class(record.model)
+    record.scores = model_scores(record, model, load_model_params(model.NAME))
+    return record
