@@ -114,6 +114,7 @@ def graph_topic_types(actuators: int = 1) -> dict[str, str]:
     return {swap.get(name, name): RECORDABLE_TOPIC_TYPES[swap.get(name, name)]
             for name in TOPIC_TYPES}
 
+
 #: The channels of a ``suspension/state`` message (its ``name`` field), in order; the
 #: values are in ``position``, SI units. ``applied_force`` is the force held over the step
 #: that ended at the stamp.

@@ -128,7 +128,7 @@ class ControllerNode(Node):
                 description='the active control law, switched bumplessly',
                 additional_constraints=f'one of: {", ".join(names)}'))
             self.declare_parameter('model', QuarterCarModel.NAME, ParameterDescriptor(
-                description='the plant\'s vehicle model: one law per corner',
+                description="the plant's vehicle model: one law per corner",
                 additional_constraints=f'one of: {", ".join(model_names())}',
                 read_only=True))
             directory = config_dir(self.get_parameter('config_dir').value or None)

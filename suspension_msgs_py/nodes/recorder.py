@@ -148,10 +148,9 @@ class RecorderNode(Node):
                 shutil.rmtree(self.writer.path, ignore_errors=True)
             raise StartupError(f'bag: {exc}') from None
         self.subscriptions_by_topic = {
-            name: self.create_subscription(convert.message_class(topics.RECORDABLE_TOPIC_TYPES[name]),
-                                           name,
-                                           partial(self._on_message, name),
-                                           qos.TOPIC_QOS[name], raw=True)
+            name: self.create_subscription(
+                convert.message_class(topics.RECORDABLE_TOPIC_TYPES[name]), name,
+                partial(self._on_message, name), qos.TOPIC_QOS[name], raw=True)
             for name in names}
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS,
                                                 qos.EVENTS_QOS)

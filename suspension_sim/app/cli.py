@@ -193,7 +193,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
                            road_from=args.road_from, sensors=args.sensors,
                            controller_cmd=args.controller_cmd, foxglove_port=args.foxglove,
                            extra_params=extra, composed=args.composed,
-                           namespace=args.namespace,
+                           namespace=args.namespace, model=args.model,
                            **({'foxglove_host': args.foxglove_host} if args.foxglove_host
                               else {}))
         status = 0 if result.ok else 1
@@ -434,6 +434,9 @@ def _add_graph(commands) -> None:
     graph.add_argument('--namespace', default=None, metavar='NAME',
                        help='run the whole car (every node and topic, the sim clock too) in '
                             'this ROS namespace, e.g. car1: two cars share one ROS domain')
+    graph.add_argument('--model', default='quarter_car',
+                       help='vehicle model: quarter_car (default) or half_car, whose corners '
+                            'each run the controller (docs/half-car.md)')
     graph.add_argument('--gains', default=None, metavar='FILE',
                        help="the controller's gains from this file (as suspension tune "
                             "writes), set as the controller node's parameters")

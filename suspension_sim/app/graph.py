@@ -33,6 +33,7 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from suspension_msgs_py import timebase, topics
+from suspension_msgs_py.config import ConfigError
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app import composed as composed_loop
 from suspension_sim.app.external import ExternalWatch
@@ -43,6 +44,7 @@ from suspension_sim.app.graph_result import collect_result, GraphResult
 from suspension_sim.app.inputs import resolve_scenario, run_config_text
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess, stop_processes, StopRequests
+from suspension_sim.models.registry import model_class
 
 NODES = ('road', 'plant', 'controller')
 SPIN_TIMEOUT = 0.1      # s: the EventsExecutor hangs when spun without a timeout
@@ -82,7 +84,7 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
               road_from: str | None = None, composed: bool = False,
               sensors: str | None = None, controller_cmd: str | None = None,
               foxglove_port: int | None = None, foxglove_host: str = topics.LOCALHOST,
-              namespace: str | None = None) -> GraphResult:
+              namespace: str | None = None, model: str = 'quarter_car') -> GraphResult:
     """
     Run road, plant and controller as processes until the plant finishes; score it.
 
@@ -129,6 +131,9 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
         every topic under it (``/car1/suspension/state``, the sim clock ``/car1/clock``):
         two runs in one ROS domain then never see each other. A bag holds the topics under
         their root names all the same (see the recorder).
+    model : str
+        The vehicle model every node runs (``half_car``: a law per corner, scored by
+        :func:`~suspension_sim.evaluation.model_scores.model_scores`).
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
@@ -139,14 +144,17 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
         return _run_graph(resolve_scenario(scenario, road_from, held), controller, mass, mode,
                           duration, timeout, extra_params, progress, on_progress, on_monitor,
                           log_dir, bag, road_from, composed, sensors, controller_cmd,
-                          foxglove_port, foxglove_host, namespace)
+                          foxglove_port, foxglove_host, namespace, model)
 
 
 def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params, progress,
                on_progress, on_monitor, log_dir, bag, road_from, composed, sensors,
-               controller_cmd, foxglove_port, foxglove_host, namespace) -> GraphResult:
+               controller_cmd, foxglove_port, foxglove_host, namespace,
+               model) -> GraphResult:
     plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from,
-                      sensors, controller_cmd, namespace)
+                      sensors, controller_cmd, namespace, model)
+    if composed and plan.model != 'quarter_car':
+        raise ConfigError(f'--model {plan.model}: --composed runs the quarter car only')
     # The sensors node and a user's controller are processes of their own: not composed.
     plan = replace(plan, composed=composed and plan.sensors is None and plan.external is None)
     params = node_parameters(plan, scenario, extra_params=extra_params, timeout=timeout)
@@ -181,7 +189,7 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
     executor = EventsExecutor(context=context)
     try:
         # Subscribed before the nodes start: the plant waits for this state subscriber.
-        monitor = Monitor(context, plan.namespace)
+        monitor = Monitor(context, plan.namespace, model_class(plan.model).CHANNELS)
         executor.add_node(monitor.node)
         if on_monitor is not None:
             on_monitor(monitor.node)

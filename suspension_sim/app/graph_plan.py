@@ -17,10 +17,13 @@ from typing import Any, Mapping
 from suspension_control.registry import controller_class
 from suspension_msgs_py import topics
 from suspension_msgs_py.config import ConfigError
-from suspension_sim.app.external import ACTIVE_EVENT, ExternalController, parse_external
+from suspension_sim.app.external import (ACTIVE_EVENT, ExternalController, is_external,
+                                         parse_external)
 from suspension_sim.app.inputs import check_gains, check_road_bag, preview_steps
 from suspension_sim.app.placement import realtime_parameters
 from suspension_sim.app.processes import param_arg
+from suspension_sim.models.quarter_car import QuarterCarModel
+from suspension_sim.models.registry import load_model_params, model_class
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
 from suspension_sim.sensors import load_sensors
@@ -56,6 +59,7 @@ class GraphPlan:
     external: ExternalController | None = None
     namespace: str = ''         # '/car1': every node and topic of the run under it
     preview_steps: int = 0      # plant steps of road ahead the controller reads
+    model: str = QuarterCarModel.NAME   # the vehicle model every node runs
 
     @property
     def namespace_args(self) -> list[str]:
@@ -87,9 +91,19 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
                mode: str = 'lockstep', duration: float | None = None,
                timeout: float = 600.0, bag: str | None = None,
                road_from: str | None = None, sensors: str | None = None,
-               controller_cmd: str | None = None, namespace: str | None = None) -> GraphPlan:
+               controller_cmd: str | None = None, namespace: str | None = None,
+               model: str = QuarterCarModel.NAME) -> GraphPlan:
     """Check every user input before any process starts (ConfigError / GainError)."""
     loaded = load_scenario(scenario)
+    vehicle = model_class(model)      # an unknown name lists the known ones
+    if vehicle is not QuarterCarModel:
+        given = [option for option, value in (
+            ('--road-from', road_from), ('--sensors', sensors),
+            ('an external controller', is_external(controller)),
+            ('--mode realtime', mode == 'realtime')) if value]
+        if given:
+            raise ConfigError(f'--model {vehicle.NAME}: {", ".join(given)} only run on the '
+                              "quarter car's graph")
     try:
         namespace = topics.namespace_name(namespace or '')
     except ValueError as exc:
@@ -110,7 +124,12 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
             raise ConfigError(f'{controller}: reads {preview * plant.step:g} s of road ahead; '
                               f'the road is published at most {MAX_PREVIEW_STEPS * plant.step:g}'
                               ' s ahead of the plant')
+    if vehicle is not QuarterCarModel and preview:
+        raise ConfigError(f'--model {vehicle.NAME}: {controller} reads the road ahead, which '
+                          'the graph gives a quarter car only')
     mass_name = mass or loaded.mass
+    if vehicle is not QuarterCarModel:
+        plant = load_model_params(vehicle.NAME)
     mass_text = plant.mass_schedule(mass_name).describe()
     duration = loaded.duration if duration is None else float(duration)
     if not 0.0 < duration <= 1e6:
@@ -133,7 +152,7 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
             external = replace(external, state_topic=topics.MEASURED_STATE)
     return GraphPlan(loaded, controller, mode, mass, mass_text, duration, window, plant.step,
                      bag=bag, road_from=road_from, sensors=sensors, external=external,
-                     namespace=namespace, preview_steps=preview)
+                     namespace=namespace, preview_steps=preview, model=vehicle.NAME)
 
 
 def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 2,
@@ -158,6 +177,10 @@ def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 
         params['plant']['wait_for_controller_name'] = True
         if not plan.external.command:
             params['plant']['startup_timeout'] = float(timeout)
+    if plan.model != QuarterCarModel.NAME:
+        # Every node runs the model: its state, force and road topics are the model's.
+        for node in ('road', 'plant', 'controller'):
+            params[node]['model'] = plan.model
     if plan.road_from:
         # The recorded road, replayed in step with the live plant, instead of the road node.
         del params['road']
@@ -186,6 +209,9 @@ def node_parameters(plan: GraphPlan, scenario: str, wait_for_subscribers: int = 
         if plan.external is not None:
             # Ready once it has recorded that name: the bag names the controller.
             params['recorder']['wait_for_event'] = ACTIVE_EVENT
+        if plan.model != QuarterCarModel.NAME:
+            params['recorder']['topics'] = list(topics.graph_topic_types(
+                len(model_class(plan.model).ACTUATORS)))
     if plan.sensors:
         # The sensors node reads the plant's state; the controller reads the sensors'.
         params['sensors'] = {'config': plan.sensors}

@@ -17,9 +17,12 @@ from suspension_msgs_py import timebase
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess
 from suspension_sim.evaluation.coverage import coverage
+from suspension_sim.evaluation.model_scores import model_scores
 from suspension_sim.evaluation.nonfinite import diagnose
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.evaluation.scores import score_result
+from suspension_sim.models.quarter_car import QuarterCarModel
+from suspension_sim.models.registry import load_model_params, model_class
 from suspension_sim.params import load_plant
 
 
@@ -110,6 +113,18 @@ def _typed(value: str) -> Any:
     return value
 
 
+def _score_model(record: RunRecord, name: str) -> None:
+    """Score a run of model ``name`` (not the quarter car) with its own scores."""
+    record.model = name
+    bad = [(int(np.argmin(np.isfinite(values))), channel)
+           for channel, values in record.channels.items() if not np.isfinite(values).all()]
+    record.meta['diverged'] = None if not bad else (
+        f'the run went non-finite at t = {record.t[min(bad)[0]]:.6g} s ({min(bad)[1]})')
+    if record.window_mask().any() and not bad:
+        model = model_class(name)
+        record.scores = model_scores(record, model, load_model_params(name))
+
+
 def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
                    started_at: float, wall: float, timed_out: bool, interrupted: bool,
                    notes: list[str], run_dir: Path) -> GraphResult:
@@ -118,10 +133,13 @@ def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
     t = states.pop('t')
     record = RunRecord(plan.scenario.name, plan.controller, plan.mass_text, t, states,
                        plan.window, 'graph', events=list(monitor.events))
-    # States gone non-finite: no scores of NaN and inf from an ok run (status 1, one line).
-    record.meta['diverged'] = diagnose(t, states, load_plant(), plan.controller)
-    if record.window_mask().any() and not record.meta['diverged']:
-        record.scores = score_result(record)
+    if plan.model != QuarterCarModel.NAME:
+        _score_model(record, plan.model)
+    else:
+        # States gone non-finite: no scores of NaN and inf from an ok run (status 1).
+        record.meta['diverged'] = diagnose(t, states, load_plant(), plan.controller)
+        if record.window_mask().any() and not record.meta['diverged']:
+            record.scores = score_result(record)
     started = monitor.event('started')
     covered = coverage(np.round(t * timebase.NS_PER_S).astype(np.int64),
                        timebase.seconds_to_ns(plan.step),

@@ -26,7 +26,10 @@ DECODE_BATCH = 5000     # states decoded at once: a few ms, every 5 s of sim tim
 class Monitor:
     """A node of this process keeping the plant's states (decoded in batches) and all events."""
 
-    def __init__(self, context: Context, namespace: str = '') -> None:
+    def __init__(self, context: Context, namespace: str = '',
+                 channels: tuple[str, ...] = topics.STATE_CHANNELS) -> None:
+        # The state's channels: the quarter car's, or the model's the plant runs.
+        self.channels = tuple(channels)
         # In the run's namespace: it hears that car's topics only.
         self.node = rclpy.create_node('graph_monitor', context=context, namespace=namespace)
         self.raw_states: list[bytes] = []       # received, not decoded yet
@@ -59,8 +62,7 @@ class Monitor:
         batch, self.raw_states = self.raw_states, []
         try:
             t_ns, channels = decode_states(batch)
-            self._batches.append((t_ns, {name: channels[name]
-                                         for name in topics.STATE_CHANNELS}))
+            self._batches.append((t_ns, {name: channels[name] for name in self.channels}))
         except (ValueError, KeyError):
             # A foreign message: decoded again at the end, where it is refused as before.
             self._kept_raw.extend(batch)
@@ -91,17 +93,17 @@ class Monitor:
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Channels by name and ``t`` (s), one sample per stamp (sample 0 may come twice)."""
         if not self.count:
-            arrays = {name: np.empty(0) for name in topics.STATE_CHANNELS}
+            arrays = {name: np.empty(0) for name in self.channels}
             arrays['t'] = np.empty(0)
             return arrays
         parts = list(self._batches)
         rest = self._kept_raw + self.raw_states
         if rest:
             t_rest, channels = decode_states(rest)
-            parts.append((t_rest, {name: channels[name] for name in topics.STATE_CHANNELS}))
+            parts.append((t_rest, {name: channels[name] for name in self.channels}))
         t_ns = np.concatenate([t for t, _ in parts])
         stamps, first = np.unique(t_ns, return_index=True)   # sorted; the first of each
         arrays = {name: np.concatenate([c[name] for _, c in parts])[first]
-                  for name in topics.STATE_CHANNELS}
+                  for name in self.channels}
         arrays['t'] = stamps / timebase.NS_PER_S
         return arrays

@@ -137,9 +137,10 @@ class PlantNode(Node):
         self._state_msg: JointState | None = None
         self._applied_msg: WrenchStamped | JointState | None = None
         self._bad_force_warned = False
+        named = '' if model is QuarterCarModel else f' {model.NAME}'
         self.get_logger().info(
-            f'{settings.mode} {model.NAME} plant: scenario {scenario.name}, {self.stepper.steps} steps of '
-            f'{params.step * 1e3:g} ms, mass {mass.describe()}')
+            f'{settings.mode}{named} plant: scenario {scenario.name}, '
+            f'{self.stepper.steps} steps of {params.step * 1e3:g} ms, mass {mass.describe()}')
         if self.supervisor.realtime:
             realtime_node.setup(self, self.events_pub, _process_measures(hygiene), 'plant',
                                 more=lambda: self._start_loop(hygiene))
