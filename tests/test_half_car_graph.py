@@ -1,9 +1,12 @@
 """The half car on the node graph: road, plant and controller nodes equal ``run_model``."""
 
 import contextlib
+import dataclasses
 import io
 import json
 from pathlib import Path
+import subprocess
+import sys
 
 import numpy as np
 from numpy.testing import assert_allclose
@@ -17,7 +20,9 @@ from suspension_msgs_py import bag as bags, road_layout, topics
 from suspension_msgs_py.nodes.recorder import RecorderNode
 from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.timebase import grid_interval
+from suspension_msgs_py.config import ConfigError
 from suspension_sim.app import cli
+from suspension_sim.app.graph_plan import node_parameters, plan_graph
 from suspension_sim.evaluation.model_bags import bag_model, score_model_bag
 from suspension_sim.evaluation.model_run import command_column, run_model
 from suspension_sim.evaluation.model_scores import model_scores
@@ -197,3 +202,43 @@ def test_a_recorded_half_car_run_names_its_model_and_scores_as_run_model(tmp_pat
     # A quarter-car bag beside it is refused (each model's scores apart), not mis-scored.
     assert cli.main(['score', str(path), str(ROOT / 'bags' / 'bump_passive')]) == cli.EXIT_USAGE
     assert cli.main(['score', '--window', '0.5:1', str(path)]) == cli.EXIT_USAGE
+
+
+def test_the_half_car_graph_plan_gives_every_node_the_model():
+    plan = plan_graph('bump', 'skyhook', model=MODEL.NAME, bag='/nonexistent/bag')
+    params = node_parameters(plan, 'bump')
+    assert {node: values.get('model') for node, values in params.items()} == {
+        'road': MODEL.NAME, 'plant': MODEL.NAME, 'controller': MODEL.NAME, 'recorder': None}
+    assert params['recorder']['topics'] == list(topics.graph_topic_types(2))
+    assert topics.FORCES in params['recorder']['topics']
+    assert plan.mass_text == load_model_params(MODEL.NAME).mass_schedule().describe()
+    # The quarter car's plan is as before: no model named, the default topics.
+    quarter = node_parameters(plan_graph('bump', 'skyhook', bag='/nonexistent/bag'), 'bump')
+    assert all('model' not in values for values in quarter.values())
+    assert 'topics' not in quarter['recorder']
+
+
+@pytest.mark.parametrize('options, word', [
+    ({'sensors': 'ideal'}, '--sensors'), ({'mode': 'realtime'}, 'realtime'),
+    ({'controller': 'external'}, 'external controller'),
+    ({'controller': 'mpc_preview'}, 'road ahead'), ({'model': 'no_car'}, 'unknown')])
+def test_the_half_car_graph_refuses_what_it_does_not_run(options, word):
+    arguments = {'scenario': 'bump', 'controller': 'skyhook', 'model': MODEL.NAME, **options}
+    with pytest.raises(ConfigError, match=word):
+        plan_graph(**arguments)
+
+
+@pytest.mark.e2e
+def test_suspension_graph_model_half_car_scores_as_run_model():
+    proc = subprocess.run([sys.executable, '-m', 'suspension_sim.app.cli', 'graph', '--model',
+                           MODEL.NAME, '--controller', 'tdc', '--duration', '1', '--timeout',
+                           '120', '--json'], capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    report = json.loads(proc.stdout)
+    assert report['finished']['steps'] == 1000 and report['finished']['timeouts'] == 0
+    scenario = dataclasses.replace(load_scenario('bump'), duration=1.0, score_end=1.0)
+    reference = run_model(MODEL, scenario, 'tdc')
+    expected = model_scores(reference, MODEL, load_model_params(MODEL.NAME))
+    assert report['scores'].keys() == expected.keys()
+    for name, value in expected.items():
+        assert_allclose(report['scores'][name], value, rtol=1e-9, atol=0, err_msg=name)

@@ -145,7 +145,15 @@ def format_graph_report(result) -> str:
     lo, hi = record.window
     title = (f'{record.scenario} / {record.controller} ({result.mode} graph, mass '
              f'{record.mass}, scored over {lo:g}..{hi:g} s)')
-    lines = [format_table(title, record.scores) if record.scores else f'{title}: no states']
+    if record.model and record.scores:    # another model than the quarter car: its scores
+        from suspension_sim.app.model_cli import format_model_scores
+        from suspension_sim.models.registry import model_class
+
+        lines = [format_model_scores(f'{record.model} / {title}', record.scores,
+                                     model_class(record.model))]
+    else:
+        lines = [format_table(title, record.scores) if record.scores
+                 else f'{title}: no states']
     done = result.finished
     if done is not None:
         lines.append(f"plant: {done.get('steps')} steps, saturated {done.get('saturated')}, "

@@ -115,7 +115,6 @@ def _typed(value: str) -> Any:
 
 def _score_model(record: RunRecord, name: str) -> None:
     """Score a run of model ``name`` (not the quarter car) with its own scores."""
-    record.model = name
     bad = [(int(np.argmin(np.isfinite(values))), channel)
            for channel, values in record.channels.items() if not np.isfinite(values).all()]
     record.meta['diverged'] = None if not bad else (
@@ -131,10 +130,12 @@ def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
     """Return the result of the run of ``plan`` (its GraphPlan) from what ``monitor`` kept."""
     states = monitor.state_arrays()
     t = states.pop('t')
+    # A model's record has the model's channels (the quarter car's: the contract's).
+    model = '' if plan.model == QuarterCarModel.NAME else plan.model
     record = RunRecord(plan.scenario.name, plan.controller, plan.mass_text, t, states,
-                       plan.window, 'graph', events=list(monitor.events))
-    if plan.model != QuarterCarModel.NAME:
-        _score_model(record, plan.model)
+                       plan.window, 'graph', events=list(monitor.events), model=model)
+    if model:
+        _score_model(record, model)
     else:
         # States gone non-finite: no scores of NaN and inf from an ok run (status 1).
         record.meta['diverged'] = diagnose(t, states, load_plant(), plan.controller)

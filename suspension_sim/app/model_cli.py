@@ -73,6 +73,16 @@ def simulate_model(args: argparse.Namespace) -> int:
     return 0
 
 
+def format_model_scores(title: str, scores: dict[str, float], model) -> str:
+    """Return a model's scores as a table under ``title``: name, value, unit, description."""
+    units = score_units(model, load_model_params(model.NAME))
+    lines = [title, '-' * len(title)]
+    for name, value in scores.items():
+        unit, description = units[name]
+        lines.append(f'{name:<28} {value:>12.5g} {unit:<8} {description}')
+    return '\n'.join(lines)
+
+
 def score_model_bags(paths, args: argparse.Namespace) -> int:
     """
     ``suspension score`` of bags of a model other than the quarter car: print their scores.
@@ -95,14 +105,10 @@ def score_model_bags(paths, args: argparse.Namespace) -> int:
                               'mass': record.mass, 'score_window': list(record.window),
                               'scores': record.scores})
             continue
-        units = score_units(model, load_model_params(model.NAME))
-        title = (f'{path}: {model.NAME} / {record.scenario} / {record.controller} (mass '
-                 f'{record.mass}, scored over {record.window[0]:g}..{record.window[1]:g} s)')
-        print(title)
-        print('-' * len(title))
-        for name, value in record.scores.items():
-            unit, description = units[name]
-            print(f'{name:<28} {value:>12.5g} {unit:<8} {description}')
+        print(format_model_scores(
+            f'{path}: {model.NAME} / {record.scenario} / {record.controller} (mass '
+            f'{record.mass}, scored over {record.window[0]:g}..{record.window[1]:g} s)',
+            record.scores, model))
     if args.json:
         print(json.dumps(documents, indent=2))
     return 0
