@@ -15,6 +15,7 @@ import rclpy
 from rclpy.parameter import Parameter
 from ros_harness import private_context, spin_until
 from sensor_msgs.msg import JointState
+from suspension_control.base import GainError
 from suspension_control.nodes.controller import ControllerNode
 from suspension_msgs_py import bag as bags, road_layout, topics
 from suspension_msgs_py.nodes.recorder import RecorderNode
@@ -226,6 +227,11 @@ def test_the_half_car_graph_refuses_what_it_does_not_run(options, word):
     arguments = {'scenario': 'bump', 'controller': 'skyhook', 'model': MODEL.NAME, **options}
     with pytest.raises(ConfigError, match=word):
         plan_graph(**arguments)
+
+
+def test_the_vehicle_laws_are_not_the_graphs_yet():
+    with pytest.raises(GainError, match="unknown controller 'vehicle_lqr'"):
+        plan_graph('bump', 'vehicle_lqr', model=MODEL.NAME)
 
 
 @pytest.mark.e2e

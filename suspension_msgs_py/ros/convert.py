@@ -6,7 +6,9 @@ back to its step index exactly). Layouts:
 
 - ``/suspension/state`` (sensor_msgs/JointState) is a stamped, labelled vector: ``name``
   lists the channels of :data:`STATE_CHANNELS` and ``position`` holds their values in SI
-  units (``velocity`` and ``effort`` are empty).
+  units (``velocity`` and ``effort`` are empty). A plant of another model
+  (``model:=half_car``) lists that model's channels instead (``heave_position``, ...,
+  ``front_deflection``, ..., ``sprung_mass``).
 - ``/road`` (trajectory_msgs/JointTrajectory) carries a chunk of road samples on the
   plant's stage grid: ``joint_names`` = the road tracks (``['road']`` for the quarter car),
   one point per grid instant with ``positions`` = the tracks' heights (m), ``velocities``
@@ -16,9 +18,13 @@ back to its step index exactly). Layouts:
   still read (:mod:`suspension_msgs_py.road_layout`).
 - ``/suspension/force`` and ``/suspension/applied_force`` (geometry_msgs/WrenchStamped):
   the vertical force in ``wrench.force.z`` (N); the stamp is the sample the command answers
-  (force) or the start of the step it acted over (applied force).
+  (force) or the start of the step it acted over (applied force). A model with several
+  actuators (the half car) has ``/suspension/forces`` and ``/suspension/applied_forces``
+  (sensor_msgs/JointState) instead: ``name`` = its actuators (``force_front``,
+  ``force_rear``), ``position`` = one force each (N), the same stamps.
 - ``/suspension/body_imu`` (sensor_msgs/Imu): body vertical acceleration in
-  ``linear_acceleration.z`` (m/s^2, gravity removed); orientation not provided.
+  ``linear_acceleration.z`` (m/s^2, gravity removed; the half car's heave acceleration at
+  the centre of gravity); orientation not provided.
 - ``/suspension/events`` (diagnostic_msgs/DiagnosticArray): one status per event, ``name``
   = the reporting node, ``message`` = the event kind, ``values`` = details.
 """
