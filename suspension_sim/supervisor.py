@@ -152,17 +152,22 @@ class PlantSupervisor:
         Wall time (s) of the plant's creation: the start-up timeout runs from it.
     run_details : mapping, optional
         Details of the run for the ``started`` event (scenario, mass, ...).
+    force_topic : str
+        The topic the commands come on, as the events name it (a model with several
+        actuators has its own, :func:`~suspension_msgs_py.topics.force_topics`).
 
     """
 
     def __init__(self, stepper: PlantStepper, settings: SupervisorSettings,
                  peers: Callable[[], tuple[int, int]], now: float,
-                 run_details: Mapping[str, object] | None = None) -> None:
+                 run_details: Mapping[str, object] | None = None,
+                 force_topic: str = topics.FORCE) -> None:
         self.stepper = stepper
         self.settings = settings
         self.peers = peers
         self.run_details = dict(run_details or {})
         self.realtime = settings.mode == 'realtime'
+        self.force_topic = force_topic
         self.stats = RealtimeStats(stepper.params.step)
         self.started = False
         self.failsafe = False
@@ -269,7 +274,8 @@ class PlantSupervisor:
 
     def on_publishers(self, command_publishers: int, road_publishers: int) -> list:
         """Take the publishers matched now on the command and road topics; report extras."""
-        for name, topic, count in (('command_publishers', topics.FORCE, command_publishers),
+        for name, topic, count in (('command_publishers', self.force_topic,
+                                    command_publishers),
                                    ('road_publishers', topics.ROAD, road_publishers)):
             if count > 1 and self.tally[name] <= 1:
                 # Named as a bag names it: in the root namespace, whatever the car's.
@@ -329,7 +335,8 @@ class PlantSupervisor:
             if controllers >= 1 and not named:
                 # A run under no name, or under the name of a node that did not drive it,
                 # would be scored as what it is not: ended, as a silent controller's is.
-                self._emit('controller_unnamed', 'error', topic=topics.absolute(topics.FORCE),
+                self._emit('controller_unnamed', 'error',
+                           topic=topics.absolute(self.force_topic),
                            waited_s=f'{settings.startup_timeout:g}', action='run ended',
                            reason='no controller_active event named the node publishing '
                            'the force (the graph learns it from ROS discovery)')
@@ -375,7 +382,8 @@ class PlantSupervisor:
                        'the state it answers')
         else:
             arrived = 'no command at all'
-        self._emit('controller_no_answer', 'error', topic=topics.absolute(topics.FORCE),
+        self._emit('controller_no_answer', 'error',
+                   topic=topics.absolute(self.force_topic),
                    expected_stamp_ns=self.stepper.time_ns(), arrived=arrived,
                    waited_s=f'{self.settings.startup_timeout:g}', action='run ended')
         self.aborted = True

@@ -18,10 +18,10 @@ from sensor_msgs.msg import JointState
 from suspension_control.base import GainError
 from suspension_control.nodes.controller import ControllerNode
 from suspension_msgs_py import bag as bags, road_layout, topics
+from suspension_msgs_py.config import ConfigError
 from suspension_msgs_py.nodes.recorder import RecorderNode
 from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.timebase import grid_interval
-from suspension_msgs_py.config import ConfigError
 from suspension_sim.app import cli
 from suspension_sim.app.graph_plan import node_parameters, plan_graph
 from suspension_sim.evaluation.model_bags import bag_model, score_model_bag

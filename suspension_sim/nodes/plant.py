@@ -123,7 +123,7 @@ class PlantNode(Node):
             details.update(model=model.NAME, channels=','.join(model.CHANNELS),
                            actuators=','.join(model.ACTUATORS))
         self.supervisor = PlantSupervisor(self.stepper, settings, self._peers,
-                                          time.monotonic(), details)
+                                          time.monotonic(), details, self.io.force_topic)
         # Real time: the deadline loop's thread steps; the executor only hands inputs over.
         self.commands = Slot()      # (stamp ns, force N, arrival s): the latest only
         self.inbox = Inbox()        # (call, *args) for the loop's thread, in order
