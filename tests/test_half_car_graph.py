@@ -106,7 +106,7 @@ def run_half_car_graph(controller: str, scenario: str = 'bump', bag=None):
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize('controller', ['passive', 'skyhook', 'tdc', 'tdannc'])
+@pytest.mark.parametrize('controller', ['passive', 'skyhook', 'tdc', 'tdannc', 'vehicle_lqr'])
 def test_the_half_car_graph_is_run_model_bit_for_bit(controller):
     tap, plant = run_half_car_graph(controller)
     reference = run_model(MODEL, 'bump', controller)
@@ -229,9 +229,11 @@ def test_the_half_car_graph_refuses_what_it_does_not_run(options, word):
         plan_graph(**arguments)
 
 
-def test_the_vehicle_laws_are_not_the_graphs_yet():
+def test_a_vehicle_law_runs_on_the_half_cars_graph_only():
+    plan = plan_graph('bump', 'vehicle_lqr', model=MODEL.NAME)
+    assert node_parameters(plan, 'bump')['controller']['controller'] == 'vehicle_lqr'
     with pytest.raises(GainError, match="unknown controller 'vehicle_lqr'"):
-        plan_graph('bump', 'vehicle_lqr', model=MODEL.NAME)
+        plan_graph('bump', 'vehicle_lqr')
 
 
 @pytest.mark.e2e

@@ -36,10 +36,11 @@ from suspension_control.base import GainError, GainSpec, PlantContext
 from suspension_control.estimators import (ControlLoop, ESTIMATORS, load_loop, loop_settings,
                                            MODES)
 from suspension_control.measurement import Measurement
-from suspension_control.nodes.corner_control import CornerControl
+from suspension_control.nodes.corner_control import CornerControl, VehicleControl
 from suspension_control.preview import RoadAhead
 from suspension_control.registry import (controller_class, controller_names, create_controller,
                                          load_gains)
+from suspension_control.vehicle_registry import is_vehicle_law, load_vehicle_gains
 from suspension_msgs_py import road_layout, timebase, topics
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos, realtime_node
@@ -138,11 +139,15 @@ class ControllerNode(Node):
             self.gains = {name: self._declare_gains(name, directory / 'controllers.yaml')
                           for name in names}
             self.controller = self.get_parameter('controller').value
+            # A vehicle law (one over a model's every actuator) has no quarter-car law: the
+            # quarter car's loop, unused then, holds the passive one.
+            vehicle = self.model is not QuarterCarModel and is_vehicle_law(self.controller)
+            quarter_law = 'passive' if vehicle else self.controller
             try:
-                controller_class(self.controller)
+                controller_class(quarter_law)
             except GainError as exc:
                 raise GainError(f'controller: {exc}') from None
-            self.law = create_controller(self.controller, self.gains[self.controller],
+            self.law = create_controller(quarter_law, self.gains[quarter_law],
                                          self.plant_context)
             loop_settings = self._declare_loop(directory, names)
             self.loop = ControlLoop(self.law, loop_settings, self.plant_context.step)
@@ -190,14 +195,23 @@ class ControllerNode(Node):
         self._event('controller_active', 'ok', {
             'controller': self.controller,
             **({} if self.corners is None else {'model': self.model.NAME}),
-            **{f'{self.controller}.{k}': v for k, v in self.gains[self.controller].items()}})
+            **{f'{self.controller}.{k}': v for k, v in self._active_gains().items()}})
         realtime_node.setup(self, self.events_pub, hygiene, 'controller')
 
-    def _corner_control(self, directory, loop_settings) -> CornerControl:
+    def _active_gains(self) -> Mapping[str, Any]:
+        """Return the running law's gains: a vehicle law's are its file's (no parameters)."""
+        if self.controller in self.gains:
+            return self.gains[self.controller]
+        return load_vehicle_gains(self.controller)
+
+    def _corner_control(self, directory, loop_settings) -> CornerControl | VehicleControl:
         """Return the laws per corner of the node's model (not the quarter car)."""
         params = load_model_params(self.model.NAME, directory / self.model.CONFIG)
-        corners = CornerControl(self.model, params, self.controller,
-                                self.gains[self.controller], loop_settings)
+        if is_vehicle_law(self.controller):
+            corners = VehicleControl(self.model, params, self.controller, loop_settings)
+        else:
+            corners = CornerControl(self.model, params, self.controller,
+                                    self.gains[self.controller], loop_settings)
         if corners.preview:
             raise ConfigError(f'controller: {self.controller} reads the road ahead, which the '
                               f'graph gives a quarter car only (model {self.model.NAME})')

@@ -14,7 +14,10 @@ import os
 import sys
 from typing import Any, Mapping
 
+from suspension_control.estimators import load_loop
+from suspension_control.nodes.corner_control import VehicleControl
 from suspension_control.registry import controller_class
+from suspension_control.vehicle_registry import is_vehicle_law
 from suspension_msgs_py import topics
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.app.external import (ACTIVE_EVENT, ExternalController, is_external,
@@ -87,6 +90,15 @@ class GraphPlan:
                 *[a for k, v in params.items() for a in ('-p', param_arg(k, v))]]
 
 
+def check_vehicle_law(controller: str, model) -> None:
+    """Build vehicle law ``controller`` on ``model`` (GainError); refuse one with preview."""
+    corners = VehicleControl(model, load_model_params(model.NAME), controller,
+                             load_loop(load_model_params(model.NAME).step))
+    if corners.preview:
+        raise ConfigError(f'--model {model.NAME}: {controller} reads the road ahead, which '
+                          'the graph gives a quarter car only')
+
+
 def plan_graph(scenario: str, controller: str, mass: str | None = None,
                mode: str = 'lockstep', duration: float | None = None,
                timeout: float = 600.0, bag: str | None = None,
@@ -111,13 +123,17 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
     external = parse_external(controller, controller_cmd)
     if external is not None:
         external = replace(external, namespace=namespace)
-    if external is None:
+    # A vehicle law (one law over a model's every actuator) is checked as the node builds it.
+    vehicle_law = vehicle is not QuarterCarModel and is_vehicle_law(controller)
+    if vehicle_law:
+        check_vehicle_law(controller, vehicle)
+    elif external is None:
         controller_class(controller)
     if mode not in MODES:
         raise ConfigError(f"mode: must be one of {', '.join(MODES)} (got {mode!r})")
     plant = load_plant()
     preview = 0
-    if external is None:
+    if external is None and not vehicle_law:
         check_gains(controller, plant)
         preview = preview_steps(controller, plant)
         if preview > MAX_PREVIEW_STEPS:

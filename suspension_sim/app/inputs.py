@@ -13,6 +13,7 @@ from typing import Any, Mapping
 
 from suspension_control.base import GainError, PlantContext
 from suspension_control.registry import controller_class, load_gains
+from suspension_control.vehicle_registry import is_vehicle_law, load_vehicle_gains
 from suspension_msgs_py import timebase, topics
 from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.cdr import decode_events
@@ -118,7 +119,9 @@ def run_config_text(plan, params: Mapping[str, Mapping[str, Any]]) -> str:
     gains = None
     if plan.external is None:
         prefix = f'{plan.controller}.'
-        gains = dict(load_gains(plan.controller))
+        # A vehicle law (the half car's) has its own file, and no node parameters.
+        gains = dict(load_vehicle_gains(plan.controller) if is_vehicle_law(plan.controller)
+                     else load_gains(plan.controller))
         gains.update({k[len(prefix):]: v for k, v in params['controller'].items()
                       if k.startswith(prefix)})
     sensors = None if plan.sensors is None else (plan.sensors, sensors_path(plan.sensors))
