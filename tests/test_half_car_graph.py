@@ -106,7 +106,8 @@ def run_half_car_graph(controller: str, scenario: str = 'bump', bag=None):
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize('controller', ['passive', 'skyhook', 'tdc', 'tdannc', 'vehicle_lqr'])
+@pytest.mark.parametrize('controller', ['passive', 'skyhook', 'tdc', 'tdannc', 'vehicle_lqr',
+                                        'vehicle_mpc'])
 def test_the_half_car_graph_is_run_model_bit_for_bit(controller):
     tap, plant = run_half_car_graph(controller)
     reference = run_model(MODEL, 'bump', controller)
