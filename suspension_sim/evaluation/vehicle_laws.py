@@ -7,5 +7,5 @@ names are the evaluation's here.
 """
 
 from suspension_control.nodes.vehicle_laws import (  # noqa: F401 (the evaluation's names)
-    is_vehicle_law, LINEARISATIONS, linear_vehicle, vehicle_context, vehicle_loop,
+    is_vehicle_law, linear_vehicle, LINEARISATIONS, vehicle_context, vehicle_loop,
     VehicleLoop)
