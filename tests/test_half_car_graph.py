@@ -8,6 +8,7 @@ from pathlib import Path
 import subprocess
 import sys
 
+from geometry_msgs.msg import WrenchStamped
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
@@ -29,8 +30,10 @@ from suspension_sim.evaluation.model_run import command_column, run_model
 from suspension_sim.evaluation.model_scores import model_scores
 from suspension_sim.model_stepper import ModelStepper
 from suspension_sim.models.half_car import HalfCarModel
+from suspension_sim.models.quarter_car import QuarterCarModel
 from suspension_sim.models.registry import load_model_params
 from suspension_sim.models.tracks import track_delays, track_road
+from suspension_sim.nodes.model_io import model_io
 from suspension_sim.nodes.plant import PlantNode
 from suspension_sim.nodes.road import chunk_of, RoadNode
 from suspension_sim.scenario import load_scenario
@@ -96,8 +99,13 @@ def run_half_car_graph(controller: str, scenario: str = 'bump', bag=None):
             executor.add_node(node)
         assert spin_until(executor, lambda: plant.done, 180), plant.counts
         steps = plant.stepper.steps
-        assert spin_until(executor, lambda: 'finished' in tap.kinds() and len(
-            {convert.stamp_ns(m.header.stamp) for m in tap.states}) == steps + 1, 20)
+        def stamps(messages):
+            return len({convert.stamp_ns(m.header.stamp) for m in messages})
+
+        # Every state, and the commands the plant stepped on (the last state's may follow).
+        assert spin_until(executor, lambda: 'finished' in tap.kinds()
+                          and stamps(tap.states) == steps + 1 and stamps(tap.forces) >= steps
+                          and stamps(tap.applied) == steps, 20)
         if recorders:
             assert spin_until(executor, lambda: recorders[0].done, 60)
         for node in nodes:
@@ -251,3 +259,20 @@ def test_suspension_graph_model_half_car_scores_as_run_model():
     assert report['scores'].keys() == expected.keys()
     for name, value in expected.items():
         assert_allclose(report['scores'][name], value, rtol=1e-9, atol=0, err_msg=name)
+
+
+def test_the_plants_messages_of_the_half_car_carry_its_channels_and_actuators():
+    io_ = model_io(MODEL)
+    assert (io_.force_topic, io_.applied_topic) == (topics.FORCES, topics.APPLIED_FORCES)
+    forces = convert.channels_msg(MODEL.ACTUATORS, (12.5, -3.0), 7_000_000)
+    assert io_.force_from_msg(forces) == (7_000_000, (12.5, -3.0))
+    # A command naming other actuators (or a quarter car's layout) is refused, not guessed.
+    with pytest.raises(ValueError, match='force_front'):
+        io_.force_from_msg(convert.channels_msg(('force',), (1.0,), 0))
+    chunk = road_layout.decode_road(road_layout.encode_road(
+        4, 250_000, ('front', 'rear'), ([0.1, 0.2], [0.3, 0.4]), ([1.0, 2.0], [3.0, 4.0])),
+        250_000)
+    assert io_.road_of(chunk) == (([0.1, 0.2], [0.3, 0.4]), ([1.0, 2.0], [3.0, 4.0]))
+    # The quarter car keeps its messages.
+    quarter = model_io(QuarterCarModel)
+    assert (quarter.force_topic, quarter.FORCE_TYPE) == (topics.FORCE, WrenchStamped)
