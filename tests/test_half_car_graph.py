@@ -99,6 +99,7 @@ def run_half_car_graph(controller: str, scenario: str = 'bump', bag=None):
             executor.add_node(node)
         assert spin_until(executor, lambda: plant.done, 180), plant.counts
         steps = plant.stepper.steps
+
         def stamps(messages):
             return len({convert.stamp_ns(m.header.stamp) for m in messages})
 
