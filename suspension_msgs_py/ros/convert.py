@@ -6,7 +6,9 @@ back to its step index exactly). Layouts:
 
 - ``/suspension/state`` (sensor_msgs/JointState) is a stamped, labelled vector: ``name``
   lists the channels of :data:`STATE_CHANNELS` and ``position`` holds their values in SI
-  units (``velocity`` and ``effort`` are empty).
+  units (``velocity`` and ``effort`` are empty). A plant of another model
+  (``model:=half_car``) lists that model's channels instead (``heave_position``, ...,
+  ``front_deflection``, ..., ``sprung_mass``).
 - ``/road`` (trajectory_msgs/JointTrajectory) carries a chunk of road samples on the
   plant's stage grid: ``joint_names`` = the road tracks (``['road']`` for the quarter car),
   one point per grid instant with ``positions`` = the tracks' heights (m), ``velocities``
@@ -16,9 +18,13 @@ back to its step index exactly). Layouts:
   still read (:mod:`suspension_msgs_py.road_layout`).
 - ``/suspension/force`` and ``/suspension/applied_force`` (geometry_msgs/WrenchStamped):
   the vertical force in ``wrench.force.z`` (N); the stamp is the sample the command answers
-  (force) or the start of the step it acted over (applied force).
+  (force) or the start of the step it acted over (applied force). A model with several
+  actuators (the half car) has ``/suspension/forces`` and ``/suspension/applied_forces``
+  (sensor_msgs/JointState) instead: ``name`` = its actuators (``force_front``,
+  ``force_rear``), ``position`` = one force each (N), the same stamps.
 - ``/suspension/body_imu`` (sensor_msgs/Imu): body vertical acceleration in
-  ``linear_acceleration.z`` (m/s^2, gravity removed); orientation not provided.
+  ``linear_acceleration.z`` (m/s^2, gravity removed; the half car's heave acceleration at
+  the centre of gravity); orientation not provided.
 - ``/suspension/events`` (diagnostic_msgs/DiagnosticArray): one status per event, ``name``
   = the reporting node, ``message`` = the event kind, ``values`` = details.
 """
@@ -143,13 +149,45 @@ def sample_from_state(msg: JointState, record: Callable[..., Record]) -> Record:
     return record(stamp_ns(msg.header.stamp) / NS_PER_S, *state_values(msg))
 
 
+def channels_msg(names: Sequence[str], values: Sequence[float], ns: int,
+                 reuse: JointState | None = None) -> JointState:
+    """
+    Return a labelled vector at ``ns``: ``name`` = ``names``, ``position`` = ``values``.
+
+    The state of any model (its channels) and the forces of a model with several actuators
+    (one per actuator, N); refills ``reuse`` (one of these, same names) if given.
+    """
+    if reuse is None:
+        msg = JointState()
+        msg.header.frame_id = FRAME
+        msg.name = list(names)
+    else:
+        msg = reuse
+    set_stamp(msg.header.stamp, ns)
+    msg.position = [float(v) for v in values]
+    return msg
+
+
+def channel_values(msg: JointState, names: Sequence[str]) -> Sequence[float]:
+    """Return a labelled vector's values in ``names`` order; refuse another layout."""
+    if tuple(msg.name) != tuple(names) or len(msg.position) != len(names):
+        raise ValueError(f'message has channels {list(msg.name)!r}, expected '
+                         f'{list(names)!r}')
+    return msg.position
+
+
 def imu_msg(sample: Any, ns: int) -> Imu:
     """Return the IMU message of ``sample`` (its ``body_acceleration``) at ``ns``."""
+    return vertical_imu_msg(sample.body_acceleration, ns)
+
+
+def vertical_imu_msg(acceleration: float, ns: int) -> Imu:
+    """Return an IMU message of a vertical body ``acceleration`` (m/s^2) at ``ns``."""
     msg = Imu()
     msg.header.stamp = stamp(ns)
     msg.header.frame_id = 'body'
     msg.orientation_covariance[0] = -1.0     # REP 145: no orientation estimate
-    msg.linear_acceleration.z = float(sample.body_acceleration)
+    msg.linear_acceleration.z = float(acceleration)
     return msg
 
 

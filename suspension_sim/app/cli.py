@@ -154,7 +154,15 @@ def format_graph_report(result) -> str:
     lo, hi = record.window
     title = (f'{record.scenario} / {record.controller} ({result.mode} graph, mass '
              f'{record.mass}, scored over {lo:g}..{hi:g} s)')
-    lines = [format_table(title, record.scores) if record.scores else f'{title}: no states']
+    if record.model and record.scores:    # another model than the quarter car: its scores
+        from suspension_sim.app.model_cli import format_model_scores
+        from suspension_sim.models.registry import model_class
+
+        lines = [format_model_scores(f'{record.model} / {title}', record.scores,
+                                     model_class(record.model))]
+    else:
+        lines = [format_table(title, record.scores) if record.scores
+                 else f'{title}: no states']
     done = result.finished
     if done is not None:
         lines.append(f"plant: {done.get('steps')} steps, saturated {done.get('saturated')}, "
@@ -214,7 +222,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
                            road_from=args.road_from, sensors=args.sensors,
                            controller_cmd=args.controller_cmd, foxglove_port=args.foxglove,
                            extra_params=extra, composed=args.composed,
-                           namespace=args.namespace, keep_states=False,
+                           namespace=args.namespace, keep_states=False, model=args.model,
                            **({'foxglove_host': args.foxglove_host} if args.foxglove_host
                               else {}))
         status = 0 if result.ok else 1
@@ -253,8 +261,22 @@ def cmd_score(args: argparse.Namespace) -> int:
     from suspension_sim.evaluation.nonfinite import non_finite_scores
     from suspension_sim.evaluation.score_output import (format_scores, scores_document,
                                                         write_scores)
+    from suspension_sim.evaluation.model_bags import bag_model
     from suspension_sim.evaluation.scores import BASIC_SCORES
 
+    models = [path for path in args.bags if bag_model(path)]
+    if models:      # another model than the quarter car (the half car): its own scores
+        from suspension_sim.app.model_cli import score_model_bags
+
+        if len(models) < len(args.bags):
+            print('suspension score: error: score the bags of another model than the '
+                  f'quarter car ({", ".join(map(str, models))}) apart', file=sys.stderr)
+            return EXIT_USAGE
+        try:
+            return score_model_bags(models, args)
+        except (BagError, ConfigError) as exc:
+            print(f'suspension score: error: {exc}', file=sys.stderr)
+            return EXIT_USAGE
     failures: list[tuple[str, str]] = []
     try:
         # Non-finite states make numpy warn on every operation; such a run is said in one
@@ -457,6 +479,9 @@ def _add_graph(commands) -> None:
     graph.add_argument('--namespace', default=None, metavar='NAME',
                        help='run the whole car (every node and topic, the sim clock too) in '
                             'this ROS namespace, e.g. car1: two cars share one ROS domain')
+    graph.add_argument('--model', default='quarter_car',
+                       help='vehicle model: quarter_car (default) or half_car, whose corners '
+                            'each run the controller (docs/half-car.md)')
     graph.add_argument('--gains', default=None, metavar='FILE',
                        help="the controller's gains from this file (as suspension tune "
                             "writes), set as the controller node's parameters")

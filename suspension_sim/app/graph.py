@@ -34,6 +34,7 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from suspension_msgs_py import timebase, topics
+from suspension_msgs_py.config import ConfigError
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app import composed as composed_loop
 from suspension_sim.app.external import ExternalWatch
@@ -44,6 +45,7 @@ from suspension_sim.app.graph_result import collect_result, GraphResult
 from suspension_sim.app.inputs import resolve_scenario, run_config_text
 from suspension_sim.app.monitor import Monitor, StateSummary
 from suspension_sim.app.processes import NodeProcess, stop_processes, StopRequests
+from suspension_sim.models.registry import model_class
 
 NODES = ('road', 'plant', 'controller')
 SPIN_TIMEOUT = 0.1      # s: the EventsExecutor hangs when spun without a timeout
@@ -85,7 +87,8 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
               road_from: str | None = None, composed: bool = False,
               sensors: str | None = None, controller_cmd: str | None = None,
               foxglove_port: int | None = None, foxglove_host: str = topics.LOCALHOST,
-              namespace: str | None = None, keep_states: bool = True) -> GraphResult:
+              namespace: str | None = None, keep_states: bool = True,
+              model: str = 'quarter_car') -> GraphResult:
     """
     Run road, plant and controller as processes until the plant finishes; score it.
 
@@ -136,6 +139,9 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
         Keep every state in the result's record (its channels); False folds them into the
         scores and counts as they arrive (:class:`~suspension_sim.app.monitor.StateSummary`)
         and the record has no samples: memory that does not grow with the run.
+    model : str
+        The vehicle model every node runs (``half_car``: a law per corner, scored by
+        :func:`~suspension_sim.evaluation.model_scores.model_scores`).
 
     Raises ConfigError or GainError before starting anything when an input is refused, and
     :class:`GraphInterrupted` (a KeyboardInterrupt) after stopping the nodes on Ctrl-C.
@@ -146,15 +152,17 @@ def run_graph(scenario: str | None, controller: str, mass: str | None = None,
         return _run_graph(resolve_scenario(scenario, road_from, held), controller, mass, mode,
                           duration, timeout, extra_params, progress, on_progress, on_monitor,
                           log_dir, bag, road_from, composed, sensors, controller_cmd,
-                          foxglove_port, foxglove_host, namespace, keep_states)
+                          foxglove_port, foxglove_host, namespace, keep_states, model)
 
 
 def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params, progress,
                on_progress, on_monitor, log_dir, bag, road_from, composed, sensors,
                controller_cmd, foxglove_port, foxglove_host, namespace,
-               keep_states=True) -> GraphResult:
+               keep_states=True, model='quarter_car') -> GraphResult:
     plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from,
-                      sensors, controller_cmd, namespace)
+                      sensors, controller_cmd, namespace, model)
+    if composed and plan.model != 'quarter_car':
+        raise ConfigError(f'--model {plan.model}: --composed runs the quarter car only')
     # The sensors node and a user's controller are processes of their own: not composed.
     plan = replace(plan, composed=composed and plan.sensors is None and plan.external is None)
     params = node_parameters(plan, scenario, extra_params=extra_params, timeout=timeout)
@@ -189,8 +197,12 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
     executor = EventsExecutor(context=context)
     try:
         # Subscribed before the nodes start: the plant waits for this state subscriber.
-        monitor = Monitor(context, plan.namespace, None if keep_states else StateSummary(
-            plan.window, timebase.seconds_to_ns(plan.step)))
+        # Folded states (bounded memory) for the quarter car; another model's scores read
+        # its channels whole (model_scores).
+        folded = not keep_states and plan.model == 'quarter_car'
+        monitor = Monitor(context, plan.namespace, StateSummary(
+            plan.window, timebase.seconds_to_ns(plan.step)) if folded else None,
+            model_class(plan.model).CHANNELS)
         executor.add_node(monitor.node)
         if on_monitor is not None:
             on_monitor(monitor.node)

@@ -18,13 +18,17 @@ import numpy as np
 from suspension_msgs_py import timebase
 from suspension_sim.app.monitor import Monitor
 from suspension_sim.app.processes import NodeProcess
+from suspension_sim.evaluation.analysis import load_run
 from suspension_sim.evaluation.bag_stream import NotStreamable
 from suspension_sim.evaluation.coverage import coverage
 from suspension_sim.evaluation.criteria import (constraints, describe_broken, is_random,
                                                 load_criteria, whole_run_verdict)
+from suspension_sim.evaluation.model_scores import model_scores
 from suspension_sim.evaluation.nonfinite import diagnose
 from suspension_sim.evaluation.record import REQUIRED_CHANNELS, RunRecord
 from suspension_sim.evaluation.scores import score_result
+from suspension_sim.models.quarter_car import QuarterCarModel
+from suspension_sim.models.registry import load_model_params, model_class
 from suspension_sim.params import load_plant
 
 
@@ -115,6 +119,17 @@ def _typed(value: str) -> Any:
     return value
 
 
+def _score_model(record: RunRecord, name: str) -> None:
+    """Score a run of model ``name`` (not the quarter car) with its own scores."""
+    bad = [(int(np.argmin(np.isfinite(values))), channel)
+           for channel, values in record.channels.items() if not np.isfinite(values).all()]
+    record.meta['diverged'] = None if not bad else (
+        f'the run went non-finite at t = {record.t[min(bad)[0]]:.6g} s ({min(bad)[1]})')
+    if record.window_mask().any() and not bad:
+        model = model_class(name)
+        record.scores = model_scores(record, model, load_model_params(name))
+
+
 def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
                    started_at: float, wall: float, timed_out: bool, interrupted: bool,
                    notes: list[str], run_dir: Path) -> GraphResult:
@@ -126,12 +141,17 @@ def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
     else:
         states = monitor.state_arrays()
         t = states.pop('t')
+        # A model's record has the model's channels (the quarter car's: the contract's).
+        model = '' if plan.model == QuarterCarModel.NAME else plan.model
         record = RunRecord(plan.scenario.name, plan.controller, plan.mass_text, t, states,
-                           plan.window, 'graph', events=list(monitor.events))
-        # States gone non-finite: no scores of NaN and inf from an ok run (status 1, one line).
-        record.meta['diverged'] = diagnose(t, states, load_plant(), plan.controller)
-        if record.window_mask().any() and not record.meta['diverged']:
-            record.scores = score_result(record)
+                           plan.window, 'graph', events=list(monitor.events), model=model)
+        if model:
+            _score_model(record, model)
+        else:
+            # States gone non-finite: no scores of NaN and inf from an ok run (status 1).
+            record.meta['diverged'] = diagnose(t, states, load_plant(), plan.controller)
+            if record.window_mask().any() and not record.meta['diverged']:
+                record.scores = score_result(record)
         covered = coverage(np.round(t * timebase.NS_PER_S).astype(np.int64),
                            timebase.seconds_to_ns(plan.step), steps_run)
         record.meta['samples'] = record.samples
@@ -142,7 +162,8 @@ def collect_result(plan, processes: Mapping[str, NodeProcess], monitor: Monitor,
     if finished is not None:
         finished = {k: _typed(v) if isinstance(v, str) else v for k, v in finished.items()
                     if k not in ('node', 'kind', 'level')}
-    if finished is not None and 'saturated' in finished and not record.meta['diverged']:
+    if (finished is not None and 'saturated' in finished and not record.meta['diverged']
+            and plan.model == QuarterCarModel.NAME):
         states = _whole_run_states(record, plan)
         if states is not None:
             _judge_whole_run(record, states, plan, int(finished['saturated']))
@@ -201,8 +222,6 @@ def _whole_run_states(record: RunRecord, plan) -> RunRecord | None:
                                          'states were not kept, to bound memory, and no bag '
                                          'was recorded: add --bag to have it)')
         return None
-    from suspension_sim.evaluation.analysis import load_run
-
     try:
         return load_run(plan.bag)
     except (OSError, ValueError) as exc:     # a damaged bag: the verdict is left out

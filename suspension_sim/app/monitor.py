@@ -96,7 +96,10 @@ class Monitor:
     """A node of this process hearing the plant's states (decoded in batches) and all events."""
 
     def __init__(self, context: Context, namespace: str = '',
-                 summary: StateSummary | None = None) -> None:
+                 summary: StateSummary | None = None,
+                 channels: tuple[str, ...] = topics.STATE_CHANNELS) -> None:
+        # The state's channels: the quarter car's, or the model's the plant runs.
+        self.channels = tuple(channels)
         # In the run's namespace: it hears that car's topics only.
         self.node = rclpy.create_node('graph_monitor', context=context, namespace=namespace)
         self.raw_states: list[bytes] = []       # received, not decoded yet
@@ -131,7 +134,7 @@ class Monitor:
         batch, self.raw_states = self.raw_states, []
         try:
             t_ns, channels = decode_states(batch)
-            channels = {name: channels[name] for name in topics.STATE_CHANNELS}
+            channels = {name: channels[name] for name in self.channels}
             if self.summary is not None:
                 self.summary.add(t_ns, channels)
             else:
@@ -168,23 +171,23 @@ class Monitor:
         rest, self._kept_raw, self.raw_states = self._kept_raw + self.raw_states, [], []
         if rest:
             t_ns, channels = decode_states(rest)
-            self.summary.add(t_ns, {name: channels[name] for name in topics.STATE_CHANNELS})
+            self.summary.add(t_ns, {name: channels[name] for name in self.channels})
         return self.summary
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Channels by name and ``t`` (s), one sample per stamp (sample 0 may come twice)."""
         if not self.count:
-            arrays = {name: np.empty(0) for name in topics.STATE_CHANNELS}
+            arrays = {name: np.empty(0) for name in self.channels}
             arrays['t'] = np.empty(0)
             return arrays
         parts = list(self._batches)
         rest = self._kept_raw + self.raw_states
         if rest:
             t_rest, channels = decode_states(rest)
-            parts.append((t_rest, {name: channels[name] for name in topics.STATE_CHANNELS}))
+            parts.append((t_rest, {name: channels[name] for name in self.channels}))
         t_ns = np.concatenate([t for t, _ in parts])
         stamps, first = np.unique(t_ns, return_index=True)   # sorted; the first of each
         arrays = {name: np.concatenate([c[name] for _, c in parts])[first]
-                  for name in topics.STATE_CHANNELS}
+                  for name in self.channels}
         arrays['t'] = stamps / timebase.NS_PER_S
         return arrays

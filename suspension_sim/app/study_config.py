@@ -193,7 +193,8 @@ def parse_study(fields: Fields, quick: bool = False) -> StudyConfig:
     short = _sweep(quick_fields)
     quick_fields.reject_unknown()
     config = StudyConfig(
-        controllers=quick_names if quick else names, shared=shared, shared_from=shared_from, nominal=nominal,
+        controllers=quick_names if quick else names, shared=shared, shared_from=shared_from,
+        nominal=nominal,
         relevant_change=fields.number('relevant_change', positive=True, maximum=1.0),
         seed=fields.integer('seed', minimum=0, maximum=2**31 - 1),
         batch_size=fields.integer('batch_size', minimum=1, maximum=100000),
