@@ -70,6 +70,8 @@ def commands(text: str) -> list[str]:
     found = []
     for block in FENCE.findall(text):
         for line in block.splitlines():
+            if re.search(r'\s#\s*refused\b', line):
+                continue        # an example of a command the tool refuses, said so
             line = re.sub(r'\s+#\s.*$', '', line).strip()     # a trailing comment
             found += [c for c in pieces(line) if c.startswith(STARTS)]
     prose = FENCE.sub('', text)
@@ -206,6 +208,8 @@ def test_a_missing_flag_a_command_a_rule_or_a_parameter_is_found():
     assert problems_of('ros2 run active_suspension plant --ros-args -p scenario:=sine') == []
     assert commands('text `suspension score BAG... [--json]` and\n```sh\nmake x  # why\n```\n'
                     ) == ['make x', 'suspension score BAG... [--json]']
+    # An example of a refusal, said so by its comment, is not a command to check.
+    assert commands('```text\n$ suspension graph --nope   # refused: a typo\n```\n') == []
 
 
 def test_a_flag_is_found_whole_and_commands_after_a_prefix_or_a_separator_are_checked():

@@ -101,7 +101,7 @@ def test_set_overrides_a_gain_in_graph_as_in_simulate():
 
 def test_run_graph_hands_the_processes_to_a_hook():
     from suspension_sim.app.graph import run_graph
-    from suspension_sim.app.cli import format_graph_report
+    from suspension_sim.app.graph_cli import format_graph_report
 
     seen = []
     result = run_graph('bump', 'passive', duration=0.5, timeout=60, progress=False,

@@ -29,10 +29,11 @@ RANKS = {'contract': 0, 'cores': 1, 'ros': 2, 'nodes': 3, 'evaluation': 4, 'tool
 ROS_FREE = ('contract', 'cores', 'evaluation')
 #: Optional heavy dependencies: a module built on one may be imported lazily.
 HEAVY = ('matplotlib', 'dask', 'distributed', 'pymoo', 'foxglove')
-#: The one module that defers project imports: the command line imports each subcommand
+#: The modules that defer project imports: the command line imports each subcommand
 #: lazily, so that ``suspension simulate`` starts without rclpy. (Optional heavy
 #: dependencies such as matplotlib may be deferred anywhere; they are not checked.)
-LAZY_MODULES = {'suspension_sim.app.cli'}
+LAZY_MODULES = {'suspension_sim.app.cli', 'suspension_sim.app.cli_common',
+                'suspension_sim.app.graph_cli'}
 
 
 def layer_of(module: str) -> str:

@@ -17,7 +17,7 @@ import sys
 import numpy as np
 from suspension_control.registry import load_gains
 from suspension_msgs_py.config import ConfigError
-from suspension_sim.app.cli import parse_assignment
+from suspension_sim.app.cli_common import parse_assignment
 from suspension_sim.evaluation.model_bags import score_model_bag
 from suspension_sim.evaluation.model_run import run_model
 from suspension_sim.evaluation.model_scores import model_scores, score_units
