@@ -22,6 +22,7 @@ from suspension_sim.models.actuator import Actuator
 from suspension_sim.models.base import VehicleModel
 from suspension_sim.models.integrate import rk4_step
 from suspension_sim.params import MassSchedule
+from suspension_sim.stepper import StepClock
 
 
 @dataclass(frozen=True)
@@ -56,7 +57,7 @@ class MassOnly:
     mass: MassSchedule
 
 
-class ModelStepper:
+class ModelStepper(StepClock):
     """
     Step-by-step vehicle model.
 
@@ -103,24 +104,6 @@ class ModelStepper:
         #: Grid index -> one ``(height, velocity)`` pair per track (m, m/s).
         self._road: dict[int, tuple] = {}
         self._sample: ModelSample | None = None
-
-    # -- time ------------------------------------------------------------------------------
-    def time_ns(self, k: int | None = None) -> int:
-        """Sim time of sample ``k`` (default: the current one) in integer nanoseconds."""
-        return (self.k if k is None else k) * self.step_ns
-
-    def index_of(self, ns: int) -> int | None:
-        """Step index of a stamp, or None if the stamp is not on a step."""
-        k, rest = divmod(ns, self.step_ns)
-        return k if rest == 0 else None
-
-    @property
-    def t(self) -> float:
-        return self.k * self.params.step
-
-    @property
-    def finished(self) -> bool:
-        return self.k >= self.steps
 
     # -- road ------------------------------------------------------------------------------
     def add_road(self, first_index: int, heights: Sequence[Sequence[float]],

@@ -11,14 +11,47 @@ run.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 from suspension_msgs_py.timebase import NS_PER_S, step_grid
 from suspension_sim.params import MassSchedule, PlantParams
 from suspension_sim.plant import Actuator, ForceCommand, PlantSample, QuarterCar, REST
 
 
-class PlantStepper:
+class StepClock:
+    """
+    The sim time of a stepper at step ``k`` of ``step_ns`` ns, for ``steps`` steps.
+
+    A base of :class:`PlantStepper` and of the model's stepper
+    (:class:`~suspension_sim.model_stepper.ModelStepper`): one timeline for any model.
+    """
+
+    k: int
+    steps: int
+    step_ns: int
+    params: Any         # the model's parameters: their ``step`` (s)
+
+    def time_ns(self, k: int | None = None) -> int:
+        """Sim time of sample ``k`` (default: the current one) in integer nanoseconds."""
+        return (self.k if k is None else k) * self.step_ns
+
+    def index_of(self, ns: int) -> int | None:
+        """Step index of a stamp, or None if the stamp is not on a step."""
+        k, rest = divmod(ns, self.step_ns)
+        return k if rest == 0 else None
+
+    @property
+    def t(self) -> float:
+        """Sim time of the current sample (s)."""
+        return self.k * self.params.step
+
+    @property
+    def finished(self) -> bool:
+        """Whether every step has been made."""
+        return self.k >= self.steps
+
+
+class PlantStepper(StepClock):
     """
     Step-by-step quarter car.
 
@@ -51,28 +84,10 @@ class PlantStepper:
         self._heights: dict[int, float] = {}
         self._velocities: dict[int, float] = {}
 
-    # -- time ------------------------------------------------------------------------------
-    def time_ns(self, k: int | None = None) -> int:
-        """Sim time of sample ``k`` (default: the current one) in integer nanoseconds."""
-        return (self.k if k is None else k) * self.step_ns
-
-    def index_of(self, ns: int) -> int | None:
-        """Step index of a stamp, or None if the stamp is not on a step."""
-        k, rest = divmod(ns, self.step_ns)
-        return k if rest == 0 else None
-
-    @property
-    def t(self) -> float:
-        return self.k * self.params.step
-
     @property
     def travel_rate(self) -> float:
         """Return x_c' - x_w' (m/s) now: what a semi-active damper's force depends on."""
         return self.state[1] - self.state[3]
-
-    @property
-    def finished(self) -> bool:
-        return self.k >= self.steps
 
     # -- road ------------------------------------------------------------------------------
     def add_road(self, first_index: int, heights: Sequence[float],
