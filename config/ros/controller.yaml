@@ -3,6 +3,7 @@
 # tests/test_ros_params.py checks that the two agree.
 controller:
   ros__parameters:
+    model: quarter_car
     pid:
       kp: 5.4068
       ki: 3.2513

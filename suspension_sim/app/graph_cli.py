@@ -123,7 +123,9 @@ def graph_gains(controller: str, gains_file: str | None, sets: Sequence[str]
     overrides = gain_overrides(controller, gains_file, sets)
     typed = controller_class(controller).validate(
         {**load_gains(controller), **overrides}, PlantContext.of(load_plant()))
-    return {name: typed[name] for name in overrides}
+    # As ROS parameters: a sequence gain (tdannc.gamma) as a list.
+    return {name: list(typed[name]) if isinstance(typed[name], tuple) else typed[name]
+            for name in overrides}
 
 
 def add_parser(commands) -> None:

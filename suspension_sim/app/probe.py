@@ -39,7 +39,10 @@ from suspension_sim.supervisor import RESEND_PERIOD
 
 SPIN = 0.0005           # s wall: one wait of the executor for an answer
 FIRST_ANSWER_WAIT = 15.0    # s wall: sample 0 is re-offered until answered, at most this long
-ANSWER_WAIT = 3.0       # s wall: longer without an answer and a stretch ends as failed
+# s wall: longer without an answer and a stretch ends as failed. Not a timed rule: on a
+# machine loaded far beyond its cores a Python node stalled past 3 s (make test beside a
+# second one and an experiment).
+ANSWER_WAIT = 10.0
 REALTIME_BATCH = 50      # answers taken at most per pass of the real-time loop
 QUIET = 0.1             # s wall without answers that ends a stretch's tail
 NAME_WAIT = 2.0         # s wall at most to learn the controller's node name
