@@ -123,14 +123,8 @@ class ModelStepper(StepClock):
             if index >= needed:
                 self._road[index] = pairs
 
-    def road_ready(self, k: int | None = None) -> bool:
-        """Return True when every road sample step ``k`` needs has arrived."""
-        grid = step_grid(self.k if k is None else k, self.params.substeps)
-        return all(i in self._road for i in grid)
-
-    def sample_ready(self) -> bool:
-        """Return True when the current sample can be measured (its road sample is in)."""
-        return step_grid(self.k, self.params.substeps)[0] in self._road
+    def _road_samples(self) -> dict[int, tuple]:
+        return self._road
 
     def hold_road(self) -> int:
         """

@@ -50,6 +50,19 @@ class StepClock:
         """Whether every step has been made."""
         return self.k >= self.steps
 
+    def road_ready(self, k: int | None = None) -> bool:
+        """Return True when every road sample step ``k`` needs has arrived."""
+        grid = step_grid(self.k if k is None else k, self.params.substeps)
+        return all(i in self._road_samples() for i in grid)
+
+    def sample_ready(self) -> bool:
+        """Return True when the current sample can be measured (its road sample is in)."""
+        return step_grid(self.k, self.params.substeps)[0] in self._road_samples()
+
+    def _road_samples(self):
+        """Return the road samples received, keyed by grid index."""
+        raise NotImplementedError
+
 
 class PlantStepper(StepClock):
     """
@@ -100,14 +113,8 @@ class PlantStepper(StepClock):
                 self._heights[index] = height
                 self._velocities[index] = velocity
 
-    def road_ready(self, k: int | None = None) -> bool:
-        """Return True when every road sample step ``k`` needs has arrived."""
-        grid = step_grid(self.k if k is None else k, self.params.substeps)
-        return all(i in self._heights for i in grid)
-
-    def sample_ready(self) -> bool:
-        """Return True when the current sample can be measured (its road sample is in)."""
-        return step_grid(self.k, self.params.substeps)[0] in self._heights
+    def _road_samples(self) -> dict[int, float]:
+        return self._heights
 
     def hold_road(self) -> int:
         """
