@@ -415,9 +415,7 @@ class ControllerNode(Node):
         try:
             measurement = measurement_from_state(msg)
         except ValueError as exc:
-            if not self.foreign_warned:
-                self.get_logger().warning(f'ignoring state messages: {exc}')
-                self.foreign_warned = True
+            self._warn_foreign(exc)
             return
         ns = convert.stamp_ns(msg.header.stamp)
         if self.answered is not None and self.answered[0] == ns:
@@ -437,14 +435,18 @@ class ControllerNode(Node):
             self.preview_short += 1     # real time never waits: the unknown road is NaN
         self._answer(ns, measurement)
 
+    def _warn_foreign(self, exc: ValueError) -> None:
+        """Say once that state messages of another layout are ignored."""
+        if not self.foreign_warned:
+            self.get_logger().warning(f'ignoring state messages: {exc}')
+            self.foreign_warned = True
+
     def _on_model_state(self, msg: JointState) -> None:
         """Answer a state of a model with several corners: one force per actuator."""
         try:
             values = convert.channel_values(msg, self.model.CHANNELS)
         except ValueError as exc:
-            if not self.foreign_warned:
-                self.get_logger().warning(f'ignoring state messages: {exc}')
-                self.foreign_warned = True
+            self._warn_foreign(exc)
             return
         ns = convert.stamp_ns(msg.header.stamp)
         if self.answered is None or self.answered[0] != ns:
