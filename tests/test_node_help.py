@@ -79,9 +79,13 @@ def test_sensor_fields_are_doubles_but_the_delay_is_an_integer():
     assert params['seed'].kind == 'integer'
 
 
-def test_the_controller_names_its_laws_once():
+def test_the_controller_names_its_laws_once_the_vehicle_laws_too():
     from suspension_control.nodes.controller import ControllerNode
+    from suspension_control.registry import controller_names
+    from suspension_control.vehicle_registry import VEHICLE_LAWS
 
     law = {p.name: p for p in declared_parameters(ControllerNode)}['controller']
     text = format_help('controller', 'summary', [law])
-    assert text.count('one of') == 1 and 'tdannc' in law.constraints
+    assert text.count('one of') == 1
+    listed = set(re.findall(r'[a-z_]+', law.constraints))
+    assert set(controller_names()) | set(VEHICLE_LAWS) <= listed, law.constraints

@@ -41,7 +41,7 @@ from suspension_control.nodes.corner_control import CornerControl, VehicleContro
 from suspension_control.preview import RoadAhead
 from suspension_control.registry import (controller_class, controller_names, create_controller,
                                          load_gains)
-from suspension_control.vehicle_registry import is_vehicle_law, load_vehicle_gains
+from suspension_control.vehicle_registry import is_vehicle_law, load_vehicle_gains, VEHICLE_LAWS
 from suspension_msgs_py import road_layout, timebase, topics
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.ros import convert, qos, realtime_node
@@ -133,7 +133,9 @@ class ControllerNode(Node):
                 description="configuration directory ('' = default lookup)", read_only=True))
             self.declare_parameter('controller', 'passive', ParameterDescriptor(
                 description='the active control law, switched bumplessly',
-                additional_constraints=f'one of: {", ".join(names)}'))
+                additional_constraints=f'one of: {", ".join(names)}; with a model other '
+                f'than {QuarterCarModel.NAME} also a law over every actuator: '
+                f'{", ".join(VEHICLE_LAWS)}'))
             self.declare_parameter('model', QuarterCarModel.NAME, ParameterDescriptor(
                 description="the plant's vehicle model: one law per corner",
                 additional_constraints=f'one of: {", ".join(model_names())}',
