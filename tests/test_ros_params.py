@@ -84,6 +84,9 @@ def test_parameter_overrides_and_files_are_checked_naming_the_file_and_the_field
     bad_list.write_text('controller:\n  ros__parameters:\n    tdc:\n      lp: [1, two]\n')
     broken = tmp_path / 'broken.yaml'
     broken.write_text('controller:\n  ros__parameters:\n    tdc: [1,\n')
+    mistyped = tmp_path / 'mistyped.yaml'
+    mistyped.write_text("'/**':\n  ros__parameters:\n    use_sim_time: false\n"
+                        'contoller:\n  ros__parameters:\n    controller: tdannc\n')
     for args, words in [
             (['-p', 'tdc.lp'], '-p tdc.lp: expected NAME:=VALUE'),
             (['-p', 'tdc.lp:=[1,'], 'tdc.lp: the value is not valid YAML'),
@@ -94,7 +97,9 @@ def test_parameter_overrides_and_files_are_checked_naming_the_file_and_the_field
             (['--params-file', str(bad_list)], 'controller.ros__parameters.tdc.lp: a list'),
             (['--params-file', str(broken)], 'broken.yaml: not valid YAML (line 4'),
             (['--params-file', str(CONFIG / 'ros' / 'plant.yaml')],
-             "no section for node 'controller'")]:
+             "no section for node 'controller'"),
+            (['--params-file', str(mistyped)],
+             "section 'contoller' is not node 'controller': a typo? rcl would ignore")]:
         with pytest.raises(RosArgsError) as caught:
             check_ros_args(['x', '--ros-args', *args], 'controller')
         assert words in str(caught.value), (args, str(caught.value))

@@ -129,6 +129,15 @@ def check_params_file(path: str, node: str | None = None) -> dict[str, Any]:
     if node is not None and not any(_names(key, node) for key in data):
         raise RosArgsError(f'{path}: no section for node {node!r} (sections: '
                            f"{', '.join(map(str, data))})")
+    if node is not None:
+        # A wildcard section lets this node start; a section meant for it but mistyped
+        # (plnt: beside /**:) would then be dropped by rcl without a word.
+        for key in data:
+            short = str(key).rsplit('/', 1)[-1]
+            if not _names(key, node) and difflib.get_close_matches(short, [node], 1, 0.85):
+                raise RosArgsError(f'{path}: section {key!r} is not node {node!r}: a typo? '
+                                   'rcl would ignore its parameters (for a node of that name, '
+                                   'give it its own file)')
     return data
 
 
