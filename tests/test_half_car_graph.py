@@ -14,7 +14,7 @@ from numpy.testing import assert_allclose
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
-from ros_harness import private_context, spin_until
+from ros_harness import private_context, recorded_steps, spin_until
 from sensor_msgs.msg import JointState
 from suspension_control.base import GainError
 from suspension_control.nodes.controller import ControllerNode
@@ -24,10 +24,11 @@ from suspension_msgs_py.nodes.recorder import RecorderNode
 from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.timebase import grid_interval
 from suspension_sim.app import cli
+from suspension_sim.app.graph import run_graph
 from suspension_sim.app.graph_plan import node_parameters, plan_graph
 from suspension_sim.evaluation.model_bags import bag_model, score_model_bag
 from suspension_sim.evaluation.model_run import command_column, run_model
-from suspension_sim.evaluation.model_scores import model_scores
+from suspension_sim.evaluation.model_scores import model_scores, score_units
 from suspension_sim.model_stepper import ModelStepper
 from suspension_sim.models.half_car import HalfCarModel
 from suspension_sim.models.quarter_car import QuarterCarModel
@@ -230,13 +231,26 @@ def test_the_half_car_graph_plan_gives_every_node_the_model():
 
 
 @pytest.mark.parametrize('options, word', [
-    ({'sensors': 'ideal'}, '--sensors'), ({'mode': 'realtime'}, 'realtime'),
+    ({'sensors': 'ideal'}, '--sensors'), ({'road_from': 'bags/bump_passive'}, '--road-from'),
     ({'controller': 'external'}, 'external controller'),
     ({'controller': 'mpc_preview'}, 'road ahead'), ({'model': 'no_car'}, 'unknown')])
 def test_the_half_car_graph_refuses_what_it_does_not_run(options, word):
     arguments = {'scenario': 'bump', 'controller': 'skyhook', 'model': MODEL.NAME, **options}
     with pytest.raises(ConfigError, match=word):
         plan_graph(**arguments)
+
+
+def test_the_half_car_graph_plans_real_time_as_the_quarter_car_does():
+    # The plant's loop at SCHED_FIFO on its core, road and recorder off it: the same
+    # real-time parameters as the quarter car's graph, with the model named.
+    planned = {model: node_parameters(plan_graph('bump', 'skyhook', mode='realtime',
+                                                 bag='/nonexistent/bag', **options), 'bump')
+               for model, options in (('half', {'model': MODEL.NAME}), ('quarter', {}))}
+    for node, values in planned['quarter'].items():
+        realtime = {k: v for k, v in values.items() if k.startswith('realtime.')}
+        assert {k: planned['half'][node][k] for k in realtime} == realtime, node
+    assert planned['half']['plant']['mode'] == 'realtime'
+    assert planned['half']['plant']['model'] == MODEL.NAME
 
 
 def test_a_vehicle_law_runs_on_the_half_cars_graph_only():
@@ -277,3 +291,37 @@ def test_the_plants_messages_of_the_half_car_carry_its_channels_and_actuators():
     # The quarter car keeps its messages.
     quarter = model_io(QuarterCarModel)
     assert (quarter.force_topic, quarter.FORCE_TYPE) == (topics.FORCE, WrenchStamped)
+
+
+@pytest.mark.e2e
+def test_the_half_car_runs_in_real_time_and_its_bag_scores(tmp_path):
+    bag = tmp_path / 'bag'
+    result = run_graph('bump', 'skyhook', mode='realtime', duration=2.0, timeout=90,
+                       progress=False, bag=str(bag), model=MODEL.NAME)
+    assert result.ok, (result.exit_codes, result.notes)
+    finished = result.finished
+    assert int(finished['steps']) == 2000
+    started = next(e for e in result.record.events
+                   if e['node'] == 'plant' and e['kind'] == 'started')
+    assert (started['mode'], started['model']) == ('realtime', MODEL.NAME)
+    # The deadlines missed are reported as counts and milliseconds (not asserted to be
+    # none: the machine may be loaded).
+    for key in ('late', 'missed', 'controller_misses', 'plant_held_commands', 'passive_steps'):
+        assert int(finished[key]) >= 0, key
+    for key in ('jitter_p50_ms', 'jitter_p99_ms', 'jitter_max_ms', 'lateness_p99_ms'):
+        assert float(finished[key]) >= 0.0, key
+    # 2 s of sim time on wall-clock deadlines took at least 2 s of wall time.
+    assert result.loop_seconds >= 1.9
+    setups = {e['node'] for e in result.record.events if e['kind'] == 'realtime_setup'}
+    assert setups == {'plant', 'controller', 'road', 'recorder'}
+    # The recorder, off the loop's core, got every state; the bag scores as the model's.
+    assert recorded_steps(bag) == list(range(2001))
+    record = score_model_bag(bag)
+    assert record.model == MODEL.NAME and record.controller == 'skyhook'
+    assert record.t.size == 2001
+    assert list(record.scores) == list(score_units(MODEL, load_model_params(MODEL.NAME)))
+    assert all(np.isfinite(value) for value in record.scores.values())
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli.main(['score', '--json', str(bag)]) == 0
+    assert json.loads(out.getvalue())[0]['scores'] == record.scores

@@ -111,8 +111,7 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
     if vehicle is not QuarterCarModel:
         given = [option for option, value in (
             ('--road-from', road_from), ('--sensors', sensors),
-            ('an external controller', is_external(controller)),
-            ('--mode realtime', mode == 'realtime')) if value]
+            ('an external controller', is_external(controller))) if value]
         if given:
             raise ConfigError(f'--model {vehicle.NAME}: {", ".join(given)} only run on the '
                               "quarter car's graph")
