@@ -20,7 +20,8 @@ import numpy as np
 from suspension_msgs_py import topics
 from suspension_msgs_py.bag import BagError, BagReader
 from suspension_msgs_py.cdr import decode_events, StateDecoder
-from suspension_msgs_py.timebase import NS_PER_S
+from suspension_msgs_py.timebase import NS_PER_S, seconds_to_ns
+from suspension_sim.evaluation.coverage import coverage
 from suspension_sim.evaluation.model_scores import model_scores
 from suspension_sim.evaluation.record import RunRecord
 from suspension_sim.models.registry import load_model_params, model_class
@@ -84,10 +85,19 @@ def load_model_run(path: str | os.PathLike) -> RunRecord:
     scenario = load_scenario(started['scenario'])
     active = next((e for e in events if e['kind'] == 'controller_active'), {})
     t = t_ns / NS_PER_S
+    # The samples the plant's steps promise against those present, as a quarter car's bag
+    # counts them (load_run).
+    steps = started.get('steps')
+    covered = coverage(t_ns, seconds_to_ns(load_model_params(model.NAME).step),
+                       None if steps is None else int(steps))
     return RunRecord(scenario.name, active.get('controller', '?'),
                      started.get('mass_schedule', '?'), t, channels,
                      (scenario.score_start, min(scenario.score_end, float(t[-1]))), str(path),
-                     events=events, meta={'path': path, 'started': started, 't_ns': t_ns},
+                     events=events,
+                     counts={'expected_samples': covered.expected,
+                             'missing_samples': covered.missing, 'gaps': covered.gaps},
+                     meta={'path': path, 'started': started, 't_ns': t_ns,
+                           'coverage': covered},
                      model=model.NAME)
 
 
