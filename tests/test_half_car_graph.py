@@ -325,3 +325,7 @@ def test_the_half_car_runs_in_real_time_and_its_bag_scores(tmp_path):
     with contextlib.redirect_stdout(out):
         assert cli.main(['score', '--json', str(bag)]) == 0
     assert json.loads(out.getvalue())[0]['scores'] == record.scores
+    # suspension plot draws it from the model's declarations (tests/test_half_car_plot.py).
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(['plot', str(bag), '--out', str(tmp_path / 'figs')]) == 0
+    assert (tmp_path / 'figs' / f'plot_{MODEL.NAME}_time.png').is_file()
