@@ -68,12 +68,16 @@ class ModelMember:
 
     ``params``: the model's parameters (default its file in ``config/``); ``mass``: a
     schedule or its name in that file (default the scenario's, else nominal); ``gains``:
-    overrides of every corner's gains, or one mapping per corner.
+    overrides of every corner's gains, or one mapping per corner; ``road`` and ``speed``
+    (m/s): the member's own road and speed (a study's road seed, class and speed), default
+    the scenario's.
     """
 
     params: Any = None
     mass: MassSchedule | str | None = None
     gains: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None
+    road: Road | None = None
+    speed: float | None = None
 
 
 @dataclass
@@ -178,12 +182,14 @@ def _run(model: type[VehicleModel] | str, scenario: Scenario | str, controller: 
     if len({(p.step, p.substeps) for p in params}) != 1:
         raise ValueError('every member of a batch needs the same step and substeps')
     speed = scenario.vehicle_speed if speed is None else speed
-    delays = [track_delays(model, p, speed) for p in params]
+    speeds = [speed if m.speed is None else m.speed for m in members]
+    roads = [scenario.road if m.road is None else m.road for m in members]
+    delays = [track_delays(model, p, v) for p, v in zip(params, speeds)]
     step, substeps = params[0].step, params[0].substeps
     steps = int(round(scenario.duration / step))
     per_step = 2 * substeps
     interval = grid_interval(step, substeps)
-    tables = _tables(scenario.road, delays, per_step * steps + 1, interval, single)
+    tables = _tables(roads, delays, per_step * steps + 1, interval, single)
     corners = [model.corners(p) for p in params]
     vehicle = None
     if is_vehicle_law(controller):  # one law over every actuator, from the whole sample
@@ -207,9 +213,10 @@ def _run(model: type[VehicleModel] | str, scenario: Scenario | str, controller: 
                         [CornerView(model.CHANNELS, c) for c in corners[0]], loops, actuators,
                         step, substeps, vehicle)
     columns, counts = _loop(loop_parts, steps, size)
-    meta = [{'model': model.NAME, 'speed': speed,
+    meta = [{'model': model.NAME, 'speed': member_speed,
              'track_delays': [float(d) for d in member_delays],
-             'corners': [c.name for c in corners[0]]} for member_delays in delays]
+             'corners': [c.name for c in corners[0]]}
+            for member_speed, member_delays in zip(speeds, delays)]
     return ModelBatch(model, scenario, controller, np.arange(steps + 1) * step,
                       {name: np.atleast_2d(column) for name, column in columns.items()},
                       masses, params, {k: np.atleast_1d(v) for k, v in counts.items()}, meta)
@@ -233,28 +240,29 @@ def _mass(params, mass: MassSchedule | str | None) -> MassSchedule:
     return schedule
 
 
-def _tables(road: Road, delays: Sequence[tuple], count: int, interval: float,
+def _tables(roads: Sequence[Road], delays: Sequence[tuple], count: int, interval: float,
             single: bool) -> list[tuple]:
     """
     Return each track's heights (m) and velocities (m/s) on the road grid.
 
     Lists of floats for one run; for a batch ``(count,)`` arrays where the members share a
-    track's delay, else ``(count, N)`` arrays.
+    track's road and delay, else ``(count, N)`` arrays. ``roads``: each member's road.
     """
     tables = []
     for track in range(len(delays[0])):
-        rows: dict[float, tuple] = {}
-        for member in delays:
-            delay = float(member[track])
-            if delay not in rows:
-                rows[delay] = road_table(track_road(road, delay), count, interval)
+        # Each road object is evaluated once per delay (``roads`` keeps the objects alive).
+        rows: dict[tuple[int, float], tuple] = {}
+        keys = [(id(road), float(member[track])) for road, member in zip(roads, delays)]
+        for road, key in zip(roads, keys):
+            if key not in rows:
+                rows[key] = road_table(track_road(road, key[1]), count, interval)
         if single:
-            heights, velocities = rows[float(delays[0][track])]
+            heights, velocities = rows[keys[0]]
             tables.append((heights.tolist(), velocities.tolist()))
         elif len(rows) == 1:
             tables.append(next(iter(rows.values())))
         else:
-            picked = [rows[float(member[track])] for member in delays]
+            picked = [rows[key] for key in keys]
             tables.append((np.stack([r[0] for r in picked], axis=1),
                            np.stack([r[1] for r in picked], axis=1)))
     return tables
