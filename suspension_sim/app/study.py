@@ -35,17 +35,21 @@ from typing import Any, Callable, Iterator
 
 from suspension_control.estimators import load_loop
 from suspension_control.registry import gains_over_printed, load_gains
+from suspension_control.vehicle_registry import is_vehicle_law, load_vehicle_gains
 from suspension_msgs_py import topics
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.app.dask_config import load_dask_settings
 from suspension_sim.app.progress import Progress
 from suspension_sim.app.study_config import (AXES, fingerprint, law_of, load_study,
-                                             plan_study, SHARED_GAINS, shared_label,
-                                             StudyConfig, tasks)
+                                             plan_study, QUARTER_CAR, SHARED_GAINS,
+                                             shared_label, StudyConfig, tasks)
 from suspension_sim.app.study_report import write_report
 from suspension_sim.evaluation.criteria import load_criteria
+from suspension_sim.evaluation.model_study_runs import (model_columns, ModelTask,
+                                                        run_model_task)
 from suspension_sim.evaluation.study_runs import (columns, INTEGER_COLUMNS, NOISY_SENSORS,
                                                   run_task, SCORE_COLUMNS, Task)
+from suspension_sim.models.registry import load_model_params
 from suspension_sim.params import load_plant
 from suspension_sim.scenario import load_scenario
 from suspension_sim.sensors import load_sensors
@@ -175,6 +179,8 @@ def study_gains(config: StudyConfig, path: str | os.PathLike | None = None,
     (``tdc_shared``) is its law's gains with ``shared_from``'s Lambda_p, Lambda_d and M_bar
     (:data:`SHARED_GAINS`) from the same source: the paper's setting of its comparison.
     """
+    if config.model != QUARTER_CAR:
+        return _model_gains(config, path)
     chosen = gains_over_printed(path) if path is not None else {}
     gains = {name: chosen[name] if name in chosen else load_gains(name)
              for name in config.controllers}
@@ -185,8 +191,29 @@ def study_gains(config: StudyConfig, path: str | os.PathLike | None = None,
     return gains
 
 
+def _model_gains(config: StudyConfig, path: str | os.PathLike | None) -> dict[str, dict]:
+    """
+    Return each law's printed gains on a model other than the quarter car (its fingerprint).
+
+    Every corner runs them with its own share of M_bar; a gains file is the quarter car's
+    tuning and is refused.
+    """
+    if path is not None:
+        raise ConfigError(f'--gains {path}: the {config.model} runs the printed gains '
+                          '(per corner with its own M_bar); tuned gains are the quarter '
+                          "car's")
+    return {name: load_vehicle_gains(name) if is_vehicle_law(name) else load_gains(name)
+            for name in config.controllers}
+
+
 def _digest(config: StudyConfig, gains: dict[str, dict]) -> str:
     """Return the fingerprint of the study plus the plant, gains, loop and sensors it uses."""
+    if config.model != QUARTER_CAR:     # the model's parameters, the gains and the loop
+        params = load_model_params(config.model)
+        text = (fingerprint(config) + repr(params)
+                + json.dumps(gains, sort_keys=True, default=list)
+                + repr(load_loop(params.step)))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
     criteria = load_criteria()
     plant = criteria.plant(load_plant())
     text = (fingerprint(config) + repr(plant) + repr(criteria)
@@ -272,14 +299,32 @@ def _prepare(config: StudyConfig, out: Path,
         raise ConfigError(f'{out / RESULTS}: exists without {META}; use another --out')
     meta.write_text(json.dumps({'fingerprint': digest, 'config': config.source,
                                 'runs': len(plan_study(config))}, indent=1))
-    names = columns(list(AXES))
+    names = result_columns(config)
     return names, read_rows(out / RESULTS, names)
+
+
+def result_columns(config: StudyConfig) -> list[str]:
+    """Return the columns of the study's ``results.csv`` (its model's scores)."""
+    if config.model == QUARTER_CAR:
+        return columns(list(AXES))
+    return model_columns(config.model, load_model_params(config.model), config.axis_names)
+
+
+def task_runner(config: StudyConfig) -> Callable[[Any], list[dict[str, Any]]]:
+    """Return the function a worker runs a task of the study's model with."""
+    return run_task if config.model == QUARTER_CAR else run_model_task
 
 
 def pending_tasks(config: StudyConfig, done: dict[int, dict],
                   gains: dict[str, dict]) -> list[Task]:
     """Return the tasks with a run not yet in ``results.csv``, as picklable :class:`Task`."""
     scenario = load_scenario(BASE_SCENARIO)
+    if config.model != QUARTER_CAR:
+        params = load_model_params(config.model)
+        return [ModelTask(batch[0].controller, tuple(batch), config.model, params, scenario,
+                          config.duration, config.seed)
+                for batch in tasks(config, plan_study(config))
+                if any(run.index not in done for run in batch)]
     criteria = load_criteria()
     plant = criteria.plant(load_plant())
     sensors = load_sensors(NOISY_SENSORS)
@@ -330,7 +375,8 @@ def _schedule(config, pending, path, names, cluster, digest, progress, on_task) 
     from distributed import as_completed
 
     with dask_client(*cluster) as client:
-        futures = [client.submit(run_task, task, pure=False, retries=config.retries,
+        futures = [client.submit(task_runner(config), task, pure=False,
+                                 retries=config.retries,
                                  key=f'suspension-study-{digest}-{task.runs[0].index}')
                    for task in pending]
         finished = 0
@@ -352,7 +398,7 @@ def _schedule(config, pending, path, names, cluster, digest, progress, on_task) 
 
 
 def cmd_study(args: argparse.Namespace) -> int:
-    config = load_study(args.config, quick=args.quick)
+    config = load_study(args.config, quick=args.quick, model=getattr(args, 'model', None))
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f'--workers {args.workers}: must be at least 1')
     if args.dashboard is not None:
@@ -388,7 +434,11 @@ def add_parser(commands: Any, handler: Callable | None = None) -> argparse.Argum
                        help="the embedded cluster's Dask dashboard (default: 127.0.0.1 on a "
                             'free port; another interface only when HOST names it)')
     study.add_argument('--config', default=None, metavar='FILE',
-                       help='study settings (default: config/study.yaml)')
+                       help='study settings (default: config/study.yaml, with --model '
+                            'config/study_MODEL.yaml)')
+    study.add_argument('--model', default=None, metavar='NAME',
+                       help="the vehicle model (quarter_car, half_car); the file's model "
+                            "field must match (default: the file's, the quarter car)")
     study.add_argument('--gains', default=None, metavar='FILE',
                        help='gains YAML (as suspension tune writes it) for the controllers '
                             'it has a section for (default: controllers.yaml)')
@@ -400,4 +450,5 @@ def add_parser(commands: Any, handler: Callable | None = None) -> argparse.Argum
 
 
 __all__ = ['LOCALHOST', 'SCORE_COLUMNS', 'StudyError', 'dashboard_address', 'dask_client',
-           'embedded_cluster', 'pending_tasks', 'read_rows', 'run_study']
+           'embedded_cluster', 'pending_tasks', 'read_rows', 'result_columns', 'run_study',
+           'task_runner']

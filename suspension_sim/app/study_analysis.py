@@ -34,23 +34,26 @@ from suspension_sim.evaluation.paired_statistics import (ALPHA, difference_in_di
 #: compensator would also have to absorb.
 UNCERTAINTY_AXES = ('mass_estimate_ratio', 'sprung_mass', 'parameter_spread',
                     'accel_noise_density', 'actuator_bandwidth', 'actuator_delay')
-#: The scores an axis must move (beyond its CI, by ``relevant_change``) not to be inert.
-INERT_SCORES = ('acc_wk_rms', 'fdyn_rms_ratio')
 
 
-def with_comfort(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+def with_comfort(rows: Sequence[dict[str, Any]],
+                 scores: tuple[str, str] = ('acc_wk_rms', 'acc_rms')) -> list[dict[str, Any]]:
     """
     Rows with ``comfort`` (Wk rms over passive's) and ``comfort_unweighted`` (rms over rms).
 
     The passive run is the one of the same condition and replicate: the same road seed,
-    plant draws and (unread) sensor noise.
+    plant draws and (unread) sensor noise. ``scores``: the (Wk-weighted, unweighted) rms
+    columns (the model's :attr:`~.study_config.StudyModel.comfort`; the quarter car's
+    body acceleration by default).
     """
+    weighted, unweighted = scores
     passive = {(r['condition'], r['replicate']): r for r in rows if r['controller'] == 'passive'}
     out = []
     for r in rows:
         ref = passive.get((r['condition'], r['replicate']))
-        out.append(dict(r, comfort=r['acc_wk_rms'] / ref['acc_wk_rms'] if ref else math.nan,
-                        comfort_unweighted=r['acc_rms'] / ref['acc_rms'] if ref else math.nan))
+        out.append(dict(r, comfort=r[weighted] / ref[weighted] if ref else math.nan,
+                        comfort_unweighted=r[unweighted] / ref[unweighted] if ref
+                        else math.nan))
     return out
 
 
@@ -60,7 +63,8 @@ class Atlas:
     def __init__(self, rows: Sequence[dict[str, Any]], config: StudyConfig) -> None:
         self.config = config
         self.conditions = conditions(config)
-        self.rows = rows if rows and 'comfort' in rows[0] else with_comfort(rows)
+        self.rows = (rows if rows and 'comfort' in rows[0]
+                     else with_comfort(rows, config.study_model.comfort))
         self.cells: dict[tuple[int, str], dict[int, dict]] = {}
         for r in self.rows:
             self.cells.setdefault((r['condition'], r['controller']), {})[r['replicate']] = r
@@ -204,7 +208,8 @@ def same_runs(atlas: Atlas, a: str, b: str) -> bool:
     So it is with the printed gains, where TDC already has TDANNC's Lambda and M_bar: the
     shared setting is then not tested a second time (nor counted twice in the family).
     """
-    return all(atlas.values(c, a, 'acc_wk_rms') == atlas.values(c, b, 'acc_wk_rms')
+    score = atlas.config.study_model.comfort[0]
+    return all(atlas.values(c, a, score) == atlas.values(c, b, score)
                for c in range(len(atlas.conditions)))
 
 
@@ -282,15 +287,16 @@ def inert_axes(rows: Sequence[dict[str, Any]],
     """
     Per axis: whether it is inert, and why (:func:`paired_statistics.inert`).
 
-    An axis is inert when it moves no controller's Wk rms acceleration nor rms F_dyn /
-    F_static beyond the 95 % CI of the paired change from the nominal point by at least
-    ``relevant_change`` of the nominal value.
+    An axis is inert when it moves none of the model's ``inert_scores`` of any controller
+    (the quarter car's: Wk rms acceleration and rms F_dyn / F_static) beyond the 95 % CI
+    of the paired change from the nominal point by at least ``relevant_change`` of the
+    nominal value.
     """
     atlas = Atlas(rows, config)
     out = {}
     for axis in config.axes:
         merged = {}
-        for score in INERT_SCORES:
+        for score in config.study_model.inert_scores:
             merged.update({(f'{label} {score}', value): e
                            for (label, value), e in changes(atlas, axis, score).items()})
         out[axis] = inert(merged, config.relevant_change)

@@ -16,7 +16,7 @@ from typing import Any, Sequence
 
 from suspension_sim.app.study_analysis import (Answer, Atlas, Claim, inert_axes, verdicts,
                                                win_map, with_comfort)
-from suspension_sim.app.study_config import AXES, StudyConfig
+from suspension_sim.app.study_config import AXES, QUARTER_CAR, STUDY_MODELS, StudyConfig
 from suspension_sim.app.study_figures import write_figures
 from suspension_sim.evaluation.report.markup import Document
 from suspension_sim.evaluation.study_runs import accel_noise_rms, NOISY_SENSORS
@@ -26,15 +26,19 @@ from suspension_sim.sensors import load_sensors
 #: The least number of paired road seeds a verdict is made on (issue 22).
 MIN_SEEDS = 20
 
-#: The scores of the nominal table: (column, title, digits).
-NOMINAL_SCORES = (('comfort', 'comfort Wk (/ passive)', 3),
-                  ('comfort_unweighted', 'comfort unweighted (/ passive)', 3),
-                  ('acc_wk_rms', 'Wk rms acc (m/s^2)', 3),
-                  ('fdyn_rms_ratio', 'rms F_dyn / F_static', 3),
-                  ('travel_sigma_ratio', '3 sigma travel / limit', 3),
-                  ('airborne_percent', 'lift-off (% of samples)', 2),
-                  ('stop_contacts', 'stop contacts', 1),
-                  ('saturated_fraction', 'saturated fraction', 4))
+#: The quarter car's scores of the nominal table: (column, title, digits); each model's
+#: are its :attr:`~suspension_sim.app.study_config.StudyModel.nominal_scores`.
+NOMINAL_SCORES = STUDY_MODELS[QUARTER_CAR].nominal_scores
+#: What "every limit" is, by model (the answers' text).
+LIMITS = {QUARTER_CAR: 'every limit of `config/criteria.yaml`',
+          'half_car': 'every limit (finite, each corner within its travel limit, no tire '
+                      'load below zero)'}
+
+
+def _comfort_text(config: StudyConfig) -> str:
+    if config.model == QUARTER_CAR:
+        return 'Wk rms acceleration over passive'
+    return f'{config.study_model.comfort[0]} over passive, {config.model}'
 
 
 def _seeds_note(config: StudyConfig) -> str:
@@ -56,8 +60,8 @@ def answers_section(doc: Document, found: Sequence[Answer], config: StudyConfig,
     doc.heading(heading, 'Which controller wins, by how much, how sure')
     doc.para('Per condition of the atlas (the nominal point ISO class B at 20 m/s, then each '
              'axis moved alone, then the map cells): the winner has the lowest mean comfort '
-             '(Wk rms acceleration over passive, whole run) among the controllers that kept '
-             'every limit of `config/criteria.yaml` in every run; the margin is the paired '
+             f'({_comfort_text(config)}, whole run) among the controllers that kept '
+             f'{LIMITS[config.model]} in every run; the margin is the paired '
              'comfort difference runner-up - winner over the road seeds; "sure" when its '
              'Holm-Bonferroni adjusted p (over every verdict of the atlas) is below 0.05. '
              + _seeds_note(config))
@@ -77,13 +81,14 @@ def _nominal_table(doc: Document, atlas: Atlas) -> None:
     table = []
     for name in config.labels:
         cells = [atlas.estimate(c, name, column).text(digits)
-                 for column, _, digits in NOMINAL_SCORES]
+                 for column, _, digits in config.study_model.nominal_scores]
         ok, n = atlas.feasible(c, name)
         table.append([name, *cells, f'{ok}/{n}'])
     doc.para('At the nominal point (' + ', '.join(f'{a} {v}' for a, v in config.nominal.items())
              + '): mean ± 95 % CI over the road seeds; "within limits": runs that kept every '
              'limit, of the runs.')
-    doc.table(['controller', *(title for _, title, _ in NOMINAL_SCORES), 'within limits'],
+    doc.table(['controller', *(title for _, title, _ in config.study_model.nominal_scores),
+               'within limits'],
               table)
 
 
@@ -162,11 +167,12 @@ def atlas_section(doc: Document, rows, config: StudyConfig, figures: Sequence[Pa
         found, claims = verdicts(rows, config)
     atlas = Atlas(rows, config)
     doc.heading(2, 'Robustness atlas')
-    doc.para(f'{len(rows)} runs: {len(config.labels)} controllers ({", ".join(config.labels)};'
-             f" `_shared`: the law with {config.shared_from.upper()}'s Lambda_p, Lambda_d "
-             f"and M_bar, the paper's setting), {len(atlas.conditions)} conditions, "
+    shared = (f"; `_shared`: the law with {config.shared_from.upper()}'s Lambda_p, Lambda_d "
+              "and M_bar, the paper's setting" if config.shared else '')
+    doc.para(f'{len(rows)} runs: {len(config.labels)} controllers ({", ".join(config.labels)}'
+             f'{shared}), {len(atlas.conditions)} conditions, '
              f'{config.replicates} paired road seeds each, {config.duration:g} s runs on an '
-             "ISO 8608 road, the testbed's plant (tire lift-off and bump stops), every score "
+             f'ISO 8608 road, {config.study_model.describe}, every score '
              'over the whole run. ' + _seeds_note(config))
     if with_answers:
         answers_section(doc, found, config, heading=3)
@@ -201,7 +207,7 @@ def markdown(rows, config: StudyConfig, figures: Sequence[Path],
 def write_report(rows: Sequence[dict[str, Any]], config: StudyConfig,
                  out: Path) -> dict[str, Any]:
     """Figures and ``study.md`` into ``out``; the rows (with comfort), answers and claims."""
-    rows = with_comfort(rows)
+    rows = with_comfort(rows, config.study_model.comfort)
     found, claims = verdicts(rows, config)
     atlas = Atlas(rows, config)
     figures = write_figures(atlas, found, claims, win_map(rows, config, found), out)
