@@ -15,7 +15,8 @@ import json
 import pytest
 from suspension_msgs_py.config import ConfigError, Fields
 from suspension_sim.app.cli import main
-from suspension_sim.app.study import BASE_SCENARIO, read_rows, result_columns, RESULTS
+from suspension_sim.app.study import (BASE_SCENARIO, read_rows, result_columns, RESULTS,
+                                      study_gains)
 from suspension_sim.app.study_analysis import answers, with_comfort
 from suspension_sim.app.study_config import (fingerprint, load_study, parse_study,
                                              plan_study, STUDY_MODELS)
@@ -29,8 +30,8 @@ from suspension_sim.scenario import load_scenario
 import yaml
 
 MODEL = 'half_car'
-#: A per-corner law, a vehicle law and the passive reference: few members, short roads.
-LAWS = ['passive', 'skyhook', 'vehicle_lqr']
+#: Per-corner laws (one with an M_bar), a vehicle law and the passive reference.
+LAWS = ['passive', 'skyhook', 'tdc', 'vehicle_lqr']
 
 
 def half_car_settings():
@@ -45,7 +46,8 @@ def study(tmp_path_factory):
     folder = tmp_path_factory.mktemp('half_car_study')
     data = half_car_settings()
     data['quick'] = dict(data['quick'], controllers=LAWS, duration=0.3, replicates=2,
-                         axes={'sprung_mass': [890.0], 'speed': [10.0]},
+                         axes={'mass_estimate_ratio': [1.6], 'sprung_mass': [890.0],
+                               'speed': [10.0]},
                          map={'x': 'road_class', 'x_values': ['B', 'C'], 'y': 'speed',
                               'y_values': [20.0]})
     data['timeout'] = 300.0
@@ -66,13 +68,14 @@ def test_every_run_is_its_member_run_alone(study):
     params = load_model_params(MODEL)
     base = load_scenario(BASE_SCENARIO)
     scores = list(score_units(HalfCarModel, params))
+    gains = study_gains(config)
     speeds = set()
     for run in runs:
         task = ModelTask(run.controller, (run,), MODEL, params, base, config.duration,
-                         config.seed)
+                         config.seed, gains[run.controller])
         member, road_seed = model_member(task, dict(run.settings), run.replicate)
         scenario = replace(study_scenario(task), road=member.road)
-        alone = model_scores(run_model(HalfCarModel, scenario, run.controller, None,
+        alone = model_scores(run_model(HalfCarModel, scenario, run.controller, member.gains,
                                        params, member.mass, member.speed), HalfCarModel, params)
         row = rows[run.index]
         assert (row['controller'], row['road_seed']) == (run.controller, road_seed)
@@ -85,6 +88,19 @@ def test_every_run_is_its_member_run_alone(study):
     # The laws differ: a study of passive runs only would pass the above.
     nominal = [r for r in rows.values() if r['condition'] == 0 and r['replicate'] == 0]
     assert len({r['heave_acceleration_wk_rms'] for r in nominal}) == len(LAWS)
+    # The M_bar axis moves TDC (each corner's M_bar) and leaves skyhook's gains alone.
+    ratio = {r['condition'] for r in rows.values() if r['mass_estimate_ratio'] == 1.6}
+    for law, moved in (('tdc', True), ('skyhook', False)):
+        off = [r['heave_acceleration_wk_rms'] for r in rows.values()
+               if r['controller'] == law and r['condition'] in ratio]
+        at = [r['heave_acceleration_wk_rms'] for r in nominal_runs(rows, law)]
+        assert (off != at) is moved, law
+
+
+def nominal_runs(rows, law):
+    """Return ``law``'s rows at the nominal point (condition 0), by replicate."""
+    return sorted((r for r in rows.values() if r['controller'] == law and r['condition'] == 0),
+                  key=lambda r: r['replicate'])
 
 
 def test_the_report_names_the_half_car_and_its_scores(study):
@@ -117,6 +133,8 @@ def test_settings_the_half_car_lacks_are_refused(capsys, tmp_path):
            (dict(data, shared_from='tdannc'), r'shared_from: the half_car has no shared'),
            (dict(data, axes=dict(data['axes'], sprung_mass=[94.38])),
             r'axes.sprung_mass: sprung_mass must lie in \[690, 890\]'),
+           (dict(data, nominal=dict(data['nominal'], mass_estimate_ratio=2.0)),
+            r'nominal.mass_estimate_ratio: .*\(M_bar < 2 m_c\)'),
            (dict(data, controllers=['passive', 'vehicle_nosuch']),
             r'controllers: expected a list of distinct names')]
     for changed, problem in bad:

@@ -322,7 +322,7 @@ def pending_tasks(config: StudyConfig, done: dict[int, dict],
     if config.model != QUARTER_CAR:
         params = load_model_params(config.model)
         return [ModelTask(batch[0].controller, tuple(batch), config.model, params, scenario,
-                          config.duration, config.seed)
+                          config.duration, config.seed, gains[batch[0].controller])
                 for batch in tasks(config, plan_study(config))
                 if any(run.index not in done for run in batch)]
     criteria = load_criteria()

@@ -89,9 +89,9 @@ STUDY_MODELS = {
                             ('saturated_fraction', 'saturated fraction', 4)),
         False, True, "the testbed's plant (tire lift-off and bump stops)"),
     # The model runner reads ideal sensors and has no parameter draws nor actuator axes:
-    # the half car sweeps its load, the road and the speed.
+    # the half car sweeps each corner's M_bar, its load, the road and the speed.
     'half_car': StudyModel(
-        'half_car', ('sprung_mass', 'road_class', 'speed'),
+        'half_car', ('mass_estimate_ratio', 'sprung_mass', 'road_class', 'speed'),
         ('heave_acceleration_wk_rms', 'heave_acceleration_rms'),
         ('heave_acceleration_wk_rms', 'pitch_acceleration_wk_rms', 'front_fdyn_rms_ratio',
          'rear_fdyn_rms_ratio'),
@@ -179,7 +179,7 @@ def _axis_value(fields: Fields, axis: str, name: str, value: Any,
         raise fields.fail(name, f'{axis} values must be numbers', value)
     value = float(value)
     plant = load_plant()
-    if axis == 'sprung_mass' and model != QUARTER_CAR:
+    if axis in ('sprung_mass', 'mass_estimate_ratio') and model != QUARTER_CAR:
         plant = load_model_params(model)        # the model's own load bounds
     bounds = {'mass_estimate_ratio': (1e-3, 2.0 * plant.sprung_mass_min / plant.sprung_mass),
               'sprung_mass': (plant.sprung_mass_min, plant.sprung_mass_max),

@@ -21,6 +21,7 @@ import math
 from typing import Any, Sequence
 
 import numpy as np
+from suspension_sim.evaluation.corners import corner_context, MASS_GAIN
 from suspension_sim.evaluation.model_run import ModelMember, run_model_batch
 from suspension_sim.evaluation.model_scores import model_scores, score_units
 from suspension_sim.models.registry import model_class
@@ -43,6 +44,7 @@ class ModelTask:
     scenario: Scenario  # the random road scenario: its road spec
     duration: float
     seed: int
+    gains: dict | None = None  # the law's printed gains (does it have an M_bar?)
 
 
 def score_columns(model_name: str, params) -> tuple[str, ...]:
@@ -62,15 +64,31 @@ def study_scenario(task: ModelTask) -> Scenario:
                    score_end=task.duration)
 
 
+def mass_estimates(task: ModelTask, ratio: float) -> list[dict[str, float]] | None:
+    """
+    Return each corner's gains at ``mass_estimate_ratio`` = ``ratio``, None for the defaults.
+
+    A corner's own M_bar is its nominal share of the sprung mass
+    (:func:`~suspension_sim.evaluation.corners.corner_gains`); the axis multiplies it, as
+    it multiplies the quarter car's. A law without an M_bar (skyhook, a vehicle law) keeps
+    its gains.
+    """
+    if task.gains is None or MASS_GAIN not in task.gains:
+        return None
+    return [{MASS_GAIN: ratio * corner_context(corner, task.params).mass_nominal}
+            for corner in model_class(task.model).corners(task.params)]
+
+
 def model_member(task: ModelTask, settings: dict[str, Any],
                  replicate: int) -> tuple[ModelMember, int]:
-    """``(member, road seed)`` of one run: its sprung mass, road class, speed and seed."""
+    """``(member, road seed)`` of one run: its load, M_bar, road class, speed and seed."""
     road_seed = task.seed + replicate
     speed = settings['speed']
     road = road_from_spec(task.scenario.road_spec, road_class=settings['road_class'],
                           speed=speed, seed=road_seed)
     mass = settings['sprung_mass']
-    return ModelMember(task.params, MassSchedule('constant', mass, mass), None, road,
+    gains = mass_estimates(task, settings.get('mass_estimate_ratio', 1.0))
+    return ModelMember(task.params, MassSchedule('constant', mass, mass), gains, road,
                        speed), road_seed
 
 
@@ -106,5 +124,6 @@ def run_model_task(task: ModelTask) -> list[dict[str, Any]]:
     return rows
 
 
-__all__ = ['ModelTask', 'STATUS_COLUMNS', 'feasible', 'model_columns', 'model_member',
+__all__ = ['ModelTask', 'STATUS_COLUMNS', 'feasible', 'mass_estimates', 'model_columns',
+           'model_member',
            'run_model_task', 'score_columns', 'study_scenario']
