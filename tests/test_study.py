@@ -305,3 +305,22 @@ def test_the_embedded_workers_are_gone_before_the_scheduler_closes(monkeypatch):
     with study.dask_client(None, 2) as client:
         assert client.submit(sum, [1, 2]).result() == 3
     assert seen == {'nannies': [Status.closed, Status.closed], 'scheduler': Status.running}
+
+
+def test_the_fingerprint_does_not_depend_on_where_the_config_folder_lies(config, tmp_path,
+                                                                          monkeypatch):
+    import shutil
+
+    from suspension_msgs_py.config import CONFIG_ENV, config_dir
+    from suspension_sim.app.study import _digest, study_gains
+
+    here = _digest(config, study_gains(config))
+    shutil.copytree(config_dir(), tmp_path / 'config')
+    monkeypatch.setenv(CONFIG_ENV, str(tmp_path / 'config'))
+    assert _digest(config, study_gains(config)) == here
+    # A changed limit is another study.
+    path = tmp_path / 'config' / 'criteria.yaml'
+    text = path.read_text()
+    assert 'travel_ratio_max: 1.0' in text
+    path.write_text(text.replace('travel_ratio_max: 1.0', 'travel_ratio_max: 0.9'))
+    assert _digest(config, study_gains(config)) != here

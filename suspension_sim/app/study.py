@@ -23,6 +23,7 @@ import argparse
 import asyncio
 import contextlib
 import csv
+from dataclasses import replace
 import hashlib
 import io
 import json
@@ -216,7 +217,8 @@ def _digest(config: StudyConfig, gains: dict[str, dict]) -> str:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
     criteria = load_criteria()
     plant = criteria.plant(load_plant())
-    text = (fingerprint(config) + repr(plant) + repr(criteria)
+    # Without the file's path: the same study run from another checkout resumes.
+    text = (fingerprint(config) + repr(plant) + repr(replace(criteria, source=''))
             + json.dumps(gains, sort_keys=True, default=list)
             + repr(load_loop(plant.step)) + repr(load_sensors(NOISY_SENSORS)))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
