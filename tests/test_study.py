@@ -307,8 +307,8 @@ def test_the_embedded_workers_are_gone_before_the_scheduler_closes(monkeypatch):
     assert seen == {'nannies': [Status.closed, Status.closed], 'scheduler': Status.running}
 
 
-def test_the_fingerprint_does_not_depend_on_where_the_config_folder_lies(config, tmp_path,
-                                                                          monkeypatch):
+def test_the_fingerprint_does_not_depend_on_where_the_config_folder_lies(
+        config, tmp_path, monkeypatch):
     import shutil
 
     from suspension_msgs_py.config import CONFIG_ENV, config_dir
