@@ -43,3 +43,15 @@ def test_the_command_line_exits_1_when_a_rule_fails(tmp_path, capfd):
                    'wrong_sign', '--rules', 'sign', '--log-dir', str(tmp_path)])
     out = capfd.readouterr().out
     assert status == 1 and 'FAIL  sign' in out and '1 rules: 0 passed, 1 failed' in out
+
+
+def test_a_sample_left_unanswered_is_offered_again_and_the_time_lost_fails_the_deadline(
+        tmp_path):
+    # deaf_once ignores sample 100 once, as if its state or its answer were lost: the probe
+    # offers it again after RESEND_AFTER, the stretch goes on, and only the deadline fails.
+    result = check_controller(f'{sys.executable} {BROKEN} deaf_once', ['stamps', 'deadline'],
+                              log_dir=tmp_path)
+    stamps, deadline = result.verdicts
+    assert stamps.passed, stamps.detail
+    assert '1 offered again after 1 s without an answer' in stamps.detail
+    assert not deadline.passed and 'the plant would have gone passive' in deadline.detail

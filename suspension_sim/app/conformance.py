@@ -57,6 +57,9 @@ KNOWN_STATE = (0.0, 0.2, 0.0, 0.0)  # x_c, x_c', x_w, x_w' (m, m/s): the body mo
 # the latest state lags a few, more on a loaded machine. One that answers every queued state
 # keeps up only where the machine has the time for each.
 REALTIME_MEDIAN_AGE = 50
+# s wall without an answer before the probe offers a sample again: a state or its answer
+# lost in transport would otherwise end the stretch (the deadline rule still counts the time).
+RESEND_AFTER = 1.0
 COMMAND_TIMEOUT = SupervisorSettings().command_timeout  # s wall: the plant goes passive after
 
 
@@ -144,7 +147,7 @@ def check_stamps(stretch) -> Verdict:
         return Verdict('stamps', False, f'{len(missing)} samples never answered, the first '
                        f'sample {missing[0]}')
     return Verdict('stamps', True, f'{len(stretch.offered_at)} samples, each answered with its '
-                   'stamp')
+                   'stamp' + _resent(stretch))
 
 
 def check_once(stretch, reference) -> Verdict:
@@ -168,7 +171,15 @@ def check_once(stretch, reference) -> Verdict:
                            "a re-offer changed the law's state")
     again = sum(o.again for o in stretch.offers)
     return Verdict('once', True, f'{again} re-offers answered as the first offer was; the '
-                   f'{len(expected)} answers equal, bit for bit, a run without re-offers')
+                   f'{len(expected)} answers equal, bit for bit, a run without re-offers'
+                   + _resent(stretch, reference))
+
+
+def _resent(*stretches) -> str:
+    """Say how many samples went again unanswered for RESEND_AFTER s (lost, or stalled)."""
+    resent = sum(o.resent for stretch in stretches for o in stretch.offers)
+    return (f' ({resent} offered again after {RESEND_AFTER:g} s without an answer: the state '
+            'or the answer lost, or the process stalled)' if resent else '')
 
 
 def check_finite(stretches: Sequence) -> Verdict:

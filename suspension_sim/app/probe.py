@@ -30,6 +30,7 @@ from sensor_msgs.msg import JointState
 from suspension_msgs_py import topics
 from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.timebase import step_grid
+from suspension_sim.app.conformance import RESEND_AFTER
 from suspension_sim.app.external import ExternalController, ExternalWatch
 from suspension_sim.app.processes import NodeProcess, stop_processes, STOP_WAIT
 from suspension_sim.params import load_plant
@@ -58,6 +59,7 @@ class Offer:
     at: float
     again: bool = False
     body_velocity: float = 0.0
+    resent: bool = False        # offered again after RESEND_AFTER s without an answer
 
 
 @dataclass
@@ -269,10 +271,12 @@ class Session:
         stepper.add_road(step_grid(k, self.params.substeps)[0],
                          *stepper.car.road_samples(road, k))
 
-    def _offer(self, stretch: Stretch, stepper: PlantStepper, again: bool = False) -> None:
+    def _offer(self, stretch: Stretch, stepper: PlantStepper, again: bool = False,
+               resent: bool = False) -> None:
         ns = self.probe.offer(stepper)
         now = time.monotonic()
-        stretch.offers.append(Offer(stepper.k, ns, now, again, stepper.sample().body_velocity))
+        stretch.offers.append(Offer(stepper.k, ns, now, again, stepper.sample().body_velocity,
+                                    resent))
         stretch.offered_at.setdefault(ns, now)
 
     # -- stretches -------------------------------------------------------------------------
@@ -297,9 +301,7 @@ class Session:
                 for _ in range(reoffers.get(k, 0)):
                     wanted = self._answers_to(stretch, stepper.time_ns()) + 1
                     self._offer(stretch, stepper, again=True)
-                    if not self._spin_until(
-                            lambda: self._answers_to(stretch, stepper.time_ns()) >= wanted,
-                            time.monotonic() + ANSWER_WAIT):
+                    if not self._await_answers(stretch, stepper, wanted):
                         stretch.error = (f'the re-offer of sample {k} was not answered in '
                                          f'{ANSWER_WAIT:g} s')
                         break
@@ -313,13 +315,25 @@ class Session:
         self._collect(stretch)
         return stretch
 
+    def _await_answers(self, stretch: Stretch, stepper: PlantStepper, wanted: int) -> bool:
+        """Wait up to ANSWER_WAIT for ``wanted`` answers to the current sample, resending it."""
+        ns = stepper.time_ns()
+        give_up = time.monotonic() + ANSWER_WAIT
+        while not self._spin_until(lambda: self._answers_to(stretch, ns) >= wanted,
+                                   min(time.monotonic() + RESEND_AFTER, give_up)):
+            if time.monotonic() >= give_up:
+                return False
+            # One answer more suffices, whichever offer it answers: lost was the state or
+            # the answer. A correct law answers the resend with the force it sent (once).
+            self._offer(stretch, stepper, again=True, resent=True)
+        return True
+
     def _first_answer(self, stretch: Stretch, stepper: PlantStepper) -> bool:
         """Offer the current sample and wait for its answer (sample 0: re-offered)."""
         ns = stepper.time_ns()
         self._offer(stretch, stepper)
         if stepper.k > 0:
-            if self._spin_until(lambda: self._answers_to(stretch, ns) >= 1,
-                                time.monotonic() + ANSWER_WAIT):
+            if self._await_answers(stretch, stepper, 1):
                 return True
             stretch.error = f'no answer to sample {stepper.k} in {ANSWER_WAIT:g} s'
             return False

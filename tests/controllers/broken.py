@@ -56,6 +56,9 @@ class Broken(Node):
         elif self.kind == 'slow_lockstep' and ns == 50 * STEP_NS and not self.stalled:
             self.stalled = True
             time.sleep(0.8)     # longer than the plant's command_timeout (0.5 s)
+        elif self.kind == 'deaf_once' and ns == 100 * STEP_NS and not self.stalled:
+            self.stalled = True
+            return      # as if the state (or the answer) were lost in transport
         elif self.kind == 'slow_realtime':
             time.sleep(0.005)   # 5 ms per state: cannot keep a 1 kHz plant
         self.answer(ns, force)
