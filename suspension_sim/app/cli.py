@@ -25,8 +25,8 @@ import warnings
 from suspension_control.base import GainError
 from suspension_control.registry import controller_names
 from suspension_msgs_py.config import ConfigError
-from suspension_sim.app.cli_common import (add_set_option, EXIT_USAGE, format_table,
-                                           gain_overrides)
+from suspension_sim.app.cli_common import (add_mass_option, add_set_option, EXIT_USAGE,
+                                           format_table, gain_overrides)
 from suspension_sim.app.graph_cli import add_parser as _add_graph
 
 
@@ -264,9 +264,7 @@ def _add_simulate(commands) -> None:
                                'corners each run the controller (docs/half-car.md)')
     simulate.add_argument('--controller', default='passive',
                           help=f'one of {", ".join(controller_names())} (default: passive)')
-    simulate.add_argument('--mass', default=None,
-                          help='sprung-mass schedule from plant.yaml (nominal, heavy, ramp), '
-                               'or a constant mass in kg within its bounds')
+    add_mass_option(simulate)
     add_set_option(simulate)
     simulate.add_argument('--sensors', default=None, metavar='CONFIG',
                           help="sensor set of config/sensors ('ideal', 'realistic') between "

@@ -28,6 +28,13 @@ def add_set_option(parser: argparse.ArgumentParser) -> None:
                         help='override one controller gain (repeatable)')
 
 
+def add_mass_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--mass``, as ``simulate`` and ``graph`` both take it."""
+    parser.add_argument('--mass', default=None,
+                        help='sprung-mass schedule from plant.yaml (nominal, heavy, ramp), '
+                             'or a constant mass in kg within its bounds')
+
+
 def gain_overrides(controller: str, gains_file: str | None, sets: Sequence[str]
                    ) -> dict[str, Any]:
     """Return the gains ``--gains FILE`` then ``--set GAIN=VALUE`` put over the defaults."""

@@ -16,7 +16,8 @@ from typing import Any, Sequence
 
 from suspension_control.registry import controller_names
 from suspension_msgs_py.config import ConfigError
-from suspension_sim.app.cli_common import add_set_option, format_table, gain_overrides
+from suspension_sim.app.cli_common import (add_mass_option, add_set_option, format_table,
+                                           gain_overrides)
 
 
 def format_graph_report(result) -> str:
@@ -143,9 +144,7 @@ def add_parser(commands) -> None:
     graph.add_argument('--controller-cmd', default=None, metavar="'CMD ...'",
                        help='start your controller with this command as a node of the graph '
                             '(started, watched and stopped with the others)')
-    graph.add_argument('--mass', default=None,
-                       help='sprung-mass schedule from plant.yaml (nominal, heavy, ramp), or '
-                            'a constant mass in kg within its bounds')
+    add_mass_option(graph)
     graph.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
                        help='lockstep (deterministic, as fast as possible) or realtime '
                             '(default: lockstep)')
