@@ -17,14 +17,20 @@ times them. In both, a watchdog applies the passive force when no
 valid command arrives in time, and the car goes on over a flat road at the last height
 when the road stops arriving.
 
-Start-up in lockstep: sample 0 is offered again every :data:`RESEND_PERIOD` until the first
-valid command (discovery may lag behind the match count); these re-offers never restart a
-timeout. A controller that has not answered sample 0 ``startup_timeout`` s after its first
-offer, silent or answering with stamps of no sample of this run (``now()`` instead of the
-state's stamp, the usual mistake), ends the run: one ``controller_no_answer`` error naming
-the topic, the stamp expected and what arrived, no ``finished`` event, and the plant exits
-with a failure status. A run without any controller matched at the start-up timeout runs
-passive instead (``startup_timeout`` then ``controller_timeout``).
+Start-up, in both modes: sample 0 is offered again every :data:`RESEND_PERIOD` until the
+first valid command (discovery may lag behind the match count); these re-offers never
+restart a timeout. In real time the clock starts only then: no step is integrated before
+the controller's first answer to sample 0, and the step deadlines are counted from the
+loop's deadline that took it (a controller's real-time setup, gc freeze and memory lock,
+may outlast the command timeout: a clock running meanwhile would score a passive car);
+``realtime_stats`` and ``finished`` say how long the plant waited (``first_answer_wait_s``,
+from the first offer). A controller that has not answered sample 0 ``startup_timeout`` s
+after its first offer, silent or answering with stamps of no sample of this run (``now()``
+instead of the state's stamp, the usual mistake), ends the run: one
+``controller_no_answer`` error naming the topic, the stamp expected and what arrived, no
+``finished`` event, and the plant exits with a failure status. A run without any
+controller matched at the start-up timeout runs passive instead (``startup_timeout`` then
+``controller_timeout``; in real time its clock starts then).
 
 Commands that are not used are told apart: a duplicate answer to the sample just passed
 (harmless: the answer to a re-offer) is ``duplicate_commands``; an answer to an older
@@ -40,6 +46,7 @@ and counted (``command_publishers``, ``road_publishers``: the most seen).
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import Callable, Mapping, NamedTuple, Sequence
 
 from suspension_msgs_py import topics
@@ -191,6 +198,10 @@ class PlantSupervisor:
         self.created_at = self.sent_at = self.last_command_at = now
         self.started_at = now       # wall time of sample 0: set again at the start
         self.first_command_seen = False
+        # Real time: started, the clock waits for the controller's first answer to sample 0.
+        self.awaiting_answer = False
+        self.first_answer_at: float | None = None
+        self.first_answer_wait: float | None = None     # s from the first offer to it
         self.road_warned = False
         self.road_lost = False
         self.road_wait_since: float | None = None
@@ -235,12 +246,16 @@ class PlantSupervisor:
         """Take a force command (N) answering the sample stamped ``stamp_ns``."""
         k = self.stepper.index_of(stamp_ns)
         if self.realtime:
-            if k is None or k < 0 or k > self.stepper.k:
+            if not self.started:
+                pass                # no sample offered yet: nothing to answer (as lockstep)
+            elif k is None or k < 0 or k > self.stepper.k:
                 self.tally['foreign_commands'] += 1
                 self.last_foreign_ns = stamp_ns
             elif k >= self.answered_k:
                 # The newest answer is held until the next one (zero-order hold).
                 self.latest_command, self.answered_k = force, k
+                if not self.first_command_seen:
+                    self.first_answer_at = now
                 self.first_command_seen = True
                 self.last_command_at = now
                 self._recover_if_failsafe()
@@ -299,7 +314,8 @@ class PlantSupervisor:
         Handle a tick of the node's loop: start, step in real time, or watch the inputs.
 
         ``deadline``: real time, the loop's deadline (s) this tick woke for; the step
-        deadlines are counted from the one the run started at.
+        deadlines are counted from the one of the tick that took the controller's first
+        answer to sample 0 (without deadlines: the period's the answer arrived in).
         """
         if self.done:
             return []
@@ -307,6 +323,8 @@ class PlantSupervisor:
             self._gate_start(now)
             if self.started and self.realtime and deadline is not None:
                 self.started_at = deadline
+        elif self.awaiting_answer:
+            self._await_first_answer(now, deadline)
         elif self.realtime:
             self._realtime_tick(now)
         elif self.failsafe:
@@ -345,7 +363,7 @@ class PlantSupervisor:
             elif self.stepper.road_ready():
                 self._emit('startup_timeout', 'error', subscribers=subscribers,
                            controllers=controllers)
-                self._start(now)
+                self._start(now, passive=True)
                 self._enter_failsafe('no controller at start')
             elif not self.road_warned:
                 # Without a road the plant cannot step: say so, and keep waiting.
@@ -353,8 +371,11 @@ class PlantSupervisor:
                 self._emit('startup_timeout', 'error', reason='no road samples yet; is the '
                            'road node (or a player) running?')
 
-    def _start(self, now: float) -> None:
+    def _start(self, now: float, passive: bool = False) -> None:
         self.started = True
+        # Real time with a controller: its setup may outlast the command timeout, and a
+        # run whose clock ran meanwhile would be scored on a passive car.
+        self.awaiting_answer = self.realtime and not passive
         self._emit('started', 'ok', mode=self.settings.mode, steps=self.stepper.steps,
                    **self.run_details, mass_schedule=self.stepper.car.mass.describe())
         self._offer_sample(now)
@@ -367,11 +388,31 @@ class PlantSupervisor:
             # Measured from the last sample sent: only a new step restarts it.
             if now - self.sent_at > self.settings.command_timeout:
                 self._enter_failsafe(f'no command for {self.settings.command_timeout:g} s')
-        elif now - self.started_at > self.settings.startup_timeout:
+        else:
+            self._wait_for_first_answer(now)
+
+    def _wait_for_first_answer(self, now: float) -> None:
+        """Before any answer to sample 0: end the run at the startup timeout, or re-offer."""
+        if now - self.started_at > self.settings.startup_timeout:
             self._end_without_answer()
         elif now - self.sent_at > RESEND_PERIOD:
             # Discovery may lag behind the match count: offer sample 0 again.
             self._offer_sample(now)
+
+    def _await_first_answer(self, now: float, deadline: float | None) -> None:
+        """Real time, started: start the clock at the first answer to sample 0, or wait."""
+        if not self.first_command_seen:
+            self._wait_for_first_answer(now)
+            return
+        self.awaiting_answer = False
+        self.first_answer_wait = self.first_answer_at - self.started_at
+        if deadline is None:
+            # No loop deadlines given: the one of the period the answer came in, on the
+            # grid of the first offer's.
+            periods = math.floor(self.first_answer_wait / self.stats.period + 1e-6)
+            deadline = self.started_at + periods * self.stats.period
+        self.started_at = deadline
+        self._realtime_tick(now)
 
     def _end_without_answer(self) -> None:
         """End the run: the controller never answered sample 0 with its stamp."""
@@ -452,7 +493,7 @@ class PlantSupervisor:
             self.stats.step_done(now, self.started_at, self.stepper.k)
             self._advance(command, now)
             if self.stepper.k % STATS_EVERY == 0 and not self.done:
-                self._emit('realtime_stats', 'ok', **self.counts,
+                self._emit('realtime_stats', 'ok', **self.counts, **self._wait_details(),
                            **self.stats.summary(STATS_EVERY))
 
     def _command_for_step(self, now: float) -> float:
@@ -501,11 +542,16 @@ class PlantSupervisor:
             self._finish(now)
 
     def _finish(self, now: float) -> None:
-        details = {**self.counts, **self.stats.summary()}
+        details = {**self.counts, **self._wait_details(), **self.stats.summary()}
         # Wall time from sample 0 to the last step: the loop's rate, seen by the plant.
         details['loop_seconds'] = f'{now - self.started_at:.6f}'
         self._emit('finished', 'ok', **details)
         self.done = True
+
+    def _wait_details(self) -> dict[str, str]:
+        """Real time: the s from the first offer of sample 0 to its answer, once answered."""
+        wait = self.first_answer_wait
+        return {} if wait is None else {'first_answer_wait_s': f'{wait:.6f}'}
 
     def _offer_sample(self, now: float) -> None:
         stepper = self.stepper

@@ -363,13 +363,71 @@ def test_realtime_stats_are_reported_every_STATS_EVERY_steps_and_at_the_end():
     duration = 1.5 * STATS_EVERY * STEP
     sup = started(duration=duration, mode='realtime')
     events = []
-    for k in range(1, sup.stepper.steps + 1):
+    for k in range(sup.stepper.steps + 1):
+        answer(sup, 0.0, T0 + k * STEP)
         events += [o for o in sup.on_tick(T0 + k * STEP) if isinstance(o, Event)]
-    assert [e.kind for e in events] == ['controller_timeout', 'realtime_stats', 'finished']
-    stats, finished = events[1].details, events[2].details
+    assert [e.kind for e in events] == ['realtime_stats', 'finished']
+    stats, finished = events[0].details, events[1].details
     assert stats['steps'] == STATS_EVERY and float(stats['jitter_max_ms']) < 1e-6
+    assert stats['first_answer_wait_s'] == finished['first_answer_wait_s'] == f'{0.0:.6f}'
     assert finished['steps'] == sup.stepper.steps and 'lateness_p99_ms' in finished
     assert float(finished['loop_seconds']) == pytest.approx(duration)
+
+
+def test_realtime_clock_starts_at_the_first_answer_to_sample_0_re_offered_until_then():
+    # A controller still in its real-time setup (gc freeze, memory lock) answers after the
+    # command timeout: no step before its answer, sample 0 re-offered meanwhile, and the
+    # step deadlines counted from the loop's deadline that took the answer.
+    sup = started(duration=10 * STEP, mode='realtime', startup_timeout=2.0)
+    wait = 2.4 * SupervisorSettings().command_timeout
+    out, offered_at = [], [T0]
+    for tick in range(1, int(wait / STEP) + 1):
+        now = T0 + tick * STEP
+        taken = sup.on_tick(now, now)
+        offered_at += [now] * len(samples(taken))
+        out += taken
+    assert sup.stepper.k == 0 and applied(out) == [] and kinds(out) == []
+    assert {s.ns for s in samples(out)} == {0} and len(offered_at) > 2
+    gaps = [b - a for a, b in zip(offered_at, offered_at[1:])]
+    assert all(RESEND_PERIOD < gap <= RESEND_PERIOD + STEP + 1e-9 for gap in gaps), gaps
+    answered_at = T0 + wait + 0.5 * STEP
+    sup.on_command(0, 30.0, answered_at)
+    deadline = T0 + wait + STEP
+    assert sup.on_tick(deadline + 1e-4, deadline) == []     # the clock starts: none due yet
+    for k in range(sup.stepper.steps):
+        out = sup.on_tick(deadline + (k + 1) * STEP, deadline + (k + 1) * STEP)
+        answer(sup, 30.0, deadline + (k + 1.5) * STEP)
+        assert applied(out) == [30.0] and sup.stepper.k == k + 1
+    assert sup.stats.lateness == pytest.approx([0.0] * sup.stepper.steps, abs=1e-9)
+    assert sup.counts['passive_steps'] == sup.counts['timeouts'] == 0
+    assert kinds(out) == ['finished']
+    finished = out[-1].details
+    assert finished['first_answer_wait_s'] == f'{answered_at - T0:.6f}'
+    assert float(finished['loop_seconds']) == pytest.approx(sup.stepper.steps * STEP)
+
+
+@pytest.mark.faults
+def test_realtime_a_silent_controller_ends_the_run_as_in_lockstep():
+    ends = {}
+    for mode in ('lockstep', 'realtime'):
+        sup = started(mode=mode, startup_timeout=1.0)
+        out = []
+        for i in range(1, 22):
+            out += sup.on_tick(T0 + i * 0.05, T0 + i * 0.05)
+        ends[mode] = ([(e.kind, e.level, e.details) for e in out if isinstance(e, Event)],
+                      len(samples(out)), sup.aborted, sup.done, sup.stepper.k)
+    assert ends['realtime'] == ends['lockstep']
+    assert [kind for kind, *_ in ends['realtime'][0]] == ['controller_no_answer']
+    assert ends['realtime'][2:] == (True, True, 0)
+
+
+def test_realtime_without_a_controller_the_clock_starts_passive_at_the_startup_timeout():
+    sup = supervisor(graph=Graph(controllers=0), startup_timeout=2.0, mode='realtime')
+    road(sup, 1000)
+    out = sup.on_tick(T0 + 2.1, T0 + 2.1)
+    assert kinds(out) == ['startup_timeout', 'started', 'controller_timeout']
+    assert applied(sup.on_tick(T0 + 2.1 + 3 * STEP)) == [PASSIVE_FORCE] * 3
+    assert sup.counts['passive_steps'] == 3 and sup.first_answer_wait is None
 
 
 def test_realtime_stats_percentiles_on_a_synthetic_clock():
