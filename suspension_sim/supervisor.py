@@ -259,6 +259,9 @@ class PlantSupervisor:
                 self.first_command_seen = True
                 self.last_command_at = now
                 self._recover_if_failsafe()
+            elif k == 0 and self.tally['duplicate_commands'] < self.zero_offers - 1:
+                # The answer to a re-offer of sample 0, come after the clock started.
+                self.tally['duplicate_commands'] += 1
             else:
                 self.tally['stale_commands'] += 1
         elif self.started and not self.stepper.finished:

@@ -1,7 +1,9 @@
 """The node graph under faults and at run time: a killed controller, a switch, real time."""
 
 import os
+from pathlib import Path
 import signal
+import sys
 import time
 
 import numpy as np
@@ -115,3 +117,28 @@ def test_real_time_mode_follows_the_wall_clock_and_reports_its_timing(tmp_path):
         assert state(node, 'cpu') in (('applied', 'refused') if pinned else ('off',))
     # The recorder got every state: nothing lost off the loop's core.
     assert recorded_steps(tmp_path / 'bag') == list(range(2001))
+
+
+@pytest.mark.e2e
+def test_a_real_time_run_starts_its_clock_at_the_controllers_first_answer():
+    # A controller whose start-up outlasts the command timeout, as its real-time measures
+    # may: the plant re-offers sample 0 and starts the clock at its answer, so no step is
+    # integrated before it (there used to be hundreds, passive). Later deadline misses or
+    # timeouts are the loaded machine's, not asserted.
+    force, setup = 25.0, 0.8            # N; s, beyond the plant's command timeout
+    slow = Path(__file__).resolve().parent / 'controllers' / 'slow_start.py'
+    result = run_graph('bump', 'external', mode='realtime', duration=1.0, timeout=120,
+                       progress=False, controller_cmd=f'{sys.executable} {slow} {force} {setup}')
+    assert result.ok, (result.exit_codes, result.notes)
+    finished = result.finished
+    assert int(finished['steps']) == 1000
+    assert float(finished['first_answer_wait_s']) >= setup
+    assert result.loop_seconds >= 0.9
+    plant = [e for e in result.record.events if e['node'] == 'plant']
+    first_timeout = min((float(e['t']) for e in plant if e['kind'] == 'controller_timeout'),
+                        default=np.inf)
+    # Index i: the force over the step that ended at t_i; each one to the first timeout the
+    # controller's (held over a missed deadline: its own force still).
+    record = result.record
+    driven = record['applied_force'][1:][record.t[1:] <= first_timeout]
+    assert driven.size and np.all(driven == force), np.flatnonzero(driven != force)[:10]

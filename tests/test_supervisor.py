@@ -398,6 +398,12 @@ def test_realtime_clock_starts_at_the_first_answer_to_sample_0_re_offered_until_
         out = sup.on_tick(deadline + (k + 1) * STEP, deadline + (k + 1) * STEP)
         answer(sup, 30.0, deadline + (k + 1.5) * STEP)
         assert applied(out) == [30.0] and sup.stepper.k == k + 1
+        if k == 2:
+            # The answers to the re-offers, once the clock runs: harmless, as many as made.
+            for _ in range(len(gaps) + 1):
+                sup.on_command(0, 30.0, deadline + (k + 1.6) * STEP)
+            assert (sup.counts['duplicate_commands'], sup.counts['stale_commands']) == (
+                len(gaps), 1)
     assert sup.stats.lateness == pytest.approx([0.0] * sup.stepper.steps, abs=1e-9)
     assert sup.counts['passive_steps'] == sup.counts['timeouts'] == 0
     assert kinds(out) == ['finished']
