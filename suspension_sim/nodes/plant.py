@@ -13,9 +13,10 @@ samples of step k have arrived, as fast as the loop allows; the trajectory equal
 (:class:`~suspension_msgs_py.ros.deadline.DeadlineLoop`, at SCHED_FIFO above the executor's
 thread) steps and publishes; the executor's callbacks only hand the commands over through a
 single slot and the road and the rest through a lock-free inbox, so the loop never waits
-for them; a late command is held and counted as the controller's miss. In both, a watchdog
-applies the passive force when no valid command arrives in time, reports it on the events
-topic, and carries on. What to do when is
+for them; its clock starts at the controller's first answer to sample 0 (re-offered until
+then, as in lockstep); a late command is held and counted as the controller's miss. In
+both, a watchdog applies the passive force when no valid command arrives in time, reports
+it on the events topic, and carries on. What to do when is
 :class:`~suspension_sim.supervisor.PlantSupervisor`'s; this node declares the parameters,
 converts the messages and publishes what the supervisor returns.
 """
