@@ -1,7 +1,12 @@
-"""``suspension plot`` of a half-car bag: the model's panels, the bag's data, samples counted."""
+"""
+``suspension plot`` and ``score`` of a half-car bag: the model's panels, the bag's data,
+samples counted.
+"""
 
 import dataclasses
+import json
 from pathlib import Path
+import re
 
 import matplotlib.image
 import numpy as np
@@ -11,7 +16,7 @@ from suspension_msgs_py import bag, topics
 from suspension_msgs_py.ros import convert
 from suspension_sim.app import cli
 from suspension_sim.app.plot import plot_bags
-from suspension_sim.evaluation.model_bags import ModelBagError
+from suspension_sim.evaluation.model_bags import ModelBagError, score_model_bag
 from suspension_sim.evaluation.model_run import run_model
 from suspension_sim.evaluation.report import model_figures
 from suspension_sim.models.half_car import HalfCarModel
@@ -187,3 +192,45 @@ def test_the_panels_come_from_the_models_declarations():
         assert [len(panel.lines) for panel in panels[-3:]] == [len(corners)] * 3
         assert [line.label for line in panels[-1].lines] == [
             f'{corner.name} ({actuator})' for corner, actuator in zip(corners, model.ACTUATORS)]
+
+
+# -- suspension score: the samples counted as a quarter car's bag counts them ------------
+def test_score_refuses_a_half_car_bag_with_samples_missing_between_others(reference, tmp_path,
+                                                                          capsys):
+    gap = set(range(400, 425))
+    path = write_bag(tmp_path / 'gap', reference, drop=gap)
+    step = load_model_params(MODEL.NAME).step
+    ranges = f'{min(gap) * step:.6g}..{max(gap) * step:.6g} s'
+    with pytest.raises(ModelBagError, match=re.escape(
+            f'{len(gap)} samples missing between others ({ranges}): the scores would run '
+            'across a gap')):
+        score_model_bag(path)
+    capsys.readouterr()
+    assert cli.main(['score', str(path)]) == cli.EXIT_USAGE
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and f'{len(gap)} samples missing between others' in err[0]
+    assert captured.out == ''
+
+
+def test_score_of_a_half_car_bag_says_its_samples_present_of_expected(reference, tmp_path,
+                                                                      capsys):
+    expected = reference.t.size
+    cut = range(expected - 10, expected)        # a recorder that stopped early
+    path = write_bag(tmp_path / 'cut', reference, drop=set(cut))
+    whole = write_bag(tmp_path / 'whole', reference)
+    capsys.readouterr()
+    assert cli.main(['score', str(path), str(whole)]) == 0
+    out = capsys.readouterr().out
+    recorded = [line for line in out.splitlines() if line.startswith('recording: ')]
+    assert len(recorded) == 2
+    assert recorded[0].startswith(f'recording: {expected - len(cut)} of {expected} samples')
+    assert f'INCOMPLETE: {len(cut)} missing in 1 gaps' in recorded[0]
+    assert recorded[1].startswith(f'recording: {expected} of {expected} samples')
+    assert recorded[1].endswith(', complete')
+    assert cli.main(['score', '--json', str(path), str(whole)]) == 0
+    cut_doc, whole_doc = json.loads(capsys.readouterr().out)
+    assert (cut_doc['coverage']['expected_samples'], cut_doc['coverage']['missing_samples'],
+            cut_doc['coverage']['complete']) == (expected, len(cut), False)
+    assert (whole_doc['coverage']['missing_samples'], whole_doc['coverage']['complete']) == (
+        0, True)

@@ -21,6 +21,7 @@ from suspension_sim.app.cli_common import parse_assignment
 from suspension_sim.evaluation.model_bags import score_model_bag
 from suspension_sim.evaluation.model_run import run_model
 from suspension_sim.evaluation.model_scores import model_scores, score_units
+from suspension_sim.evaluation.score_output import coverage_document
 from suspension_sim.evaluation.vehicle_laws import is_vehicle_law
 from suspension_sim.models.registry import load_model_params, model_class
 from suspension_sim.scenario import load_scenario
@@ -73,10 +74,14 @@ def simulate_model(args: argparse.Namespace) -> int:
     return 0
 
 
-def format_model_scores(title: str, scores: dict[str, float], model) -> str:
-    """Return a model's scores as a table under ``title``: name, value, unit, description."""
+def format_model_scores(title: str, scores: dict[str, float], model, *notes: str) -> str:
+    """
+    Return a model's scores as a table under ``title``: name, value, unit, description.
+
+    ``notes``: lines between the title and the table (a bag's samples present of expected).
+    """
     units = score_units(model, load_model_params(model.NAME))
-    lines = [title, '-' * len(title)]
+    lines = [title, '-' * len(title), *notes]
     for name, value in scores.items():
         unit, description = units[name]
         lines.append(f'{name:<28} {value:>12.5g} {unit:<8} {description}')
@@ -88,7 +93,9 @@ def score_model_bags(paths, args: argparse.Namespace) -> int:
     ``suspension score`` of bags of a model other than the quarter car: print their scores.
 
     Each bag's plant names its model (:mod:`suspension_sim.evaluation.model_bags`); the
-    quarter car's options the model's scoring does not have are refused.
+    quarter car's options the model's scoring does not have are refused. As for a quarter
+    car's bag, the samples present of those expected are printed (JSON: ``coverage``), and
+    a bag with samples missing between others is refused.
     """
     given = [option for option, name in (('--out', 'out'), ('--window', 'window'),
                                          ('--salvage', 'salvage')) if getattr(args, name)]
@@ -99,16 +106,18 @@ def score_model_bags(paths, args: argparse.Namespace) -> int:
     for path in paths:
         record = score_model_bag(path)
         model = model_class(record.model)
+        covered = record.meta['coverage']
         if args.json:
             documents.append({'bag': str(path), 'model': model.NAME,
                               'scenario': record.scenario, 'controller': record.controller,
                               'mass': record.mass, 'score_window': list(record.window),
-                              'scores': record.scores})
+                              'scores': record.scores,
+                              'coverage': coverage_document(covered)})
             continue
         print(format_model_scores(
             f'{path}: {model.NAME} / {record.scenario} / {record.controller} (mass '
             f'{record.mass}, scored over {record.window[0]:g}..{record.window[1]:g} s)',
-            record.scores, model))
+            record.scores, model, f'recording: {covered.describe()}'))
     if args.json:
         print(json.dumps(documents, indent=2))
     return 0

@@ -25,7 +25,8 @@ from typing import Sequence
 
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.evaluation.bag_scores import score_bags
-from suspension_sim.evaluation.model_bags import bag_model, load_model_run, ModelBagError
+from suspension_sim.evaluation.model_bags import (bag_model, load_model_run, ModelBagError,
+                                                 refuse_gaps)
 from suspension_sim.evaluation.plot_record import plot_run
 from suspension_sim.evaluation.report.figures import draw_run_figures
 from suspension_sim.evaluation.report.model_figures import model_time_figure
@@ -84,12 +85,8 @@ def plot_model_bags(paths: Sequence[str | os.PathLike], out: str | os.PathLike,
     if len(names) > 1:
         raise ModelBagError(f'plot the bags of each model apart (models {", ".join(names)})')
     for run in runs:
+        refuse_gaps(run, 'the lines would run across a gap')
         covered = run.meta['coverage']
-        gaps = covered.interior_gaps()
-        if gaps:
-            ranges = ', '.join(f'{lo:.6g}..{hi:.6g} s' for lo, hi in gaps[:4])
-            raise ModelBagError(f'{run.source}: {covered.missing} samples missing between '
-                                f'others ({ranges}): the lines would run across a gap')
         if not covered.complete:
             print(f'suspension plot: note: {run.source}: {covered.describe()}', file=sys.stderr)
         if window is not None:

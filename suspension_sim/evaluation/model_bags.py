@@ -101,9 +101,34 @@ def load_model_run(path: str | os.PathLike) -> RunRecord:
                      model=model.NAME)
 
 
+def refuse_gaps(run: RunRecord, consequence: str) -> None:
+    """
+    Refuse a model's run with samples missing between others, as a quarter car's is refused.
+
+    Raises
+    ------
+    ModelBagError
+        Naming the bag, the samples missing, their time ranges and ``consequence``.
+
+    """
+    covered = run.meta['coverage']
+    gaps = covered.interior_gaps()
+    if gaps:
+        ranges = ', '.join(f'{lo:.6g}..{hi:.6g} s' for lo, hi in gaps[:4])
+        raise ModelBagError(f'{run.source}: {covered.missing} samples missing between '
+                            f'others ({ranges}): {consequence}')
+
+
 def score_model_bag(path: str | os.PathLike) -> RunRecord:
-    """Return the model's run of the bag with its :attr:`RunRecord.scores` filled in."""
+    """
+    Return the model's run of the bag with its :attr:`RunRecord.scores` filled in.
+
+    A bag with samples missing between others is refused (:func:`refuse_gaps`): every
+    score assumes evenly spaced samples. Samples missing only at the start or the end are
+    scored over, and counted in ``meta['coverage']`` for the output to say.
+    """
     record = load_model_run(path)
+    refuse_gaps(record, 'the scores would run across a gap')
     model = model_class(record.model)
     record.scores = model_scores(record, model, load_model_params(model.NAME))
     return record

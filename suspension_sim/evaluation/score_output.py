@@ -13,6 +13,7 @@ from typing import Sequence
 import numpy as np
 from suspension_sim.evaluation.analysis import AnalysisError
 from suspension_sim.evaluation.bag_scores import RunScore
+from suspension_sim.evaluation.coverage import Coverage
 from suspension_sim.evaluation.scores import BASIC_SCORES, EXTRA_OBJECTIVES, SCORES
 
 
@@ -48,12 +49,16 @@ def run_document(run: RunScore) -> dict:
         'spectrum': {'frequency': frequency, 'magnitude': magnitude,
                      'units': ['Hz', 'm/s^2']},
         'counts': run.counts, 'finished': run.finished, 'scored_span': list(run.scored_span),
-        'coverage': None if run.coverage is None else {
-            'expected_samples': run.coverage.expected, 'present_samples': run.coverage.present,
-            'missing_samples': run.coverage.missing, 'gaps': run.coverage.gaps,
-            'covered': list(run.coverage.covered), 'complete': run.coverage.complete,
-            'missing_ranges': [list(r) for r in run.coverage.missing_ranges]},
-        'partial': run.partial})
+        'coverage': coverage_document(run.coverage), 'partial': run.partial})
+
+
+def coverage_document(covered: Coverage | None) -> dict | None:
+    """Return a run's samples expected, present and missing as JSON (None: not known)."""
+    return None if covered is None else _plain({
+        'expected_samples': covered.expected, 'present_samples': covered.present,
+        'missing_samples': covered.missing, 'gaps': covered.gaps,
+        'covered': list(covered.covered), 'complete': covered.complete,
+        'missing_ranges': [list(r) for r in covered.missing_ranges]})
 
 
 def scores_document(runs: Sequence[RunScore]) -> list[dict]:
