@@ -1,7 +1,4 @@
-"""
-``suspension plot`` and ``score`` of a half-car bag: the model's panels, the bag's data,
-samples counted.
-"""
+"""``suspension plot`` and ``score`` of a half-car bag: the model's panels, samples counted."""
 
 import dataclasses
 import json

@@ -26,7 +26,7 @@ from typing import Sequence
 from suspension_msgs_py.config import ConfigError
 from suspension_sim.evaluation.bag_scores import score_bags
 from suspension_sim.evaluation.model_bags import (bag_model, load_model_run, ModelBagError,
-                                                 refuse_gaps)
+                                                  refuse_gaps)
 from suspension_sim.evaluation.plot_record import plot_run
 from suspension_sim.evaluation.report.figures import draw_run_figures
 from suspension_sim.evaluation.report.model_figures import model_time_figure
