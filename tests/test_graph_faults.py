@@ -12,6 +12,7 @@ from rclpy.parameter import Parameter
 from ros_harness import private_context, recorded_steps, spin_until, Tap
 from suspension_control.nodes.controller import ControllerNode
 from suspension_sim.app.graph import run_graph
+from suspension_sim.app.graph_cli import format_graph_report
 from suspension_sim.evaluation.simulate import run, Switch
 from suspension_sim.nodes.plant import PlantNode
 from suspension_sim.nodes.road import RoadNode
@@ -133,6 +134,8 @@ def test_a_real_time_run_starts_its_clock_at_the_controllers_first_answer():
     finished = result.finished
     assert int(finished['steps']) == 1000
     assert float(finished['first_answer_wait_s']) >= setup
+    assert (f"clock started at the controller's first answer, "
+            f"{float(finished['first_answer_wait_s']):.3f} s after") in format_graph_report(result)
     assert result.loop_seconds >= 0.9
     plant = [e for e in result.record.events if e['node'] == 'plant']
     first_timeout = min((float(e['t']) for e in plant if e['kind'] == 'controller_timeout'),

@@ -47,6 +47,10 @@ def format_graph_report(result) -> str:
             # Real time: the controller's deadline misses apart from the plant's own.
             lines[-1] += (f", controller deadline misses {done['controller_misses']} (command "
                           f"held), held by the plant's lateness {done['plant_held_commands']}")
+        if 'first_answer_wait_s' in done:
+            # Real time: the clock started at the controller's first answer to sample 0.
+            lines[-1] += (f"; clock started at the controller's first answer, "
+                          f"{float(done['first_answer_wait_s']):.3f} s after the first state")
     else:
         lines.append('plant: did not finish')
     whole = record.meta.get('whole_run')
