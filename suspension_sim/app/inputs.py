@@ -20,12 +20,22 @@ from suspension_msgs_py.cdr import decode_events
 from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.road_layout import decode_road
 from suspension_sim.evaluation.run_config import read_run_config, run_config_document, RunConfig
+from suspension_sim.models.base import VehicleModel
+from suspension_sim.models.quarter_car import QuarterCarModel
+from suspension_sim.models.registry import model_class, model_names
 from suspension_sim.scenario import load_scenario
 from suspension_sim.sensors import sensors_path
 
 
-def check_road_bag(path: str, duration: float, step: float, substeps: int) -> None:
-    """Refuse a road bag that cannot drive ``duration`` s of plant steps (one line)."""
+def check_road_bag(path: str, duration: float, step: float, substeps: int,
+                   model: type[VehicleModel] = QuarterCarModel) -> None:
+    """
+    Refuse a road bag that cannot drive ``duration`` s of ``model``'s steps (one line).
+
+    Its chunks must carry the model's road tracks (``model.TRACKS``, in order): a quarter
+    car's road cannot drive a half car, nor the reverse.
+    """
+    tracks = tuple(track.name for track in model.TRACKS)
     try:
         reader = BagReader(path)
         road = topics.absolute(topics.ROAD)
@@ -35,7 +45,10 @@ def check_road_bag(path: str, duration: float, step: float, substeps: int) -> No
         grid_ns = timebase.seconds_to_ns(timebase.grid_interval(step, substeps))
         type_name = reader.topics()[road]       # the older JointState chunks read too
         for message in reader.messages(topics=[road]):
-            last = max(last, decode_road(message.data, grid_ns, type_name).last_index)
+            chunk = decode_road(message.data, grid_ns, type_name)
+            if chunk.tracks != tracks:
+                raise ConfigError(f'{path}: {_tracks_refusal(chunk.tracks, model)}')
+            last = max(last, chunk.last_index)
     except ConfigError:
         raise
     except BagError as exc:
@@ -47,6 +60,15 @@ def check_road_bag(path: str, duration: float, step: float, substeps: int) -> No
         covered = last / (2 * substeps) * step
         raise ConfigError(f'{path}: the recorded road covers {covered:g} s, the run needs '
                           f'{duration:g} s')
+
+
+def _tracks_refusal(recorded: tuple[str, ...], model: type[VehicleModel]) -> str:
+    """Say why a road of tracks ``recorded`` cannot drive ``model``, and which model it can."""
+    fits = [name for name in model_names()
+            if tuple(track.name for track in model_class(name).TRACKS) == recorded]
+    return (f'the recorded road has the tracks {", ".join(recorded)}, the {model.NAME} runs '
+            f'on {", ".join(track.name for track in model.TRACKS)}'
+            + (f' (run it with --model {fits[0]})' if fits else ''))
 
 
 def resolve_scenario(scenario: str | None, road_from: str | None,
