@@ -231,7 +231,9 @@ def test_the_half_car_graph_plan_gives_every_node_the_model():
 
 
 @pytest.mark.parametrize('options, word', [
-    ({'sensors': 'ideal'}, '--sensors'), ({'road_from': 'bags/bump_passive'}, '--road-from'),
+    ({'sensors': 'ideal'}, '--sensors'),
+    # A quarter car's recorded road has one track, not the half car's two.
+    ({'road_from': 'bags/bump_passive'}, 'tracks road, the half_car runs on front, rear'),
     ({'controller': 'external'}, 'external controller'),
     ({'controller': 'mpc_preview'}, 'road ahead'), ({'model': 'no_car'}, 'unknown')])
 def test_the_half_car_graph_refuses_what_it_does_not_run(options, word):
@@ -329,3 +331,71 @@ def test_the_half_car_runs_in_real_time_and_its_bag_scores(tmp_path):
     with contextlib.redirect_stdout(io.StringIO()):
         assert cli.main(['plot', str(bag), '--out', str(tmp_path / 'figs')]) == 0
     assert (tmp_path / 'figs' / f'plot_{MODEL.NAME}_time.png').is_file()
+
+
+#: The composed and road-from runs: 1 s of bump under tdc (a law per corner).
+GRAPH_CONTROLLER = 'tdc'
+GRAPH_DURATION = 1.0
+
+
+def short_reference():
+    """Return run_model's half car of GRAPH_CONTROLLER over GRAPH_DURATION s of bump."""
+    scenario = dataclasses.replace(load_scenario('bump'), duration=GRAPH_DURATION,
+                                   score_end=GRAPH_DURATION)
+    return run_model(MODEL, scenario, GRAPH_CONTROLLER)
+
+
+def assert_same_run(record, reference):
+    """Assert a graph run's record has the stamps and every channel of ``reference``."""
+    assert np.array_equal(np.round(record.t * 1e9), np.round(reference.t * 1e9))
+    for name in MODEL.CHANNELS:
+        assert np.array_equal(record[name], reference[name]), name
+
+
+@pytest.fixture(scope='module')
+def composed_half_car(tmp_path_factory):
+    """Run the half car composed in lockstep with a recorder; return (result, bag)."""
+    bag = tmp_path_factory.mktemp('composed_half_car') / 'bag'
+    result = run_graph('bump', GRAPH_CONTROLLER, duration=GRAPH_DURATION, timeout=300,
+                       progress=False, composed=True, bag=str(bag), model=MODEL.NAME)
+    return result, bag
+
+
+@pytest.mark.e2e
+def test_the_composed_half_car_is_run_model_bit_for_bit(composed_half_car):
+    result, bag = composed_half_car
+    assert result.ok, (result.exit_codes, result.notes)
+    # Road, plant and controller in the one 'plant' process.
+    assert set(result.exit_codes) == {'recorder', 'plant'}
+    assert result.finished['timeouts'] == 0
+    reference = short_reference()
+    assert_same_run(result.record, reference)
+    assert np.any(reference['force_front'] != 0.0) and np.any(reference['force_rear'] != 0.0)
+    # Its bag holds the half car's road, both tracks.
+    assert recorded_steps(bag) == list(range(int(round(GRAPH_DURATION * 1000)) + 1))
+    assert_same_run(score_model_bag(bag), reference)
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize('together', [False, True], ids=['separate', 'composed'])
+def test_a_half_car_road_replayed_from_its_bag_drives_the_same_run(
+        composed_half_car, together):
+    original, bag = composed_half_car
+    assert original.ok, (original.exit_codes, original.notes)
+    # The scenario is the bag's; the road is the player's, beside the loop's processes or
+    # the one composed of plant and controller.
+    result = run_graph(None, GRAPH_CONTROLLER, duration=GRAPH_DURATION, timeout=300,
+                       progress=False, road_from=str(bag), composed=together,
+                       model=MODEL.NAME)
+    assert result.ok, (result.exit_codes, result.notes)
+    assert set(result.exit_codes) == {'player', 'plant'} | (set() if together
+                                                            else {'controller'})
+    assert result.record.scenario == 'bump'
+    assert np.array_equal(result.record.t, original.record.t)
+    for name in MODEL.CHANNELS:
+        assert np.array_equal(result.record[name], original.record[name]), name
+    assert result.record.scores == original.record.scores
+    # The half car's road drives the half car only: the quarter car refuses it.
+    with pytest.raises(ConfigError, match='tracks front, rear, the quarter_car runs on road '
+                                          r'\(run it with --model half_car\)'):
+        plan_graph('bump', GRAPH_CONTROLLER, road_from=str(bag))

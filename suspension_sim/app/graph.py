@@ -34,7 +34,6 @@ from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from suspension_msgs_py import timebase, topics
-from suspension_msgs_py.config import ConfigError
 from suspension_msgs_py.ros.domains import isolate_run
 from suspension_sim.app import composed as composed_loop
 from suspension_sim.app.external import ExternalWatch
@@ -161,8 +160,6 @@ def _run_graph(scenario, controller, mass, mode, duration, timeout, extra_params
                keep_states=True, model='quarter_car') -> GraphResult:
     plan = plan_graph(scenario, controller, mass, mode, duration, timeout, bag, road_from,
                       sensors, controller_cmd, namespace, model)
-    if composed and plan.model != 'quarter_car':
-        raise ConfigError(f'--model {plan.model}: --composed runs the quarter car only')
     # The sensors node and a user's controller are processes of their own: not composed.
     plan = replace(plan, composed=composed and plan.sensors is None and plan.external is None)
     params = node_parameters(plan, scenario, extra_params=extra_params, timeout=timeout)

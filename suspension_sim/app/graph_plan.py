@@ -110,7 +110,7 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
     vehicle = model_class(model)      # an unknown name lists the known ones
     if vehicle is not QuarterCarModel:
         given = [option for option, value in (
-            ('--road-from', road_from), ('--sensors', sensors),
+            ('--sensors', sensors),
             ('an external controller', is_external(controller))) if value]
         if given:
             raise ConfigError(f'--model {vehicle.NAME}: {", ".join(given)} only run on the '
@@ -157,7 +157,7 @@ def plan_graph(scenario: str, controller: str, mass: str | None = None,
     if bag is not None and os.path.exists(bag):
         raise ConfigError(f'{bag}: already exists; the recorder writes a new bag directory')
     if road_from is not None:
-        check_road_bag(road_from, duration, plant.step, plant.substeps)
+        check_road_bag(road_from, duration, plant.step, plant.substeps, vehicle)
     # A shorter run is scored up to its end.
     window = (loaded.score_start, min(loaded.score_end, duration))
     if sensors is not None:
