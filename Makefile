@@ -28,8 +28,11 @@ install: $(RUN_STAMP)
 run: $(RUN_STAMP)
 	$(VENV)/bin/suspension experiment --out $(OUT)
 
+# The temporary folders in the checkout, emptied at each start: pytest's default, numbered
+# folders in /tmp shared by every session of the user, keeps the newest three and deletes
+# older ones, those of a suite still running beside newer sessions included.
 test: $(TEST_STAMP) $(FOXGLOVE_STAMP)
-	$(VENV)/bin/pytest -n $(TEST_WORKERS) --dist loadfile
+	$(VENV)/bin/pytest -n $(TEST_WORKERS) --dist loadfile --basetemp=.pytest-tmp
 
 # The ament linters alone (flake8, pep257), as make test runs them.
 lint: $(TEST_STAMP)
