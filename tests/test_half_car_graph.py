@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from suspension_control.base import GainError
 from suspension_control.nodes.controller import ControllerNode
 from suspension_msgs_py import bag as bags, road_layout, topics
-from suspension_msgs_py.config import ConfigError
+from suspension_msgs_py.config import config_dir, ConfigError
 from suspension_msgs_py.nodes.recorder import RecorderNode
 from suspension_msgs_py.ros import convert, qos
 from suspension_msgs_py.timebase import grid_interval
@@ -193,6 +193,10 @@ def test_a_recorded_half_car_run_names_its_model_and_scores_as_run_model(tmp_pat
     assert reader.counts()[topics.absolute(topics.APPLIED_FORCES)] == plant.counts['steps']
     assert bag_model(path) == MODEL.NAME
     record = score_model_bag(path)
+    # A recorder started without run_config: the configuration folder's files, said so.
+    assert record.meta['config_note'] == (
+        f'{path}: the bag carries no run configuration (an older bag, or a recorder started '
+        f"without run_config): scenario 'bump' and {MODEL.CONFIG} taken from {config_dir()}")
     reference = run_model(MODEL, 'bump', 'skyhook')
     assert record.model == MODEL.NAME and record.controller == 'skyhook'
     # The bag's times are its stamps over 1e9, run_model's k * step: equal to rounding.

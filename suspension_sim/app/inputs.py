@@ -147,7 +147,8 @@ def run_config_text(plan, params: Mapping[str, Mapping[str, Any]]) -> str:
         gains.update({k[len(prefix):]: v for k, v in params['controller'].items()
                       if k.startswith(prefix)})
     sensors = None if plan.sensors is None else (plan.sensors, sensors_path(plan.sensors))
+    # The parameter file the plant node reads: plant.yaml, or another model's own.
     return run_config_document(
-        plan.scenario, config_dir() / 'plant.yaml', plan.mass_name or plan.scenario.mass,
-        plan.mass_text, plan.duration, plan.window, plan.controller, gains, sensors,
-        plan.mode, plan.road_from)
+        plan.scenario, config_dir() / model_class(plan.model).CONFIG,
+        plan.mass_name or plan.scenario.mass, plan.mass_text, plan.duration, plan.window,
+        plan.controller, gains, sensors, plan.mode, plan.road_from, plan.model)

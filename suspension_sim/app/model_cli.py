@@ -106,6 +106,8 @@ def score_model_bags(paths, args: argparse.Namespace) -> int:
     for path in paths:
         record = score_model_bag(path)
         model = model_class(record.model)
+        if record.meta['config_note']:  # an older bag: scored with today's configuration
+            print(f"suspension score: note: {record.meta['config_note']}", file=sys.stderr)
         covered = record.meta['coverage']
         if args.json:
             documents.append({'bag': str(path), 'model': model.NAME,

@@ -31,7 +31,7 @@ from suspension_sim.evaluation.plot_record import plot_run
 from suspension_sim.evaluation.report.figures import draw_run_figures
 from suspension_sim.evaluation.report.model_figures import model_time_figure
 from suspension_sim.evaluation.report.runs import controller_colours
-from suspension_sim.models.registry import load_model_params, model_class
+from suspension_sim.models.registry import model_class
 
 
 def parse_window(text: str | None) -> tuple[float, float] | None:
@@ -86,6 +86,8 @@ def plot_model_bags(paths: Sequence[str | os.PathLike], out: str | os.PathLike,
         raise ModelBagError(f'plot the bags of each model apart (models {", ".join(names)})')
     for run in runs:
         refuse_gaps(run, 'the lines would run across a gap')
+        if run.meta['config_note']:     # an older bag: drawn with today's configuration
+            print(f"suspension plot: note: {run.meta['config_note']}", file=sys.stderr)
         covered = run.meta['coverage']
         if not covered.complete:
             print(f'suspension plot: note: {run.source}: {covered.describe()}', file=sys.stderr)
@@ -95,5 +97,5 @@ def plot_model_bags(paths: Sequence[str | os.PathLike], out: str | os.PathLike,
     target = Path(out)
     target.mkdir(parents=True, exist_ok=True)
     return [model_time_figure(target / f'plot_{model.NAME}_time.png', runs, model,
-                              load_model_params(model.NAME),
+                              runs[0].meta['params'],
                               controller_colours(run.controller for run in runs))]

@@ -3,8 +3,9 @@ A run's configuration, carried in its bag so that the bag stands alone.
 
 The graph writes it (:func:`run_config_document`) and the recorder attaches it to the bag
 (``suspension/run_config.yaml``, an MCAP attachment written before the first message): the
-text of the scenario file, of ``plant.yaml`` and of the sensor set as they were when the
-run started, the mass schedule and the duration and scoring window run, the controller and
+text of the scenario file, of the plant's parameter file (``plant.yaml``; another vehicle
+model's own, such as ``half_car.yaml``, with the model's name) and of the sensor set as they
+were when the run started, the mass schedule and the duration and scoring window run, the controller and
 its gains. ``suspension score``, ``plot`` and ``bag info`` read it first
 (:func:`read_run_config`); only an older bag without it is scored with the configuration
 folder's files, and they say so.
@@ -19,7 +20,9 @@ from typing import Any, Mapping, Sequence
 
 from suspension_msgs_py.bag.attachments import attachment, RUN_CONFIG
 from suspension_msgs_py.config import ConfigError
-from suspension_sim.params import config_dir, plant_from_text, PlantParams
+from suspension_sim.models.quarter_car import QuarterCarModel
+from suspension_sim.models.registry import model_names, model_params_from_text
+from suspension_sim.params import config_dir
 from suspension_sim.scenario import Scenario, scenario_from_text
 import yaml
 
@@ -62,7 +65,8 @@ def run_config_document(scenario: Scenario, plant_file: str | os.PathLike,
                         window: Sequence[float], controller: str,
                         gains: Mapping[str, Any] | None,
                         sensors: tuple[str, str | os.PathLike] | None = None,
-                        mode: str = 'lockstep', road_from: str | None = None) -> str:
+                        mode: str = 'lockstep', road_from: str | None = None,
+                        model: str = QuarterCarModel.NAME) -> str:
     """
     Return the YAML text of a run's configuration.
 
@@ -71,7 +75,7 @@ def run_config_document(scenario: Scenario, plant_file: str | os.PathLike,
     scenario : Scenario
         The scenario as loaded (its ``source`` is the file whose text is kept).
     plant_file : path-like
-        The ``plant.yaml`` the plant node reads.
+        The parameter file the plant node reads: ``plant.yaml``, or the model's.
     mass, mass_text : str
         The mass schedule's name (None: the nominal mass) and its description.
     duration : float
@@ -86,14 +90,20 @@ def run_config_document(scenario: Scenario, plant_file: str | os.PathLike,
         The sensor set's name and file, when the sensors node runs.
     mode, road_from : str
         lockstep or realtime; the bag the road is replayed from, if any.
+    model : str
+        The vehicle model the plant runs: named in the document (``plant.model``) unless it
+        is the quarter car, whose document is as it was before models were recorded.
 
     """
+    plant = {**_file(plant_file), 'mass': mass, 'mass_schedule': mass_text}
+    if model != QuarterCarModel.NAME:
+        plant = {'model': model, **plant}
     document = {
         'format': FORMAT,
         'scenario': {'name': scenario.name, **_file(scenario.source),
                      'duration': float(duration),
                      'score_window': [float(window[0]), float(window[1])]},
-        'plant': {**_file(plant_file), 'mass': mass, 'mass_schedule': mass_text},
+        'plant': plant,
         'sensors': None if sensors is None else {'name': sensors[0], **_file(sensors[1])},
         'controller': {'name': controller,
                        'gains': None if gains is None else {str(k): _plain(v)
@@ -118,13 +128,16 @@ class RunConfig:
     The configuration a bag carries, parsed and validated.
 
     ``scenario`` and ``plant`` are built from the file texts the run used, exactly as from
-    the files; ``document`` is the whole YAML mapping.
+    the files: ``plant`` holds the parameters of ``model`` (a
+    :class:`~suspension_sim.params.PlantParams` for the quarter car, whose document names no
+    model); ``document`` is the whole YAML mapping.
     """
 
     source: str
     document: dict
     scenario: Scenario
-    plant: PlantParams
+    plant: Any
+    model: str = QuarterCarModel.NAME
 
     @property
     def controller(self) -> str:
@@ -145,10 +158,14 @@ class RunConfig:
         return [f'run configuration (in the bag, {RUN_CONFIG}):',
                 f'  scenario {scene["name"]} from {scene["source"]}: {scene["duration"]:g} s, '
                 f'scored {scene["score_window"][0]:g}..{scene["score_window"][1]:g} s',
-                f'  plant from {doc["plant"]["source"]}: sprung mass '
+                f'  {_plant_label(self.model)} from {doc["plant"]["source"]}: sprung mass '
                 f'{doc["plant"]["mass_schedule"]}',
                 f'  sensors: {"none (the plant state)" if not sensors else sensors["name"]}',
                 f'  controller {self.controller} ({doc["mode"]}): {gain_text}']
+
+
+def _plant_label(model: str) -> str:
+    return 'plant' if model == QuarterCarModel.NAME else f'plant ({model})'
 
 
 def read_run_config(files: Sequence[Path], bag: str | os.PathLike) -> RunConfig | None:
@@ -177,11 +194,15 @@ def read_run_config(files: Sequence[Path], bag: str | os.PathLike) -> RunConfig 
         scene, plant = document['scenario'], document['plant']
         scenario = scenario_from_text(scene['file'], f'{where} (scenario {scene["name"]})',
                                       str(scene['name']))
-        params = plant_from_text(plant['file'], f'{where} (plant)')
+        model = str(plant.get('model', QuarterCarModel.NAME))
+        if model not in model_names():
+            raise ConfigError(f'{where}: plant.model: unknown vehicle model {model!r} '
+                              f'(known: {", ".join(model_names())})')
+        params = model_params_from_text(model, plant['file'], f'{where} (plant)')
         document['controller']['name']
-    except (KeyError, TypeError) as exc:
+    except (KeyError, TypeError, AttributeError) as exc:
         raise ConfigError(f'{where}: incomplete ({exc} missing)') from None
-    return RunConfig(str(bag), document, scenario, params)
+    return RunConfig(str(bag), document, scenario, params, model)
 
 
 __all__ = ['FORMAT', 'RUN_CONFIG', 'RunConfig', 'read_run_config', 'run_config_document']
