@@ -5,8 +5,8 @@ The graph writes it (:func:`run_config_document`) and the recorder attaches it t
 (``suspension/run_config.yaml``, an MCAP attachment written before the first message): the
 text of the scenario file, of the plant's parameter file (``plant.yaml``; another vehicle
 model's own, such as ``half_car.yaml``, with the model's name) and of the sensor set as they
-were when the run started, the mass schedule and the duration and scoring window run, the controller and
-its gains. ``suspension score``, ``plot`` and ``bag info`` read it first
+were when the run started, the mass schedule and the duration and scoring window run, the
+controller and its gains. ``suspension score``, ``plot`` and ``bag info`` read it first
 (:func:`read_run_config`); only an older bag without it is scored with the configuration
 folder's files, and they say so.
 """
