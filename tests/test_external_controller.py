@@ -215,42 +215,39 @@ def test_with_sensors_an_external_controller_is_remapped_to_the_measured_state()
 
 
 @pytest.mark.e2e
-def test_graph_with_realistic_sensors_gives_an_external_controller_the_measured_state():
+def test_graph_with_realistic_sensors_gives_an_external_controller_the_measured_state(
+        tmp_path):
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
-    from suspension_msgs_py.ros import convert, qos
+    from suspension_msgs_py.bag import BagReader
+    from suspension_msgs_py.ros import convert
     from suspension_sim.app.graph import run_graph
 
-    measured = {}
-
-    def keep(data):
-        msg = deserialize_message(data, JointState)
-        measured[convert.stamp_ns(msg.header.stamp)] = \
-            convert.sample_from_state(msg, PlantSample).body_acceleration
-
-    def on_monitor(node):
-        node.create_subscription(JointState, topics.MEASURED_STATE, keep, qos.DATA_QOS,
-                                 raw=True)
-
     feedback = Path(__file__).resolve().parent / 'controllers' / 'accel_feedback.py'
+    bag = tmp_path / 'run'
     result = run_graph('bump', 'external', duration=0.3, timeout=300, progress=False,
                        sensors='realistic', controller_cmd=f'{sys.executable} {feedback}',
-                       on_monitor=on_monitor, extra_params=PATIENT_PLANT)
+                       bag=str(bag), extra_params=PATIENT_PLANT)
     assert result.ok, (result.exit_codes, result.notes)
     assert int(result.finished['timeouts']) == 0
     [active] = [e for e in result.record.events if e['kind'] == 'controller_active'
                 and e.get('external') == 'true']
     assert active['controller'] == 'accel_feedback'
     assert active['state_topic'] == topics.MEASURED_STATE
+    # The measured states as the recorder kept them: the plant starts only once the
+    # recorder has matched every topic, so none is lost (a subscriber of the test's own,
+    # which nothing waits for, missed them all on a loaded machine).
+    measured = {}
+    for message in BagReader(bag).messages([topics.absolute(topics.MEASURED_STATE)]):
+        msg = deserialize_message(message.data, JointState)
+        measured[convert.stamp_ns(msg.header.stamp)] = \
+            convert.sample_from_state(msg, PlantSample).body_acceleration
     stamps = np.round(result.record.t * 1e9).astype(np.int64)[:-1]
-    # Nothing makes the plant wait for this test's subscriber to match the sensors node: a
-    # late match loses the first measured states, and only those (reliable from then on).
-    first = int(np.argmax(np.isin(stamps, list(measured))))
-    assert stamps[first] in measured and all(ns in measured for ns in stamps[first:])
-    read = np.array([measured[ns] for ns in stamps[first:]])
-    applied = result.record['applied_force'][1:][first:]    # held over the step after each
+    assert all(ns in measured for ns in stamps), sorted(set(stamps) - set(measured))[:5]
+    read = np.array([measured[ns] for ns in stamps])
+    applied = result.record['applied_force'][1:]    # held over the step after each
     np.testing.assert_array_equal(applied, -100.0 * read)
-    true = result.record['body_acceleration'][:-1][first:]
+    true = result.record['body_acceleration'][:-1]
     assert np.abs(applied - -100.0 * true).max() > 1.0     # N: not the plant's true state
 
 

@@ -34,11 +34,25 @@ def setting():
     return config, plant, tuning_roads(config, plant)
 
 
+class Tuned(dict):
+    """Each law's quick tune, run when a test first asks for it."""
+
+    def __init__(self, setting):
+        super().__init__()
+        self.setting = setting
+
+    def __missing__(self, name):
+        config, plant, roads = self.setting
+        self[name] = tune_controller(name, config, plant=plant, roads=roads,
+                                     show_progress=False)
+        return self[name]
+
+
 @pytest.fixture(scope='module')
 def results(setting):
-    config, plant, roads = setting
-    return {name: tune_controller(name, config, plant=plant, roads=roads,
-                                  show_progress=False) for name in TUNED}
+    # Tuned law by law inside the tests that use them, not all in one fixture: each test's
+    # time limit then covers one law's tune (on a loaded machine all of them took > 300 s).
+    return Tuned(setting)
 
 
 def test_the_objective_on_a_hand_computed_case():
@@ -124,7 +138,7 @@ def test_a_seed_stops_when_it_stalls(setting):
 
 def test_outputs_are_accepted_by_simulate(results, setting, tmp_path, capsys):
     config = setting[0]
-    written = write_outputs(list(results.values()), config, tmp_path)
+    written = write_outputs([results[name] for name in TUNED], config, tmp_path)
     assert {p.name for p in written} >= {'gains.yaml', 'convergence.png', 'tune.md',
                                          'tune.json'}
     document = yaml.safe_load((tmp_path / 'gains.yaml').read_text())

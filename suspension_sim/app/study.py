@@ -142,8 +142,15 @@ async def _close_all(nannies: list[Any]) -> None:
 
 
 def _quiet_shutdown() -> None:
-    """In a worker about to be retired: its closing connections log from warnings up."""
+    """
+    In a worker about to be retired: its closing connections log from warnings up.
+
+    Its heartbeat to the scheduler may still be in flight when a starved machine lets the
+    ordered close run late (past ``WORKER_STOP_WAIT``, the cluster's own close then ends
+    it): the heartbeat's expected failure, logged with a traceback, is not reported.
+    """
     logging.getLogger('distributed.core').setLevel(logging.WARNING)
+    logging.getLogger('distributed.worker').setLevel(logging.CRITICAL)
 
 
 @contextlib.contextmanager
