@@ -28,9 +28,9 @@ install: $(RUN_STAMP)
 run: $(RUN_STAMP)
 	$(VENV)/bin/suspension experiment --out $(OUT)
 
-# The temporary folders in the checkout, emptied at each start: pytest's default, numbered
-# folders in /tmp shared by every session of the user, keeps the newest three and deletes
-# older ones, those of a suite still running beside newer sessions included.
+# The temporary folders in the checkout, emptied at each start: a base folder of each run's
+# own is pytest's advice for concurrent runs (its default, numbered folders in /tmp, are
+# shared by every session of the user, and only the newest three are kept).
 test: $(TEST_STAMP) $(FOXGLOVE_STAMP)
 	$(VENV)/bin/pytest -n $(TEST_WORKERS) --dist loadfile --basetemp=.pytest-tmp
 
