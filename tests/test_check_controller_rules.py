@@ -7,6 +7,7 @@ user's controller is, by its command.
 """
 
 from pathlib import Path
+import re
 import sys
 
 import pytest
@@ -53,5 +54,7 @@ def test_a_sample_left_unanswered_is_offered_again_and_the_time_lost_fails_the_d
                               log_dir=tmp_path)
     stamps, deadline = result.verdicts
     assert stamps.passed, stamps.detail
-    assert '1 offered again after 1 s without an answer' in stamps.detail
+    # Sample 100 at least; on a starved machine other answers can take over 1 s too.
+    resent = re.search(r'\((\d+) offered again after 1 s without an answer', stamps.detail)
+    assert resent and int(resent.group(1)) >= 1, stamps.detail
     assert not deadline.passed and 'the plant would have gone passive' in deadline.detail
