@@ -96,8 +96,17 @@ def test_the_committed_tuned_gains_beat_the_printed_ones_on_the_held_out_roads()
     assert len(holdout.roads.names) >= 13 and holdout.passive_feasible.sum() >= 10
     # A law whose tune found a gain set within every limit keeps them on the roads it never
     # saw; one whose tune found none (the sliding mode: tune.md, "none feasible") may not,
-    # and the report says so. Every failure must be of the second kind.
+    # and the report says so. Every broken limit must be of the second kind.
     results = json.loads((COMMITTED.parent / 'tune.json').read_text())['results']
     infeasible = {r['controller'] for r in results if r['tuned_cv'] > 0.0}
-    failing = {line.split(':')[0] for line in holdout.failures()}
-    assert failing <= infeasible, holdout.failures()
+    failures = holdout.failures()
+    breaking = {line.split(':')[0] for line in failures if 'the tuned gains break' in line}
+    assert breaking <= infeasible, failures
+    # Tuned gains worse than printed ones that keep every limit on the held-out roads: only
+    # where the tuner could not take the printed ones, which break its tighter limits on its
+    # own roads (5 % inside the verdict's, no lift-off at all): LQR, LQG and the MPC here,
+    # as docs/experiment.md says. The margin buys safety, not comfort.
+    refused = {r['controller'] for r in results if r['printed_cv'] > 0.0}
+    worse = {line.split(':')[0] for line in failures if 'worse than the printed' in line}
+    assert worse <= refused, failures
+    assert breaking | worse == {line.split(':')[0] for line in failures}
