@@ -77,6 +77,16 @@ class Coverage:
         lo, hi = self.covered
         return tuple((a, b) for a, b in self.missing_ranges if a > lo and b < hi)
 
+    def interior_gap_ranges(self) -> str:
+        """Return the first four gaps between samples present as text (``'0.2..0.3 s'``)."""
+        return ', '.join(f'{lo:.6g}..{hi:.6g} s' for lo, hi in self.interior_gaps()[:4])
+
+    def describe_interior_gaps(self) -> str | None:
+        """Return ``'N samples missing between others (ranges)'``; None without such gaps."""
+        if not self.interior_gaps():
+            return None
+        return f'{self.missing} samples missing between others ({self.interior_gap_ranges()})'
+
     def expected_in(self, window: tuple[float, float]) -> int:
         """Return the samples the run should have with stamps inside ``window`` (s)."""
         if not self.step > 0:

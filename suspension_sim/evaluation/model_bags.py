@@ -140,12 +140,9 @@ def refuse_gaps(run: RunRecord, consequence: str) -> None:
         Naming the bag, the samples missing, their time ranges and ``consequence``.
 
     """
-    covered = run.meta['coverage']
-    gaps = covered.interior_gaps()
+    gaps = run.meta['coverage'].describe_interior_gaps()
     if gaps:
-        ranges = ', '.join(f'{lo:.6g}..{hi:.6g} s' for lo, hi in gaps[:4])
-        raise ModelBagError(f'{run.source}: {covered.missing} samples missing between '
-                            f'others ({ranges}): {consequence}')
+        raise ModelBagError(f'{run.source}: {gaps}: {consequence}')
 
 
 def score_model_bag(path: str | os.PathLike) -> RunRecord:

@@ -38,19 +38,18 @@ def partial_windows(run: RunRecord, window: tuple[float, float], salvage: bool
 
     """
     covered = run.meta.get('coverage')
-    gaps = () if covered is None else covered.interior_gaps()
-    if not gaps:
+    gaps = None if covered is None else covered.describe_interior_gaps()
+    if gaps is None:
         return window, None
-    ranges = ', '.join(f'{lo:.6g}..{hi:.6g} s' for lo, hi in gaps[:4])
     if not salvage:
         raise AnalysisError(
-            f'{run.source}: {covered.missing} samples missing between others ({ranges}): '
-            f'the scores would run across a gap; suspension score --salvage scores the '
-            f'longest intact stretch and says what it lacks')
+            f'{run.source}: {gaps}: the scores would run across a gap; suspension score '
+            f'--salvage scores the longest intact stretch and says what it lacks')
     stretch = longest_stretch(run.t, covered.step, window)
     if stretch is None:
         raise AnalysisError(f'{run.source}: no sample left in the scoring window '
-                            f'{window[0]:g}..{window[1]:g} s (missing {ranges})')
+                            f'{window[0]:g}..{window[1]:g} s (missing '
+                            f'{covered.interior_gap_ranges()})')
     return stretch, longest_stretch(run.t, covered.step)
 
 
