@@ -24,6 +24,8 @@ from typing import Any
 from suspension_control.registry import controller_names
 from suspension_control.vehicle_registry import VEHICLE_LAWS
 from suspension_msgs_py.config import config_dir, ConfigError, Fields, load_yaml
+from suspension_sim.models.half_car import HalfCarModel
+from suspension_sim.models.quarter_car import QuarterCarModel
 from suspension_sim.models.registry import load_model_params, model_names
 from suspension_sim.params import ACTUATOR_BANDWIDTH_MAX, ACTUATOR_DELAY_MAX, load_plant
 from suspension_sim.roads import ISO_CLASSES
@@ -47,7 +49,7 @@ SHARED = '_shared'
 #: The gains a shared setting takes from the law it shares with.
 SHARED_GAINS = ('lp', 'ld', 'mass_estimate')
 #: The model of a study without a ``model`` field.
-QUARTER_CAR = 'quarter_car'
+QUARTER_CAR = QuarterCarModel.NAME
 
 
 @dataclass(frozen=True)
@@ -90,8 +92,8 @@ STUDY_MODELS = {
         False, True, "the testbed's plant (tire lift-off and bump stops)"),
     # The model runner reads ideal sensors and has no parameter draws nor actuator axes:
     # the half car sweeps each corner's M_bar, its load, the road and the speed.
-    'half_car': StudyModel(
-        'half_car', ('mass_estimate_ratio', 'sprung_mass', 'road_class', 'speed'),
+    HalfCarModel.NAME: StudyModel(
+        HalfCarModel.NAME, ('mass_estimate_ratio', 'sprung_mass', 'road_class', 'speed'),
         ('heave_acceleration_wk_rms', 'heave_acceleration_rms'),
         ('heave_acceleration_wk_rms', 'pitch_acceleration_wk_rms', 'front_fdyn_rms_ratio',
          'rear_fdyn_rms_ratio'),
