@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from suspension_sim.evaluation import long_records
 from suspension_sim.evaluation.streaming import BasicScores, Running
 from suspension_sim.evaluation.weighting import wk_rms
 
@@ -317,16 +318,26 @@ def acceleration_spectrum(acc, fs: float, f_max: float | None = 10.0):
         removed; a sine between bins leaks into its neighbours.
 
     """
-    x = np.asarray(acc, dtype=float)
-    if x.ndim != 1 or x.size == 0:
-        raise ValueError('the spectrum needs a 1-D signal with samples')
     if not (math.isfinite(fs) and fs > 0):
         raise ValueError(f'the sampling rate must be positive and finite, got {fs!r} Hz')
-    n = x.size
-    f = np.fft.rfftfreq(n, 1.0 / fs)
-    magnitude = np.abs(np.fft.rfft(x)) * (2.0 / n)
+    if long_records.is_long(acc):
+        # Only the bins up to f_max, a block at a time (long_records), in bounded memory.
+        n = len(acc)
+        wanted = n // 2 + 1 if f_max is None else min(n // 2 + 1,
+                                                      int(f_max * n / fs * (1 + 1e-9)) + 2)
+        f = np.arange(wanted, dtype=int) * (1.0 / (n * (1.0 / fs)))   # as rfftfreq
+        blocks = long_records.rfft_blocks(acc, bins=wanted)
+        spectrum = np.concatenate([bins for _, bins in blocks])
+    else:
+        x = np.asarray(acc, dtype=float)
+        if x.ndim != 1 or x.size == 0:
+            raise ValueError('the spectrum needs a 1-D signal with samples')
+        n = x.size
+        f = np.fft.rfftfreq(n, 1.0 / fs)
+        spectrum = np.fft.rfft(x)
+    magnitude = np.abs(spectrum) * (2.0 / n)
     magnitude[0] /= 2.0
-    if n % 2 == 0:
+    if n % 2 == 0 and f.size == n // 2 + 1:
         magnitude[-1] /= 2.0
     if f_max is not None:
         keep = f <= f_max * (1 + 1e-12)

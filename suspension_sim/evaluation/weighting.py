@@ -21,6 +21,10 @@ one period of a periodic signal (circular filtering, no start-up transient); sin
 ``H(0) = 0`` the weighted signal always has zero mean, whatever the input's mean. So the
 weighting needs the whole record (a batch records the body acceleration for it): a causal
 filter streamed over chunks would give another value (its start-up transient, no wrap).
+A record longer than :data:`~suspension_sim.evaluation.long_records.LONG_RECORD` samples
+(an array, or a :class:`~suspension_sim.evaluation.long_records.SampleFile` on disk) is
+transformed a block of bins at a time instead, and its rms taken from the weighted bins
+(Parseval's theorem), so its memory does not grow with its length.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from suspension_sim.evaluation import long_records
 from suspension_sim.evaluation.streaming import Running
 
 #: Wk parameters of ISO 2631-1:1997 Table A.2: frequencies in Hz, quality factors unitless.
@@ -93,9 +98,18 @@ def _check_signal(signal, fs: float) -> np.ndarray:
     x = np.asarray(signal, dtype=float)
     if x.ndim == 0 or x.shape[-1] == 0:
         raise ValueError('the signal has no samples')
+    _check_rate(fs)
+    return x
+
+
+def _check_rate(fs: float) -> None:
     if not (math.isfinite(fs) and fs > 0):
         raise ValueError(f'the sampling rate must be positive and finite, got {fs!r} Hz')
-    return x
+
+
+def _bin_spacing(n: int, fs: float) -> float:
+    """Return the bins' spacing (Hz) as ``numpy.fft.rfftfreq(n, 1 / fs)`` computes it."""
+    return 1.0 / (n * (1.0 / fs))
 
 
 def wk_weighted(signal, fs: float) -> np.ndarray:
@@ -124,7 +138,7 @@ def wk_weighted(signal, fs: float) -> np.ndarray:
     # The bins' frequencies and responses a block at a time: the same values as
     # ``wk_response(np.fft.rfftfreq(n, 1 / fs))`` (element by element), without the
     # half-dozen complex temporaries of every bin at once (an hour at 1 kHz: 200 MB).
-    spacing = 1.0 / (n * (1.0 / fs))
+    spacing = _bin_spacing(n, fs)
     bins = spectrum.shape[-1]
     for start in range(0, bins, RESPONSE_BLOCK):
         stop = min(bins, start + RESPONSE_BLOCK)
@@ -150,6 +164,31 @@ def wk_rms(signal, fs: float):
         sine of amplitude ``A`` at ``f`` gives ``A / sqrt(2) * wk_gain(f)``.
 
     """
+    if long_records.is_long(signal):
+        _check_rate(fs)
+        return _long_wk_rms(signal, fs)
     y = wk_weighted(signal, fs)
     value = Running(('rms',), y.shape[:-1]).add(y).rms()
     return float(value) if value.ndim == 0 else value
+
+
+def _long_wk_rms(samples, fs: float) -> float:
+    """
+    :func:`wk_rms` of a long 1-D record from its weighted bins, a block at a time.
+
+    By Parseval's theorem ``sum y_j^2 = sum |Y_k|^2 / n`` over the ``n`` bins of the full
+    spectrum, which is Hermitian: the bins ``1 .. (n - 1) // 2`` count twice, and bin 0 and
+    (for an even ``n``) the Nyquist bin once, with only their real parts, as
+    ``numpy.fft.irfft`` takes them.
+    """
+    n = len(samples)
+    spacing = _bin_spacing(n, fs)
+    power = 0.0
+    for first, bins in long_records.rfft_blocks(samples):
+        index = np.arange(first, first + bins.size)
+        weighted = bins * wk_response(index * spacing)
+        squared = weighted.real ** 2 + weighted.imag ** 2
+        once = (index == 0) | ((n % 2 == 0) & (index == n // 2))
+        squared[once] = weighted.real[once] ** 2
+        power += float(np.sum(squared) * 2.0 - np.sum(squared[once]))
+    return math.sqrt(power / n) / math.sqrt(n)
