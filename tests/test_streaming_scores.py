@@ -9,7 +9,7 @@ from rclpy.serialization import serialize_message
 from suspension_msgs_py import bag, timebase, topics
 from suspension_msgs_py.ros import convert
 from suspension_sim.app.monitor import StateSummary
-from suspension_sim.evaluation import analysis, bag_scores, bag_stream
+from suspension_sim.evaluation import analysis, bag_scores, bag_stream, long_records
 from suspension_sim.evaluation.coverage import coverage
 from suspension_sim.evaluation.nonfinite import diagnose
 from suspension_sim.evaluation.record import RunRecord
@@ -52,7 +52,7 @@ def streamed(monkeypatch, paths, **options):
     return scores
 
 
-def assert_scores_equal(new, old, rtol=1e-12):
+def assert_scores_equal(new, old, rtol=1e-12, spectrum_atol=0.0):
     assert len(new) == len(old)
     for a, b in zip(new, old):
         for name in FIELDS:
@@ -70,7 +70,10 @@ def assert_scores_equal(new, old, rtol=1e-12):
         for name, value in (b.gains or {}).items():
             assert abs(a.gains[name] - value) <= rtol * max(abs(value), 1e-300), name
         assert np.array_equal(a.spectrum[0], b.spectrum[0])
-        assert np.array_equal(a.spectrum[1], b.spectrum[1])
+        if spectrum_atol:
+            assert np.allclose(a.spectrum[1], b.spectrum[1], rtol=0, atol=spectrum_atol)
+        else:
+            assert np.array_equal(a.spectrum[1], b.spectrum[1])
 
 
 @pytest.mark.parametrize('block', [bag_stream.BLOCK_STATES, 500])
@@ -138,6 +141,27 @@ def test_a_long_run_scores_as_read_whole(monkeypatch, long_bags):
     assert new[0].full_run == new[0].scores
 
 
+def test_a_long_window_s_blocked_transform_scores_as_numpy_s_whole(monkeypatch, long_bags):
+    # The streamed scores of a window longer than LONG_RECORD (here made 20 s) come from
+    # the acceleration on disk, transformed a block at a time (long_records): equal to
+    # numpy's whole transform of the bag read whole, to 1e-12.
+    window = (1.0, 170.0)
+    old = whole(monkeypatch, long_bags, window=window)
+    monkeypatch.setattr(long_records, 'LONG_RECORD', 20_000)
+    monkeypatch.setattr(long_records, 'BLOCK', 1 << 14)
+    taken = []
+    original = long_records.rfft_blocks
+
+    def spy(samples, *args, **kwargs):
+        taken.append(type(samples))
+        return original(samples, *args, **kwargs)
+    monkeypatch.setattr(long_records, 'rfft_blocks', spy)
+    new = streamed(monkeypatch, long_bags, window=window)
+    assert_scores_equal(new, old, spectrum_atol=1e-14)
+    # Per bag: the window's rms and spectrum, and the whole run's rms.
+    assert set(taken) == {long_records.SampleFile} and len(taken) == 3 * len(long_bags)
+
+
 def test_states_before_the_started_event_wait_for_the_window(monkeypatch, tmp_path):
     # An older bag (no run configuration) whose plant events come after its states.
     path = long_bag(tmp_path / 'late_events', 30.0, 'bump', events_last=True)
@@ -167,6 +191,26 @@ def test_missing_samples_are_counted_and_refused_as_before(monkeypatch, tmp_path
     # Salvaged: read whole, as before.
     (salvaged,) = bag_scores.score_bags([cut], salvage=True)
     assert salvaged.coverage.missing == 1000 and salvaged.partial is not None
+    # bag info counts them from the stamps alone, a chunk at a time, as load_run does.
+    for path in (cut, *long_bags, *REFERENCE):
+        assert bag_stream.stream_coverage(path) == analysis.load_run(
+            path, salvage=True).meta['coverage']
+
+
+def test_bag_info_counts_the_samples_chunk_by_chunk(monkeypatch, capsys, long_bags):
+    from suspension_sim.app import bag_cli, cli
+    taken = []
+    original = bag_stream.stream_coverage
+
+    def spy(path):
+        taken.append(path)
+        return original(path)
+    monkeypatch.setattr(bag_cli, 'stream_coverage', spy)
+    monkeypatch.setattr(bag_cli, 'load_run', None)          # not read whole
+    assert cli.main(['bag', 'info', str(long_bags[1])]) == 0
+    assert taken == [str(long_bags[1])]
+    assert '/suspension/state: 180001 of 180001 samples, covering 0..180 s, complete' in \
+        capsys.readouterr().out
 
 
 @pytest.mark.parametrize('mass', [

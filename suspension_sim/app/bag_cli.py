@@ -16,8 +16,9 @@ import sys
 from suspension_msgs_py.bag import BagError, BagReader, repair
 from suspension_msgs_py.bag.integrity import advice
 from suspension_msgs_py.bag.upgrade import upgrade
-from suspension_sim.evaluation.analysis import (bag_run_config, load_run, NO_RUN_CONFIG_WHY,
-                                                STATE)
+from suspension_sim.evaluation.analysis import (AnalysisError, bag_run_config, load_run,
+                                                NO_RUN_CONFIG_WHY, STATE)
+from suspension_sim.evaluation.bag_stream import NotStreamable, stream_coverage
 
 EXIT_USAGE = 2
 
@@ -47,7 +48,11 @@ def states_coverage_line(path: str, reader) -> str:
     if STATE not in reader.topics():
         return f'{STATE}: none (not a recorded run)'
     try:
-        return f"{STATE}: {load_run(path, salvage=True).meta['coverage'].describe()}"
+        try:
+            covered = stream_coverage(path)      # the stamps alone, chunk by chunk
+        except (NotStreamable, AnalysisError):
+            covered = load_run(path, salvage=True).meta['coverage']    # damage: read whole
+        return f'{STATE}: {covered.describe()}'
     except BagError as exc:
         return f'{STATE}: cannot count the samples ({exc})'
 

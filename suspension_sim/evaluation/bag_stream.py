@@ -5,10 +5,11 @@ A recorded run scored chunk by chunk: memory bounded whatever the length of the 
 (:meth:`~suspension_msgs_py.bag.BagReader.iter_topics`), decodes each block of states
 (:meth:`~suspension_msgs_py.cdr.StateDecoder.take`) and accumulates every score over the
 scoring window and over the whole run (:class:`~.window_stats.WindowStats`). What it keeps
-per sample is the body acceleration, one float64 (preallocated from the summary's message
-count): the Wk-weighted rms and the spectrum are FFTs over the window, exact only on its
-samples. The rest is a fixed amount: the statistics, a block of decoded states, the
-events, the gaps found.
+per sample is the body acceleration, one float64, in a temporary file
+(:class:`~.long_records.SampleFile`): the Wk-weighted rms and the spectrum are DFTs over
+the window, exact only on its samples, and a long window's are computed a block of bins
+at a time from that file (:mod:`~.long_records`). The rest is a fixed amount: the
+statistics, a block of decoded states, the events, the gaps found.
 
 A bag this pass cannot take exactly as :func:`~.analysis.load_run` does raises
 :class:`NotStreamable`, and the caller reads it whole: a file without its chunk index or
@@ -31,6 +32,7 @@ from suspension_sim.evaluation.analysis import (_controller_label, _details, _fi
                                                 _window, AnalysisError, bag_run_config,
                                                 EVENTS, STATE, UNKNOWN_SCENARIO)
 from suspension_sim.evaluation.coverage import Coverage
+from suspension_sim.evaluation.long_records import is_long, SampleFile
 from suspension_sim.evaluation.record import REQUIRED_CHANNELS, RunRecord
 from suspension_sim.evaluation.salvage import partial_windows
 from suspension_sim.evaluation.scores import acceleration_spectrum, window_mask
@@ -220,8 +222,15 @@ def stream_run(path, resolve: Callable[[RunRecord], tuple[Any, Any]],
     reader = _open(path)
     config = bag_run_config(path, reader)
     step_ns = seconds_to_ns((config.plant if config is not None else load_plant()).step)
-    size = reader.count(STATE)
-    acceleration = np.empty(size)
+    acceleration = SampleFile()
+    try:
+        return _stream(path, reader, config, step_ns, resolve, window, acceleration)
+    finally:
+        acceleration.close()
+
+
+def _stream(path: Path, reader, config, step_ns: int, resolve, window,
+            acceleration: SampleFile) -> tuple[RunRecord, dict]:
     decoder = StateDecoder()
     raw_events: list = []
     gaps, mass = StampGaps(step_ns), MassTrace()
@@ -247,7 +256,7 @@ def stream_run(path, resolve: Callable[[RunRecord], tuple[Any, Any]],
                 raise AnalysisError(f'{path}: {STATE} lacks the channels '
                                     f'{", ".join(missing)} (has {", ".join(channels)}): a '
                                     f'foreign state layout')
-        acceleration[count:count + t_ns.size] = channels['body_acceleration']
+        acceleration.append(channels['body_acceleration'])
         gaps.add(t_ns)
         mass.add(t_ns / NS_PER_S, channels['sprung_mass'])
         if scored is None and (config is not None or _started(raw_events)):
@@ -272,7 +281,7 @@ def stream_run(path, resolve: Callable[[RunRecord], tuple[Any, Any]],
     # Refused with the reason (no salvage here): samples missing between others.
     partial_windows(run, scored['window'], False)
     run.meta['window_digest'] = (scored['window'], digest.value())
-    return run, _finish(run, scored, stats, acceleration[:count])
+    return run, _finish(run, scored, stats, acceleration)
 
 
 def _started(raw_events: list) -> bool:
@@ -291,18 +300,23 @@ def _begin(resolved, window, channels, stats: list) -> dict:
     return {'window': window, 'scenario': scenario, 'plant': plant}
 
 
+def _in_memory(samples: SampleFile):
+    """Return the samples as an array if numpy transforms them whole (as before), else as is."""
+    return samples if is_long(samples) else samples.read()
+
+
 def _finish(run: RunRecord, scored: dict, stats: list[WindowStats],
-            acceleration: np.ndarray) -> dict:
+            acceleration: SampleFile) -> dict:
     """Return ``score_run``'s dict from the statistics of both windows."""
     inside, whole = stats
     window = scored['window']
     try:
         if not inside.count:
             raise ValueError('no samples in the scoring window')
-        acc = acceleration[inside.first:inside.first + inside.count]
+        acc = _in_memory(acceleration[inside.first:inside.first + inside.count])
         scores = inside.scores(acc)
         full_run = (dict(scores) if inside.count == whole.count
-                    else whole.scores(acceleration))
+                    else whole.scores(_in_memory(acceleration)))
         fs = inside.sampling_rate()
         frequency, magnitude = acceleration_spectrum(acc, fs, 10.0)
     except ValueError as exc:
@@ -344,3 +358,28 @@ def streamed_record(path: Path, reader, config, decoder: StateDecoder, raw_event
               'vectorised': decoder.vectorised, 'parsed': decoder.parsed,
               'damage': reader.damage, 'run_config': config, 'streamed': True,
               'samples': gaps.count, 'span': (float(span[0]), float(span[1]))})
+
+
+def stream_coverage(path) -> Coverage:
+    """
+    Return the coverage of a bag's states (``load_run``'s ``meta['coverage']``), in one pass.
+
+    Only the stamps are kept, a block at a time, so ``suspension bag info`` counts the
+    samples of a bag of any length in a fixed amount of memory. NotStreamable as
+    :func:`stream_run` raises it (and for a bag with no state), AnalysisError for a bag
+    that is not a recorded run.
+    """
+    path = Path(path)
+    reader = _open(path)
+    config = bag_run_config(path, reader)
+    gaps = StampGaps(seconds_to_ns((config.plant if config is not None
+                                    else load_plant()).step))
+    raw_events: list = []
+    for t_ns, _ in state_blocks(path, reader, StateDecoder(), raw_events):
+        gaps.add(t_ns)
+    if not gaps.count:
+        raise NotStreamable(f'no message on {STATE}')
+    events = [e for *_, data in sorted(raw_events, key=lambda item: item[:2])
+              for e in decode_events(data)]
+    steps = _details(_first(events, 'started', 'plant')).get('steps')
+    return gaps.coverage(None if steps is None else int(steps))
