@@ -216,19 +216,17 @@ def _model_gains(config: StudyConfig, path: str | os.PathLike | None) -> dict[st
 
 def _digest(config: StudyConfig, gains: dict[str, dict]) -> str:
     """Return the fingerprint of the study plus the plant, gains, loop and sensors it uses."""
+    gains_text = json.dumps(gains, sort_keys=True, default=list)
     if config.model != QUARTER_CAR:     # the model's parameters, the gains and the loop
         params = load_model_params(config.model)
-        text = (fingerprint(config) + repr(params)
-                + json.dumps(gains, sort_keys=True, default=list)
-                + repr(load_loop(params.step)))
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
-    criteria = load_criteria()
-    plant = criteria.plant(load_plant())
-    # Without the file's path: the same study run from another checkout resumes.
-    text = (fingerprint(config) + repr(plant) + repr(replace(criteria, source=''))
-            + json.dumps(gains, sort_keys=True, default=list)
-            + repr(load_loop(plant.step)) + repr(load_sensors(NOISY_SENSORS)))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+        parts = (repr(params), gains_text, repr(load_loop(params.step)))
+    else:
+        criteria = load_criteria()
+        plant = criteria.plant(load_plant())
+        # Without the file's path: the same study run from another checkout resumes.
+        parts = (repr(plant), repr(replace(criteria, source='')), gains_text,
+                 repr(load_loop(plant.step)), repr(load_sensors(NOISY_SENSORS)))
+    return hashlib.sha256((fingerprint(config) + ''.join(parts)).encode()).hexdigest()[:16]
 
 
 def _format(value: Any) -> str:

@@ -59,7 +59,9 @@ class StudyModel:
 
     ``comfort``: the (Wk-weighted, unweighted) rms scores whose ratio to passive's is the
     comfort (and its unweighted twin); ``inert_scores``: the scores an axis must move not
-    to be inert; ``road_holding``: (score, title) of the road-holding figure;
+    to be inert; ``comfort_label``: the comfort figure's axis label; ``road_holding``:
+    (score, title) of the road-holding figure, and ``road_holding_limited`` whether the
+    testbed's limit on it (criteria.yaml's ``fdyn_rms_ratio_max``) is drawn there;
     ``nominal_scores``: (column, title, digits) of the nominal table; ``vehicle_laws``:
     whether the laws over every actuator run too; ``shared``: whether the shared settings
     (a quarter-car law with another's gains) apply; ``describe``: the vehicle in words.
@@ -69,7 +71,9 @@ class StudyModel:
     axes: tuple[str, ...]
     comfort: tuple[str, str]
     inert_scores: tuple[str, ...]
+    comfort_label: str
     road_holding: tuple[str, str]
+    road_holding_limited: bool
     nominal_scores: tuple[tuple[str, str, int], ...]
     vehicle_laws: bool
     shared: bool
@@ -82,7 +86,7 @@ _COMFORT_COLUMNS = (('comfort', 'comfort Wk (/ passive)', 3),
 STUDY_MODELS = {
     QUARTER_CAR: StudyModel(
         QUARTER_CAR, tuple(AXES), ('acc_wk_rms', 'acc_rms'), ('acc_wk_rms', 'fdyn_rms_ratio'),
-        ('fdyn_rms_ratio', 'rms F_dyn / F_static'),
+        'Wk rms acc / passive', ('fdyn_rms_ratio', 'rms F_dyn / F_static'), True,
         _COMFORT_COLUMNS + (('acc_wk_rms', 'Wk rms acc (m/s^2)', 3),
                             ('fdyn_rms_ratio', 'rms F_dyn / F_static', 3),
                             ('travel_sigma_ratio', '3 sigma travel / limit', 3),
@@ -97,7 +101,8 @@ STUDY_MODELS = {
         ('heave_acceleration_wk_rms', 'heave_acceleration_rms'),
         ('heave_acceleration_wk_rms', 'pitch_acceleration_wk_rms', 'front_fdyn_rms_ratio',
          'rear_fdyn_rms_ratio'),
-        ('front_fdyn_rms_ratio', 'front rms F_dyn / F_static'),
+        'heave_acceleration_wk_rms / passive',
+        ('front_fdyn_rms_ratio', 'front rms F_dyn / F_static'), False,
         _COMFORT_COLUMNS + (('heave_acceleration_wk_rms', 'Wk rms heave acc (m/s^2)', 3),
                             ('pitch_acceleration_wk_rms', 'Wk rms pitch acc (rad/s^2)', 3),
                             ('front_travel_max', 'front max travel (m)', 4),

@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 from suspension_sim.app.study_analysis import Answer, Atlas, Claim, UNCERTAINTY_AXES
-from suspension_sim.app.study_config import AXES, QUARTER_CAR
+from suspension_sim.app.study_config import AXES
 from suspension_sim.evaluation.criteria import load_criteria
 from suspension_sim.evaluation.paired_statistics import spread_or_bimodal
 from suspension_sim.evaluation.report.runs import controller_colours
@@ -205,17 +205,16 @@ def write_figures(atlas: Atlas, found: Sequence[Answer], claims: Sequence[Claim]
                   grid: Sequence[Sequence[str]], out: Path) -> list[Path]:
     """Every atlas figure into ``out``; their paths."""
     model = atlas.config.study_model
-    quarter_car = atlas.config.model == QUARTER_CAR   # the testbed's limit on F_dyn
-    comfort = 'Wk rms acc / passive' if quarter_car else f'{model.comfort[0]} / passive'
     holding, holding_title = model.road_holding
+    limited = model.road_holding_limited
     figures = [
-        curves_figure(atlas, 'comfort', comfort, out / 'study_degradation.png',
+        curves_figure(atlas, 'comfort', model.comfort_label, out / 'study_degradation.png',
                       'Comfort along each axis (mean, 95 % CI; hollow: a limit broken in '
                       'some run)'),
         curves_figure(atlas, holding, holding_title, out / 'study_road_holding.png',
                       'Road holding along each axis (mean, 95 % CI'
-                      + ('; dashed: the limit)' if quarter_car else ')'),
-                      limit=load_criteria().fdyn_rms_ratio_max if quarter_car else None),
+                      + ('; dashed: the limit)' if limited else ')'),
+                      limit=load_criteria().fdyn_rms_ratio_max if limited else None),
         win_map_figure(atlas, found, grid, out / 'study_win_map.png'),
     ]
     claim = claim_figure(atlas, claims, out / 'study_nn_claim.png')
