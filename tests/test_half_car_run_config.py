@@ -9,9 +9,10 @@ configuration held it) is scored with the configuration folder's, and says so.
 
 from pathlib import Path
 
+from older_bags import user_scenario, with_run_config
 import pytest
-from suspension_msgs_py.bag import BagReader, BagWriter
-from suspension_msgs_py.bag.attachments import attachment, RUN_CONFIG, YAML_MEDIA_TYPE
+from suspension_msgs_py.bag import BagReader
+from suspension_msgs_py.bag.attachments import attachment, RUN_CONFIG
 from suspension_msgs_py.config import config_dir
 from suspension_sim.app.cli import main
 from suspension_sim.app.graph import run_graph
@@ -23,21 +24,6 @@ import yaml
 pytestmark = pytest.mark.e2e
 
 MODEL = HalfCarModel
-USER_SCENARIO = """\
-name: my_b
-description: ISO 8608 class B at 20 m/s, a road of the user's own
-road:
-  kind: iso8608
-  class: B
-  speed: 20.0
-  n0: 0.1
-  n00: 0.011
-  seed: 7
-  sample_interval: 0.001
-  noise_convention: one_sided
-duration: 1.0
-score_window: [0.3, 1.0]
-"""
 
 
 @pytest.fixture(scope='module')
@@ -45,28 +31,13 @@ def recorded(tmp_path_factory):
     """Record a half-car run of a user's scenario file; return the bag and the graph's scores."""
     folder = tmp_path_factory.mktemp('user')
     scenario = folder / 'my_road.yaml'
-    scenario.write_text(USER_SCENARIO)
+    scenario.write_text(user_scenario(1.0))
     bag = folder / 'bag'
     result = run_graph(str(scenario), 'skyhook', timeout=300, progress=False, bag=str(bag),
                        model=MODEL.NAME)
     assert result.ok, result.report()
     scenario.unlink()
     return bag, result.record.scores
-
-
-def with_run_config(source: Path, target: Path, document: dict) -> Path:
-    """``source`` with every message as recorded and ``document`` as its run configuration."""
-    reader = BagReader(source)
-    with BagWriter(target) as writer:
-        writer.add_attachment(RUN_CONFIG, yaml.safe_dump(document, sort_keys=False).encode(),
-                              YAML_MEDIA_TYPE)
-        for name, info in reader.topic_info().items():
-            writer.add_topic(name, info.type_name, info.offered_qos_profiles,
-                             type_description_hash=info.type_description_hash)
-        for message in reader.messages():
-            writer.write(message.topic, message.data, message.log_time_ns,
-                         message.publish_time_ns)
-    return target
 
 
 def carried(bag: Path) -> dict:

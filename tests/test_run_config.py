@@ -11,7 +11,7 @@ from pathlib import Path
 import shutil
 import sys
 
-from older_bags import without_run_config
+from older_bags import user_scenario, without_run_config
 import pytest
 from suspension_msgs_py.bag import BagReader, BagWriter, repair
 from suspension_msgs_py.bag.attachments import RUN_CONFIG, YAML_MEDIA_TYPE
@@ -25,21 +25,6 @@ pytestmark = pytest.mark.e2e
 
 CONTROLLER_MODULE = MODULES['controller']
 REFERENCE = Path(__file__).resolve().parent.parent / 'bags' / 'bump_passive'
-USER_SCENARIO = """\
-name: my_b
-description: ISO 8608 class B at 20 m/s, a road of the user's own
-road:
-  kind: iso8608
-  class: B
-  speed: 20.0
-  n0: 0.1
-  n00: 0.011
-  seed: 7
-  sample_interval: 0.001
-  noise_convention: one_sided
-duration: 1.2
-score_window: [0.3, 1.2]
-"""
 
 
 @pytest.fixture(scope='module')
@@ -47,7 +32,7 @@ def recorded(tmp_path_factory):
     """Record a run of a user's scenario file; return the bag and the graph's scores."""
     folder = tmp_path_factory.mktemp('user')
     scenario = folder / 'my_road.yaml'
-    scenario.write_text(USER_SCENARIO)
+    scenario.write_text(user_scenario(1.2))
     bag = folder / 'bag'
     result = run_graph(str(scenario), 'tdannc', timeout=120, progress=False, bag=str(bag))
     assert result.ok, result.report()
