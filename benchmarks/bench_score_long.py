@@ -1,9 +1,12 @@
 """
 ``suspension score`` on long bags: wall time and peak RSS against the bag's length.
 
-Run: ``.venv/bin/python benchmarks/bench_score_long.py SOURCE --copies 1 5 60`` where
+Run: ``.venv/bin/python benchmarks/bench_score_long.py [SOURCE] --copies 5 60`` where
 SOURCE is a bag a lockstep graph recorded (``suspension graph --scenario random_d
---controller tdannc --duration 60 --bag SOURCE``). A graph run of an hour takes hours
+--controller tdannc --duration 60 --bag SOURCE``); without it, such a run (composed) is
+recorded first. ``make bench`` runs it with ``--copies 5 60``: 5 and 60 minutes. The
+summary line gives the longest bag's time over ``longest / shortest`` times the shortest's
+(the issue's "within 1.2x of 12 times the 5-minute bag's"). A graph run of an hour takes hours
 here, and on a loaded machine its recorder may lose states; so each long bag is SOURCE
 repeated ``copies`` times end to end: every message of every topic, its log times and its
 states' stamps shifted by the source's length, the plant's ``started`` event saying the
@@ -82,29 +85,55 @@ def repeated(source: Path, copies: int, target: Path) -> Path:
     return target
 
 
+def record_source(folder: Path, seconds: float) -> Path:
+    """Record ``seconds`` of a composed lockstep run (random_d, TDANNC) into ``folder``."""
+    from suspension_sim.app.graph import run_graph
+    target = folder / 'source'
+    result = run_graph('random_d', 'tdannc', duration=seconds, composed=True, progress=False,
+                       bag=str(target), keep_states=False, timeout=30 * seconds + 120)
+    if not result.ok:
+        raise SystemExit(f'bench_score_long: the source run failed: {result.report()}')
+    return target
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
-    parser.add_argument('source', help='a recorded lockstep bag (e.g. 60 s of random_d)')
+    parser.add_argument('source', nargs='?', default=None,
+                        help='a recorded lockstep bag (default: record --record s of '
+                             'random_d with TDANNC, composed, first)')
+    parser.add_argument('--record', type=float, default=60.0, metavar='SECONDS',
+                        help='length of the source run recorded without SOURCE (default 60)')
     parser.add_argument('--copies', type=int, nargs='+', default=[1, 5, 60])
     parser.add_argument('--keep', default=None, metavar='DIR',
                         help='write the bags into DIR and keep them (default: deleted)')
     args = parser.parse_args(argv)
     lines = ['| bag | states | size (MB) | score (s) | score peak RSS (MB) | status |',
              '|---|---:|---:|---:|---:|---|']
+    found = {}
     with tempfile.TemporaryDirectory(prefix='bench-score-long-') as folder:
+        source = (Path(args.source) if args.source
+                  else record_source(Path(folder), args.record))
+        length = (bag.BagReader(source).count(STATE) - 1) / 1000.0
+        print(f'source: {source if args.source else "recorded"}, {length:g} s', flush=True)
         for copies in args.copies:
-            target = repeated(Path(args.source), copies,
-                              Path(args.keep or folder) / f'x{copies}')
+            target = repeated(source, copies, Path(args.keep or folder) / f'x{copies}')
             size = sum(p.stat().st_size for p in target.iterdir()) / 2 ** 20
             count = bag.BagReader(target).count(STATE)
-            scored = score_soak(target)
-            lines.append(f'| {copies} x {args.source} | {count} | {size:.1f} | '
+            scored = found[copies] = score_soak(target)
+            lines.append(f'| {copies} x {length:g} s | {count} | {size:.1f} | '
                          f"{scored['seconds']:.2f} | {scored['peak_rss_mb']:.1f} | "
                          f"{scored['status']} {scored['stderr'][:80]} |")
             print(lines[-1], flush=True)
             if not args.keep:
                 shutil.rmtree(target)
     print('\n'.join(lines))
+    longest, shortest = max(found), min(found)
+    ratio = found[longest]['seconds'] / (longest / shortest * found[shortest]['seconds'])
+    print(f"summary: {longest} x {length:g} s: score {found[longest]['seconds']:.2f} s, peak "
+          f"RSS {found[longest]['peak_rss_mb']:.1f} MB, status {found[longest]['status']}; "
+          f"{shortest} x: {found[shortest]['seconds']:.2f} s, peak RSS "
+          f"{found[shortest]['peak_rss_mb']:.1f} MB; time ratio {ratio:.2f} of "
+          f"{longest / shortest:g} x the {shortest} x bag's")
     return 0
 
 

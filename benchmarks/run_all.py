@@ -35,8 +35,8 @@ from typing import Callable
 
 from summaries import (first, header_row, NOT_PARSED, row, summarize_batch, summarize_laws,
                        summarize_lockstep, summarize_model_seam, summarize_mpc,
-                       summarize_plant, summarize_realtime, summarize_score, summarize_study,
-                       Summary)
+                       summarize_plant, summarize_realtime, summarize_score,
+                       summarize_score_long, summarize_study, Summary)
 
 REPO = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
@@ -89,6 +89,11 @@ BENCHMARKS = [
               'Scoring throughput on a 10-minute 1 kHz bag, against independent readers '
               'decoding the same bag.',
               [], summarize_score),
+    Benchmark('score_long', 'bench_score_long.py',
+              '`suspension score` of long bags in a child process, wall time and peak RSS: a '
+              '60 s composed lockstep run recorded, then repeated end to end 5 and 60 times '
+              '(5 minutes, an hour).',
+              ['--copies', '5', '60'], summarize_score_long),
     Benchmark('batch', 'bench_batch.py',
               'Batched closed-loop member-steps per second at N = 1, 64, 1024, 4096 '
               '(TDANNC and passive), against the scalar simulate loop in the same run.',

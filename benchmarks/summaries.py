@@ -430,3 +430,35 @@ def summarize_laws(out: str) -> Summary:
     else:
         s.headline.append(('slowest law update, p99 (us)', NOT_PARSED, NOT_PARSED))
     return s
+
+
+# -- bench_score_long.py ------------------------------------------------------------------
+SCORE_LONG_ROW = re.compile(r'^\| (?P<copies>\d+) x (?P<length>[\d.]+) s \| (?P<states>\d+) \| '
+                            r'(?P<size>[\d.]+) \| (?P<time>[\d.]+) \| (?P<peak>[\d.]+) \| '
+                            r'(?P<status>-?\d+)[^|]*\|$', re.M)
+SCORE_LONG_SUMMARY = (r'^summary: (?P<copies>\d+) x (?P<length>[\d.]+) s: score '
+                      r'(?P<time>[\d.]+) s, peak RSS (?P<peak>[\d.]+) MB, status '
+                      r'(?P<status>-?\d+); (?P<short>\d+) x: (?P<short_time>[\d.]+) s, peak '
+                      r'RSS (?P<short_peak>[\d.]+) MB; time ratio (?P<ratio>[\d.]+) of '
+                      r'(?P<times>[\d.]+) x')
+
+
+def summarize_score_long(out: str) -> Summary:
+    s = Summary()
+    # Each row is printed as it is measured and again in the final table: once each here.
+    rows = list({m['copies']: m for m in SCORE_LONG_ROW.finditer(out)}.values())
+    s.table += header_row('bag', 'states', 'size (MB)', 'score (s)', 'score peak RSS (MB)',
+                          'exit status')
+    for m in rows:
+        s.table.append(row(f'{m["copies"]} x {m["length"]} s', m['states'], m['size'],
+                           m['time'], m['peak'], m['status']))
+    if not rows:
+        s.table.append(row(None, None, None, None, None, None))
+    m = first(SCORE_LONG_SUMMARY, out)
+    minutes = (f'{int(m["copies"]) * float(m["length"]) / 60:g} min' if m else NOT_PARSED)
+    s.headline.append((
+        f'score of a {minutes} bag: peak RSS (MB)', cell(group(m, 'peak')),
+        (f'{m["time"]} s, {m["ratio"]} of {m["times"]} x the '
+         f'{int(m["short"]) * float(m["length"]) / 60:g}-min bag\'s {m["short_time"]} s '
+         f'(peak {m["short_peak"]} MB); exit status {m["status"]}') if m else NOT_PARSED))
+    return s

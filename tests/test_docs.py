@@ -121,6 +121,29 @@ def test_the_realtime_summary_reads_every_figure_bench_realtime_prints(run_all):
     assert any(note.startswith('Target (issue 26)') for note in summary.notes)
 
 
+def test_the_long_score_summary_reads_every_figure_bench_score_long_prints(run_all):
+    # bench_score_long.py's output as it printed it (--copies 5 60, beside a benchmark).
+    printed = '\n'.join([
+        'source: recorded, 60 s',
+        '| 5 x 60 s | 300001 | 62.6 | 2.95 | 106.9 | 0  |',
+        '| 60 x 60 s | 3600001 | 752.4 | 16.33 | 197.4 | 0  |',
+        '| bag | states | size (MB) | score (s) | score peak RSS (MB) | status |',
+        '|---|---:|---:|---:|---:|---|',
+        '| 5 x 60 s | 300001 | 62.6 | 2.95 | 106.9 | 0  |',
+        '| 60 x 60 s | 3600001 | 752.4 | 16.33 | 197.4 | 0  |',
+        "summary: 60 x 60 s: score 16.33 s, peak RSS 197.4 MB, status 0; 5 x: 2.95 s, peak "
+        "RSS 106.9 MB; time ratio 0.46 of 12 x the 5 x bag's",
+    ])
+    summary = run_all.summarize_score_long(printed)
+    table = '\n'.join(summary.table)
+    assert table.count('| 60 x 60 s | 3600001 | 752.4 | 16.33 | 197.4 | 0 |') == 1
+    assert len(summary.table) == 4
+    assert 'not parsed' not in table
+    assert summary.headline == [(
+        'score of a 60 min bag: peak RSS (MB)', '197.4',
+        "16.33 s, 0.46 of 12 x the 5-min bag's 2.95 s (peak 106.9 MB); exit status 0")]
+
+
 def test_the_docs_point_at_nothing_outside_the_repository():
     for path in [REPO / 'README.md', *sorted((REPO / 'docs').glob('*.md'))]:
         text = path.read_text()
