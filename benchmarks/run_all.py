@@ -5,8 +5,8 @@ Run: ``make bench`` (or ``.venv/bin/python benchmarks/run_all.py [--out docs/ben
 [--only plant,score] [--quick] [--readme README.md]``).
 
 Runs ``bench_plant.py``, ``bench_lockstep.py``, ``bench_realtime.py``, ``bench_score.py``,
-``bench_batch.py``, ``bench_model_seam.py``, ``bench_laws.py``, ``bench_study.py`` and
-``bench_mpc.py`` (the MPC's solve times) one after the other, each as a subprocess of this
+``bench_score_long.py`` (score of 5-minute and 1-hour bags), ``bench_batch.py``,
+``bench_model_seam.py``, ``bench_laws.py``, ``bench_study.py`` and ``bench_mpc.py`` (the MPC's solve times) one after the other, each as a subprocess of this
 same Python, from the repository root, and writes a markdown file: the machine, the date
 and the git revision; then per benchmark the exact command line, its wall time, a table of
 the headline figures parsed from its output and the whole output. A figure that cannot be
