@@ -316,9 +316,11 @@ def headline_quote(benchmarks_text: str) -> str:
     end = start
     while end < len(lines) and lines[end].startswith('|'):
         end += 1
-    facts = [line for line in lines[:start] if line.startswith(('- date:', '- git revision:',
-                                                               '- cores:', '- CPU:'))]
-    return '\n'.join([QUOTE_BEGIN, '', *facts, '', *lines[start:end], '', QUOTE_END])
+    facts = [line[2:] for line in lines[:start]
+             if line.startswith(('- date:', '- git revision:', '- cores:', '- CPU:'))]
+    # One line: the README is a front page.
+    return '\n'.join([QUOTE_BEGIN, '', f'Measured on {"; ".join(facts)}.', '',
+                      *lines[start:end], '', QUOTE_END])
 
 
 def quote_into(readme: Path, benchmarks: Path) -> bool:

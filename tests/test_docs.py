@@ -30,7 +30,7 @@ def test_the_readme_quotes_the_headline_figures_of_docs_benchmarks(run_all):
     readme = (REPO / 'README.md').read_text()
     quote = run_all.headline_quote((REPO / 'docs' / 'benchmarks.md').read_text())
     assert quote in readme, 'README.md: run make bench (or run_all.py --quote-only)'
-    assert '| bench_realtime.py |' in quote and '- git revision:' in quote
+    assert '| bench_realtime.py |' in quote and '; git revision: `' in quote
 
 
 def test_quote_into_replaces_only_what_lies_between_the_markers(run_all, tmp_path):
@@ -43,7 +43,7 @@ def test_quote_into_replaces_only_what_lies_between_the_markers(run_all, tmp_pat
     text = readme.read_text()
     assert text.startswith('before\n') and text.endswith('\nafter\n')
     assert '| x | 1 |' in text and 'stale' not in text and 'rest' not in text
-    assert '- date: today' in text
+    assert 'Measured on date: today; git revision: `abc`.' in text
     readme.write_text('no markers\n')
     assert not run_all.quote_into(readme, benchmarks)
 
