@@ -10,6 +10,8 @@ siblings) are shared: the controllers' gain table uses the same ones.
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import os
 from pathlib import Path
@@ -141,7 +143,7 @@ def parse_yaml(text: str, source: str | os.PathLike) -> 'Fields':
     """
     path = source
     try:
-        data = yaml.safe_load(text)
+        data = copy.deepcopy(_parsed(text))
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f' at line {mark.line + 1}' if mark is not None else ''
@@ -151,6 +153,19 @@ def parse_yaml(text: str, source: str | os.PathLike) -> 'Fields':
     if not isinstance(data, Mapping):
         raise ConfigError(f'{path}: expected a mapping at top level, got {type(data).__name__}')
     return Fields(data, str(path))
+
+
+@functools.lru_cache(maxsize=64)
+def _parsed(text: str) -> Any:
+    """
+    Return ``yaml.safe_load(text)``, parsed once per text in this process.
+
+    A run reads the same few files again and again (``simulate`` alone parses six; a tune
+    or a test suite runs it thousands of times), and the pure-Python parser took about a
+    quarter of a 3 s ``simulate`` run. The callers get a deep copy, so nothing they change
+    reaches the cache; a text that does not parse is not cached.
+    """
+    return yaml.safe_load(text)
 
 
 class Fields:
