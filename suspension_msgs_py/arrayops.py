@@ -93,7 +93,8 @@ def shared_or_array(values: Sequence, dtype: type | None = float):
     """
     convert = (lambda v: v) if dtype is None else dtype
     first = convert(values[0])
-    if all(convert(v) == first for v in values):
+    # The members of a batch often share one object: the identity check is the cheap test.
+    if all(v is values[0] for v in values) or all(convert(v) == first for v in values):
         return first
     return np.array(values, dtype=dtype)
 

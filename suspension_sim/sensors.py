@@ -28,6 +28,7 @@ accelerometers are given in the data sheet's units (ug/sqrt(Hz), mg, g), convert
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+import functools
 import math
 import os
 from pathlib import Path
@@ -63,8 +64,9 @@ class ChannelSpec:
     resolution: float = 0.0
     delay: int = 0
 
-    @property
+    @functools.cached_property
     def ideal(self) -> bool:
+        # Cached: a batch asks every member's spec, most often one object shared by all.
         return self == ChannelSpec()
 
 
@@ -78,7 +80,7 @@ class SensorConfig:
     seed: int = 0
     name: str = 'ideal'
 
-    @property
+    @functools.cached_property
     def ideal(self) -> bool:
         return all(getattr(self, c).ideal for c in CHANNELS)
 

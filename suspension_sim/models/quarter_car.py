@@ -127,7 +127,8 @@ class QuarterCarModel(VehicleModel):
         defl = x_c - x_w
         rate = v_c - v_w
         spring = p.spring_linear * defl + p.spring_cubic * defl * defl * defl
-        if ops.any(p.bump_stop):
+        # Most steps touch no stop, and then adding its 0 would leave the spring as it is.
+        if ops.any(p.bump_stop) and ops.any(ops.abs(defl) > p.travel_limit):
             spring = spring + ops.where(p.bump_stop, bump_stop_force(
                 defl, rate, p.travel_limit, p.bump_stop_stiffness, p.bump_stop_damping, ops),
                 0.0)
@@ -136,8 +137,10 @@ class QuarterCarModel(VehicleModel):
             p.friction_suspension_scaling * rate)
         guide = p.friction_body_force * ops.tanh(p.friction_body_scaling * v_c)
         tire = tire_force(x_w, v_w, height, velocity, p, sprung_mass, ops)
-        acc_c = (-spring - damping - guide + force) / sprung_mass
-        acc_w = (spring + damping - tire - force) / p.unsprung_mass
+        # -spring - damping is -(spring + damping) exactly: one sum serves both bodies.
+        total = spring + damping
+        acc_c = (-total - guide + force) / sprung_mass
+        acc_w = (total - tire - force) / p.unsprung_mass
         return (v_c, acc_c, v_w, acc_w)
 
     @staticmethod
