@@ -4,8 +4,9 @@
 Run: ``.venv/bin/python benchmarks/bench_score_long.py [SOURCE] --copies 5 60`` where
 SOURCE is a bag a lockstep graph recorded (``suspension graph --scenario random_d
 --controller tdannc --duration 60 --bag SOURCE``); without it, such a run (composed) is
-recorded first. ``make bench`` runs it with ``--copies 5 60``: 5 and 60 minutes. The
-summary line gives the longest bag's time over ``longest / shortest`` times the shortest's
+recorded first. ``make bench`` runs it as by default, ``--copies 1 5 60``: 1, 5 and 60
+minutes. The summary line gives the longest bag's time over ``longest / reference`` times
+the reference's, the reference being the 5 copies where they were scored, else the fewest
 (the issue's "within 1.2x of 12 times the 5-minute bag's"). A graph run of an hour takes hours
 here, and on a loaded machine its recorder may lose states; so each long bag is SOURCE
 repeated ``copies`` times end to end: every message of every topic, its log times and its
@@ -127,7 +128,9 @@ def main(argv: list[str] | None = None) -> int:
             if not args.keep:
                 shutil.rmtree(target)
     print('\n'.join(lines))
-    longest, shortest = max(found), min(found)
+    # The reference is the 5-minute bag when there is one.
+    longest = max(found)
+    shortest = 5 if 5 in found and longest != 5 else min(found)
     ratio = found[longest]['seconds'] / (longest / shortest * found[shortest]['seconds'])
     print(f"summary: {longest} x {length:g} s: score {found[longest]['seconds']:.2f} s, peak "
           f"RSS {found[longest]['peak_rss_mb']:.1f} MB, status {found[longest]['status']}; "

@@ -2,12 +2,13 @@
 Run every benchmark script and write their figures to one markdown file.
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/run_all.py [--out docs/benchmarks.md]
-[--only plant,score] [--quick] [--readme README.md]``).
+[--only plant,score [--merge]] [--quick] [--readme README.md]``).
 
 Runs ``bench_plant.py``, ``bench_lockstep.py``, ``bench_realtime.py``, ``bench_score.py``,
-``bench_score_long.py`` (score of 5-minute and 1-hour bags), ``bench_batch.py``,
-``bench_model_seam.py``, ``bench_laws.py``, ``bench_study.py`` and ``bench_mpc.py`` (the MPC's solve times) one after the other, each as a subprocess of this
-same Python, from the repository root, and writes a markdown file: the machine, the date
+``bench_score_long.py`` (score of 1-minute, 5-minute and 1-hour bags), ``bench_batch.py``,
+``bench_model_seam.py``, ``bench_laws.py``, ``bench_study.py`` and ``bench_mpc.py`` (the
+MPC's solve times) one after the other, each as a subprocess of this same Python, from the
+repository root, and writes a markdown file: the machine, the date
 and the git revision; then per benchmark the exact command line, its wall time, a table of
 the headline figures parsed from its output and the whole output. A figure that cannot be
 parsed is written as "not parsed", never guessed: the raw output is always kept. A script
@@ -91,9 +92,9 @@ BENCHMARKS = [
               [], summarize_score),
     Benchmark('score_long', 'bench_score_long.py',
               '`suspension score` of long bags in a child process, wall time and peak RSS: a '
-              '60 s composed lockstep run recorded, then repeated end to end 5 and 60 times '
-              '(5 minutes, an hour).',
-              ['--copies', '5', '60'], summarize_score_long),
+              '60 s composed lockstep run recorded, then repeated end to end 1, 5 and 60 '
+              'times (a minute, 5 minutes, an hour).',
+              [], summarize_score_long),
     Benchmark('batch', 'bench_batch.py',
               'Batched closed-loop member-steps per second at N = 1, 64, 1024, 4096 '
               '(TDANNC and passive), against the scalar simulate loop in the same run.',
@@ -302,6 +303,58 @@ def render(results: list[Result], args, started: str, total_wall: float,
     return '\n'.join(lines) + '\n'
 
 
+def merged(old_text: str, new_text: str, scripts: list[str], note: str) -> str:
+    """
+    Return ``old_text`` with the headline rows and sections of ``scripts`` from ``new_text``.
+
+    ``--merge``: the figures of the benchmarks re-run replace theirs, in place; the others
+    stay as measured before, and ``note`` (which ones, at which revision, when) is added
+    under the file's revision line and at the top of each replaced section.
+    """
+    old, new = old_text.splitlines(), new_text.splitlines()
+
+    def section(lines: list[str], script: str) -> tuple[int, int] | None:
+        if f'## {script}' not in lines:
+            return None
+        start = lines.index(f'## {script}')
+        end = next((i for i in range(start + 1, len(lines))
+                    if lines[i].startswith('## bench_')), len(lines))
+        return start, end
+
+    def rows(lines: list[str], script: str) -> list[str]:
+        return [line for line in lines if line.startswith(f'| {script} |')]
+
+    table_end = old.index('## Headline figures') + 2       # its last row, below
+    while table_end + 1 < len(old) and old[table_end + 1].startswith('|'):
+        table_end += 1
+    out: list[str] = []
+    placed: set[str] = set()
+    for i, line in enumerate(old):
+        script = next((s for s in scripts if line.startswith(f'| {s} |')), None)
+        if script is not None:
+            if script not in placed:
+                out += rows(new, script)
+                placed.add(script)
+            continue
+        out.append(line)
+        if i == table_end:
+            out += [r for s in scripts if s not in placed for r in rows(new, s)]
+            placed.update(scripts)
+        if line.startswith('- git revision:'):
+            out.append(f'- re-measured since: {note}')
+    for script in scripts:
+        found, fresh = section(out, script), section(new, script)
+        if fresh is None:
+            continue
+        body = new[fresh[0]:fresh[1]]
+        body[1:1] = ['', f'Re-measured alone: {note}.']
+        if found is None:
+            out += [''] + body
+        else:
+            out[found[0]:found[1]] = body
+    return '\n'.join(out).rstrip('\n') + '\n'
+
+
 def headline_quote(benchmarks_text: str) -> str:
     """
     Return the README's quote of a benchmarks file: its date, revision and headline table.
@@ -341,6 +394,9 @@ def main() -> int:
                              'to the current directory)')
     parser.add_argument('--only', default=None, metavar='NAME[,NAME]',
                         help='run only these: ' + ', '.join(b.name for b in BENCHMARKS))
+    parser.add_argument('--merge', action='store_true',
+                        help="with --only: replace only those benchmarks' figures in the "
+                             'existing --out, saying so (the README is quoted again)')
     parser.add_argument('--quick', action='store_true',
                         help='shorter settings: bench_lockstep --repeat 1, bench_realtime '
                              '--quick (the others as by default)')
@@ -359,6 +415,8 @@ def main() -> int:
         return 0
 
     chosen = BENCHMARKS
+    if args.merge and (not args.only or not Path(args.out).is_file()):
+        parser.error('--merge needs --only NAME[,NAME] and an existing --out file')
     if args.only:
         names = [n.strip().removeprefix('bench_').removesuffix('.py')
                  for n in args.only.split(',') if n.strip()]
@@ -379,11 +437,16 @@ def main() -> int:
         print(f'\ninterrupted: {out} not written', file=sys.stderr)
         return 130
     text = render(results, args, started, time.monotonic() - t0, machine_rows, revision)
+    if args.merge:
+        scripts = [r.bench.script for r in results]
+        text = merged(out.read_text(), text, scripts,
+                      f'{", ".join(scripts)} at {revision.split(" (")[0]} on {started} '
+                      f'(`run_all.py --only {args.only} --merge`)')
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + '.tmp')
     tmp.write_text(text)
     tmp.replace(out)
-    if args.readme and not args.only and quote_into(Path(args.readme), out):
+    if args.readme and (args.merge or not args.only) and quote_into(Path(args.readme), out):
         print(f'quoted the headline figures into {args.readme}', file=sys.stderr)
     bad = [r.bench.script for r in results if failed(r)]
     print(f'wrote {out}' + (f'; FAILED: {", ".join(bad)}' if bad else ''), file=sys.stderr)

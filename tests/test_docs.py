@@ -48,6 +48,31 @@ def test_quote_into_replaces_only_what_lies_between_the_markers(run_all, tmp_pat
     assert not run_all.quote_into(readme, benchmarks)
 
 
+def test_a_merge_replaces_only_the_re_run_benchmarks(run_all):
+    def document(revision: str, figures: dict[str, list[str]]) -> str:
+        lines = ['# Benchmarks', '', f'- git revision: `{revision}`', '', '## Headline figures',
+                 '', '| benchmark | figure | value | ratios |', '|---|---|---|---|']
+        lines += [f'| {script} | {value} |' for script, values in figures.items()
+                  for value in values]
+        for script, values in figures.items():
+            lines += ['', f'## {script}', '', f'what {script}', '', *values]
+        return '\n'.join(lines) + '\n'
+    old = document('old', {'bench_a.py': ['a1'], 'bench_b.py': ['b1', 'b2'],
+                           'bench_c.py': ['c1']})
+    new = document('new', {'bench_b.py': ['B1'], 'bench_d.py': ['D1']})
+    text = run_all.merged(old, new, ['bench_b.py', 'bench_d.py'], 'b and d at new')
+    lines = text.splitlines()
+    assert lines[2:4] == ['- git revision: `old`', '- re-measured since: b and d at new']
+    table = [line for line in lines if line.startswith('| bench_')]
+    assert table == ['| bench_a.py | a1 |', '| bench_b.py | B1 |', '| bench_c.py | c1 |',
+                     '| bench_d.py | D1 |']
+    b = lines.index('## bench_b.py')
+    assert lines[b:b + 6] == ['## bench_b.py', '', 'Re-measured alone: b and d at new.', '',
+                              'what bench_b.py', '']
+    assert 'b2' not in lines and lines.count('a1') == 1 and lines[-1] == 'D1'
+    assert lines.index('## bench_c.py') < lines.index('## bench_d.py')
+
+
 def test_the_study_summary_reads_every_figure_bench_study_prints(run_all):
     # bench_study.py's lines as it printed them in a short run (--sweep quick
     # --replicates 1 --duration 0.5 --no-tune; so few runs that two workers gain little):
@@ -131,7 +156,7 @@ def test_the_long_score_summary_reads_every_figure_bench_score_long_prints(run_a
         '|---|---:|---:|---:|---:|---|',
         '| 5 x 60 s | 300001 | 62.6 | 2.95 | 106.9 | 0  |',
         '| 60 x 60 s | 3600001 | 752.4 | 16.33 | 197.4 | 0  |',
-        "summary: 60 x 60 s: score 16.33 s, peak RSS 197.4 MB, status 0; 5 x: 2.95 s, peak "
+        'summary: 60 x 60 s: score 16.33 s, peak RSS 197.4 MB, status 0; 5 x: 2.95 s, peak '
         "RSS 106.9 MB; time ratio 0.46 of 12 x the 5 x bag's",
     ])
     summary = run_all.summarize_score_long(printed)
