@@ -219,14 +219,26 @@ def stream_run(path, resolve: Callable[[RunRecord], tuple[Any, Any]],
 
     """
     path = Path(path)
-    reader = _open(path)
-    config = bag_run_config(path, reader)
-    step_ns = seconds_to_ns((config.plant if config is not None else load_plant()).step)
+    reader, config, step_ns = _opened(path)
     acceleration = SampleFile()
     try:
         return _stream(path, reader, config, step_ns, resolve, window, acceleration)
     finally:
         acceleration.close()
+
+
+def _opened(path: Path) -> tuple:
+    """Return the bag's reader, its run configuration (or None) and its plant's step (ns)."""
+    reader = _open(path)
+    config = bag_run_config(path, reader)
+    return reader, config, seconds_to_ns((config.plant if config is not None
+                                          else load_plant()).step)
+
+
+def _decoded(raw_events: list) -> list[dict]:
+    """Return the events gathered as ``(log time, order, CDR)``, decoded, in log order."""
+    return [e for *_, data in sorted(raw_events, key=lambda item: item[:2])
+            for e in decode_events(data)]
 
 
 def _stream(path: Path, reader, config, step_ns: int, resolve, window,
@@ -332,8 +344,7 @@ def _finish(run: RunRecord, scored: dict, stats: list[WindowStats],
 def streamed_record(path: Path, reader, config, decoder: StateDecoder, raw_events: list,
                     gaps: StampGaps, mass: MassTrace) -> RunRecord:
     """Return the record ``load_run`` would return, without its samples."""
-    events = [e for *_, data in sorted(raw_events, key=lambda item: item[:2])
-              for e in decode_events(data)]
+    events = _decoded(raw_events)
     started = _first(events, 'started', 'plant')
     gains = _details(_first(events, 'controller_active'))
     law = gains.pop('controller', None)
@@ -370,16 +381,12 @@ def stream_coverage(path) -> Coverage:
     that is not a recorded run.
     """
     path = Path(path)
-    reader = _open(path)
-    config = bag_run_config(path, reader)
-    gaps = StampGaps(seconds_to_ns((config.plant if config is not None
-                                    else load_plant()).step))
+    reader, _, step_ns = _opened(path)
+    gaps = StampGaps(step_ns)
     raw_events: list = []
     for t_ns, _ in state_blocks(path, reader, StateDecoder(), raw_events):
         gaps.add(t_ns)
     if not gaps.count:
         raise NotStreamable(f'no message on {STATE}')
-    events = [e for *_, data in sorted(raw_events, key=lambda item: item[:2])
-              for e in decode_events(data)]
-    steps = _details(_first(events, 'started', 'plant')).get('steps')
+    steps = _details(_first(_decoded(raw_events), 'started', 'plant')).get('steps')
     return gaps.coverage(None if steps is None else int(steps))
