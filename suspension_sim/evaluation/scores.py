@@ -23,7 +23,7 @@ import math
 import numpy as np
 from suspension_sim.evaluation import long_records
 from suspension_sim.evaluation.streaming import BasicScores, Running
-from suspension_sim.evaluation.weighting import wk_rms
+from suspension_sim.evaluation.weighting import bin_spacing, check_sampling_rate, wk_rms
 
 #: The names :func:`basic_scores` returns, in report order.
 BASIC_SCORES = ('acc_max', 'acc_min', 'acc_rms', 'defl_max', 'defl_std', 'fdyn_max',
@@ -318,14 +318,13 @@ def acceleration_spectrum(acc, fs: float, f_max: float | None = 10.0):
         removed; a sine between bins leaks into its neighbours.
 
     """
-    if not (math.isfinite(fs) and fs > 0):
-        raise ValueError(f'the sampling rate must be positive and finite, got {fs!r} Hz')
+    check_sampling_rate(fs)
     if long_records.is_long(acc):
         # Only the bins up to f_max, a block at a time (long_records), in bounded memory.
         n = len(acc)
         wanted = n // 2 + 1 if f_max is None else min(n // 2 + 1,
                                                       int(f_max * n / fs * (1 + 1e-9)) + 2)
-        f = np.arange(wanted, dtype=int) * (1.0 / (n * (1.0 / fs)))   # as rfftfreq
+        f = np.arange(wanted, dtype=int) * bin_spacing(n, fs)      # as rfftfreq
         blocks = long_records.rfft_blocks(acc, bins=wanted)
         spectrum = np.concatenate([bins for _, bins in blocks])
     else:
@@ -371,8 +370,7 @@ def welch_psd(x, fs: float, segment: float = 2.0):
     x = np.asarray(x, dtype=float)
     if x.ndim != 1 or x.size < 8:
         raise ValueError('the spectrum needs a 1-D signal with at least 8 samples')
-    if not (math.isfinite(fs) and fs > 0):
-        raise ValueError(f'the sampling rate must be positive and finite, got {fs!r} Hz')
+    check_sampling_rate(fs)
     n = min(x.size, max(8, int(round(segment * fs))))
     hop = n // 2
     window = 0.5 - 0.5 * np.cos(2.0 * math.pi * np.arange(n) / n)   # periodic Hann

@@ -98,16 +98,17 @@ def _check_signal(signal, fs: float) -> np.ndarray:
     x = np.asarray(signal, dtype=float)
     if x.ndim == 0 or x.shape[-1] == 0:
         raise ValueError('the signal has no samples')
-    _check_rate(fs)
+    check_sampling_rate(fs)
     return x
 
 
-def _check_rate(fs: float) -> None:
+def check_sampling_rate(fs: float) -> None:
+    """Refuse a sampling rate ``fs`` (Hz) that is not positive and finite (ValueError)."""
     if not (math.isfinite(fs) and fs > 0):
         raise ValueError(f'the sampling rate must be positive and finite, got {fs!r} Hz')
 
 
-def _bin_spacing(n: int, fs: float) -> float:
+def bin_spacing(n: int, fs: float) -> float:
     """Return the bins' spacing (Hz) as ``numpy.fft.rfftfreq(n, 1 / fs)`` computes it."""
     return 1.0 / (n * (1.0 / fs))
 
@@ -138,7 +139,7 @@ def wk_weighted(signal, fs: float) -> np.ndarray:
     # The bins' frequencies and responses a block at a time: the same values as
     # ``wk_response(np.fft.rfftfreq(n, 1 / fs))`` (element by element), without the
     # half-dozen complex temporaries of every bin at once (an hour at 1 kHz: 200 MB).
-    spacing = _bin_spacing(n, fs)
+    spacing = bin_spacing(n, fs)
     bins = spectrum.shape[-1]
     for start in range(0, bins, RESPONSE_BLOCK):
         stop = min(bins, start + RESPONSE_BLOCK)
@@ -165,7 +166,7 @@ def wk_rms(signal, fs: float):
 
     """
     if long_records.is_long(signal):
-        _check_rate(fs)
+        check_sampling_rate(fs)
         return _long_wk_rms(signal, fs)
     y = wk_weighted(signal, fs)
     value = Running(('rms',), y.shape[:-1]).add(y).rms()
@@ -182,7 +183,7 @@ def _long_wk_rms(samples, fs: float) -> float:
     ``numpy.fft.irfft`` takes them.
     """
     n = len(samples)
-    spacing = _bin_spacing(n, fs)
+    spacing = bin_spacing(n, fs)
     power = 0.0
     for first, bins in long_records.rfft_blocks(samples):
         index = np.arange(first, first + bins.size)
