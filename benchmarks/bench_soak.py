@@ -17,10 +17,14 @@ Measures, on this machine:
 - ``suspension score`` of that bag as a user runs it (a subprocess): wall time and peak
   RSS (the child's ``VmHWM``, read every 10 ms while it runs);
 - with ``--realtime S``: the same in real time with the recorder, plus the plant's missed
-  and late steps over the whole run (its ``finished`` event; they are not split per
-  minute here);
+  and late steps over the whole run (its ``finished`` event), its missed steps per minute
+  over the first and the last ten minutes (a third of the run each when it is shorter
+  than 30 minutes; from the cumulative counts of its ``realtime_stats`` events, one a
+  second), the controller's deadline misses apart, and whether the recorder got every
+  message (its ``recorder_summary``: no gap, nothing missing at the end);
 - with ``--study``: a study through the embedded Dask cluster, the client's (this
-  process's) RSS after 10 % and 100 % of its tasks.
+  process's) RSS after 10 % and 100 % of its tasks; ``--study-runs N`` raises the study's
+  replicates until it has at least N runs (the issue's soak: 20,000).
 
 Nothing is asserted; the figures are printed as a markdown table (and written to
 ``--out``).
@@ -55,30 +59,72 @@ def graph_soak(duration: float, mode: str, folder: Path) -> dict:
     from suspension_sim.app.graph import run_graph
 
     samples: dict[str, dict[str, int | None]] = {'10 %': {}, '100 %': {}}
+    started = time.monotonic()
 
     def sample(which: str, processes) -> None:
         samples[which]['supervisor'] = rss()
         for name, process in processes.items():
             samples[which][name] = rss(process.pid)
 
+    tenths = [0]
+
     def on_progress(sim_time: float, processes) -> None:
         if not samples['10 %'] and sim_time >= 0.1 * duration:
             sample('10 %', processes)
+        if sim_time >= (tenths[0] + 1) * 0.1 * duration - 1e-9:     # a progress line
+            tenths[0] = int(sim_time / (0.1 * duration) + 1e-9)
+            print(f'soak: {mode} {sim_time:.0f} / {duration:g} s of sim time, '
+                  f'{time.monotonic() - started:.0f} s of wall time', file=sys.stderr,
+                  flush=True)
         # The last look before the plant ends: 99.9 % or later of the sim time.
         if sim_time >= 0.999 * duration - 0.002:
             sample('100 %', processes)
 
     bag = folder / f'soak_{mode}'
-    started = time.monotonic()
     result = run_graph('random_d', 'tdannc', mode=mode, duration=duration,
                        timeout=duration * 20 + 600, progress=False, on_progress=on_progress,
                        bag=str(bag), keep_states=False)
     wall = time.monotonic() - started
     size = sum(p.stat().st_size for p in bag.iterdir())
+    events = result.record.events
     return {'mode': mode, 'duration': duration, 'ok': result.ok, 'wall': wall,
             'samples': samples, 'bag': bag, 'bag_bytes': size,
             'bag_mb_per_min': size / MB / (duration / 60.0),
-            'finished': result.finished or {}}
+            'finished': result.finished or {}, 'per_minute': missed_per_minute(events),
+            'recorder': recorder_complete(events)}
+
+
+def missed_per_minute(events: list[dict]) -> tuple[float, float, float] | None:
+    """
+    Return the plant's missed steps per minute in the first and last window, and its length.
+
+    The window is ten minutes, or a third of the run when it is shorter than 30 minutes.
+    The counts are the cumulative ``missed`` of the plant's ``realtime_stats`` events (one
+    every 1000 steps, stamped with sim time, which follows the wall clock in real time),
+    with the ``finished`` event as the last; None without them (a lockstep run).
+    """
+    marks = [(0.0, 0)] + [(float(e['t']), int(e['missed'])) for e in events
+                          if e.get('node') == 'plant' and 'missed' in e
+                          and e['kind'] in ('realtime_stats', 'finished')]
+    if len(marks) < 3:
+        return None
+    end = marks[-1][0]
+    window = min(600.0, end / 3.0)
+
+    def missed_at(t: float) -> int:
+        return max((count for stamp, count in marks if stamp <= t + 1e-9), default=0)
+
+    first = missed_at(window) / (window / 60.0)
+    last = (marks[-1][1] - missed_at(end - window)) / (window / 60.0)
+    return first, last, window
+
+
+def recorder_complete(events: list[dict]) -> bool | None:
+    """Whether the recorder's summary reports every message (None: no summary)."""
+    summary = next((e for e in events if e['kind'] == 'recorder_summary'), None)
+    if summary is None:
+        return None
+    return int(summary.get('gaps', 1)) == 0 and int(summary.get('missing_tail', 1)) == 0
 
 
 def _high_water(pid: int) -> int | None:
@@ -114,14 +160,22 @@ def score_soak(bag: Path) -> dict:
             'stderr': error}
 
 
-def study_soak(which: str, folder: Path) -> dict:
-    """Run a study on the embedded cluster; the client's RSS after 10 % and 100 % of tasks."""
+def study_soak(which: str, folder: Path, runs: int = 0) -> dict:
+    """
+    Run a study on the embedded cluster; the client's RSS after 10 % and 100 % of tasks.
+
+    ``runs``: raise the replicates (paired road seeds) until the study has at least that
+    many runs (0: the study's own).
+    """
     from suspension_sim.app.study import pending_tasks, run_study, study_gains
     from suspension_sim.app.study_config import load_study, plan_study
 
     config = load_study(quick=which == 'quick')
     if which == 'quick':
         config = replace(config, duration=min(config.duration, 1.0))
+    per_replicate = len(plan_study(config)) // config.replicates
+    if runs > len(plan_study(config)):
+        config = replace(config, replicates=-(-runs // per_replicate))
     tasks = len(pending_tasks(config, {}, study_gains(config)))
     seen: dict[str, int | None] = {}
 
@@ -158,35 +212,69 @@ def report(graphs: list[dict], scores: list[dict], study: dict | None) -> str:
         lines.append(f"| study {study['runs']} runs ({study['tasks']} tasks, "
                      f"{study['seconds']:.0f} s) | client | {_mb(a)} | {_mb(b)} | {growth} |")
     lines += ['', '| run | ok | wall (s) | bag (MB) | bag per sim minute (MB) | score (s) | '
-              'score peak RSS (MB) | missed / late steps |',
-              '|---|---|---:|---:|---:|---:|---:|---|']
+              'score peak RSS (MB) | missed / late steps | missed per minute, first / last '
+              'window | controller misses | recorder complete |',
+              '|---|---|---:|---:|---:|---:|---:|---|---|---:|---|']
     for run, scored in zip(graphs, scores):
-        finished = run['finished']
+        finished, per_minute = run['finished'], run['per_minute']
+        rates = '-' if per_minute is None else \
+            f'{per_minute[0]:.2f} / {per_minute[1]:.2f} ({per_minute[2] / 60:g} min)'
         lines.append(
             f"| {run['mode']} {run['duration']:g} s | {run['ok']} | {run['wall']:.1f} | "
             f"{run['bag_bytes'] / MB:.2f} | {run['bag_mb_per_min']:.2f} | "
             f"{scored['seconds']:.2f} | {scored['peak_rss_mb']:.1f} | "
-            f"{finished.get('missed', '-')} / {finished.get('late', '-')} |")
+            f"{finished.get('missed', '-')} / {finished.get('late', '-')} | {rates} | "
+            f"{finished.get('controller_misses', '-')} | {run['recorder']} |")
+    lines += ['', summary_line(graphs, scores, study)]
     return '\n'.join(lines)
+
+
+def summary_line(graphs: list[dict], scores: list[dict], study: dict | None) -> str:
+    """One line of the soak's headline figures (``run_all.py`` quotes it)."""
+    growths = []
+    for run in graphs:
+        first, last = run['samples']['10 %'], run['samples']['100 %']
+        growths += [((last[name] - first[name]) / MB, f"{run['mode']} {name}")
+                    for name in last if first.get(name) is not None and last[name] is not None]
+    if study is not None and None not in (study['rss'].get('10 %'), study['rss'].get('100 %')):
+        growths.append(((study['rss']['100 %'] - study['rss']['10 %']) / MB, 'study client'))
+    largest = max(growths, default=None)
+    parts = ['soak summary: largest RSS growth between 10 % and 100 % '
+             + ('-' if largest is None else f'{largest[0]:+.1f} MB ({largest[1]})')]
+    for run, scored in zip(graphs, scores):
+        parts.append(f"{run['mode']} {run['duration']:g} s: score {scored['seconds']:.2f} s, "
+                     f"peak {scored['peak_rss_mb']:.1f} MB, exit {scored['status']}")
+        if run['per_minute'] is not None:
+            first, last, window = run['per_minute']
+            parts.append(f'missed steps per minute {first:.2f} in the first {window / 60:g} '
+                         f'min, {last:.2f} in the last; recorder complete {run["recorder"]}')
+    if study is not None:
+        parts.append(f"study {study['runs']} runs in {study['seconds']:.0f} s")
+    return '; '.join(parts)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     parser.add_argument('--duration', type=float, default=3600.0,
-                        help='s of sim time of the lockstep run (default 3600)')
+                        help='s of sim time of the lockstep run (0: none; default 3600)')
     parser.add_argument('--realtime', type=float, default=1800.0,
                         help='s of the real-time run with the recorder (0: none; default 1800)')
     parser.add_argument('--study', choices=('full', 'quick', 'none'), default='full',
                         help="study.yaml's study, its quick sweep, or none (default full)")
+    parser.add_argument('--study-runs', type=int, default=20000,
+                        help="raise the study's replicates to at least this many runs "
+                        '(default 20000; 0: its own)')
     parser.add_argument('--out', default=None, help='also write the tables to this file')
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix='bench-soak-') as folder:
         folder = Path(folder)
-        graphs = [graph_soak(args.duration, 'lockstep', folder)]
-        if args.realtime > 0:
-            graphs.append(graph_soak(args.realtime, 'realtime', folder))
+        # Real time first: the machine is then as quiet as the soak leaves it.
+        graphs = [graph_soak(duration, mode, folder)
+                  for duration, mode in ((args.realtime, 'realtime'),
+                                         (args.duration, 'lockstep')) if duration > 0]
         scores = [score_soak(run['bag']) for run in graphs]
-        study = None if args.study == 'none' else study_soak(args.study, folder)
+        study = None if args.study == 'none' else \
+            study_soak(args.study, folder, args.study_runs)
     text = report(graphs, scores, study)
     print(text)
     for scored in scores:

@@ -53,7 +53,7 @@ from suspension_msgs_py import topics
 from suspension_msgs_py.topics import PASSIVE_FORCE
 from suspension_sim.plant import PlantSample
 from suspension_sim.stepper import PlantStepper
-from suspension_sim.timing import RealtimeStats
+from suspension_sim.timing import RealtimeStats, RECENT
 
 __all__ = ['Applied', 'Event', 'PlantSupervisor', 'RealtimeStats', 'Sample',
            'SupervisorSettings']
@@ -62,7 +62,7 @@ MODES = ('lockstep', 'realtime')
 FAILSAFE_BATCH = 50         # passive steps per lockstep tick while no controller answers
 RESEND_PERIOD = 0.25        # s wall: re-offer sample 0 until the first command arrives
 RECOVERY_WINDOW = 200       # steps: a command this recent shows the controller is back
-STATS_EVERY = 1000          # steps between real-time timing reports
+STATS_EVERY = RECENT        # steps between real-time timing reports (each over its own)
 REJECTED_EVERY = 1000       # rejected commands between two command_rejected events
 MISS_REPORT_EVERY = 1000    # steps between two controller_deadline_miss events at most
 #: A step's command is the controller's miss only when its sample went out at least this

@@ -8,6 +8,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from suspension_msgs_py.timebase import step_grid
 from suspension_msgs_py.topics import PASSIVE_FORCE
@@ -16,6 +17,7 @@ from suspension_sim.stepper import PlantStepper
 from suspension_sim.supervisor import (Applied, Event, FAILSAFE_BATCH, PlantSupervisor,
                                        RealtimeStats, RECOVERY_WINDOW, RESEND_PERIOD, Sample,
                                        STATS_EVERY, SupervisorSettings)
+from suspension_sim.timing import LatencyHistogram, RECENT
 
 PARAMS = load_plant()
 STEP = PARAMS.step
@@ -337,8 +339,8 @@ def test_realtime_steps_follow_the_wall_clock_and_count_missed_steps():
     # The tick at 5 ms does steps 2, 3, 4 (due at 3, 4, 5 ms): step 2 is more than one
     # period late, the plant's own miss; step 3 exactly one period late is not.
     assert sup.counts['late'] == 1 and sup.counts['missed'] == 1
-    assert sup.stats.jitter == pytest.approx([0.0, 2e-3, -0.9996e-3, -0.0004e-3], abs=1e-9)
-    assert sup.stats.lateness == pytest.approx([0.0, 0.0, 2e-3, 1e-3, 0.0, 0.0], abs=1e-9)
+    assert list(sup.stats.jitter) == pytest.approx([0.0, 2e-3, -0.9996e-3, -0.0004e-3], abs=1e-9)
+    assert list(sup.stats.lateness) == pytest.approx([0.0, 0.0, 2e-3, 1e-3, 0.0, 0.0], abs=1e-9)
 
 
 def test_realtime_command_timeout_holds_the_passive_force_until_a_command():
@@ -404,7 +406,7 @@ def test_realtime_clock_starts_at_the_first_answer_to_sample_0_re_offered_until_
                 sup.on_command(0, 30.0, deadline + (k + 1.6) * STEP)
             assert (sup.counts['duplicate_commands'], sup.counts['stale_commands']) == (
                 len(gaps), 1)
-    assert sup.stats.lateness == pytest.approx([0.0] * sup.stepper.steps, abs=1e-9)
+    assert list(sup.stats.lateness) == pytest.approx([0.0] * sup.stepper.steps, abs=1e-9)
     assert sup.counts['passive_steps'] == sup.counts['timeouts'] == 0
     assert kinds(out) == ['finished']
     finished = out[-1].details
@@ -449,6 +451,43 @@ def test_realtime_stats_percentiles_on_a_synthetic_clock():
     assert stats.late == 1 and stats.missed == 0
     stats.step_done(7e-3, 0.0, 4)                     # due at 5 ms, done at 7 ms
     assert stats.missed == 1 and stats.summary()['lateness_max_ms'] == '2.0000'
+
+
+def test_a_runs_whole_timing_is_counted_in_fixed_memory_within_half_a_microsecond():
+    # An hour at 1 kHz must not keep 3.6 million floats: the whole run's percentiles come
+    # from 1 us bins, within half a bin of numpy's on the values, the max exact; the
+    # periodic reports read the last RECENT values, kept exactly.
+    stats = RealtimeStats(1e-3)
+    rng = np.random.default_rng(7)
+    lateness = rng.exponential(40e-6, 20000)
+    lateness[::997] = rng.uniform(1e-3, 5e-3, lateness[::997].size)   # a few missed steps
+    for k, late in enumerate(lateness):
+        stats.step_done((k + 1) * 1e-3 + late, 0.0, k)
+    bins = len(stats.histograms['lateness'].counts)
+    assert len(stats.lateness) == RECENT and list(stats.lateness) == pytest.approx(
+        list(lateness[-RECENT:]), abs=1e-12)
+    summary = stats.summary()
+    for name, percent in (('p50', 50), ('p99', 99), ('p999', 99.9)):
+        exact = np.percentile(lateness, percent) * 1e3
+        assert abs(float(summary[f'lateness_{name}_ms']) - exact) <= 0.5e-3 + 1e-4, name
+    assert summary['lateness_max_ms'] == f'{lateness.max() * 1e3:.4f}'
+    assert stats.missed == int(np.sum(lateness > 1e-3))
+    recent = stats.summary(last=RECENT)
+    assert recent['lateness_p99_ms'] == f'{np.percentile(lateness[-RECENT:], 99) * 1e3:.4f}'
+    for k in range(20000, 40000):
+        stats.step_done((k + 1) * 1e-3, 0.0, k)
+    assert len(stats.histograms['lateness'].counts) == bins and len(stats.lateness) == RECENT
+    with pytest.raises(ValueError, match='last'):
+        stats.summary(last=RECENT + 1)
+
+
+def test_values_past_the_histograms_limit_stand_for_the_largest_seen():
+    histogram = LatencyHistogram()
+    for value in (1e-6, 2e-6, 0.5, 2.0):     # two past the 0.1 s limit
+        histogram.add(-value)                # magnitudes are counted
+    assert histogram.percentiles([0, 25, 100]) == pytest.approx([1e-6, 1.75e-6, 2.0])
+    assert histogram.summary('x')['x_max_ms'] == '2000.0000'
+    assert LatencyHistogram().summary('x') == {}
 
 
 def test_a_step_found_overdue_by_several_ticks_is_missed_once_when_it_is_done():
