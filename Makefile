@@ -21,7 +21,7 @@ OUT ?= results
 # make test's workers: one test file per worker at a time, each in a ROS domain of its own.
 TEST_WORKERS ?= 2
 
-.PHONY: install run test docs bench lint clean reference-bags ros-params
+.PHONY: install run test docs bench soak lint clean reference-bags ros-params
 
 install: $(RUN_STAMP)
 
@@ -80,6 +80,11 @@ bench: $(TEST_STAMP)
 	  || (apt-get update && apt-get install -y rt-tests) \
 	  || echo 'make bench: cyclictest (rt-tests) not installed: bench_realtime.py skips the floor'
 	$(PY) benchmarks/run_all.py --out docs/benchmarks.md --readme README.md
+
+# The soak (hours: 30 minutes of real time, an hour of lockstep, a study of 20,000 runs),
+# merged into docs/benchmarks.md beside make bench's figures.
+soak: $(TEST_STAMP)
+	$(PY) benchmarks/run_all.py --only soak --merge --out docs/benchmarks.md --readme README.md
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache site $(FOXGLOVE)/node_modules

@@ -71,9 +71,10 @@ def graph_soak(duration: float, mode: str, folder: Path) -> dict:
     def on_progress(sim_time: float, processes) -> None:
         if not samples['10 %'] and sim_time >= 0.1 * duration:
             sample('10 %', processes)
-        if sim_time >= (tenths[0] + 1) * 0.1 * duration - 1e-9:     # a progress line
-            tenths[0] = int(sim_time / (0.1 * duration) + 1e-9)
-            print(f'soak: {mode} {sim_time:.0f} / {duration:g} s of sim time, '
+        tenth = int(sim_time * 10.0 / duration + 1e-6)
+        if tenth > tenths[0]:          # a progress line at each tenth of the run
+            tenths[0] = tenth
+            print(f'soak: {mode} {sim_time:.1f} / {duration:g} s of sim time, '
                   f'{time.monotonic() - started:.0f} s of wall time', file=sys.stderr,
                   flush=True)
         # The last look before the plant ends: 99.9 % or later of the sim time.

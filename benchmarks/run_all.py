@@ -7,7 +7,8 @@ Run: ``make bench`` (or ``.venv/bin/python benchmarks/run_all.py [--out docs/ben
 Runs ``bench_plant.py``, ``bench_lockstep.py``, ``bench_realtime.py``, ``bench_score.py``,
 ``bench_score_long.py`` (score of 1-minute, 5-minute and 1-hour bags), ``bench_batch.py``,
 ``bench_model_seam.py``, ``bench_laws.py``, ``bench_study.py`` and ``bench_mpc.py`` (the
-MPC's solve times) one after the other, each as a subprocess of this same Python, from the
+MPC's solve times) one after the other (``bench_soak.py``, hours long, only when named:
+``make soak`` runs ``--only soak --merge``), each as a subprocess of this same Python, from the
 repository root, and writes a markdown file: the machine, the date
 and the git revision; then per benchmark the exact command line, its wall time, a table of
 the headline figures parsed from its output and the whole output. A figure that cannot be
@@ -37,7 +38,7 @@ from typing import Callable
 from summaries import (first, header_row, NOT_PARSED, row, summarize_batch, summarize_laws,
                        summarize_lockstep, summarize_model_seam, summarize_mpc,
                        summarize_plant, summarize_realtime, summarize_score,
-                       summarize_score_long, summarize_study, Summary)
+                       summarize_score_long, summarize_soak, summarize_study, Summary)
 
 REPO = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
@@ -56,6 +57,10 @@ class Benchmark:
     what: str
     quick_args: list[str]
     summarize: Callable[[str], 'Summary']
+    #: Run by ``make bench``; False: only when named by ``--only`` (``make soak``).
+    default: bool = True
+    #: Its own wall-time limit (s), when longer than ``--timeout``.
+    timeout: float = 0.0
 
 
 @dataclass
@@ -116,6 +121,14 @@ BENCHMARKS = [
               "The MPC's OSQP solve time in closed loop (bump, random_d) against its "
               'controller period, per rate and horizon, and the highest rate it holds.',
               ['--duration', '0.5', '--rates', '200,1000'], summarize_mpc),
+    Benchmark('soak', 'bench_soak.py',
+              'The soak (`make soak`, hours; not in `make bench`): 30 minutes in real time '
+              'and an hour of lockstep, both recorded, then a study of 20,000 runs. The RSS '
+              'of every process at 10 % and 100 % of each run, the bag per simulated '
+              "minute, `suspension score`'s time and peak RSS on each bag, the real-time "
+              "run's missed steps per minute in its first and last ten minutes.",
+              ['--duration', '60', '--realtime', '60', '--study', 'quick'], summarize_soak,
+              default=False, timeout=6 * 3600.0),
 ]
 
 
@@ -183,6 +196,7 @@ def now() -> str:
 
 # -- running ------------------------------------------------------------------------------
 def run_one(bench: Benchmark, quick: bool, timeout: float, index: int, total: int) -> Result:
+    timeout = max(timeout, bench.timeout)
     argv = [sys.executable, f'benchmarks/{bench.script}', *(bench.quick_args if quick else [])]
     print(f'[{index}/{total}] {bench.script} ...', end='', file=sys.stderr, flush=True)
     started, t0, load_before = now(), time.monotonic(), load_average()
@@ -414,7 +428,7 @@ def main() -> int:
         print(f'quoted {args.out} into {args.readme}', file=sys.stderr)
         return 0
 
-    chosen = BENCHMARKS
+    chosen = [b for b in BENCHMARKS if b.default]
     if args.merge and (not args.only or not Path(args.out).is_file()):
         parser.error('--merge needs --only NAME[,NAME] and an existing --out file')
     if args.only:

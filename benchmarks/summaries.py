@@ -462,3 +462,42 @@ def summarize_score_long(out: str) -> Summary:
          f'{int(m["short"]) * float(m["length"]) / 60:g}-min bag\'s {m["short_time"]} s '
          f'(peak {m["short_peak"]} MB); exit status {m["status"]}') if m else NOT_PARSED))
     return s
+
+
+# -- bench_soak.py ------------------------------------------------------------------------
+SOAK_GROWTH = re.compile(r'^soak summary: largest RSS growth between 10 % and 100 % '
+                         r'(?P<growth>[-+]\d+\.\d+) MB \((?P<where>[^)]*)\)', re.M)
+SOAK_REALTIME = re.compile(r'realtime (?P<duration>[\d.]+) s: score [\d.]+ s, peak [\d.]+ MB, '
+                           r'exit -?\d+; missed steps per minute (?P<first>[\d.]+) in the '
+                           r'first (?P<window>[\d.]+) min, (?P<last>[\d.]+) in the last; '
+                           r'recorder complete (?P<complete>\w+)')
+SOAK_LOCKSTEP = re.compile(r'lockstep (?P<duration>[\d.]+) s: score (?P<time>[\d.]+) s, '
+                           r'peak (?P<peak>[\d.]+) MB, exit (?P<status>-?\d+)')
+SOAK_STUDY = re.compile(r'study (?P<runs>\d+) runs in (?P<seconds>\d+) s')
+
+
+def summarize_soak(out: str) -> Summary:
+    s = Summary()
+    # The script prints its tables in markdown: they are the section's table as they are.
+    s.table += [line for line in out.splitlines()
+                if line.startswith('|') or (not line.strip() and s.table)]
+    while s.table and not s.table[-1].strip():
+        s.table.pop()
+    growth, realtime = SOAK_GROWTH.search(out), SOAK_REALTIME.search(out)
+    lockstep, study = SOAK_LOCKSTEP.search(out), SOAK_STUDY.search(out)
+    details = []
+    if lockstep:
+        details.append(f'{float(lockstep["duration"]) / 60:g} min lockstep bag: score '
+                       f'{lockstep["time"]} s, peak {lockstep["peak"]} MB')
+    if study:
+        details.append(f'study of {study["runs"]} runs ({study["seconds"]} s)')
+    s.headline.append(('soak: largest RSS growth, 10 % to 100 % of a run (MB)',
+                       cell(group(growth, 'growth')),
+                       f'{group(growth, "where") or NOT_PARSED}; target within 20 MB; '
+                       + ('; '.join(details) or NOT_PARSED)))
+    s.headline.append((
+        'soak: real-time missed steps per minute, first / last window',
+        f'{realtime["first"]} / {realtime["last"]}' if realtime else NOT_PARSED,
+        (f'{float(realtime["duration"]) / 60:g} min run, windows of {realtime["window"]} min; '
+         f'recorder complete: {realtime["complete"]}') if realtime else NOT_PARSED))
+    return s

@@ -53,7 +53,7 @@ def test_a_short_soak_reports_every_process_the_bag_and_the_score(tmp_path):
     assert done.returncode == 0, done.stdout + done.stderr
     text = out.read_text()
     assert text.strip() == done.stdout.strip()
-    assert 'soak: lockstep 2 / 2 s of sim time' in done.stderr     # the progress lines
+    assert 'soak: lockstep 2.0 / 2 s of sim time' in done.stderr     # the progress lines
     for mode, duration in (('lockstep', 2), ('realtime', 3)):
         label = f'| {mode} {duration} s |'
         rows = {line.split('|')[2].strip(): line.split('|')[3:6]

@@ -169,6 +169,43 @@ def test_the_long_score_summary_reads_every_figure_bench_score_long_prints(run_a
         "16.33 s, 0.46 of 12 x the 5-min bag's 2.95 s (peak 106.9 MB); exit status 0")]
 
 
+def test_the_soak_summary_reads_every_figure_bench_soak_prints(run_all):
+    # The soak's own report of made-up runs (an hour of lockstep, 30 minutes in real
+    # time, a study), read back as run_all reads it.
+    spec = importlib.util.spec_from_file_location('bench_soak',
+                                                  REPO / 'benchmarks' / 'bench_soak.py')
+    bench_soak = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench_soak)
+    mb = bench_soak.MB
+
+    def graph(mode, duration, plant_growth, per_minute, recorder):
+        names = ('supervisor', 'recorder', 'road', 'plant', 'controller')
+        return {'mode': mode, 'duration': duration, 'ok': True, 'wall': 1.0,
+                'samples': {'10 %': {n: 80 * mb for n in names},
+                            '100 %': {n: (80 + (plant_growth if n == 'plant' else 1)) * mb
+                                      for n in names}},
+                'bag_bytes': 700 * mb, 'bag_mb_per_min': 12.3,
+                'finished': {'missed': '12', 'late': '30', 'controller_misses': '7'},
+                'per_minute': per_minute, 'recorder': recorder}
+
+    graphs = [graph('realtime', 1800.0, 4.5, (0.4, 0.6, 600.0), True),
+              graph('lockstep', 3600.0, 2.5, None, True)]
+    scores = [{'seconds': 9.5, 'peak_rss_mb': 150.0, 'status': 0},
+              {'seconds': 16.25, 'peak_rss_mb': 197.5, 'status': 0}]
+    study = {'runs': 20160, 'tasks': 420, 'seconds': 600.0,
+             'rss': {'10 %': 100 * mb, '100 %': 103 * mb}}
+    summary = run_all.summarize_soak(bench_soak.report(graphs, scores, study))
+    table = '\n'.join(summary.table)
+    assert '| realtime 1800 s | plant | 80.0 | 84.5 | +4.5 |' in table
+    assert '0.40 / 0.60 (10 min)' in table and 'not parsed' not in table
+    assert summary.headline == [
+        ('soak: largest RSS growth, 10 % to 100 % of a run (MB)', '+4.5',
+         'realtime plant; target within 20 MB; 60 min lockstep bag: score 16.25 s, peak '
+         '197.5 MB; study of 20160 runs (600 s)'),
+        ('soak: real-time missed steps per minute, first / last window', '0.40 / 0.60',
+         '30 min run, windows of 10 min; recorder complete: True')]
+
+
 def test_the_docs_point_at_nothing_outside_the_repository():
     for path in [REPO / 'README.md', *sorted((REPO / 'docs').glob('*.md'))]:
         text = path.read_text()
