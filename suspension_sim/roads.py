@@ -16,6 +16,7 @@ formulas.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 import math
 from typing import Any, Mapping
 
@@ -164,6 +165,9 @@ class IsoRandomRoad(Road):
     """
 
     BLOCK = 4096  # normals drawn per block: the road does not depend on how it is queried
+    #: Blocks kept in memory, the most recently used (2 MB): a road of any length takes a
+    #: fixed memory, plus one checkpoint a block (a few hundred bytes per 4096 points).
+    KEPT = 64
     ARRAYS = True
 
     def __init__(self, gq: float, speed: float, seed: int = 1,
@@ -181,7 +185,11 @@ class IsoRandomRoad(Road):
         self._phi = math.exp(-self.pole * sample_interval)
         self._sigma = math.sqrt(intensity * (1.0 - self._phi ** 2) / (2.0 * self.pole))
         self._rng = np.random.default_rng(seed)
-        self._grid = np.zeros(1)
+        # Grid point 0 is x_g(0) = 0; point 1 + b BLOCK + i is value i of block b. Block b
+        # starts from the height before it and the generator's state before its draws
+        # (its checkpoint), so any block can be drawn again, exactly as the first time.
+        self._checkpoints = [(0.0, self._rng.bit_generator.state)]
+        self._blocks: OrderedDict[int, np.ndarray] = OrderedDict()
 
     def target_psd(self, n) -> np.ndarray:
         """
@@ -193,31 +201,76 @@ class IsoRandomRoad(Road):
         scale = 1.0 if self.noise_convention == 'one_sided' else 2.0
         return scale * self.gq * self.n0 ** 2 / (n ** 2 + self.n00 ** 2)
 
-    def _extend(self, index: int) -> None:
-        while self._grid.size <= index:
-            noise = self._sigma * self._rng.standard_normal(self.BLOCK)
-            values = np.empty(self.BLOCK)
-            x = float(self._grid[-1])
-            phi = self._phi
-            for i, e in enumerate(noise.tolist()):
-                x = phi * x + e
-                values[i] = x
-            self._grid = np.concatenate([self._grid, values])
+    def _draw(self, block: int) -> np.ndarray:
+        """Return block ``block`` of the grid, drawn from its checkpoint (the one before)."""
+        x, state = self._checkpoints[block]
+        self._rng.bit_generator.state = state
+        noise = self._sigma * self._rng.standard_normal(self.BLOCK)
+        values = np.empty(self.BLOCK)
+        phi = self._phi
+        for i, e in enumerate(noise.tolist()):
+            x = phi * x + e
+            values[i] = x
+        if block + 1 == len(self._checkpoints):
+            self._checkpoints.append((x, self._rng.bit_generator.state))
+        return values
+
+    def _block(self, block: int) -> np.ndarray:
+        """Return block ``block``, kept among the :attr:`KEPT` most recently used."""
+        values = self._blocks.get(block)
+        if values is not None:
+            self._blocks.move_to_end(block)
+            return values
+        for earlier in range(len(self._checkpoints) - 1, block):
+            self._remember(earlier, self._draw(earlier))    # each block's checkpoint once
+        values = self._draw(block)
+        self._remember(block, values)
+        return values
+
+    def _remember(self, block: int, values: np.ndarray) -> None:
+        self._blocks[block] = values
+        self._blocks.move_to_end(block)
+        while len(self._blocks) > self.KEPT:
+            self._blocks.popitem(last=False)
+
+    def _span(self, first: int, last: int) -> np.ndarray:
+        """Return the grid's points ``first .. last`` (m), a new array."""
+        out = np.empty(last - first + 1)
+        start = first
+        if start == 0:
+            out[0] = 0.0
+            start = 1
+        while start <= last:
+            block, offset = divmod(start - 1, self.BLOCK)
+            count = min(self.BLOCK - offset, last - start + 1)
+            out[start - first:start - first + count] = \
+                self._block(block)[offset:offset + count]
+            start += count
+        return out
+
+    def _point(self, index: int) -> float:
+        """Return grid point ``index`` (m)."""
+        if index == 0:
+            return 0.0
+        block, offset = divmod(index - 1, self.BLOCK)
+        return float(self._block(block)[offset])
 
     def grid(self, duration: float) -> np.ndarray:
         """Road heights at the grid points covering ``[0, duration]`` (m)."""
         last = int(math.ceil(duration / self.sample_interval - 1e-9))
-        self._extend(last + 1)
-        return self._grid[:last + 1].copy()
+        return self._span(0, last)
 
     def __call__(self, t):
         ops = ops_for(t)
         t = ops.where(t <= 0.0, 0.0, t)
         position = t / self.sample_interval
         segment = ops.maximum(ops.ceil(position - 1e-9) - 1, 0)
-        self._extend(int(ops.largest(segment)) + 1)
-        x0 = ops.take(self._grid, segment)
-        x1 = ops.take(self._grid, segment + 1)
+        if ops.batch:
+            first = int(segment.min()) if segment.size else 0
+            span = self._span(first, int(ops.largest(segment)) + 1 if segment.size else 1)
+            x0, x1 = span[segment - first], span[segment + 1 - first]
+        else:
+            x0, x1 = self._point(segment), self._point(segment + 1)
         slope = (x1 - x0) / self.sample_interval
         return x0 + slope * (t - segment * self.sample_interval), slope
 

@@ -116,3 +116,39 @@ def test_every_paper_scenario_exists_and_loads():
     assert random_d.road.seed == 1
     assert (random_d.duration, random_d.score_end) == (10.0, 10.0)
     assert load_scenario('sine').duration == 10.0
+
+
+def _reference_grid(road, points):
+    # The AR(1) recursion of the road drawn in one go, from one generator: what the road
+    # gives however it is queried and however many of its blocks it keeps.
+    normals = np.random.default_rng(road.seed).standard_normal(
+        -(-points // road.BLOCK) * road.BLOCK) * road._sigma
+    grid, x = [0.0], 0.0
+    for e in normals.tolist():
+        x = road._phi * x + e
+        grid.append(x)
+    return np.array(grid[:points])
+
+
+def test_a_long_random_road_keeps_a_fixed_memory_and_redraws_old_blocks_exactly():
+    road = IsoRandomRoad(iso_class_gq('C'), SPEED, seed=4)
+    road.KEPT = 3       # a small window: most queries below redraw evicted blocks
+    blocks = 12
+    reference = _reference_grid(road, blocks * road.BLOCK + 1)
+    interval = road.sample_interval
+    times = np.arange(blocks * road.BLOCK) * interval * 0.999 + 0.3 * interval
+    heights, _ = road.evaluate(times)                           # forward, all blocks
+    assert len(road._blocks) == road.KEPT
+    position = times / interval
+    segment = np.maximum(np.ceil(position - 1e-9) - 1, 0).astype(int)
+    expected = reference[segment] + (reference[segment + 1] - reference[segment]) / interval \
+        * (times - segment * interval)
+    assert np.array_equal(heights, expected)
+    # Scalar queries back and forth over evicted blocks give the same bits.
+    for t in (times[5], times[-3], times[road.BLOCK + 7], times[2 * road.BLOCK - 1], 0.0):
+        height, velocity = road(float(t))
+        arrays = road.evaluate([t])
+        assert (height, velocity) == (float(arrays[0][0]), float(arrays[1][0]))
+    assert len(road._blocks) <= road.KEPT
+    assert np.array_equal(road.grid(blocks * road.BLOCK * interval), reference[
+        :blocks * road.BLOCK + 1])
