@@ -285,11 +285,15 @@ class ControlLoop:
             return self._view(m)
 
     def _view(self, m: Measurement) -> Measurement:
+        if not self.running:
+            # Neither estimated nor kept: the law reads the measurement as it is, and checks
+            # it itself (a second sum of the fields here would be spent on nothing).
+            return m
         ops = self.ops
         ok = m.is_finite()
         # True: every member's measurement is finite (the batch skips its per-member paths).
         every = True if ops.all(ok) else ok
-        if not (self.running and (every is True or ops.any(ok))):
+        if not (every is True or ops.any(ok)):
             return m
         position, velocity = self.filter.update(m.body_acceleration, m.deflection, every)
         if self.kalman is not None:

@@ -320,12 +320,13 @@ def _loop(parts: ClosedLoop, steps: np.ndarray, scores: StepBlocks,
             command = parts.law.update(t, control.period, view)
         else:
             parts.sensors.measured(sample)  # the sensors advance at every plant sample
-        force = actuator.apply(command, travel_rate=state[1] - state[3])
+        force = actuator.apply(command, travel_rate=sample['deflection_rate'])
         applied, saturated, rejected = force.applied, force.saturated, force.rejected
         live = k <= steps  # members past their last step keep running, uncounted
         counts['saturated'] += saturated & live
         counts['rejected'] += rejected & live
-        counts['clipped'] += force.clipped & live
+        if force.clipped is not False:      # only a semi-active damper clips
+            counts['clipped'] += force.clipped & live
         scores.add(k, sample['body_acceleration'], sample['deflection'], sample['tire_load'])
         if signals:
             values = dict(sample, road_height=height, road_velocity=velocity,

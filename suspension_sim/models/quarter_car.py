@@ -99,7 +99,7 @@ class QuarterCarModel(VehicleModel):
     COMFORT_CHANNELS = ('body_acceleration',)
 
     @staticmethod
-    def dynamics(x, u, road, params, sprung_mass, ops=None):
+    def dynamics(x, u, road, params, sprung_mass, ops=None, with_tire=False):
         """
         Return ``(x_c', x_c'', x_w', x_w'')`` (m/s, m/s^2) at ``x`` (eq. 1).
 
@@ -117,6 +117,9 @@ class QuarterCarModel(VehicleModel):
             m_c at this instant (kg).
         ops : namespace, optional
             :data:`~suspension_msgs_py.arrayops.SCALAR` or ``ARRAY``; default from ``x``.
+        with_tire : bool
+            Also return the dynamic tire load ``F_dyn`` (N) as a fifth value, for
+            :meth:`outputs` (which would otherwise compute it a second time).
 
         """
         ops = ops or ops_for(x[0])
@@ -141,6 +144,8 @@ class QuarterCarModel(VehicleModel):
         total = spring + damping
         acc_c = (-total - guide + force) / sprung_mass
         acc_w = (total - tire - force) / p.unsprung_mass
+        if with_tire:
+            return (v_c, acc_c, v_w, acc_w, tire)
         return (v_c, acc_c, v_w, acc_w)
 
     @staticmethod
@@ -155,10 +160,10 @@ class QuarterCarModel(VehicleModel):
         x_c, v_c, x_w, v_w = x
         force, = u
         (height, velocity), = road
-        _, acc_c, _, acc_w = QuarterCarModel.dynamics(x, u, road, params, sprung_mass, ops)
-        return (x_c, v_c, acc_c, x_w, v_w, acc_w, x_c - x_w,
-                tire_force(x_w, v_w, height, velocity, params, sprung_mass, ops),
-                height, velocity, force, sprung_mass)
+        _, acc_c, _, acc_w, tire = QuarterCarModel.dynamics(x, u, road, params, sprung_mass,
+                                                            ops, with_tire=True)
+        return (x_c, v_c, acc_c, x_w, v_w, acc_w, x_c - x_w, tire, height, velocity, force,
+                sprung_mass)
 
     @staticmethod
     def static_tire_loads(params, sprung_mass):
