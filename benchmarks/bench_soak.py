@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
+import os
 from pathlib import Path
 import subprocess
 import sys
@@ -267,6 +268,11 @@ def main(argv: list[str] | None = None) -> int:
                         '(default 20000; 0: its own)')
     parser.add_argument('--out', default=None, help='also write the tables to this file')
     args = parser.parse_args(argv)
+    # A domain no test run or other benchmark holds, discovery on localhost only; set
+    # before rclpy is imported (the graph's nodes inherit it).
+    from suspension_msgs_py.ros.domains import claim_domain
+    os.environ['ROS_DOMAIN_ID'] = str(claim_domain())
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     with tempfile.TemporaryDirectory(prefix='bench-soak-') as folder:
         folder = Path(folder)
         # Real time first: the machine is then as quiet as the soak leaves it.

@@ -299,7 +299,8 @@ def summarize_batch(out: str) -> Summary:
 
 
 # -- bench_model_seam.py ------------------------------------------------------------------
-SEAM_ROW = re.compile(r'^(?P<what>(?:scalar|batch) .*?) \((?P<clock>wall|CPU)\)\s+(?P<old>\d+)'
+SEAM_ROW = re.compile(r'^(?P<what>(?:scalar|batch|lockstep) .*?) \((?P<clock>wall|CPU)\)'
+                      r'\s+(?P<old>\d+)'
                       r'\s+(?P<new>\d+)\s+(?P<ratio>\d+(?:\.\d+)?)%\s*$', re.M)
 
 
@@ -317,8 +318,10 @@ def summarize_model_seam(out: str) -> Summary:
         if line:
             s.notes.append(f'{line.group(0)}.')
     for m in rows:
-        if m['clock'] == 'CPU':
-            s.headline.append((f'model seam: {m["what"]}, this tree (CPU time)', m['new'],
+        # The graph's rate is timed on the wall clock only (its processes' CPU is apart).
+        if m['clock'] == 'CPU' or m['what'].startswith('lockstep'):
+            s.headline.append((f'model seam: {m["what"]}, this tree ({m["clock"]} time)',
+                               m['new'],
                                f'{m["ratio"]} % of the old revision ({m["old"]}/s)'))
     if not rows:
         s.headline.append(('model seam: steps/s against the old revision', NOT_PARSED,

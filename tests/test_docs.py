@@ -169,6 +169,27 @@ def test_the_long_score_summary_reads_every_figure_bench_score_long_prints(run_a
         "16.33 s, 0.46 of 12 x the 5-min bag's 2.95 s (peak 106.9 MB); exit status 0")]
 
 
+def test_the_model_seam_summary_reads_the_lockstep_graph_on_the_wall_clock(run_all):
+    # bench_model_seam.py's final table as it prints it (made-up rates).
+    printed = '\n'.join([
+        'old: a60f443^ = a60f443dd805 (batch: the plant once)',
+        'measurement                                       old /s      new /s  new / old',
+        'scalar steps/s (wall)                               60000       50000      83.3%',
+        'batch N=4096 member-steps/s (wall)               2000000     1900000      95.0%',
+        'lockstep graph steps/s (wall)                        2100        2050      97.6%',
+        'scalar steps/s (CPU)                                61000       51000      83.6%',
+        'batch N=4096 member-steps/s (CPU)                2010000     1950000      97.0%',
+        'targets: scalar >= 80 %, batch >= 100 %, lockstep >= 95 % of the old revision',
+    ])
+    summary = run_all.summarize_model_seam(printed)
+    assert [h[:2] for h in summary.headline] == [
+        ('model seam: lockstep graph steps/s, this tree (wall time)', '2050'),
+        ('model seam: scalar steps/s, this tree (CPU time)', '51000'),
+        ('model seam: batch N=4096 member-steps/s, this tree (CPU time)', '1950000')]
+    assert summary.headline[0][2] == '97.6 % of the old revision (2100/s)'
+    assert len(summary.table) == 2 + 5 and 'not parsed' not in '\n'.join(summary.table)
+
+
 def test_the_soak_summary_reads_every_figure_bench_soak_prints(run_all):
     # The soak's own report of made-up runs (an hour of lockstep, 30 minutes in real
     # time, a study), read back as run_all reads it.
