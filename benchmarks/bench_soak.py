@@ -20,7 +20,7 @@ Measures, on this machine:
   and late steps over the whole run (its ``finished`` event), its missed steps per minute
   over the first and the last ten minutes (a third of the run each when it is shorter
   than 30 minutes; from the cumulative counts of its ``realtime_stats`` events, one a
-  second), the controller's deadline misses apart, and whether the recorder got every
+  second, as the bag recorded them), the controller's deadline misses apart, and whether the recorder got every
   message (its ``recorder_summary``: no gap, nothing missing at the end);
 - with ``--study``: a study through the embedded Dask cluster, the client's (this
   process's) RSS after 10 % and 100 % of its tasks; ``--study-runs N`` raises the study's
@@ -92,8 +92,19 @@ def graph_soak(duration: float, mode: str, folder: Path) -> dict:
     return {'mode': mode, 'duration': duration, 'ok': result.ok, 'wall': wall,
             'samples': samples, 'bag': bag, 'bag_bytes': size,
             'bag_mb_per_min': size / MB / (duration / 60.0),
-            'finished': result.finished or {}, 'per_minute': missed_per_minute(events),
+            'finished': result.finished or {}, 'per_minute': missed_per_minute(bag_events(bag)),
             'recorder': recorder_complete(events)}
+
+
+def bag_events(bag: Path) -> list[dict]:
+    """Return every event the bag recorded (the graph's result keeps the latest periodic)."""
+    from suspension_msgs_py import topics
+    from suspension_msgs_py.bag import BagReader
+    from suspension_msgs_py.cdr import decode_events
+
+    reader = BagReader(bag)
+    return [e for message in reader.messages([topics.absolute(topics.EVENTS)])
+            for e in decode_events(message.data)]
 
 
 def missed_per_minute(events: list[dict]) -> tuple[float, float, float] | None:

@@ -1,9 +1,11 @@
 """The graph supervisor decodes the states in batches: the record is the one ``simulate`` gives."""
 
 import dataclasses
+from types import SimpleNamespace
 
 from numpy.testing import assert_allclose, assert_array_equal
 import pytest
+from suspension_msgs_py.ros import convert
 from suspension_sim.app import monitor
 from suspension_sim.app.graph import run_graph
 from suspension_sim.evaluation.scores import score_result
@@ -42,3 +44,20 @@ def test_states_folded_as_they_arrive_give_the_scores_of_simulate(monkeypatch):
     assert list(result.record.scores) == list(reference)
     for name, value in reference.items():
         assert_allclose(result.record.scores[name], value, rtol=1e-12, atol=0, err_msg=name)
+
+
+def test_the_monitor_keeps_the_latest_periodic_event_of_each_node_in_the_place_of_its_first():
+    # An hour in real time sends 3600 realtime_stats: the monitor's memory must not grow
+    # with them (the bag keeps every one); every other event is kept.
+    held = SimpleNamespace(events=[], _periodic={})
+    sent = [('plant', 'started'), ('plant', 'realtime_stats'), ('controller', 'realtime_stats'),
+            ('plant', 'controller_deadline_miss'), ('plant', 'realtime_stats'),
+            ('plant', 'controller_deadline_miss'), ('plant', 'realtime_stats'),
+            ('plant', 'finished')]
+    for k, (node, kind) in enumerate(sent):
+        monitor.Monitor._on_event(held, convert.event_msg(k * 1_000_000_000, node, kind,
+                                                          details={'steps': k}))
+    assert [(e['node'], e['kind'], e['steps']) for e in held.events] == [
+        ('plant', 'started', '0'), ('plant', 'realtime_stats', '6'),
+        ('controller', 'realtime_stats', '2'), ('plant', 'controller_deadline_miss', '3'),
+        ('plant', 'controller_deadline_miss', '5'), ('plant', 'finished', '7')]

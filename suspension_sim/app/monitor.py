@@ -1,11 +1,14 @@
 """
-The graph supervisor's own node: it hears the plant's states and keeps all events.
+The graph supervisor's own node: it hears the plant's states and keeps the events.
 
 The states arrive serialized and are decoded in batches of :data:`DECODE_BATCH`. Kept
 (``keep_states``, what a caller comparing channels asks for), they go into the arrays of
 the state channels, about 100 bytes a step. Otherwise each batch is folded into what the
 run's report needs (:class:`StateSummary`: the basic scores over the scoring window,
-the coverage, the first non-finite sample) and dropped: nothing is kept per step.
+the coverage, the first non-finite sample) and dropped: nothing is kept per step. Of the
+events a node sends every simulated second (:data:`PERIODIC`: the real-time plant's
+``realtime_stats``) only the latest of each node is kept, in the place of its first; the
+bag has every one.
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ from suspension_sim.evaluation.scores import window_mask
 from suspension_sim.evaluation.streaming import BasicScores
 
 DECODE_BATCH = 5000     # states decoded at once: a few ms, every 5 s of sim time at 1 kHz
+#: Events a node sends every simulated second: only the latest of each node is kept.
+PERIODIC = ('realtime_stats',)
 
 
 class StateSummary:
@@ -93,7 +98,7 @@ class StateSummary:
 
 
 class Monitor:
-    """A node of this process hearing the plant's states (decoded in batches) and all events."""
+    """A node of this process hearing the plant's states (decoded in batches) and the events."""
 
     def __init__(self, context: Context, namespace: str = '',
                  summary: StateSummary | None = None,
@@ -110,6 +115,7 @@ class Monitor:
         self.first_at: float | None = None
         self.last_at: float | None = None
         self.events: list[dict] = []
+        self._periodic: dict[tuple[str, str], int] = {}     # (node, kind): its index
         # Given a summary, the states are folded into it; otherwise kept (state_arrays).
         self.summary = summary
         # Raw: the callback only stores bytes, so this process keeps up with the plant and
@@ -144,7 +150,17 @@ class Monitor:
             self._kept_raw.extend(batch)
 
     def _on_event(self, msg: DiagnosticArray) -> None:
-        self.events.extend(convert.event_from_msg(msg))
+        for event in convert.event_from_msg(msg):
+            if event['kind'] in PERIODIC:
+                # One a second for as long as the run lasts: the latest of each node is
+                # kept here (every one is in the bag), so the memory does not grow with it.
+                key = (event['node'], event['kind'])
+                index = self._periodic.get(key)
+                if index is not None:
+                    self.events[index] = event
+                    continue
+                self._periodic[key] = len(self.events)
+            self.events.append(event)
 
     def take_events(self) -> None:
         """
