@@ -20,8 +20,9 @@ Measures, on this machine:
   and late steps over the whole run (its ``finished`` event), its missed steps per minute
   over the first and the last ten minutes (a third of the run each when it is shorter
   than 30 minutes; from the cumulative counts of its ``realtime_stats`` events, one a
-  second, as the bag recorded them), the controller's deadline misses apart, and whether the recorder got every
-  message (its ``recorder_summary``: no gap, nothing missing at the end);
+  second, as the bag recorded them), the controller's deadline misses apart, and whether
+  the recorder got every message (its ``recorder_summary``: no gap, nothing missing at the
+  end);
 - with ``--study``: a study through the embedded Dask cluster, the client's (this
   process's) RSS after 10 % and 100 % of its tasks; ``--study-runs N`` raises the study's
   replicates until it has at least N runs (the issue's soak: 20,000).
