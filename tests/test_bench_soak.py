@@ -60,6 +60,8 @@ def test_a_short_soak_reports_every_process_the_bag_and_the_score(tmp_path):
                 for line in text.splitlines() if line.startswith(label) and 'True' not in line}
         assert set(rows) == {'supervisor', 'recorder', 'road', 'plant', 'controller'}, mode
         for name, (first, last, growth) in rows.items():
+            # '-': no RSS read for that process at that point (the whole report says when).
+            assert '-' not in (first.strip(), last.strip()), text + done.stderr
             assert float(first) > 10 and float(last) > 10, (mode, name, first, last)
         [run] = [line for line in text.splitlines() if line.startswith(label + ' True |')]
         cells = [c.strip() for c in run.split('|')[1:-1]]

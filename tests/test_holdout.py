@@ -84,7 +84,10 @@ def test_a_quick_validation_runs_every_controller_on_the_held_out_roads():
     assert holdout.failures() == []
 
 
+# CPU-bound (every law, both gain sets, on every held-out road): over 300 s when the
+# machine's two cores also ran a second suite and a soak at once.
 @pytest.mark.slow
+@pytest.mark.timeout(900)
 def test_the_committed_tuned_gains_beat_the_printed_ones_on_the_held_out_roads():
     tuned = gains_over_printed(COMMITTED)
     names = [name for name in controller_names() if name in tuned]

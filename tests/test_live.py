@@ -117,5 +117,7 @@ def test_foxglove_client_receives_the_states_the_graph_recorded():
         assert list(msg.name) == list(topics.STATE_CHANNELS)
         np.testing.assert_array_equal(
             msg.position, [record[name][i] for name in topics.STATE_CHANNELS])
-    # In the plant's order; a re-offered sample 0 may come twice.
-    assert seen == sorted(seen) and len(set(seen)) >= len(seen) - 1
+    # In the plant's order. Sample 0 is re-offered every 0.25 s until the controller's
+    # first answer (1006 payloads for 1001 samples on a loaded machine): it alone may repeat.
+    assert seen == sorted(seen)
+    assert len(set(seen)) == len(seen) - max(seen.count(0) - 1, 0), seen[:10]
