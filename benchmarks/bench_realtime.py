@@ -224,8 +224,6 @@ def run_graph_once(args, composed: bool, log_dir: Path, label: str) -> dict | No
     print('  plant finished: ' + ', '.join(f'{k}={v}' for k, v in finished.items()
                                            if k not in ('t', 'node', 'kind', 'level')))
     summary = next((e for e in events if e['kind'] == 'recorder_summary'), None)
-    complete = (summary is not None and int(summary.get('gaps', 1)) == 0
-                and int(summary.get('missing_tail', 1)) == 0)
     counts = ('messages', 'gaps', 'missing_tail')
     print('  recorder: ' + (', '.join(f'{k}={summary[k]}' for k in counts)
                             if summary else 'no recorder_summary'))
@@ -235,7 +233,7 @@ def run_graph_once(args, composed: bool, log_dir: Path, label: str) -> dict | No
             'max_ms': finished.get('lateness_max_ms'),
             'controller_misses': int(finished['controller_misses']),
             'plant_held': int(finished['plant_held_commands']),
-            'recorder': 'complete' if complete else 'INCOMPLETE', 'ok': result.ok}
+            'recorder': 'complete' if result.recorder_complete else 'INCOMPLETE', 'ok': result.ok}
 
 
 # -- the summary ------------------------------------------------------------------------

@@ -58,7 +58,9 @@ def rss(pid: int | None = None) -> int | None:
 
 def graph_soak(duration: float, mode: str, folder: Path) -> dict:
     """Run the recorded graph; return its RSS samples, the bag and the plant's counts."""
+    from suspension_msgs_py.bag import BagReader
     from suspension_sim.app.graph import run_graph
+    from suspension_sim.evaluation.model_bags import read_events
 
     samples: dict[str, dict[str, int | None]] = {'10 %': {}, '100 %': {}}
     started = time.monotonic()
@@ -89,23 +91,12 @@ def graph_soak(duration: float, mode: str, folder: Path) -> dict:
                        bag=str(bag), keep_states=False)
     wall = time.monotonic() - started
     size = sum(p.stat().st_size for p in bag.iterdir())
-    events = result.record.events
     return {'mode': mode, 'duration': duration, 'ok': result.ok, 'wall': wall,
             'samples': samples, 'bag': bag, 'bag_bytes': size,
             'bag_mb_per_min': size / MB / (duration / 60.0),
-            'finished': result.finished or {}, 'per_minute': missed_per_minute(bag_events(bag)),
-            'recorder': recorder_complete(events)}
-
-
-def bag_events(bag: Path) -> list[dict]:
-    """Return every event the bag recorded (the graph's result keeps the latest periodic)."""
-    from suspension_msgs_py import topics
-    from suspension_msgs_py.bag import BagReader
-    from suspension_msgs_py.cdr import decode_events
-
-    reader = BagReader(bag)
-    return [e for message in reader.messages([topics.absolute(topics.EVENTS)])
-            for e in decode_events(message.data)]
+            'finished': result.finished or {}, 'per_minute': missed_per_minute(
+                read_events(BagReader(bag))),
+            'recorder': result.recorder_complete}
 
 
 def missed_per_minute(events: list[dict]) -> tuple[float, float, float] | None:
@@ -131,14 +122,6 @@ def missed_per_minute(events: list[dict]) -> tuple[float, float, float] | None:
     first = missed_at(window) / (window / 60.0)
     last = (marks[-1][1] - missed_at(end - window)) / (window / 60.0)
     return first, last, window
-
-
-def recorder_complete(events: list[dict]) -> bool | None:
-    """Whether the recorder's summary reports every message (None: no summary)."""
-    summary = next((e for e in events if e['kind'] == 'recorder_summary'), None)
-    if summary is None:
-        return None
-    return int(summary.get('gaps', 1)) == 0 and int(summary.get('missing_tail', 1)) == 0
 
 
 def _high_water(pid: int) -> int | None:

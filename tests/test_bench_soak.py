@@ -37,11 +37,18 @@ def test_missed_steps_per_minute_come_from_the_cumulative_counts_of_the_first_an
     assert window == 300.0 and first == pytest.approx(1.0) and last == pytest.approx(0.0)
     lockstep = [{'t': 2.0, 'node': 'plant', 'kind': 'finished', 'missed': '0'}]
     assert bench_soak.missed_per_minute(lockstep) is None
-    assert bench_soak.recorder_complete([{'kind': 'recorder_summary', 'gaps': '0',
-                                          'missing_tail': '0'}]) is True
-    assert bench_soak.recorder_complete([{'kind': 'recorder_summary', 'gaps': '2',
-                                          'missing_tail': '0'}]) is False
-    assert bench_soak.recorder_complete([]) is None
+
+
+def test_the_recorder_is_complete_only_when_its_summary_says_no_gap_and_no_missing_tail():
+    from suspension_sim.app.graph_result import recorder_complete
+
+    assert recorder_complete([{'kind': 'recorder_summary', 'gaps': '0',
+                               'missing_tail': '0'}]) is True
+    assert recorder_complete([{'kind': 'recorder_summary', 'gaps': '2',
+                               'missing_tail': '0'}]) is False
+    assert recorder_complete([{'kind': 'recorder_summary', 'gaps': '0',
+                               'missing_tail': '1'}]) is False
+    assert recorder_complete([{'kind': 'started'}]) is None
 
 
 @pytest.mark.e2e

@@ -76,6 +76,11 @@ class GraphResult:
                 and not self.record.meta.get('diverged'))
 
     @property
+    def recorder_complete(self) -> bool | None:
+        """Whether the recorder got every message (:func:`recorder_complete`)."""
+        return recorder_complete(self.record.events)
+
+    @property
     def untrusted(self) -> list[str]:
         """Why the plant's inputs were not the run's own: stale or foreign commands, extras."""
         return untrusted_inputs(self.finished or {})
@@ -99,6 +104,19 @@ class GraphResult:
             'log_dir': str(self.log_dir) if self.log_dir else None,
             'namespace': self.namespace, 'whole_run': record.meta.get('whole_run'),
         }
+
+
+def recorder_complete(events: list[dict]) -> bool | None:
+    """
+    Whether the recorder's summary reports every message: no gap, none missing at the end.
+
+    None when the events hold no ``recorder_summary`` (a run without a recorder, or one
+    whose recorder never said).
+    """
+    summary = next((e for e in events if e['kind'] == 'recorder_summary'), None)
+    if summary is None:
+        return None
+    return int(summary.get('gaps', 1)) == 0 and int(summary.get('missing_tail', 1)) == 0
 
 
 def untrusted_inputs(finished: Mapping[str, Any]) -> list[str]:

@@ -40,7 +40,8 @@ class ModelBagError(BagError):
     """A model's bag that cannot be read or scored: one line naming the bag."""
 
 
-def _events(reader: BagReader) -> list[dict]:
+def read_events(reader: BagReader) -> list[dict]:
+    """Return every event of the bag (chunk by chunk), in log-time order."""
     return [e for m in reader.messages([EVENTS]) for e in decode_events(m.data)]
 
 
@@ -54,7 +55,7 @@ def bag_model(path: str | os.PathLike) -> str | None:
         reader = BagReader(Path(path))
         if EVENTS not in reader.topics():
             return None
-        started = _started(_events(reader))
+        started = _started(read_events(reader))
     except (BagError, ValueError, UnicodeDecodeError):
         return None     # not this module's to refuse: the quarter car's reader says why
     return None if started is None else started.get('model')
@@ -73,7 +74,7 @@ def load_model_run(path: str | os.PathLike) -> RunRecord:
     path = Path(path)
     try:
         reader = BagReader(path)
-        events = _events(reader)
+        events = read_events(reader)
         decoder = StateDecoder()
         decoder.add_messages([m.data for m in reader.messages([STATE])])
         t_ns, channels = decoder.result()
