@@ -3,8 +3,9 @@ Real-time hygiene of a node's process: collector, locked memory, scheduler, CPU 
 
 What the ROS 2 real-time demos (pendulum_control) and ros2_control's loop do, for a Python
 process: the garbage collector frozen and disabled for the loop (:func:`gc.freeze`), the
-memory locked (``mlockall``, no page fault in the loop), SCHED_FIFO at a given priority,
-every thread of the process pinned to one CPU. A node kept off that CPU (the recorder, the
+memory locked (``mlockall``, no page fault in the loop), SCHED_FIFO at a given priority
+for the thread doing the work (the DDS threads one below, at SCHED_RR), every thread of
+the process pinned to one CPU. A node kept off that CPU (the recorder, the
 road node) asks instead for SCHED_BATCH and every CPU but that one (``batch``,
 ``avoid_cpu``). Each measure is asked for separately; one the system refuses (no root or
 CAP_SYS_NICE, a CPU outside the affinity mask) is reported with the reason and the process
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 import gc
 import os
 import sys
+import threading
 from typing import Callable, Iterable
 
 MCL_CURRENT = 1     # <sys/mman.h>
@@ -178,6 +180,35 @@ def raise_priority(priority: int, system=os, tids: Iterable[int] | None = None,
     return Outcome(measure, 'applied', f'SCHED_FIFO {priority}')
 
 
+def raise_own_priority(priority: int, system=os, tids: Iterable[int] | None = None) -> Outcome:
+    """
+    SCHED_FIFO ``priority`` for the calling thread, SCHED_RR one below for the others.
+
+    The calling thread does the node's work (its executor); the others are the DDS threads
+    rclpy started (``tids``, default all). At the caller's own FIFO priority on one core, a
+    DDS thread that spins keeps the caller from running again for good: seen here, a
+    real-time plant whose Fast DDS asynchronous writer (``dds.asyn``) ran at 100 % of the
+    loop's core while its executor thread, runnable at the same priority, got no CPU for
+    minutes and its loop waited for the GIL that thread held. One priority below, the
+    caller always preempts them; round robin bounds a spin among them to one time slice;
+    and they still preempt every normal thread, so a message is taken as soon as it comes.
+    Threads started afterwards inherit their creator's.
+    """
+    own = raise_priority(priority, system, [0])
+    if own.state != 'applied' or priority < 2:
+        return own
+    mine = threading.get_native_id()
+    try:
+        for tid in threads() if tids is None else tids:
+            if tid not in (0, mine):
+                system.sched_setscheduler(tid, system.SCHED_RR, system.sched_param(priority - 1))
+    except (OSError, AttributeError) as exc:
+        return Outcome('priority', 'applied', f'SCHED_FIFO {priority} (this thread; SCHED_RR '
+                       f'{priority - 1} for the others refused: {exc})')
+    return Outcome('priority', 'applied', f'SCHED_FIFO {priority} (this thread; the others, '
+                   f'the DDS threads, SCHED_RR {priority - 1})')
+
+
 def batch_priority(system=os, tids: Iterable[int] | None = None) -> Outcome:
     """SCHED_BATCH for every thread: a throughput node yields to the loop's FIFO threads."""
     try:
@@ -221,15 +252,17 @@ def apply(settings: RealtimeSettings, system=os,
     """
     Take every measure ``settings`` asks for; one Outcome per measure of MEASURES.
 
-    ``tids``: the threads placed (default: every thread of the process). The collector is
-    frozen last, after the other calls made their garbage.
+    ``tids``: the threads placed (default: every thread of the process). SCHED_FIFO goes
+    to the calling thread, the node's executor, and the other threads one priority below
+    at SCHED_RR (:func:`raise_own_priority`). The collector is frozen last, after the
+    other calls made their garbage.
     """
     if not settings.enabled:
         return [Outcome(m, 'off', 'realtime.enabled is false') for m in MEASURES]
     outcomes = {
         'mlock': (lock_memory(libc) if settings.mlock
                   else Outcome('mlock', 'off', 'realtime.mlock is false')),
-        'priority': (raise_priority(settings.priority, system, tids) if settings.priority
+        'priority': (raise_own_priority(settings.priority, system, tids) if settings.priority
                      else batch_priority(system, tids) if settings.batch
                      else Outcome('priority', 'off', 'realtime.priority is 0')),
         'cpu': (pin_cpu(settings.cpu, system, tids) if settings.cpu >= 0

@@ -51,6 +51,9 @@ SPIN_TIMEOUT = 0.1      # s: the EventsExecutor hangs when spun without a timeou
 POLL_PERIOD = 0.1       # s wall between two looks at the node processes
 STAMP_EVERY = 10        # states between two looks at the sim time (a deserialization)
 DRAIN_TIME = 20.0       # s wall at most for the last states and the self-ending nodes
+# s wall without a new state, once they flow, after which a real-time run is ended as hung:
+# its plant never waits for anyone, so silence means a process that no longer runs.
+STALL_LIMIT = 5.0
 # They end by themselves after 'finished' (the project's controller node too, not a user's
 # own). Not the player: a road bag longer than the run would be replayed to its end for
 # nothing; it is stopped at once instead.
@@ -328,6 +331,27 @@ def _indent(text: str) -> str:
     return '\n'.join('    ' + line for line in text.splitlines()) or '    (empty)'
 
 
+class StallWatch:
+    """
+    Whether the states stopped coming: none new for ``limit`` s of wall time once begun.
+
+    ``limit`` None never calls a stall (lockstep: the plant waits for its inputs, with its
+    own time-outs).
+    """
+
+    def __init__(self, limit: float | None) -> None:
+        self.limit = limit
+        self.count = 0
+        self.since = 0.0
+
+    def stalled(self, count: int, now: float) -> bool:
+        """Take the number of states seen at wall time ``now`` (s); True once stalled."""
+        if count != self.count:
+            self.count, self.since = count, now
+            return False
+        return self.limit is not None and count > 0 and now - self.since > self.limit
+
+
 def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monitor,
            executor, deadline: float, progress: bool, on_progress: ProgressHook | None,
            notes: list[str], stop: Callable[[], bool]) -> bool:
@@ -337,6 +361,7 @@ def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monit
     checked = 0
     last_poll = 0.0
     reported_exits: set[str] = set()
+    stall = StallWatch(STALL_LIMIT if plan.mode == 'realtime' else None)
     while True:
         executor.spin_once(timeout_sec=SPIN_TIMEOUT)
         count = monitor.count
@@ -374,6 +399,13 @@ def _watch(plan: GraphPlan, processes: Mapping[str, NodeProcess], monitor: Monit
             if process.returncode != 0 and monitor.event('finished') is None:
                 notes.append(f'{name} exited with status {process.returncode} during the run')
                 _say(notes[-1] + '; the plant carries on')
+        if stall.stalled(count, now):
+            monitor.take_events()
+            if monitor.event('finished') is None:   # else the plant is only flushing
+                notes.append(f'stalled: no state for {STALL_LIMIT:g} s of wall time in real '
+                             'time (a node process no longer runs)')
+                _say(notes[-1] + '; stopping')
+                return True
         if now > deadline:
             notes.append('timeout: the plant did not finish in time')
             _say(notes[-1] + '; stopping')
