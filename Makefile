@@ -21,7 +21,7 @@ OUT ?= results
 # make test's workers: one test file per worker at a time, each in a ROS domain of its own.
 TEST_WORKERS ?= 2
 
-.PHONY: install run test docs bench soak lint clean reference-bags ros-params
+.PHONY: install run test docs bench soak soak-realtime lint clean reference-bags ros-params
 
 install: $(RUN_STAMP)
 
@@ -85,6 +85,11 @@ bench: $(TEST_STAMP)
 # merged into docs/benchmarks.md beside make bench's figures.
 soak: $(TEST_STAMP)
 	$(PY) benchmarks/run_all.py --only soak --merge --out docs/benchmarks.md --readme README.md
+
+# The soak's real-time half alone (35 minutes): 30 minutes in real time with the recorder.
+soak-realtime: $(TEST_STAMP)
+	$(PY) benchmarks/run_all.py --only soak_realtime --merge --out docs/benchmarks.md \
+	  --readme README.md
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache site $(FOXGLOVE)/node_modules

@@ -22,7 +22,7 @@ README between its quote markers, so the README's figures are never typed by han
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import datetime
 import importlib.metadata
 import os
@@ -38,7 +38,8 @@ from typing import Callable
 from summaries import (first, header_row, NOT_PARSED, row, summarize_batch, summarize_laws,
                        summarize_lockstep, summarize_model_seam, summarize_mpc,
                        summarize_plant, summarize_realtime, summarize_score,
-                       summarize_score_long, summarize_soak, summarize_study, Summary)
+                       summarize_score_long, summarize_soak, summarize_soak_realtime,
+                       summarize_study, Summary)
 
 REPO = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
@@ -61,6 +62,8 @@ class Benchmark:
     default: bool = True
     #: Its own wall-time limit (s), when longer than ``--timeout``.
     timeout: float = 0.0
+    #: Its arguments in a full run (``quick_args`` in a quick one).
+    args: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -129,6 +132,13 @@ BENCHMARKS = [
               "run's missed steps per minute in its first and last ten minutes.",
               ['--duration', '60', '--realtime', '60', '--study', 'quick'], summarize_soak,
               default=False, timeout=6 * 3600.0),
+    Benchmark('soak_realtime', 'bench_soak.py',
+              "The soak's real-time half alone (`make soak-realtime`, 35 minutes; not in `make "
+              "bench`): 30 minutes in real time with the recorder, the RSS of every process at "
+              "10 % and 100 %, the missed steps per minute in the first and last ten minutes.",
+              ['--duration', '0', '--realtime', '60', '--study', 'none'],
+              summarize_soak_realtime, default=False, timeout=2 * 3600.0,
+              args=['--duration', '0', '--study', 'none']),
 ]
 
 
@@ -197,7 +207,8 @@ def now() -> str:
 # -- running ------------------------------------------------------------------------------
 def run_one(bench: Benchmark, quick: bool, timeout: float, index: int, total: int) -> Result:
     timeout = max(timeout, bench.timeout)
-    argv = [sys.executable, f'benchmarks/{bench.script}', *(bench.quick_args if quick else [])]
+    argv = [sys.executable, f'benchmarks/{bench.script}',
+            *(bench.quick_args if quick else bench.args)]
     print(f'[{index}/{total}] {bench.script} ...', end='', file=sys.stderr, flush=True)
     started, t0, load_before = now(), time.monotonic(), load_average()
     error = ''

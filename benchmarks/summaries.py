@@ -504,3 +504,17 @@ def summarize_soak(out: str) -> Summary:
         (f'{float(realtime["duration"]) / 60:g} min run, windows of {realtime["window"]} min; '
          f'recorder complete: {realtime["complete"]}') if realtime else NOT_PARSED))
     return s
+
+
+def summarize_soak_realtime(out: str) -> Summary:
+    """The real-time soak alone: one headline row, its missed steps and RSS growth."""
+    s = summarize_soak(out)
+    growth, realtime = SOAK_GROWTH.search(out), SOAK_REALTIME.search(out)
+    s.headline = [(
+        'soak, real time alone: missed steps per minute, first / last window',
+        f'{realtime["first"]} / {realtime["last"]}' if realtime else NOT_PARSED,
+        (f'{float(realtime["duration"]) / 60:g} min run, windows of {realtime["window"]} min; '
+         f'recorder complete: {realtime["complete"]}; largest RSS growth '
+         f'{group(growth, "growth") or NOT_PARSED} MB ({group(growth, "where") or NOT_PARSED})')
+        if realtime else NOT_PARSED)]
+    return s

@@ -225,6 +225,12 @@ def test_the_soak_summary_reads_every_figure_bench_soak_prints(run_all):
          '197.5 MB; study of 20160 runs (600 s)'),
         ('soak: real-time missed steps per minute, first / last window', '0.40 / 0.60',
          '30 min run, windows of 10 min; recorder complete: True')]
+    # The real-time half alone (make soak-realtime): one row, its growth among its own.
+    alone = run_all.summarize_soak_realtime(bench_soak.report(graphs[:1], scores[:1], None))
+    assert alone.headline == [
+        ('soak, real time alone: missed steps per minute, first / last window', '0.40 / 0.60',
+         '30 min run, windows of 10 min; recorder complete: True; largest RSS growth +4.5 MB '
+         '(realtime plant)')]
 
 
 def test_the_docs_point_at_nothing_outside_the_repository():
