@@ -64,6 +64,12 @@ class Benchmark:
     timeout: float = 0.0
     #: Its arguments in a full run (``quick_args`` in a quick one).
     args: list[str] = field(default_factory=list)
+    #: Its rows' and section's name, when not the script's (a second use of one script).
+    name_in_table: str = ''
+
+    @property
+    def label(self) -> str:
+        return self.name_in_table or self.script
 
 
 @dataclass
@@ -133,12 +139,14 @@ BENCHMARKS = [
               ['--duration', '60', '--realtime', '60', '--study', 'quick'], summarize_soak,
               default=False, timeout=6 * 3600.0),
     Benchmark('soak_realtime', 'bench_soak.py',
-              "The soak's real-time half alone (`make soak-realtime`, 35 minutes; not in `make "
-              "bench`): 30 minutes in real time with the recorder, the RSS of every process at "
-              "10 % and 100 %, the missed steps per minute in the first and last ten minutes.",
+              'The real-time half of the soak alone (`make soak-realtime`, 35 minutes; not in '
+              '`make bench`): 30 minutes in real time with the recorder, the RSS of every '
+              'process at 10 % and 100 %, the missed steps per minute in the first and last '
+              'ten minutes.',
               ['--duration', '0', '--realtime', '60', '--study', 'none'],
               summarize_soak_realtime, default=False, timeout=2 * 3600.0,
-              args=['--duration', '0', '--study', 'none']),
+              args=['--duration', '0', '--study', 'none'],
+              name_in_table='bench_soak.py, real time alone'),
 ]
 
 
@@ -297,12 +305,12 @@ def render(results: list[Result], args, started: str, total_wall: float,
     lines += header_row('benchmark', 'figure', 'value', 'ratios and details (same run)')
     for result, summary in zip(results, summaries):
         if failed(result):
-            lines.append(row(result.bench.script, 'FAILED',
+            lines.append(row(result.bench.label, 'FAILED',
                              f'exit code {result.returncode}', result.error or '-'))
         for figure, value, ratio in summary.headline:
-            lines.append(row(result.bench.script, figure, value, ratio))
+            lines.append(row(result.bench.label, figure, value, ratio))
     for result, summary in zip(results, summaries):
-        lines += ['', f'## {result.bench.script}', '', result.bench.what, '',
+        lines += ['', f'## {result.bench.label}', '', result.bench.what, '',
                   f'- command: `{shlex.join(result.argv)}` (from the repository root)',
                   f'- started: {result.started}; wall time {result.wall:.1f} s; exit code '
                   f'{result.returncode}' + (f'; {result.error}' if result.error else ''),
@@ -463,7 +471,7 @@ def main() -> int:
         return 130
     text = render(results, args, started, time.monotonic() - t0, machine_rows, revision)
     if args.merge:
-        scripts = [r.bench.script for r in results]
+        scripts = [r.bench.label for r in results]
         text = merged(out.read_text(), text, scripts,
                       f'{", ".join(scripts)} at {revision.split(" (")[0]} on {started} '
                       f'(`run_all.py --only {args.only} --merge`)')
@@ -473,7 +481,7 @@ def main() -> int:
     tmp.replace(out)
     if args.readme and (args.merge or not args.only) and quote_into(Path(args.readme), out):
         print(f'quoted the headline figures into {args.readme}', file=sys.stderr)
-    bad = [r.bench.script for r in results if failed(r)]
+    bad = [r.bench.label for r in results if failed(r)]
     print(f'wrote {out}' + (f'; FAILED: {", ".join(bad)}' if bad else ''), file=sys.stderr)
     return 1 if bad else 0
 

@@ -507,7 +507,7 @@ def summarize_soak(out: str) -> Summary:
 
 
 def summarize_soak_realtime(out: str) -> Summary:
-    """The real-time soak alone: one headline row, its missed steps and RSS growth."""
+    """Summarize the real-time soak alone: one headline row, missed steps and RSS growth."""
     s = summarize_soak(out)
     growth, realtime = SOAK_GROWTH.search(out), SOAK_REALTIME.search(out)
     s.headline = [(

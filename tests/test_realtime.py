@@ -93,7 +93,7 @@ import gc, json, os, threading
 from suspension_msgs_py.ros import deadline, realtime
 cpu = sorted(os.sched_getaffinity(0))[0]
 # A thread started before the measures (as rclpy starts its DDS threads) is placed too,
-# one priority below.
+# at round robin.
 started, release = threading.Event(), threading.Event()
 def other():
     tid.append(threading.get_native_id())
@@ -143,14 +143,14 @@ def test_on_this_system_every_measure_is_applied_or_refused_with_a_reason():
     assert states['clock'][1] == 'clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)' \
         or states['clock'][0] == 'refused'
     # What was reported applied is what the process now has: SCHED_FIFO in the calling
-    # thread, SCHED_RR one below in a thread started before it (as rclpy's DDS threads
-    # are), the CPU in every thread.
+    # thread, SCHED_RR at the same priority in a thread started before it (as rclpy's DDS
+    # threads are), the CPU in every thread.
     assert states['gc'][0] == 'applied' and not report['gc_enabled']
     if states['priority'][0] == 'applied':
         assert (report['policy'], report['priority']) == (os.SCHED_FIFO, 10)
-        assert (report['other_policy'], report['other_priority']) == (os.SCHED_RR, 9)
+        assert (report['other_policy'], report['other_priority']) == (os.SCHED_RR, 10)
         assert states['priority'][1] == 'SCHED_FIFO 10 (this thread; the others, the DDS ' \
-            'threads, SCHED_RR 9)'
+            'threads, SCHED_RR 10)'
     if states['cpu'][0] == 'applied':
         assert len(report['cpus']) == 1 and report['other_cpus'] == report['cpus']
     assert set(states) == set(MEASURES) | {'clock', 'loop_priority'}

@@ -4,7 +4,7 @@ Real-time hygiene of a node's process: collector, locked memory, scheduler, CPU 
 What the ROS 2 real-time demos (pendulum_control) and ros2_control's loop do, for a Python
 process: the garbage collector frozen and disabled for the loop (:func:`gc.freeze`), the
 memory locked (``mlockall``, no page fault in the loop), SCHED_FIFO at a given priority
-for the thread doing the work (the DDS threads one below, at SCHED_RR), every thread of
+for the thread doing the work (the DDS threads at SCHED_RR), every thread of
 the process pinned to one CPU. A node kept off that CPU (the recorder, the
 road node) asks instead for SCHED_BATCH and every CPU but that one (``batch``,
 ``avoid_cpu``). Each measure is asked for separately; one the system refuses (no root or
@@ -182,31 +182,33 @@ def raise_priority(priority: int, system=os, tids: Iterable[int] | None = None,
 
 def raise_own_priority(priority: int, system=os, tids: Iterable[int] | None = None) -> Outcome:
     """
-    SCHED_FIFO ``priority`` for the calling thread, SCHED_RR one below for the others.
+    SCHED_FIFO ``priority`` for the calling thread, SCHED_RR at the same for the others.
 
     The calling thread does the node's work (its executor); the others are the DDS threads
-    rclpy started (``tids``, default all). At the caller's own FIFO priority on one core, a
-    DDS thread that spins keeps the caller from running again for good: seen here, a
-    real-time plant whose Fast DDS asynchronous writer (``dds.asyn``) ran at 100 % of the
-    loop's core while its executor thread, runnable at the same priority, got no CPU for
-    minutes and its loop waited for the GIL that thread held. One priority below, the
-    caller always preempts them; round robin bounds a spin among them to one time slice;
-    and they still preempt every normal thread, so a message is taken as soon as it comes.
+    rclpy started (``tids``, default all). With every thread at SCHED_FIFO of one priority
+    on one core, a DDS thread that spins keeps the others from running again for good:
+    FIFO threads of one priority never preempt each other. Seen here: a real-time plant
+    whose Fast DDS asynchronous writer (``dds.asyn``) ran at 100 % of the loop's core
+    while its executor thread, runnable at the same priority, got no CPU for minutes, and
+    its loop waited for the GIL that thread held. At SCHED_RR a spinning DDS thread gives
+    the core up at the end of its time slice (100 ms on Linux). At the same priority, not
+    below: one priority below, the FIFO threads on the loop's core (about 90 % of it for
+    the plant) left them too little of it, and the recorder lost states (docs/realtime.md).
     Threads started afterwards inherit their creator's.
     """
     own = raise_priority(priority, system, [0])
-    if own.state != 'applied' or priority < 2:
+    if own.state != 'applied':
         return own
     mine = threading.get_native_id()
     try:
         for tid in threads() if tids is None else tids:
             if tid not in (0, mine):
-                system.sched_setscheduler(tid, system.SCHED_RR, system.sched_param(priority - 1))
+                system.sched_setscheduler(tid, system.SCHED_RR, system.sched_param(priority))
     except (OSError, AttributeError) as exc:
         return Outcome('priority', 'applied', f'SCHED_FIFO {priority} (this thread; SCHED_RR '
-                       f'{priority - 1} for the others refused: {exc})')
+                       f'for the others refused: {exc})')
     return Outcome('priority', 'applied', f'SCHED_FIFO {priority} (this thread; the others, '
-                   f'the DDS threads, SCHED_RR {priority - 1})')
+                   f'the DDS threads, SCHED_RR {priority})')
 
 
 def batch_priority(system=os, tids: Iterable[int] | None = None) -> Outcome:
@@ -253,8 +255,8 @@ def apply(settings: RealtimeSettings, system=os,
     Take every measure ``settings`` asks for; one Outcome per measure of MEASURES.
 
     ``tids``: the threads placed (default: every thread of the process). SCHED_FIFO goes
-    to the calling thread, the node's executor, and the other threads one priority below
-    at SCHED_RR (:func:`raise_own_priority`). The collector is frozen last, after the
+    to the calling thread, the node's executor, and the other threads SCHED_RR at the
+    same priority (:func:`raise_own_priority`). The collector is frozen last, after the
     other calls made their garbage.
     """
     if not settings.enabled:

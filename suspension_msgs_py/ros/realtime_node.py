@@ -22,7 +22,7 @@ DESCRIPTIONS = {
     'gc': 'freeze and disable the garbage collector for the loop',
     'mlock': 'lock the memory of the process (mlockall)',
     'priority': 'SCHED_FIFO priority 1..99 of the node thread (the plant: of its deadline '
-                'loop, its executor one less), its DDS threads SCHED_RR one less, where '
+                'loop, its executor one less), its DDS threads SCHED_RR at the same, where '
                 'permitted (0 = leave the scheduler alone)',
     'cpu': 'pin every thread of the process to this CPU (-1 = any)',
     'batch': 'with priority 0: SCHED_BATCH for every thread (a node kept off the loop CPU)',
