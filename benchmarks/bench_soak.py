@@ -193,21 +193,27 @@ def _mb(value: int | None) -> str:
     return '-' if value is None else f'{value / MB:.1f}'
 
 
-def report(graphs: list[dict], scores: list[dict], study: dict | None) -> str:
-    lines = ['| run | process | RSS at 10 % (MB) | RSS at 100 % (MB) | growth (MB) |',
-             '|---|---|---:|---:|---:|']
+def rss_rows(graphs: list[dict], study: dict | None) -> list[tuple]:
+    """``(run, process, RSS at 10 %, RSS at 100 %, growth or None)`` per process, in B."""
+    rows = []
     for run in graphs:
         label = f"{run['mode']} {run['duration']:g} s"
         first, last = run['samples']['10 %'], run['samples']['100 %']
         for name in last or first:
-            a, b = first.get(name), last.get(name)
-            growth = '-' if a is None or b is None else f'{(b - a) / MB:+.1f}'
-            lines.append(f'| {label} | {name} | {_mb(a)} | {_mb(b)} | {growth} |')
+            rows.append((label, name, first.get(name), last.get(name)))
     if study is not None:
-        a, b = study['rss'].get('10 %'), study['rss'].get('100 %')
-        growth = '-' if a is None or b is None else f'{(b - a) / MB:+.1f}'
-        lines.append(f"| study {study['runs']} runs ({study['tasks']} tasks, "
-                     f"{study['seconds']:.0f} s) | client | {_mb(a)} | {_mb(b)} | {growth} |")
+        rows.append((f"study {study['runs']} runs ({study['tasks']} tasks, "
+                     f"{study['seconds']:.0f} s)", 'client',
+                     study['rss'].get('10 %'), study['rss'].get('100 %')))
+    return [(*row, None if None in row[2:] else row[3] - row[2]) for row in rows]
+
+
+def report(graphs: list[dict], scores: list[dict], study: dict | None) -> str:
+    lines = ['| run | process | RSS at 10 % (MB) | RSS at 100 % (MB) | growth (MB) |',
+             '|---|---|---:|---:|---:|']
+    for label, name, a, b, growth in rss_rows(graphs, study):
+        shown = '-' if growth is None else f'{growth / MB:+.1f}'
+        lines.append(f'| {label} | {name} | {_mb(a)} | {_mb(b)} | {shown} |')
     lines += ['', '| run | ok | wall (s) | bag (MB) | bag per sim minute (MB) | score (s) | '
               'score peak RSS (MB) | missed / late steps | missed per minute, first / last '
               'window | controller misses | recorder complete |',
@@ -228,13 +234,10 @@ def report(graphs: list[dict], scores: list[dict], study: dict | None) -> str:
 
 def summary_line(graphs: list[dict], scores: list[dict], study: dict | None) -> str:
     """One line of the soak's headline figures (``run_all.py`` quotes it)."""
-    growths = []
-    for run in graphs:
-        first, last = run['samples']['10 %'], run['samples']['100 %']
-        growths += [((last[name] - first[name]) / MB, f"{run['mode']} {name}")
-                    for name in last if first.get(name) is not None and last[name] is not None]
-    if study is not None and None not in (study['rss'].get('10 %'), study['rss'].get('100 %')):
-        growths.append(((study['rss']['100 %'] - study['rss']['10 %']) / MB, 'study client'))
+    # The study's client is named as before: 'study client', not its long row label.
+    growths = [(growth / MB, 'study client' if name == 'client' else
+                f"{label.split(' ')[0]} {name}")
+               for label, name, _, _, growth in rss_rows(graphs, study) if growth is not None]
     largest = max(growths, default=None)
     parts = ['soak summary: largest RSS growth between 10 % and 100 % '
              + ('-' if largest is None else f'{largest[0]:+.1f} MB ({largest[1]})')]

@@ -51,6 +51,28 @@ def test_the_recorder_is_complete_only_when_its_summary_says_no_gap_and_no_missi
     assert recorder_complete([{'kind': 'started'}]) is None
 
 
+def test_the_summary_names_the_largest_growth_of_the_table(bench_soak):
+    mb = bench_soak.MB
+    graphs = [{'mode': 'lockstep', 'duration': 60.0,
+               'samples': {'10 %': {'plant': 80 * mb, 'recorder': 90 * mb},
+                           '100 %': {'plant': 81 * mb, 'recorder': 97.5 * mb}}},
+              {'mode': 'realtime', 'duration': 30.0,
+               'samples': {'10 %': {'plant': 80 * mb, 'road': None},
+                           '100 %': {'plant': 79 * mb, 'road': 99 * mb}}}]
+    study = {'runs': 8, 'tasks': 2, 'seconds': 3.0, 'rss': {'10 %': 100 * mb, '100 %': 103 * mb}}
+    rows = bench_soak.rss_rows(graphs, study)
+    assert [(r[1], None if r[4] is None else r[4] / mb) for r in rows] == [
+        ('plant', 1.0), ('recorder', 7.5), ('plant', -1.0), ('road', None), ('client', 3.0)]
+    line = bench_soak.summary_line([], [], None)
+    assert line == 'soak summary: largest RSS growth between 10 % and 100 % -'
+    table = bench_soak.report(graphs[:0], [], study)
+    assert '| study 8 runs (2 tasks, 3 s) | client | 100.0 | 103.0 | +3.0 |' in table
+    assert '+3.0 MB (study client)' in table
+    graphs_only = bench_soak.summary_line(graphs, [], None)
+    assert graphs_only.startswith('soak summary: largest RSS growth between 10 % and 100 % '
+                                  '+7.5 MB (lockstep recorder)')
+
+
 @pytest.mark.e2e
 def test_a_short_soak_reports_every_process_the_bag_and_the_score(tmp_path):
     out = tmp_path / 'soak.md'

@@ -29,6 +29,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from suspension_msgs_py.ros.node_help import print_help, wants_help
+from suspension_msgs_py.ros.orphans import end_with_supervisor, SupervisorGone
 from suspension_msgs_py.ros.ros_args import (check_declared, check_ros_args, explain,
                                              explain_parameter, RosArgsError, with_source)
 
@@ -115,6 +116,11 @@ def run_nodes(factories: Sequence[Callable[..., Node]], args: Sequence[str] | No
         return EXIT_USAGE
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
+    try:
+        end_with_supervisor()   # a SIGTERM, hence a clean stop, if the supervisor dies
+    except SupervisorGone as exc:
+        print(f'{who}: error: {exc}; not starting', file=sys.stderr)
+        return EXIT_FAILED
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:    # rcl's RCLError and its subclasses are not exported

@@ -2,7 +2,9 @@
 Node processes of a graph run: start each in its own session, watch it, stop it.
 
 Each node runs as its own process in its own session, so it can be stopped by signalling
-its process group, and a terminal's Ctrl-C reaches only the supervisor.
+its process group, and a terminal's Ctrl-C reaches only the supervisor. Each is told the
+supervisor's pid, and ends with a SIGTERM if the supervisor dies, even by SIGKILL
+(:mod:`suspension_msgs_py.ros.orphans`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import threading
 import time
 from typing import Any, Callable, Mapping
 
+from suspension_msgs_py.ros.orphans import supervisor_environment
 import yaml
 
 STOP_WAIT = 5.0         # s wall after SIGINT before SIGTERM
@@ -67,7 +70,8 @@ class NodeProcess:
             # Own session: own process group, out of reach of the terminal's Ctrl-C.
             self.popen = subprocess.Popen(self.command, stdin=subprocess.DEVNULL, stdout=log,
                                           stderr=subprocess.STDOUT, start_new_session=True,
-                                          env={**os.environ, 'PYTHONUNBUFFERED': '1'})
+                                          env={**supervisor_environment(),
+                                               'PYTHONUNBUFFERED': '1'})
 
     def signal(self, signum: int) -> None:
         # Only while the leader is unreaped: its pid, hence the group id, cannot be reused.
