@@ -262,11 +262,18 @@ class Controller(abc.ABC):
             raise ValueError('a batch needs at least one member')
         checked: dict[str, dict[str, Any]] = {}
         members = []
+        last = None     # (gains, context, validated) of the member before
         for member, context in zip(gains, contexts):
+            # Members usually share one gains object and equal contexts: the identity test
+            # and the equality of frozen contexts are far cheaper than the text key.
+            if last is not None and member is last[0] and context == last[1]:
+                members.append(last[2])
+                continue
             key = repr((sorted(member.items()), context))
             if key not in checked:
                 checked[key] = self.validate(member, context)
             members.append(checked[key])
+            last = (member, context, checked[key])
         self.ops = ARRAY
         self.size = len(members)
         self.member_gains = members

@@ -179,14 +179,19 @@ def _resolve(scenario: Scenario | None, controller: str, members: Sequence[Membe
 def _windows(scenarios: Sequence[Scenario], step: float, until_window_end: bool):
     """Each member's last step, and the first and last step index of its scoring window."""
     steps, windows = [], []
+    found: dict[tuple, tuple[int, int, int]] = {}  # members mostly share a few timings
     for sc in scenarios:
-        total = int(round(sc.duration / step))
-        inside = np.flatnonzero(window_mask(np.arange(total + 1) * step,
-                                            (sc.score_start, sc.score_end)))
-        if inside.size == 0:
-            raise ValueError(f'scenario {sc.name!r}: no samples in the scoring window')
-        windows.append((int(inside[0]), int(inside[-1])))
-        steps.append(int(inside[-1]) if until_window_end else total)
+        timing = (sc.duration, sc.score_start, sc.score_end)
+        if timing not in found:
+            total = int(round(sc.duration / step))
+            inside = np.flatnonzero(window_mask(np.arange(total + 1) * step,
+                                                (sc.score_start, sc.score_end)))
+            if inside.size == 0:
+                raise ValueError(f'scenario {sc.name!r}: no samples in the scoring window')
+            found[timing] = (total, int(inside[0]), int(inside[-1]))
+        total, first, last = found[timing]
+        windows.append((first, last))
+        steps.append(last if until_window_end else total)
     return np.array(steps), np.array(windows)
 
 
