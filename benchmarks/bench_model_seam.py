@@ -2,14 +2,15 @@
 The quarter car on the vehicle-model seam against an older revision: steps/s, side by side.
 
 Run: ``.venv/bin/python benchmarks/bench_model_seam.py [--old REV] [--repeat 3]
-[--duration 1] [--size 4096] [--lockstep-runs 2]``.
+[--duration 1] [--size 4096] [--lockstep-runs 4]``.
 
 Measures, for this working tree and for the revision ``--old`` (checked out into a
 temporary git worktree, removed afterwards), the scalar ``simulate.run('bump', 'tdannc')``
 in steps/s (the best of three in each process), ``run_batch`` of ``--size`` identical
 TDANNC members on the bump in member-steps/s, and the lockstep graph (``run_graph('bump',
 'tdannc')``: road, plant and controller as processes, its loop's steps/s as the plant
-times it, the best of ``--lockstep-runs``; the ROS domain one no test run or other
+times it, the best of ``--lockstep-runs``, four by default: on this 2-core machine one
+run's rate varies by about 10 % from the next, which best of two does not smooth; the ROS domain one no test run or other
 benchmark holds, discovery on localhost only). Each measurement runs in a fresh process of
 this same Python with the checkout first on ``PYTHONPATH`` (so the tree's code and config
 are measured, not the installed package), the two revisions alternating ``--repeat`` times
@@ -116,7 +117,7 @@ def main() -> None:
     parser.add_argument('--duration', type=float, default=1.0,
                         help="the batch's sim time, s (the scalar run is the bump's 3 s)")
     parser.add_argument('--size', type=int, default=4096, help='members of the batch')
-    parser.add_argument('--lockstep-runs', type=int, default=2,
+    parser.add_argument('--lockstep-runs', type=int, default=4,
                         help='lockstep graph runs per measurement, the best kept (0: none)')
     args = parser.parse_args()
     # run_all.py stops a script on its time limit with SIGTERM: remove the worktree then too.
