@@ -10,8 +10,8 @@ in steps/s (the best of three in each process), ``run_batch`` of ``--size`` iden
 TDANNC members on the bump in member-steps/s, and the lockstep graph (``run_graph('bump',
 'tdannc')``: road, plant and controller as processes, its loop's steps/s as the plant
 times it, the best of ``--lockstep-runs``, four by default: on this 2-core machine one
-run's rate varies by about 10 % from the next, which best of two does not smooth; the ROS domain one no test run or other
-benchmark holds, discovery on localhost only). Each measurement runs in a fresh process of
+run's rate varies by about 10 % from the next, which a best of two does not smooth; the ROS
+domain one no test run or other benchmark holds, discovery on localhost only). Each measurement runs in a fresh process of
 this same Python with the checkout first on ``PYTHONPATH`` (so the tree's code and config
 are measured, not the installed package), the two revisions alternating ``--repeat`` times
 (a load change on a shared machine hits both); the best of each is kept and the ratios new /
