@@ -8,17 +8,17 @@ Measures, for this working tree and for the revision ``--old`` (checked out into
 temporary git worktree, removed afterwards), the scalar ``simulate.run('bump', 'tdannc')``
 in steps/s (the best of three in each process), ``run_batch`` of ``--size`` identical
 TDANNC members on the bump in member-steps/s, and the lockstep graph (``run_graph('bump',
-'tdannc')``: road, plant and controller as processes, its loop's steps/s as the plant
-times it, the best of ``--lockstep-runs``, four by default: on this 2-core machine one
-run's rate varies by about 10 % from the next, which a best of two does not smooth; the ROS
-domain one no test run or other benchmark holds, discovery on localhost only). Each measurement runs in a fresh process of
-this same Python with the checkout first on ``PYTHONPATH`` (so the tree's code and config
-are measured, not the installed package), the two revisions alternating ``--repeat`` times
-(a load change on a shared machine hits both); the best of each is kept and the ratios new /
-old printed, from the wall time and from the process's CPU time (steadier when other
-processes share the cores). The default ``--old`` is the revision before the one that
-deleted ``suspension_sim/evaluation/batch_plant.py`` (the batch's own copy of the plant),
-i.e. the plant before the seam. Nothing is asserted.
+'tdannc')``: road, plant and controller as processes, its loop's steps/s as the plant times
+it, the best of ``--lockstep-runs``, four by default: on this 2-core machine one run's rate
+varies by about 10 % from the next, which a best of two does not smooth; the ROS domain one
+no test run or other benchmark holds, discovery on localhost only). Each measurement runs
+in a fresh process of this same Python with the checkout first on ``PYTHONPATH`` (so the
+tree's code and config are measured, not the installed package), the two revisions
+alternating ``--repeat`` times (a load change on a shared machine hits both); the best of
+each is kept and the ratios new / old printed, from the wall time and from the process's
+CPU time (steadier when other processes share the cores). The default ``--old`` is the
+revision before the one that deleted ``suspension_sim/evaluation/batch_plant.py`` (the
+batch's own copy of the plant), i.e. the plant before the seam. Nothing is asserted.
 """
 
 from __future__ import annotations
