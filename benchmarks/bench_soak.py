@@ -194,24 +194,30 @@ def _mb(value: int | None) -> str:
 
 
 def rss_rows(graphs: list[dict], study: dict | None) -> list[tuple]:
-    """``(run, process, RSS at 10 %, RSS at 100 %, growth or None)`` per process, in B."""
+    """
+    Return one row per process: ``(run, process, who, RSS at 10 %, at 100 %, growth)``.
+
+    RSS in B, the growth None where a sample is missing; ``who`` names the process in the
+    summary line (``'lockstep recorder'``, ``'study client'``).
+    """
     rows = []
     for run in graphs:
         label = f"{run['mode']} {run['duration']:g} s"
         first, last = run['samples']['10 %'], run['samples']['100 %']
         for name in last or first:
-            rows.append((label, name, first.get(name), last.get(name)))
+            rows.append((label, name, f"{run['mode']} {name}", first.get(name),
+                         last.get(name)))
     if study is not None:
         rows.append((f"study {study['runs']} runs ({study['tasks']} tasks, "
-                     f"{study['seconds']:.0f} s)", 'client',
+                     f"{study['seconds']:.0f} s)", 'client', 'study client',
                      study['rss'].get('10 %'), study['rss'].get('100 %')))
-    return [(*row, None if None in row[2:] else row[3] - row[2]) for row in rows]
+    return [(*row, None if None in row[3:] else row[4] - row[3]) for row in rows]
 
 
 def report(graphs: list[dict], scores: list[dict], study: dict | None) -> str:
     lines = ['| run | process | RSS at 10 % (MB) | RSS at 100 % (MB) | growth (MB) |',
              '|---|---|---:|---:|---:|']
-    for label, name, a, b, growth in rss_rows(graphs, study):
+    for label, name, _, a, b, growth in rss_rows(graphs, study):
         shown = '-' if growth is None else f'{growth / MB:+.1f}'
         lines.append(f'| {label} | {name} | {_mb(a)} | {_mb(b)} | {shown} |')
     lines += ['', '| run | ok | wall (s) | bag (MB) | bag per sim minute (MB) | score (s) | '
@@ -234,10 +240,7 @@ def report(graphs: list[dict], scores: list[dict], study: dict | None) -> str:
 
 def summary_line(graphs: list[dict], scores: list[dict], study: dict | None) -> str:
     """One line of the soak's headline figures (``run_all.py`` quotes it)."""
-    # The study's client is named as before: 'study client', not its long row label.
-    growths = [(growth / MB, 'study client' if name == 'client' else
-                f"{label.split(' ')[0]} {name}")
-               for label, name, _, _, growth in rss_rows(graphs, study) if growth is not None]
+    growths = [(row[-1] / MB, row[2]) for row in rss_rows(graphs, study) if row[-1] is not None]
     largest = max(growths, default=None)
     parts = ['soak summary: largest RSS growth between 10 % and 100 % '
              + ('-' if largest is None else f'{largest[0]:+.1f} MB ({largest[1]})')]

@@ -61,8 +61,9 @@ def test_the_summary_names_the_largest_growth_of_the_table(bench_soak):
                            '100 %': {'plant': 79 * mb, 'road': 99 * mb}}}]
     study = {'runs': 8, 'tasks': 2, 'seconds': 3.0, 'rss': {'10 %': 100 * mb, '100 %': 103 * mb}}
     rows = bench_soak.rss_rows(graphs, study)
-    assert [(r[1], None if r[4] is None else r[4] / mb) for r in rows] == [
-        ('plant', 1.0), ('recorder', 7.5), ('plant', -1.0), ('road', None), ('client', 3.0)]
+    assert [(r[2], None if r[5] is None else r[5] / mb) for r in rows] == [
+        ('lockstep plant', 1.0), ('lockstep recorder', 7.5), ('realtime plant', -1.0),
+        ('realtime road', None), ('study client', 3.0)]
     line = bench_soak.summary_line([], [], None)
     assert line == 'soak summary: largest RSS growth between 10 % and 100 % -'
     table = bench_soak.report(graphs[:0], [], study)
