@@ -66,9 +66,14 @@ def graph_soak(duration: float, mode: str, folder: Path) -> dict:
     started = time.monotonic()
 
     def sample(which: str, processes) -> None:
-        samples[which]['supervisor'] = rss()
+        taken = samples[which]
+        taken['supervisor'] = rss()
         for name, process in processes.items():
-            samples[which][name] = rss(process.pid)
+            # The look at 100 % is repeated to the end: a node that ended in between (the
+            # controller once the plant said 'finished') keeps its last reading.
+            value = rss(process.pid)
+            if value is not None or name not in taken:
+                taken[name] = value
 
     tenths = [0]
 
